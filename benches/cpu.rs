@@ -17,11 +17,16 @@ fn propagation(c: &mut Criterion) {
         let f = flat::flatten(&s);
         let locals = cpu::locals_f32(&f.local);
         g.throughput(Throughput::Elements(f.len() as u64));
+        let plan = cpu::CpuPlan::new(&f.parent, &f.level_offsets);
+        let mut world = Vec::new();
+        g.bench_function(format!("{shape:?}/f32_sweep"), |b| {
+            b.iter(|| cpu::propagate_f32_into(&f.parent, &locals, &mut world))
+        });
         g.bench_function(format!("{shape:?}/f32_1t"), |b| {
-            b.iter(|| cpu::propagate_f32(&f.parent, &locals))
+            b.iter(|| plan.run(&f.parent, &locals, &mut world))
         });
         g.bench_function(format!("{shape:?}/f32_mt"), |b| {
-            b.iter(|| cpu::propagate_f32_parallel(&f.parent, &f.level_offsets, &locals))
+            b.iter(|| plan.run_parallel(&f.parent, &locals, &mut world))
         });
         let mut dst = vec![Affine32::IDENTITY; f.len()];
         g.bench_function(format!("{shape:?}/copy_roofline"), |b| {

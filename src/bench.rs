@@ -165,23 +165,22 @@ pub fn measure(
     };
 
     // CPU: the GPU's f32 formula on one thread and on all, and a copy of the same bytes.
+    // The cache-tiled plan is made once per layout, as a caller animating
+    // every frame would.
+    let plan = cpu::CpuPlan::new(&flat.parent, &flat.level_offsets);
+    let mut world = Vec::with_capacity(n);
     push(
         "cpu_propagate_1t",
         time_ms(frames, || {
-            drop(std::hint::black_box(cpu::propagate_f32(
-                &flat.parent,
-                &rest,
-            )))
+            plan.run(&flat.parent, &rest, &mut world);
+            std::hint::black_box(&world);
         }),
     );
     push(
         "cpu_propagate_mt",
         time_ms(frames, || {
-            drop(std::hint::black_box(cpu::propagate_f32_parallel(
-                &flat.parent,
-                &flat.level_offsets,
-                &rest,
-            )))
+            plan.run_parallel(&flat.parent, &rest, &mut world);
+            std::hint::black_box(&world);
         }),
     );
     let mut dst = vec![Affine32::IDENTITY; n];

@@ -1,8 +1,17 @@
 //! CPU propagation: the f64 reference (the truth every other path is checked
 //! against) and the f32 path that uses the GPU's formula
-//! ([`Affine32::compose`]), single-threaded or one level at a time on all
-//! threads. All rely on the level order of [`crate::flat`]: a parent's slot
-//! precedes its children's, so one forward sweep suffices.
+//! ([`Affine32::compose`]), on one thread or on all. All rely on the level
+//! order of [`crate::flat`]: a parent's slot precedes its children's, so one
+//! forward sweep suffices.
+//!
+//! The fast path ([`CpuPlan`]) does not sweep whole levels: a level of a
+//! million-node crowd is megabytes, so by the time a level's children are
+//! composed their parents' worlds have left the cache and are read from memory
+//! a second time (~1.5× the bytes of a copy). Level order also keeps the
+//! children of consecutive parents consecutive, so the plan cuts the first
+//! wide level into *tiles* of a few thousand nodes' subtrees and sweeps each
+//! tile's contiguous range on every level below, while the parents it reads
+//! are still in cache. Tiles are independent, so threads take whole tiles.
 
 use glam::DAffine3;
 use rayon::prelude::*;
@@ -29,61 +38,399 @@ pub fn locals_f32(local: &[DAffine3]) -> Vec<Affine32> {
     local.iter().map(Affine32::from_daffine).collect()
 }
 
-/// The GPU's formula on one thread.
+/// The GPU's formula on one thread, in slot order (any order in which
+/// parents precede children).
 pub fn propagate_f32(parent: &[u32], local: &[Affine32]) -> Vec<Affine32> {
-    let mut world: Vec<Affine32> = Vec::with_capacity(local.len());
+    let mut world = Vec::new();
     propagate_f32_into(parent, local, &mut world);
     world
 }
 
-/// [`propagate_f32`] into a reused buffer (no allocation per frame).
+/// [`propagate_f32`] into a reused buffer. Reuse matters more than it looks:
+/// a fresh 48 MB output for a million nodes costs ~12k first-touch page
+/// faults per frame, which took longer than the propagation itself.
 pub fn propagate_f32_into(parent: &[u32], local: &[Affine32], world: &mut Vec<Affine32>) {
     assert_eq!(parent.len(), local.len());
-    world.clear();
-    world.reserve(local.len());
-    for (i, (&p, l)) in parent.iter().zip(local).enumerate() {
-        let w = if p == ROOT {
-            *l
+    world.resize(local.len(), Affine32::IDENTITY);
+    for i in 0..local.len() {
+        let p = parent[i];
+        world[i] = if p == ROOT {
+            local[i]
         } else {
-            // Level order puts every parent before its child.
             assert!((p as usize) < i, "parent {p} of slot {i} must precede it");
-            world[p as usize].compose(l)
+            world[p as usize].compose(&local[i])
         };
-        world.push(w);
     }
 }
 
-/// The GPU's formula, one level at a time, each level split across threads.
-/// Narrow levels run inline: splitting them costs more than it saves.
+/// The GPU's formula over a [`CpuPlan`] of a level-ordered layout, on all
+/// threads (a plan made here; reuse a [`CpuPlan`] to propagate every frame).
 pub fn propagate_f32_parallel(
     parent: &[u32],
     level_offsets: &[u32],
     local: &[Affine32],
 ) -> Vec<Affine32> {
-    const PARALLEL_MIN: usize = 4096;
-    let mut world = vec![Affine32::IDENTITY; local.len()];
-    for l in 0..level_offsets.len().saturating_sub(1) {
-        let (start, end) = (level_offsets[l] as usize, level_offsets[l + 1] as usize);
-        let (done, rest) = world.split_at_mut(start);
-        let level = &mut rest[..end - start];
-        let one = |(k, w): (usize, &mut Affine32)| {
-            let i = start + k;
-            let p = parent[i];
-            *w = if p == ROOT {
-                local[i]
-            } else {
-                done[p as usize].compose(&local[i])
-            };
+    let mut world = Vec::new();
+    CpuPlan::new(parent, level_offsets).run_parallel(parent, local, &mut world);
+    world
+}
+
+/// Nodes per tile: a tile's worlds (48 bytes each) stay well inside a 1–2 MB
+/// L2 cache while its next level is composed.
+pub const TILE_NODES: usize = 8192;
+
+/// A cache-tiled order for propagating one level-ordered layout (see the
+/// module documentation). Made once per layout; [`CpuPlan::run`] and
+/// [`CpuPlan::run_parallel`] give exactly [`propagate_f32`]'s result.
+#[derive(Debug, Clone)]
+pub struct CpuPlan {
+    len: usize,
+    kernel: Kernel,
+    /// Slots `..top` (the narrow levels above the first wide one) are swept
+    /// in order before any tile.
+    top: usize,
+    /// Slot ranges, tile after tile, one range per level from the split level
+    /// down; tile `t` is `ranges[tile_starts[t]..tile_starts[t + 1]]`.
+    ranges: Vec<(u32, u32)>,
+    tile_starts: Vec<u32>,
+}
+
+impl CpuPlan {
+    /// Plans `parent` in the level order `level_offsets` describes. A layout
+    /// whose parents are not in level order, or whose parents within a level
+    /// are not ascending, is planned as one sequential sweep (still correct
+    /// where every parent precedes its child).
+    pub fn new(parent: &[u32], level_offsets: &[u32]) -> CpuPlan {
+        let len = parent.len();
+        let kernel = Kernel::best();
+        let sequential = CpuPlan {
+            len,
+            kernel,
+            top: len,
+            ranges: Vec::new(),
+            tile_starts: vec![0],
         };
-        if level.len() >= PARALLEL_MIN {
-            level
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(1024)
-                .for_each(one);
-        } else {
-            level.iter_mut().enumerate().for_each(one);
+        let levels = level_offsets.len().saturating_sub(1);
+        if level_offsets.last().map(|&e| e as usize) != Some(len) || levels < 2 {
+            return sequential;
+        }
+        let range = |l: usize| level_offsets[l] as usize..level_offsets[l + 1] as usize;
+        // Level order: roots only on level 0, every parent on the level
+        // above, ascending within a level.
+        for l in 0..levels {
+            let r = range(l);
+            let ok = if l == 0 {
+                parent[r].iter().all(|&p| p == ROOT)
+            } else {
+                let above = range(l - 1);
+                parent[r.clone()]
+                    .iter()
+                    .all(|&p| above.contains(&(p as usize)))
+                    && parent[r].windows(2).all(|w| w[0] <= w[1])
+            };
+            if !ok {
+                return sequential;
+            }
+        }
+        // Split at the first level wide enough to give every thread tiles.
+        let Some(split) = (0..levels).find(|&l| range(l).len() >= 64) else {
+            return sequential;
+        };
+        let top = level_offsets[split] as usize;
+        // Subtree sizes (below the split level), children before parents.
+        let mut size = vec![1u32; len - top];
+        for i in (top..len).rev() {
+            let p = parent[i] as usize;
+            if p != ROOT as usize && p >= top {
+                size[p - top] += size[i - top];
+            }
+        }
+        let mut ranges = Vec::new();
+        let mut tile_starts = vec![0u32];
+        let split_range = range(split);
+        let mut a = split_range.start;
+        while a < split_range.end {
+            let mut b = a;
+            let mut nodes = 0usize;
+            while b < split_range.end && (b == a || nodes + (size[b - top] as usize) <= TILE_NODES)
+            {
+                nodes += size[b - top] as usize;
+                b += 1;
+            }
+            // The tile's range on each level: the children of the range above.
+            let (mut lo, mut hi) = (a, b);
+            for l in split..levels {
+                if lo == hi {
+                    break;
+                }
+                ranges.push((lo as u32, hi as u32));
+                if l + 1 == levels {
+                    break;
+                }
+                let next = range(l + 1);
+                let kids = &parent[next.clone()];
+                let first = kids.partition_point(|&p| (p as usize) < lo);
+                let last = kids.partition_point(|&p| (p as usize) < hi);
+                (lo, hi) = (next.start + first, next.start + last);
+            }
+            tile_starts.push(ranges.len() as u32);
+            a = b;
+        }
+        CpuPlan {
+            len,
+            kernel,
+            top,
+            ranges,
+            tile_starts,
         }
     }
-    world
+
+    /// The same plan composing with `kernel` (every kernel gives the same
+    /// bits; this is for tests and benchmarks).
+    pub fn with_kernel(mut self, kernel: Kernel) -> CpuPlan {
+        self.kernel = if kernel == Kernel::Avx && Kernel::best() != Kernel::Avx {
+            Kernel::Portable
+        } else {
+            kernel
+        };
+        self
+    }
+
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// Number of tiles (0 for a sequential plan).
+    pub fn tiles(&self) -> usize {
+        self.tile_starts.len() - 1
+    }
+
+    fn tile(&self, t: usize) -> &[(u32, u32)] {
+        &self.ranges[self.tile_starts[t] as usize..self.tile_starts[t + 1] as usize]
+    }
+
+    fn check(&self, parent: &[u32], local: &[Affine32], world: &mut Vec<Affine32>) {
+        assert_eq!(
+            parent.len(),
+            self.len,
+            "the plan was made for another layout"
+        );
+        assert_eq!(local.len(), self.len);
+        world.resize(self.len, Affine32::IDENTITY);
+    }
+
+    /// Propagates on the calling thread.
+    pub fn run(&self, parent: &[u32], local: &[Affine32], world: &mut Vec<Affine32>) {
+        self.check(parent, local, world);
+        self.run_top(parent, local, world);
+        for t in 0..self.tiles() {
+            let mut above = (0, self.top);
+            for &(lo, hi) in self.tile(t) {
+                let (lo, hi) = (lo as usize, hi as usize);
+                let (done, rest) = world.split_at_mut(lo);
+                let parents = &done[above.0..above.1];
+                self.kernel
+                    .sweep(lo, parent, local, above.0, parents, &mut rest[..hi - lo]);
+                above = (lo, hi);
+            }
+        }
+    }
+
+    /// Propagates with tiles spread over rayon's threads.
+    pub fn run_parallel(&self, parent: &[u32], local: &[Affine32], world: &mut Vec<Affine32>) {
+        self.check(parent, local, world);
+        self.run_top(parent, local, world);
+        let shared = SharedWorld(world.as_mut_ptr(), world.len());
+        (0..self.tiles()).into_par_iter().for_each(|t| {
+            let mut above = (0, self.top);
+            for &(lo, hi) in self.tile(t) {
+                let (lo, hi) = (lo as usize, hi as usize);
+                // SAFETY: the plan's ranges are disjoint and each belongs to
+                // one tile, so only this task touches `lo..hi`; `above` is
+                // either the top, finished before the tiles started and
+                // written by no task, or this tile's range on the level above,
+                // which only this task wrote and which lies below `lo`.
+                let (parents, out) =
+                    unsafe { (shared.get(above.0, above.1), shared.get_mut(lo, hi)) };
+                self.kernel.sweep(lo, parent, local, above.0, parents, out);
+                above = (lo, hi);
+            }
+        });
+    }
+
+    fn run_top(&self, parent: &[u32], local: &[Affine32], world: &mut [Affine32]) {
+        for i in 0..self.top {
+            let p = parent[i];
+            world[i] = if p == ROOT {
+                local[i]
+            } else {
+                assert!((p as usize) < i, "parent {p} of slot {i} must precede it");
+                world[p as usize].compose(&local[i])
+            };
+        }
+    }
+}
+
+/// The world buffer shared by the tile tasks of [`CpuPlan::run_parallel`].
+struct SharedWorld(*mut Affine32, usize);
+
+// SAFETY: tasks access the buffer only through `split`, whose contract keeps
+// their writes disjoint.
+unsafe impl Sync for SharedWorld {}
+
+impl SharedWorld {
+    /// Slots `lo..hi`, read only.
+    ///
+    /// # Safety
+    /// No task may write `lo..hi` while the slice lives.
+    unsafe fn get(&self, lo: usize, hi: usize) -> &[Affine32] {
+        assert!(lo <= hi && hi <= self.1);
+        // SAFETY: in bounds (checked above); no writer is the caller's contract.
+        unsafe { std::slice::from_raw_parts(self.0.add(lo), hi - lo) }
+    }
+
+    /// Slots `lo..hi`, written.
+    ///
+    /// # Safety
+    /// No other task may read or write `lo..hi` while the slice lives.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn get_mut(&self, lo: usize, hi: usize) -> &mut [Affine32] {
+        assert!(lo <= hi && hi <= self.1);
+        // SAFETY: in bounds (checked above); exclusivity is the caller's contract.
+        unsafe { std::slice::from_raw_parts_mut(self.0.add(lo), hi - lo) }
+    }
+}
+
+/// How [`CpuPlan`] composes a range: the same formula and the same rounding
+/// (mul and add in [`Affine32::compose`]'s order, no fused multiply-add), so
+/// every kernel gives bit-identical worlds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// [`Affine32::compose`]: four-wide SIMD through glam.
+    Portable,
+    /// x86-64 AVX: rows 0 and 1 of the child in one 8-wide register, about
+    /// half the instructions; chosen at run time where the CPU has AVX.
+    Avx,
+}
+
+impl Kernel {
+    pub fn best() -> Kernel {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            return Kernel::Avx;
+        }
+        Kernel::Portable
+    }
+
+    /// Slots `start .. start + out.len()`, whose parents all lie in
+    /// `parents`, the worlds of slots `base .. base + parents.len()`.
+    #[inline]
+    fn sweep(
+        self,
+        start: usize,
+        parent: &[u32],
+        local: &[Affine32],
+        base: usize,
+        parents: &[Affine32],
+        out: &mut [Affine32],
+    ) {
+        let parent = &parent[start..start + out.len()];
+        let local = &local[start..start + out.len()];
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Kernel::Avx` is only chosen where the CPU has AVX
+            // (`best` and `with_kernel` check).
+            Kernel::Avx => unsafe { avx::sweep(parent, local, base, parents, out) },
+            _ => {
+                for ((w, &p), l) in out.iter_mut().zip(parent).zip(local) {
+                    *w = if p == ROOT {
+                        *l
+                    } else {
+                        // Out of `parents` (a plan for another layout) fails
+                        // the bounds check.
+                        parents[(p as usize).wrapping_sub(base)].compose(l)
+                    };
+                }
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use std::arch::x86_64::*;
+
+    use crate::{flat::ROOT, math::Affine32};
+
+    /// [`super::Kernel::sweep`] with AVX.
+    ///
+    /// # Safety
+    /// The CPU must have AVX.
+    #[target_feature(enable = "avx")]
+    pub unsafe fn sweep(
+        parent: &[u32],
+        local: &[Affine32],
+        base: usize,
+        parents: &[Affine32],
+        out: &mut [Affine32],
+    ) {
+        for ((w, &p), l) in out.iter_mut().zip(parent).zip(local) {
+            *w = if p == ROOT {
+                *l
+            } else {
+                compose(&parents[(p as usize).wrapping_sub(base)], l)
+            };
+        }
+    }
+
+    /// [`Affine32::compose`] with the same operations in the same order:
+    /// `row_i = ((b0·a_i0 + b1·a_i1) + b2·a_i2) + (0, 0, 0, a_i3)`.
+    #[target_feature(enable = "avx")]
+    #[inline]
+    fn compose(a: &Affine32, b: &Affine32) -> Affine32 {
+        let keep_w = _mm_castsi128_ps(_mm_setr_epi32(0, 0, 0, -1));
+        let keep_w2 = _mm256_castsi256_ps(_mm256_setr_epi32(0, 0, 0, -1, 0, 0, 0, -1));
+        let ap: *const f32 = a.rows.as_ptr().cast();
+        let bp: *const __m128 = b.rows.as_ptr().cast();
+        let mut c = Affine32::IDENTITY;
+        let cp: *mut f32 = c.rows.as_mut_ptr().cast();
+        // SAFETY: an `Affine32` is 12 contiguous f32 (`repr(C)`), so offsets
+        // 0..8 and 8..12 of `a` and `c` and rows 0..3 of `b` are in bounds;
+        // the loads and stores are unaligned.
+        unsafe {
+            let a01 = _mm256_loadu_ps(ap);
+            let a2 = _mm_loadu_ps(ap.add(8));
+            let b0 = _mm256_broadcast_ps(&*bp);
+            let b1 = _mm256_broadcast_ps(&*bp.add(1));
+            let b2 = _mm256_broadcast_ps(&*bp.add(2));
+            let r01 = _mm256_add_ps(
+                _mm256_add_ps(
+                    _mm256_add_ps(
+                        _mm256_mul_ps(b0, _mm256_permute_ps::<0x00>(a01)),
+                        _mm256_mul_ps(b1, _mm256_permute_ps::<0x55>(a01)),
+                    ),
+                    _mm256_mul_ps(b2, _mm256_permute_ps::<0xAA>(a01)),
+                ),
+                _mm256_and_ps(a01, keep_w2),
+            );
+            let (c0, c1, c2) = (
+                _mm256_castps256_ps128(b0),
+                _mm256_castps256_ps128(b1),
+                _mm256_castps256_ps128(b2),
+            );
+            let r2 = _mm_add_ps(
+                _mm_add_ps(
+                    _mm_add_ps(
+                        _mm_mul_ps(c0, _mm_permute_ps::<0x00>(a2)),
+                        _mm_mul_ps(c1, _mm_permute_ps::<0x55>(a2)),
+                    ),
+                    _mm_mul_ps(c2, _mm_permute_ps::<0xAA>(a2)),
+                ),
+                _mm_and_ps(a2, keep_w),
+            );
+            _mm256_storeu_ps(cp, r01);
+            _mm_storeu_ps(cp.add(8), r2);
+        }
+        c
+    }
 }

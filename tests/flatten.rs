@@ -9,6 +9,7 @@ use std::collections::HashMap;
 use orrery::{
     cpu,
     flat::{Flat, NOT_A_CELL, ROOT},
+    math::Affine32,
     scene::Scene,
 };
 
@@ -105,22 +106,68 @@ fn nested_dag_from_the_demo_scene() {
 }
 
 #[test]
-fn chain_and_wide_shapes_on_the_cpu_paths_agree() {
-    for s in [
-        common::chain(10_000, 1),
-        common::wide(100_000, 2),
-        common::random_tree(50_000, usize::MAX, 3, true),
+fn every_cpu_f32_path_gives_the_same_bits() {
+    let crowd = orrery::bench::shape_scene(orrery::bench::Shape::Crowd, 60_000).unwrap();
+    for (name, s) in [
+        ("chain", common::chain(10_000, 1)),
+        ("wide", common::wide(100_000, 2)),
+        ("random", common::random_tree(50_000, usize::MAX, 3, true)),
+        ("crowd", crowd),
     ] {
         let f = common::flatten(&s);
         check_invariants(&s, &f);
         let locals = cpu::locals_f32(&f.local);
         let one = cpu::propagate_f32(&f.parent, &locals);
+        let plan = cpu::CpuPlan::new(&f.parent, &f.level_offsets);
+        if name != "chain" {
+            assert!(plan.tiles() > 1, "{name}: {} tiles", plan.tiles());
+        }
+        for kernel in [cpu::Kernel::Portable, cpu::Kernel::best()] {
+            let plan = plan.clone().with_kernel(kernel);
+            let mut world = vec![];
+            plan.run(&f.parent, &locals, &mut world);
+            let first = (0..one.len()).find(|&i| one[i] != world[i]);
+            assert_eq!(
+                first, None,
+                "{name}, {kernel:?}, one thread: first differing slot"
+            );
+            world.clear();
+            plan.run_parallel(&f.parent, &locals, &mut world);
+            let first = (0..one.len()).find(|&i| one[i] != world[i]);
+            assert_eq!(
+                first, None,
+                "{name}, {kernel:?}, all threads: first differing slot"
+            );
+        }
         let all = cpu::propagate_f32_parallel(&f.parent, &f.level_offsets, &locals);
-        assert!(
-            one == all,
-            "single- and multi-threaded f32 propagation are the same formula"
-        );
+        assert!(one == all, "{name}: propagate_f32_parallel");
     }
+}
+
+#[test]
+fn a_layout_with_descending_parents_is_planned_as_one_sweep() {
+    // One root, 100 children, then 100 grandchildren whose parents descend
+    // within their level: a valid topological order, but not tileable.
+    let mut parent = vec![u32::MAX];
+    parent.extend(std::iter::repeat_n(0, 100));
+    parent.extend((1..=100u32).rev());
+    let offsets = [0, 1, 101, 201];
+    assert_eq!(cpu::CpuPlan::new(&parent, &offsets).tiles(), 0);
+    let mut ascending = parent.clone();
+    ascending[101..].sort();
+    assert!(cpu::CpuPlan::new(&ascending, &offsets).tiles() > 0);
+    let locals: Vec<Affine32> = (0..parent.len())
+        .map(|i| {
+            let mut a = Affine32::IDENTITY;
+            a.rows[0][3] = i as f32;
+            a
+        })
+        .collect();
+    let mut world = vec![];
+    cpu::CpuPlan::new(&parent, &offsets).run(&parent, &locals, &mut world);
+    assert_eq!(world, cpu::propagate_f32(&parent, &locals));
+    // Slot 101's parent is slot 100: x = 0 + 100 + 101.
+    assert_eq!(world[101].rows[0][3], 201.0);
 }
 
 #[test]
