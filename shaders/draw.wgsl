@@ -1,11 +1,14 @@
-// Drawing straight from the world-transform buffer the compute passes wrote.
+// Drawing the placements culling left visible.
 //
-// vs_mesh/fs_mesh: one instanced draw per mesh primitive; instance i draws
-// slot instances[i].x with world matrix worlds[slot], tinted by instances[i].y (rows of [L | t],
-// src/math/affine.rs). Normals use the cofactor of L, correct under
-// non-uniform and negative scale; culling is off and a back-facing fragment
-// flips its normal, which is what flipping the winding for det L < 0 does,
-// without the CPU having to know each instance's determinant.
+// vs_mesh/fs_mesh: one indirect instanced draw per mesh primitive and level
+// of detail. Each instance brings its world rows [L | t] (src/math/affine.rs)
+// and RGBA8 tint as instance-rate vertex attributes, copied from the world
+// buffer by cull.wgsl, so the vertex shader reads no storage buffer.
+// Normals use the cofactor of L, correct under non-uniform and negative
+// scale. Back faces are culled where every placement's determinant sign is
+// known (front faces where all are mirrored); elsewhere (double-sided
+// materials, signs that vary or are animated) culling is off and a
+// back-facing fragment flips its normal.
 // vs_grid/fs_grid: an anti-aliased ground grid, alpha-blended.
 
 struct Affine {
@@ -26,9 +29,6 @@ struct Push {
 
 var<immediate> pc: Push;
 
-@group(0) @binding(0) var<storage, read> worlds: array<Affine>;
-// Per instance: (slot, RGBA8 tint).
-@group(0) @binding(1) var<storage, read> instances: array<vec2<u32>>;
 
 struct MeshOut {
     @builtin(position) position: vec4<f32>,
@@ -42,10 +42,12 @@ fn vs_mesh(
     @location(0) p: vec3<f32>,
     @location(1) n: vec3<f32>,
     @location(2) c: vec4<f32>,
-    @builtin(instance_index) instance: u32,
+    @location(3) r0: vec4<f32>,
+    @location(4) r1: vec4<f32>,
+    @location(5) r2: vec4<f32>,
+    @location(6) tint: u32,
 ) -> MeshOut {
-    let inst = instances[instance];
-    let w = worlds[inst.x];
+    let w = Affine(r0, r1, r2);
     let wp = vec3<f32>(dot(w.r0.xyz, p) + w.r0.w, dot(w.r1.xyz, p) + w.r1.w, dot(w.r2.xyz, p) + w.r2.w);
     let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
     let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
@@ -54,7 +56,7 @@ fn vs_mesh(
     out.position = pc.view_proj * vec4<f32>(wp, 1.0);
     // cof(L) n = det(L) L^-T n.
     out.normal = cross(c1, c2) * n.x + cross(c2, c0) * n.y + cross(c0, c1) * n.z;
-    out.color = c * pc.color * unpack4x8unorm(inst.y);
+    out.color = c * pc.color * unpack4x8unorm(tint);
     out.world = wp;
     return out;
 }

@@ -332,6 +332,7 @@ fn measure_draw(
         flat,
         binding,
         crate::gpu::render::OFFSCREEN_FORMAT,
+        ctx.info.samples(4),
         bounds,
     )?;
     let off = match Offscreen::new(ctx, draw_size.0, draw_size.1, stage.renderer.samples) {

@@ -190,3 +190,57 @@ pub fn flatten(scene: &Scene) -> Flat {
     }
     flat
 }
+
+/// The sign of every slot's world determinant where the scene fixes it: +1
+/// or −1, and 0 where it may be 0 or change during an animation (a scale
+/// channel of any clip with a non-positive component or a cubic spline that
+/// can overshoot through zero). Rotation and translation channels never
+/// change the sign. The renderer culls back faces (front faces for −1) only
+/// where the sign is known.
+pub fn world_det_signs(scene: &Scene, flat: &Flat) -> Vec<i8> {
+    use crate::anim::{Interpolation, Path};
+    // Nodes whose animated scale keeps a positive determinant (Some(true))
+    // or may not (Some(false)).
+    let mut scaled: Vec<Option<bool>> = vec![None; scene.nodes.len()];
+    for clip in &scene.clips {
+        for ch in clip.channels.iter().filter(|c| c.path == Path::Scale) {
+            let positive = ch.interpolation != Interpolation::CubicSpline
+                && ch
+                    .values
+                    .iter()
+                    .all(|v| v.x > 0.0 && v.y > 0.0 && v.z > 0.0);
+            let s = &mut scaled[ch.node as usize];
+            *s = Some(s.unwrap_or(true) && positive);
+        }
+    }
+    let mut out = vec![0i8; flat.len()];
+    for i in 0..flat.len() {
+        let src = flat.source[i];
+        let local = if src.cell == NOT_A_CELL {
+            scaled[src.node as usize]
+        } else {
+            None
+        };
+        let own = match local {
+            Some(true) => 1,
+            Some(false) => 0,
+            None => {
+                let d = flat.local[i].matrix3.determinant();
+                if d > 0.0 {
+                    1
+                } else if d < 0.0 {
+                    -1
+                } else {
+                    0
+                }
+            }
+        };
+        let p = flat.parent[i];
+        out[i] = if p == ROOT {
+            own
+        } else {
+            own * out[p as usize]
+        };
+    }
+    out
+}

@@ -47,6 +47,11 @@ struct Cli {
     /// Place the loaded scene N times on a grid, each at its own clip time.
     #[arg(long, global = true, value_name = "N")]
     instances: Option<u64>,
+    /// MSAA samples for drawing: 1, 2, 4 or 8 (default 4; 1 in a window on
+    /// a CPU implementation such as lavapipe, where 4× costs a third of the
+    /// frame rate). The device's largest supported count not above N is used.
+    #[arg(long, global = true, value_name = "N", value_parser = parse_msaa)]
+    msaa: Option<u32>,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -256,6 +261,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                     Default::default(),
                     (1280, 720),
                     None,
+                    cli.msaa,
                 );
             }
             let anim = AnimArgs {
@@ -270,7 +276,15 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 builtin::default_name()
             );
             let setup = Setup::new(&scene, &anim)?;
-            render(&desc, &setup, &output, (1280, 720), anim.time, None)?;
+            render(
+                &desc,
+                &setup,
+                &output,
+                (1280, 720),
+                anim.time,
+                None,
+                cli.msaa,
+            )?;
             println!(
                 "open a window with `orrery view` where there is a display; `orrery --help` lists the commands"
             );
@@ -300,6 +314,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 trackball,
                 size,
                 quit_after,
+                cli.msaa,
             )
         }
         Some(Command::Info { scene, scene_index }) => {
@@ -344,7 +359,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 .map_err(usage)?;
             let scene = load(&scene, scene_index)?;
             let setup = Setup::new(&scene, &anim)?;
-            render(&desc, &setup, &output, size, anim.time, camera)?;
+            render(&desc, &setup, &output, size, anim.time, camera, cli.msaa)?;
             Ok(ExitCode::SUCCESS)
         }
         Some(Command::Validate {
@@ -378,6 +393,7 @@ fn view(
     trackball: orrery::camera::TrackballMode,
     size: (u32, u32),
     quit_after: Option<f64>,
+    samples: Option<u32>,
 ) -> Result<ExitCode, Failure> {
     let clip = choose_clip(scene, animation)?;
     let flat = flat::flatten(scene);
@@ -388,6 +404,7 @@ fn view(
         animation: clip,
         wrap,
         quit_after,
+        samples,
     };
     let summary = orrery::view::run(scene, &flat, desc.clone(), options)?;
     println!(
@@ -441,6 +458,7 @@ fn render(
     size: (u32, u32),
     time: f64,
     camera: Option<Camera>,
+    samples: Option<u32>,
 ) -> Result<(), Failure> {
     let worlds = cpu::propagate_f64(&setup.flat.parent, &setup.locals_f64(time));
     let bounds = orrery::render::scene_bounds(setup.scene, &setup.flat, &worlds);
@@ -454,17 +472,14 @@ fn render(
     let ctx = open_gpu(desc)?;
     let binding = setup.anim.as_ref().map(|(b, _)| b);
     let clock = Instant::now();
-    let result = orrery::render::render_png(
-        &ctx,
-        setup.scene,
-        &setup.flat,
-        binding,
-        &camera,
+    let shot = orrery::render::Shot {
+        camera: &camera,
         bounds,
         size,
         time,
-        output,
-    );
+        samples: samples.unwrap_or_else(|| ctx.info.default_samples(false)),
+    };
+    let result = orrery::render::render_png(&ctx, setup.scene, &setup.flat, binding, &shot, output);
     let wall = clock.elapsed().as_secs_f64();
     finish_gpu(ctx)?;
     let r = result?;
@@ -482,6 +497,15 @@ fn render(
         r.instances,
         r.triangles,
         setup.describe()
+    );
+    println!(
+        "drawn: {} placements in full, {} coarse (under {} px in radius), {} culled (outside the view or under {} px); {} triangles",
+        r.drawn.full,
+        r.drawn.coarse,
+        orrery::gpu::render::COARSE_BELOW_PIXELS,
+        r.instances - r.drawn.full - r.drawn.coarse,
+        orrery::gpu::render::HIDDEN_BELOW_PIXELS,
+        r.drawn.triangles
     );
     let e = camera.eye();
     println!(
@@ -611,6 +635,13 @@ fn print_bench(r: &orrery::bench::BenchReport) {
             ratio("cpu_propagate_1t", "cpu_copy_1t"),
             ratio("gpu_propagate", "cpu_propagate_1t")
         );
+    }
+}
+
+fn parse_msaa(s: &str) -> Result<u32, String> {
+    match s.parse::<u32>() {
+        Ok(n @ (1 | 2 | 4 | 8)) => Ok(n),
+        _ => Err(format!("{s:?} is not 1, 2, 4 or 8")),
     }
 }
 

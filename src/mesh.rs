@@ -12,12 +12,39 @@ pub struct Primitive {
     pub colors: Vec<[f32; 4]>,
     pub indices: Vec<u32>,
     pub base_color: [f32; 4],
+    /// glTF `doubleSided`: both faces drawn. Otherwise back faces are culled
+    /// (glTF's rule, and what closed built-in shapes need).
+    pub double_sided: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Mesh {
     pub name: Option<String>,
     pub primitives: Vec<Primitive>,
+    /// A cheaper stand-in drawn where the mesh covers only a few pixels
+    /// (built-in shapes with fewer segments); empty when there is none.
+    pub coarse: Vec<Primitive>,
+}
+
+impl Mesh {
+    /// Bounding sphere `(centre, radius)` of every primitive, in mesh space.
+    pub fn bounding_sphere(&self) -> Option<([f32; 3], f32)> {
+        let (mut lo, mut hi) = self.primitives.iter().find_map(|p| p.bounds())?;
+        for (a, b) in self.primitives.iter().filter_map(|p| p.bounds()) {
+            for k in 0..3 {
+                lo[k] = lo[k].min(a[k]);
+                hi[k] = hi[k].max(b[k]);
+            }
+        }
+        let c = glam::Vec3::from_array(lo).lerp(glam::Vec3::from_array(hi), 0.5);
+        let r = self
+            .primitives
+            .iter()
+            .flat_map(|p| &p.positions)
+            .map(|v| glam::Vec3::from_array(*v).distance(c))
+            .fold(0.0f32, f32::max);
+        Some((c.to_array(), r))
+    }
 }
 
 impl Primitive {
@@ -77,6 +104,7 @@ fn solid(
         normals,
         indices,
         base_color: color,
+        double_sided: false,
     }
 }
 
@@ -109,23 +137,48 @@ pub fn cuboid(size: [f32; 3], color: [f32; 4]) -> Primitive {
     solid(p, n, idx, color)
 }
 
-/// A surface of revolution about +Y through the profile `(radius, y, normal_r, normal_y)`.
+/// A surface of revolution about +Y through the profile `(radius, y,
+/// normal_r, normal_y)`. Vertices are shared wherever position and normal
+/// agree: the seam column is column 0 again (there are no texture
+/// coordinates to split it), a point on the axis is one vertex, and a pole
+/// gets a fan rather than a band of degenerate triangles; a repeated profile
+/// point (a crease, two normals) gets no triangles between its copies.
 fn lathe(profile: &[(f32, f32, f32, f32)], segments: u32, color: [f32; 4]) -> Primitive {
     let (mut p, mut n, mut idx) = (vec![], vec![], vec![]);
-    let rings = profile.len() as u32;
-    for i in 0..=segments {
-        let a = TAU * i as f32 / segments as f32;
-        let (s, c) = a.sin_cos();
-        for &(r, y, nr, ny) in profile {
+    // Vertex of profile point j in column i (i taken modulo `segments`).
+    let mut first = Vec::with_capacity(profile.len());
+    for &(r, y, nr, ny) in profile {
+        first.push(p.len() as u32);
+        let columns = if r == 0.0 { 1 } else { segments };
+        for i in 0..columns {
+            let a = TAU * i as f32 / segments as f32;
+            let (s, c) = a.sin_cos();
             p.push([r * c, y, r * s]);
             n.push([nr * c, ny, nr * s]);
         }
     }
-    for i in 0..segments {
-        for j in 0..rings - 1 {
-            let a = i * rings + j;
-            let b = (i + 1) * rings + j;
-            idx.extend([a, a + 1, b, b, a + 1, b + 1]);
+    let vertex = |j: usize, i: u32| {
+        if profile[j].0 == 0.0 {
+            first[j]
+        } else {
+            first[j] + i % segments
+        }
+    };
+    for j in 0..profile.len().saturating_sub(1) {
+        let (r0, y0, ..) = profile[j];
+        let (r1, y1, ..) = profile[j + 1];
+        if (r0, y0) == (r1, y1) {
+            continue;
+        }
+        for i in 0..segments {
+            let (a, a1) = (vertex(j, i), vertex(j + 1, i));
+            let (b, b1) = (vertex(j, i + 1), vertex(j + 1, i + 1));
+            if r0 != 0.0 {
+                idx.extend([a, a1, b]);
+            }
+            if r1 != 0.0 {
+                idx.extend([b, a1, b1]);
+            }
         }
     }
     solid(p, n, idx, color)

@@ -83,34 +83,33 @@ pub struct Rendered {
     pub gpu_propagate_ms: Option<f64>,
     pub gpu_draw_ms: Option<f64>,
     pub samples: u32,
+    /// What survived culling, full and coarse.
+    pub drawn: crate::gpu::render::Drawn,
 }
 
-/// Renders one frame at global time `time` seen by `camera` and writes it
-/// to `path` as PNG.
-#[allow(clippy::too_many_arguments)]
+/// One offscreen frame: what the camera sees of the scene (whose box is
+/// `bounds`, for the ground grid) at global time `time`.
+#[derive(Debug, Clone, Copy)]
+pub struct Shot<'a> {
+    pub camera: &'a Camera,
+    pub bounds: Option<(DVec3, DVec3)>,
+    pub size: (u32, u32),
+    pub time: f64,
+    /// MSAA samples (the device's largest supported count not above this).
+    pub samples: u32,
+}
+
+/// Renders one frame and writes it to `path` as PNG.
 pub fn render_png(
     ctx: &Context,
     scene: &Scene,
     flat: &Flat,
     binding: Option<&Binding>,
-    camera: &Camera,
-    bounds: Option<(DVec3, DVec3)>,
-    (width, height): (u32, u32),
-    time: f64,
+    shot: &Shot,
     path: &Path,
 ) -> Result<Rendered, RenderError> {
-    let pixels_and_stats = render_pixels(
-        ctx,
-        scene,
-        flat,
-        binding,
-        camera,
-        bounds,
-        (width, height),
-        time,
-    )?;
-    let (pixels, stats) = pixels_and_stats;
-    write_png_atomically(path, width, height, &pixels)?;
+    let (pixels, stats) = render_pixels(ctx, scene, flat, binding, shot)?;
+    write_png_atomically(path, shot.size.0, shot.size.1, &pixels)?;
     Ok(Rendered {
         path: path.to_path_buf(),
         ..stats
@@ -118,23 +117,28 @@ pub fn render_png(
 }
 
 /// Renders one frame and returns its RGBA8 (sRGB) pixels.
-#[allow(clippy::too_many_arguments)]
 pub fn render_pixels(
     ctx: &Context,
     scene: &Scene,
     flat: &Flat,
     binding: Option<&Binding>,
-    camera: &Camera,
-    bounds: Option<(DVec3, DVec3)>,
-    (width, height): (u32, u32),
-    time: f64,
+    shot: &Shot,
 ) -> Result<(Vec<u8>, Rendered), RenderError> {
+    let &Shot {
+        camera,
+        bounds,
+        size: (width, height),
+        time,
+        samples,
+    } = shot;
+    let samples = ctx.info.samples(samples);
     let stage = Stage::new(
         ctx,
         scene,
         flat,
         binding,
         crate::gpu::render::OFFSCREEN_FORMAT,
+        samples,
         bounds,
     )?;
     let offscreen = match Offscreen::new(ctx, width, height, stage.renderer.samples) {
@@ -157,6 +161,10 @@ pub fn render_pixels(
         .as_ref()
         .ok()
         .and_then(|_| stage.propagator.read_frame_times(ctx));
+    let drawn = match &result {
+        Ok(_) => stage.renderer.read_drawn(ctx),
+        Err(_) => Ok(Default::default()),
+    };
     let stats = Rendered {
         path: PathBuf::new(),
         width,
@@ -167,6 +175,7 @@ pub fn render_pixels(
         gpu_propagate_ms: times.map(|t| t[1]),
         gpu_draw_ms: times.map(|t| t[2]),
         samples: stage.renderer.samples,
+        drawn: drawn.unwrap_or_default(),
     };
     offscreen.destroy(ctx);
     stage.destroy(ctx);

@@ -56,6 +56,8 @@ pub struct ViewOptions {
     pub wrap: Option<Wrap>,
     /// Quit after this many seconds (for tests and demos).
     pub quit_after: Option<f64>,
+    /// MSAA samples (default: [`crate::gpu::DeviceInfo::default_samples`]).
+    pub samples: Option<u32>,
 }
 
 /// What the window session did, printed when it closes.
@@ -166,7 +168,12 @@ impl App<'_> {
         let ctx = Context::new(&desc)?;
         eprintln!("device: {}", ctx.info);
         let handle = window.window_handle()?.as_raw();
-        let presenter = Presenter::new(&ctx, display, handle, self.options.present_mode)?;
+        let samples = match self.options.samples {
+            Some(n) => ctx.info.samples(n),
+            None => ctx.info.default_samples(true),
+        };
+        eprintln!("drawing with {samples}× MSAA (--msaa N to change)");
+        let presenter = Presenter::new(&ctx, display, handle, self.options.present_mode, samples)?;
         let size = window.inner_size();
         let mut running = Running {
             window,
@@ -219,6 +226,7 @@ impl App<'_> {
             self.flat,
             r.binding.as_ref(),
             format,
+            r.presenter.as_ref().map_or(1, |p| p.samples),
             r.bounds,
         )?);
         Ok(())

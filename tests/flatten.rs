@@ -180,3 +180,50 @@ fn a_million_deep_chain_flattens_and_propagates() {
     let w32 = cpu::propagate_f32(&f.parent, &cpu::locals_f32(&f.local));
     assert!(w32[999_999].rows.iter().flatten().all(|v| v.is_finite()));
 }
+
+#[test]
+fn world_determinant_signs_pick_the_culled_face() {
+    // Rotations and positive scales, and one finger mirrored on purpose.
+    let arm = orrery::scene::builtin::load("robot_arm").unwrap();
+    let f = orrery::flat::flatten(&arm);
+    let signs = orrery::flat::world_det_signs(&arm, &f);
+    for (i, &sign) in signs.iter().enumerate() {
+        let name = f.slot_name(&arm, i);
+        let want = if name == "finger_right" { -1 } else { 1 };
+        assert_eq!(sign, want, "robot arm slot {i} ({name})");
+    }
+    // A mirrored parent flips its subtree; an animated scale with a
+    // negative key (or a cubic spline) makes the sign unknown below it.
+    let text = r#"(
+        meshes: [Box(name: "b", size: (1, 1, 1))],
+        clips: [(name: "c", channels: [
+            (node: "pulse", scale: Linear([(0, (1, 1, 1)), (1, (1, -1, 1))])),
+            (node: "grow", scale: Linear([(0, (1, 1, 1)), (1, (2, 2, 2))])),
+        ])],
+        roots: ["mirror", "pulse", "grow"],
+        nodes: [
+            (name: "mirror", scale: (-1, 1, 1), children: ["m_child"]),
+            (name: "m_child", mesh: "b"),
+            (name: "pulse", children: ["p_child"]),
+            (name: "p_child", mesh: "b"),
+            (name: "grow", scale: (-2, 1, 1), children: ["g_child"]),
+            (name: "g_child", mesh: "b"),
+        ],
+    )"#;
+    let s = orrery::scene::ron::load_ron_str("signs.ron", text).unwrap();
+    let f = orrery::flat::flatten(&s);
+    let signs = orrery::flat::world_det_signs(&s, &f);
+    let by_name = |name: &str| {
+        let slot = (0..f.len())
+            .find(|&i| f.slot_name(&s, i) == name)
+            .unwrap_or_else(|| panic!("no slot {name}"));
+        signs[slot]
+    };
+    assert_eq!(by_name("mirror"), -1);
+    assert_eq!(by_name("m_child"), -1, "inherits the mirror");
+    assert_eq!(by_name("pulse"), 0, "scale key (1, -1, 1)");
+    assert_eq!(by_name("p_child"), 0);
+    // The animation replaces the static mirror with positive keys.
+    assert_eq!(by_name("grow"), 1);
+    assert_eq!(by_name("g_child"), 1);
+}

@@ -44,8 +44,14 @@ fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
         }
         c
     });
-    let (pixels, _) =
-        render::render_pixels(ctx, s, &f, binding.as_ref(), &camera, bounds, SIZE, t).unwrap();
+    let shot = render::Shot {
+        camera: &camera,
+        bounds,
+        size: SIZE,
+        time: t,
+        samples: 4,
+    };
+    let (pixels, _) = render::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     pixels
 }
 
@@ -183,4 +189,87 @@ fn png_output_is_atomic_and_names_the_file_on_error() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("y.png"), "{e}");
+}
+
+/// What culling left of `s` for `camera` (default: the fitted camera).
+fn drawn(ctx: &Context, s: &Scene, camera: Option<Camera>) -> (render::Rendered, Vec<u8>) {
+    let f = flat::flatten(s);
+    let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, s.clips[0].wrap).unwrap().0);
+    let worlds = cpu::propagate_f64(&f.parent, &f.local);
+    let bounds = render::scene_bounds(s, &f, &worlds);
+    let camera = camera.unwrap_or_else(|| {
+        let mut c = Camera::new();
+        let (lo, hi) = bounds.unwrap();
+        c.fit_view(lo, hi, SIZE.0 as f64 / SIZE.1 as f64);
+        c
+    });
+    let shot = render::Shot {
+        camera: &camera,
+        bounds,
+        size: SIZE,
+        time: 0.0,
+        samples: 1,
+    };
+    let (pixels, r) = render::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
+    (r, pixels)
+}
+
+#[test]
+fn culling_and_level_of_detail_follow_the_camera() {
+    with_gpu("culling", |ctx| {
+        let s = scene_from("builtin:crowd");
+        // The whole crowd at 320×240: every walker in view, most limbs a few
+        // pixels across, so drawn with their coarse stand-ins.
+        let (all, _) = drawn(ctx, &s, None);
+        let d = all.drawn;
+        assert_eq!(all.instances, 16 * 1024);
+        assert!(d.full + d.coarse <= all.instances);
+        assert!(
+            d.coarse > d.full,
+            "whole crowd at 320×240: {} coarse, {} full",
+            d.coarse,
+            d.full
+        );
+        assert!(
+            d.triangles < all.triangles,
+            "coarse stand-ins draw fewer triangles: {} of {}",
+            d.triangles,
+            all.triangles
+        );
+        // Close to the middle walkers: most of the crowd is outside the view,
+        // and a larger share of what is seen is drawn in full.
+        let mut near = Camera::new();
+        near.fit(
+            glam::DVec3::new(-0.5, 0.0, -0.5),
+            glam::DVec3::new(0.5, 1.8, 0.5),
+        );
+        near.distance = 2.5;
+        let (close, _) = drawn(ctx, &s, Some(near));
+        let c = close.drawn;
+        assert!(
+            c.full + c.coarse < all.instances / 4,
+            "close up: {} full + {} coarse of {} placements drawn",
+            c.full,
+            c.coarse,
+            all.instances
+        );
+        let share = |d: &orrery::gpu::render::Drawn| d.full as f64 / (d.full + d.coarse) as f64;
+        assert!(
+            share(&c) > share(&d),
+            "share drawn in full: close up {:.2}, whole crowd {:.2}",
+            share(&c),
+            share(&d)
+        );
+        // Looking away from the crowd: nothing is drawn.
+        let mut away = near;
+        away.distance = 1.0;
+        away.target = glam::DVec3::new(0.0, 200.0, 0.0);
+        away.orientation = glam::DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2);
+        let (none, _) = drawn(ctx, &s, Some(away));
+        assert_eq!(
+            (none.drawn.full, none.drawn.coarse, none.drawn.triangles),
+            (0, 0, 0),
+            "camera above the crowd looking up"
+        );
+    });
 }

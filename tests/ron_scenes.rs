@@ -379,3 +379,81 @@ fn a_million_deep_chain_in_ron_loads_and_flattens() {
         "the path walks the whole chain iteratively"
     );
 }
+
+/// Every undirected edge of a closed, consistently wound mesh is used by
+/// exactly two triangles, once in each direction; the signed volume is
+/// positive when the faces point outwards.
+fn check_closed(name: &str, p: &orrery::mesh::Primitive) {
+    use std::collections::HashMap;
+    let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+    let mut volume = 0.0f64;
+    let v = |i: u32| glam::DVec3::from_array(p.positions[i as usize].map(f64::from));
+    for t in p.indices.chunks_exact(3) {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += if a < b { 1 } else { -1 };
+        }
+        volume += v(t[0]).dot(v(t[1]).cross(v(t[2]))) / 6.0;
+    }
+    let open: Vec<_> = edges.iter().filter(|&(_, &n)| n != 0).collect();
+    assert!(open.is_empty(), "{name}: unpaired edges {open:?}");
+    assert!(volume > 0.0, "{name}: signed volume {volume}");
+    for (i, n) in p.normals.iter().enumerate() {
+        let len = glam::Vec3::from_array(*n).length();
+        assert!(
+            (len - 1.0).abs() < 1e-5,
+            "{name}: normal {i} has length {len}"
+        );
+    }
+}
+
+#[test]
+fn built_in_shapes_are_closed_and_share_their_vertices() {
+    use orrery::mesh;
+    let c = [1.0; 4];
+    for segments in [3, 4, 6, 8, 32] {
+        check_closed(
+            &format!("sphere {segments}"),
+            &mesh::sphere(0.5, segments, c),
+        );
+        check_closed(
+            &format!("capsule {segments}"),
+            &mesh::capsule(0.2, 1.0, segments, c),
+        );
+        check_closed(
+            &format!("cylinder {segments}"),
+            &mesh::cylinder(0.3, 1.0, segments, c),
+        );
+        check_closed(
+            &format!("cone {segments}"),
+            &mesh::cone(0.3, 1.0, segments, c),
+        );
+    }
+    check_closed("box", &mesh::cuboid([1.0, 2.0, 3.0], c));
+    // An 8-segment sphere: 3 rings of 8 plus the two poles, 8 + 16 + 16 + 8
+    // triangles (fans at the poles).
+    let s = mesh::sphere(1.0, 8, c);
+    assert_eq!((s.positions.len(), s.indices.len() / 3), (26, 48));
+}
+
+#[test]
+fn round_shapes_get_a_coarse_stand_in() {
+    let s = orrery::scene::ron::load_ron_str(
+        "lod.ron",
+        r#"(meshes: [
+            Capsule(name: "c", radius: 0.1, height: 0.5, segments: 12),
+            Sphere(name: "s", radius: 0.1, segments: 4),
+            Box(name: "b", size: (1, 1, 1)),
+        ], nodes: [])"#,
+    )
+    .unwrap();
+    let tris = |p: &[orrery::mesh::Primitive]| p.iter().map(|p| p.indices.len() / 3).sum::<usize>();
+    assert_eq!(s.meshes[0].coarse.len(), 1, "capsule");
+    assert!(tris(&s.meshes[0].coarse) < tris(&s.meshes[0].primitives) / 2);
+    check_closed("coarse capsule", &s.meshes[0].coarse[0]);
+    assert!(
+        s.meshes[1].coarse.is_empty(),
+        "a 4-segment sphere is as coarse as it gets"
+    );
+    assert!(s.meshes[2].coarse.is_empty(), "a box has no stand-in");
+}

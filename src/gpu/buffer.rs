@@ -234,20 +234,31 @@ impl Context {
         &self,
         specs: &[(&str, u64, Option<&[u8]>)],
     ) -> Result<Vec<Buffer>, GpuError> {
+        let specs: Vec<_> = specs
+            .iter()
+            .map(|&(name, size, data)| (BufferDesc::storage(name, size), data))
+            .collect();
+        self.create_buffers(&specs)
+    }
+
+    /// Creates buffers in order, uploading the contents given; on any
+    /// failure destroys the ones already made.
+    pub fn create_buffers(
+        &self,
+        specs: &[(BufferDesc<'_>, Option<&[u8]>)],
+    ) -> Result<Vec<Buffer>, GpuError> {
         let mut out: Vec<Buffer> = Vec::with_capacity(specs.len());
-        for &(name, size, data) in specs {
-            let made = self
-                .create_buffer(&BufferDesc::storage(name, size))
-                .and_then(|mut b| match data {
-                    Some(bytes) => match self.upload(&mut b, bytes) {
-                        Ok(()) => Ok(b),
-                        Err(e) => {
-                            self.destroy_buffer(b);
-                            Err(e)
-                        }
-                    },
-                    None => Ok(b),
-                });
+        for (desc, data) in specs {
+            let made = self.create_buffer(desc).and_then(|mut b| match data {
+                Some(bytes) => match self.upload(&mut b, bytes) {
+                    Ok(()) => Ok(b),
+                    Err(e) => {
+                        self.destroy_buffer(b);
+                        Err(e)
+                    }
+                },
+                None => Ok(b),
+            });
             match made {
                 Ok(b) => out.push(b),
                 Err(e) => {

@@ -63,10 +63,32 @@ pub struct DeviceInfo {
     pub rendering: bool,
     /// VK_KHR_swapchain is enabled: a window can be presented to.
     pub swapchain: bool,
-    /// MSAA sample count for drawing: 4 where colour and depth support it,
-    /// or fewer when `ORRERY_MSAA=1|2` asks (cheaper on CPU drivers).
-    pub msaa: u32,
+    /// Sample counts that colour and depth attachments both support
+    /// (bits of `VkSampleCountFlags`); see [`DeviceInfo::samples`].
+    pub sample_counts: u32,
     pub queue_family: u32,
+}
+
+impl DeviceInfo {
+    /// The largest supported MSAA sample count not above `wanted` (at least 1).
+    pub fn samples(&self, wanted: u32) -> u32 {
+        [8, 4, 2]
+            .into_iter()
+            .find(|&n| n <= wanted && self.sample_counts & n != 0)
+            .unwrap_or(1)
+    }
+
+    /// The sample count drawing uses unless told: 4× MSAA, except in a
+    /// window on a CPU implementation (lavapipe), where multisampling costs
+    /// about a third of the frame rate and the window should stay
+    /// interactive; `--msaa` overrides either.
+    pub fn default_samples(&self, window: bool) -> u32 {
+        if window && self.kind == "CPU" {
+            1
+        } else {
+            self.samples(4)
+        }
+    }
 }
 
 impl std::fmt::Display for DeviceInfo {
@@ -561,21 +583,9 @@ fn choose_device(
                 .then_some(limits.timestamp_period as f64),
             rendering: false,
             swapchain: false,
-            msaa: {
-                let counts =
-                    limits.framebuffer_color_sample_counts & limits.framebuffer_depth_sample_counts;
-                let wanted = std::env::var("ORRERY_MSAA")
-                    .ok()
-                    .and_then(|v| v.parse::<u32>().ok())
-                    .unwrap_or(4);
-                if wanted >= 4 && counts.contains(vk::SampleCountFlags::TYPE_4) {
-                    4
-                } else if wanted >= 2 && counts.contains(vk::SampleCountFlags::TYPE_2) {
-                    2
-                } else {
-                    1
-                }
-            },
+            sample_counts: (limits.framebuffer_color_sample_counts
+                & limits.framebuffer_depth_sample_counts)
+                .as_raw(),
             queue_family: family as u32,
         };
         candidates.push((rank, pd, family as u32, info));

@@ -72,7 +72,8 @@ pub struct Presenter {
     frames: Vec<Frame>,
     current: usize,
     targets: Option<Targets>,
-    samples: u32,
+    /// MSAA samples of the window's colour and depth targets.
+    pub samples: u32,
 }
 
 /// Instance extensions a surface on this display needs.
@@ -94,6 +95,7 @@ impl Presenter {
         display: RawDisplayHandle,
         window: RawWindowHandle,
         mode: PresentMode,
+        samples: u32,
     ) -> Result<Presenter, GpuError> {
         if !ctx.info.swapchain {
             return Err(GpuError::NoSwapchain);
@@ -196,7 +198,7 @@ impl Presenter {
             frames,
             current: 0,
             targets: None,
-            samples: ctx.info.msaa,
+            samples,
         })
     }
 
@@ -428,6 +430,7 @@ impl Presenter {
             stage.animator.as_ref().map(|a| (a, time)),
             queries,
         );
+        stage.renderer.record_cull(ctx, cmd, &view, extent);
         begin_rendering(
             ctx,
             cmd,

@@ -12,9 +12,9 @@ use gpu_allocator::MemoryLocation;
 use super::{
     Buffer, BufferDesc, Context, GpuError, VkCall,
     image::{Image, ImageDesc, aspect_of, sample_flags, transition},
-    pipeline::spirv,
+    pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
 };
-use crate::{flat::Flat, flat::NOT_A_CELL, mesh::Mesh};
+use crate::{flat::Flat, flat::NOT_A_CELL, mesh::Mesh, scene::Scene};
 
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 /// Offscreen renders are sRGB RGBA8: the PNG stores exactly these bytes.
@@ -44,8 +44,12 @@ struct Draw {
     first_index: u32,
     index_count: u32,
     vertex_offset: i32,
-    first_instance: u32,
-    instance_count: u32,
+    /// Which list (0 full, 1 coarse) and where the mesh's entries start.
+    level: usize,
+    first: u32,
+    /// The cull counter holding its instance count.
+    counter: u32,
+    cull: vk::CullModeFlags,
     color: [f32; 4],
 }
 
@@ -60,41 +64,96 @@ pub struct View {
     pub grid_radius: f32,
 }
 
+/// A mesh whose sphere projects to fewer pixels of radius than this is drawn
+/// with its coarse stand-in, where it has one.
+pub const COARSE_BELOW_PIXELS: f32 = 8.0;
+/// A placement whose sphere projects to less than this radius in pixels is
+/// not drawn (it would cover one sample or none).
+pub const HIDDEN_BELOW_PIXELS: f32 = 0.5;
+
+/// Push constants of `cull.wgsl`, in field order.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct CullPush {
+    view_proj: [f32; 16],
+    sphere: [f32; 4],
+    lod: [f32; 4],
+    range: [u32; 4],
+}
+
+/// One mesh's placements, culled by one dispatch.
+#[derive(Debug, Clone, Copy)]
+struct MeshCull {
+    first: u32,
+    count: u32,
+    sphere: [f32; 4],
+    has_coarse: bool,
+    counter: u32,
+}
+
+/// How many placements the last culled frame drew (see
+/// [`Renderer::read_drawn`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Drawn {
+    /// Placements drawn with their full mesh and with the coarse stand-in.
+    pub full: u64,
+    pub coarse: u64,
+    /// Triangles drawn.
+    pub triangles: u64,
+}
+
 pub struct Renderer {
-    set_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
     mesh_pipeline: vk::Pipeline,
     grid_pipeline: vk::Pipeline,
-    pool: vk::DescriptorPool,
-    set: vk::DescriptorSet,
+    cull_layout: ComputeLayout,
+    cull_pipeline: vk::Pipeline,
+    finish_pipeline: vk::Pipeline,
+    cull_set: StorageSet,
     vertices: Buffer,
     indices: Buffer,
-    instances: Buffer,
+    /// instances, the two visible lists, counters, draw_counter, indirect.
+    buffers: Vec<Buffer>,
+    meshes: Vec<MeshCull>,
     draws: Vec<Draw>,
     pub samples: u32,
     pub color_format: vk::Format,
-    /// Instances drawn per frame (placements of meshes) and triangles.
+    /// Placements of meshes in the scene and their triangles (before culling).
     pub instance_count: u64,
     pub triangle_count: u64,
 }
 
+const INSTANCES: usize = 0;
+const VISIBLE: [usize; 2] = [1, 2];
+const COUNTERS: usize = 3;
+const DRAW_COUNTER: usize = 4;
+const INDIRECT: usize = 5;
+
+/// Bytes of one visible-list entry: world rows (12 floats) and tint.
+const ENTRY_BYTES: usize = 52;
+
 impl Renderer {
-    /// Uploads the meshes and the per-mesh instance lists; `worlds` is the
-    /// propagation pass's world-transform buffer.
+    /// Uploads the scene's meshes and the per-mesh placement lists; `worlds`
+    /// is the propagation pass's world-transform buffer. The sign of each
+    /// placement's world determinant, where the scene fixes it
+    /// ([`crate::flat::world_det_signs`]), picks the face each mesh culls.
     pub fn new(
         ctx: &Context,
-        meshes: &[Mesh],
+        scene: &Scene,
         flat: &Flat,
-        node_mesh: &dyn Fn(u32) -> Option<u32>,
         worlds: &Buffer,
         color_format: vk::Format,
+        samples: u32,
     ) -> Result<Renderer, GpuError> {
         if !ctx.info.rendering {
             return Err(GpuError::NoRendering);
         }
-        // Instances: slots per mesh.
-        // Per instance: (slot, RGBA8 tint).
+        let meshes: &[Mesh] = &scene.meshes;
+        let node_mesh = |n: u32| scene.nodes[n as usize].mesh;
+        let det_sign = crate::flat::world_det_signs(scene, flat);
+        // Per placement: (slot, RGBA8 tint), grouped by mesh.
         let mut per_mesh: Vec<Vec<[u32; 2]>> = vec![Vec::new(); meshes.len()];
+        let mut sign: Vec<Option<i8>> = vec![None; meshes.len()];
         for (slot, src) in flat.source.iter().enumerate() {
             if src.cell == NOT_A_CELL
                 && let Some(m) = node_mesh(src.node)
@@ -105,142 +164,366 @@ impl Renderer {
                     .copied()
                     .unwrap_or(u32::MAX);
                 per_mesh[m as usize].push([slot as u32, tint]);
-            }
-        }
-        let (mut vertices, mut indices, mut instance_slots, mut draws) =
-            (vec![], vec![], vec![], vec![]);
-        let (mut instance_count, mut triangle_count) = (0u64, 0u64);
-        for (m, mesh) in meshes.iter().enumerate() {
-            let slots = &per_mesh[m];
-            if slots.is_empty() {
-                continue;
-            }
-            let first_instance = instance_slots.len() as u32;
-            instance_slots.extend_from_slice(slots);
-            instance_count += slots.len() as u64;
-            for p in &mesh.primitives {
-                let vertex_offset = vertices.len() as i32;
-                let first_index = indices.len() as u32;
-                vertices.extend(p.positions.iter().zip(&p.normals).zip(&p.colors).map(
-                    |((&position, &normal), &color)| Vertex {
-                        position,
-                        normal,
-                        color,
-                    },
-                ));
-                indices.extend_from_slice(&p.indices);
-                triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
-                draws.push(Draw {
-                    first_index,
-                    index_count: p.indices.len() as u32,
-                    vertex_offset,
-                    first_instance,
-                    instance_count: slots.len() as u32,
-                    color: p.base_color,
+                let s = &mut sign[m as usize];
+                *s = Some(match *s {
+                    None => det_sign[slot],
+                    Some(prev) if prev == det_sign[slot] => prev,
+                    Some(_) => 0,
                 });
             }
         }
-        let make =
-            |name: &str, usage: vk::BufferUsageFlags, bytes: &[u8]| -> Result<Buffer, GpuError> {
-                let mut b = ctx.create_buffer(&BufferDesc {
-                    name,
-                    size: bytes.len() as u64,
-                    usage: usage | vk::BufferUsageFlags::TRANSFER_DST,
-                    location: MemoryLocation::GpuOnly,
-                })?;
-                if let Err(e) = ctx.upload(&mut b, bytes) {
-                    ctx.destroy_buffer(b);
-                    return Err(e);
-                }
-                Ok(b)
+        let total: usize = per_mesh.iter().map(Vec::len).sum();
+        let (mut vertices, mut indices, mut instance_slots, mut draws, mut culls) =
+            (vec![], vec![], vec![], vec![], vec![]);
+        let mut triangle_count = 0u64;
+        for (m, mesh) in meshes.iter().enumerate() {
+            let slots = &per_mesh[m];
+            let Some((centre, radius)) = mesh.bounding_sphere() else {
+                continue;
             };
-        let vertices_buf = make(
-            "vertices",
-            vk::BufferUsageFlags::VERTEX_BUFFER,
-            bytemuck::cast_slice(&vertices),
-        )?;
-        let indices_buf = match make(
-            "indices",
-            vk::BufferUsageFlags::INDEX_BUFFER,
-            bytemuck::cast_slice(&indices),
-        ) {
-            Ok(b) => b,
-            Err(e) => {
-                ctx.destroy_buffer(vertices_buf);
-                return Err(e);
+            if slots.is_empty() {
+                continue;
             }
-        };
-        let instances_buf = match make(
-            "instance_slots",
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            bytemuck::cast_slice(&instance_slots),
-        ) {
-            Ok(b) => b,
-            Err(e) => {
-                ctx.destroy_buffer(indices_buf);
-                ctx.destroy_buffer(vertices_buf);
-                return Err(e);
+            let first = instance_slots.len() as u32;
+            instance_slots.extend_from_slice(slots);
+            let counter = 2 * culls.len() as u32;
+            culls.push(MeshCull {
+                first,
+                count: slots.len() as u32,
+                sphere: [centre[0], centre[1], centre[2], radius],
+                has_coarse: !mesh.coarse.is_empty(),
+                counter,
+            });
+            // A closed mesh culls the faces that point away: back faces,
+            // or front faces where every placement is mirrored (det < 0).
+            let facing = match sign[m] {
+                Some(1) => vk::CullModeFlags::BACK,
+                Some(-1) => vk::CullModeFlags::FRONT,
+                _ => vk::CullModeFlags::NONE,
+            };
+            for (level, prims) in [&mesh.primitives, &mesh.coarse].into_iter().enumerate() {
+                for p in prims {
+                    let vertex_offset = vertices.len() as i32;
+                    let first_index = indices.len() as u32;
+                    vertices.extend(p.positions.iter().zip(&p.normals).zip(&p.colors).map(
+                        |((&position, &normal), &color)| Vertex {
+                            position,
+                            normal,
+                            color,
+                        },
+                    ));
+                    indices.extend_from_slice(&p.indices);
+                    if level == 0 {
+                        triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
+                    }
+                    draws.push(Draw {
+                        first_index,
+                        index_count: p.indices.len() as u32,
+                        vertex_offset,
+                        level,
+                        first,
+                        counter: counter + level as u32,
+                        cull: if p.double_sided {
+                            vk::CullModeFlags::NONE
+                        } else {
+                            facing
+                        },
+                        color: p.base_color,
+                    });
+                }
             }
-        };
-
-        let d = &ctx.device;
-        let bindings: Vec<_> = (0..2)
-            .map(|b| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::VERTEX)
-            })
+        }
+        let indirect: Vec<[u32; 5]> = draws
+            .iter()
+            .map(|d| [d.index_count, 0, d.first_index, d.vertex_offset as u32, 0])
             .collect();
-        let samples = ctx.info.msaa;
-        // SAFETY: valid device and create infos; every handle created here is
-        // owned by the Renderer and destroyed in `destroy`.
-        unsafe {
-            let set_layout = d
-                .create_descriptor_set_layout(
-                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                    None,
-                )
-                .call("vkCreateDescriptorSetLayout")?;
-            let ranges = [vk::PushConstantRange::default()
-                .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
-                .size(std::mem::size_of::<Push>() as u32)];
-            let set_layouts = [set_layout];
-            let layout = d
-                .create_pipeline_layout(
-                    &vk::PipelineLayoutCreateInfo::default()
-                        .set_layouts(&set_layouts)
-                        .push_constant_ranges(&ranges),
-                    None,
-                )
-                .call("vkCreatePipelineLayout")?;
-            let mesh_pipeline = create_pipeline(ctx, layout, color_format, samples, true)?;
-            let grid_pipeline = create_pipeline(ctx, layout, color_format, samples, false)?;
-            ctx.set_name(mesh_pipeline, "draw meshes");
-            ctx.set_name(grid_pipeline, "draw grid");
-            let super::pipeline::StorageSet { pool, set } =
-                ctx.create_storage_set(set_layout, &[worlds, &instances_buf])?;
-            Ok(Renderer {
-                set_layout,
-                layout,
-                mesh_pipeline,
-                grid_pipeline,
-                pool,
-                set,
-                vertices: vertices_buf,
-                indices: indices_buf,
-                instances: instances_buf,
-                draws,
-                samples,
-                color_format,
-                instance_count,
-                triangle_count,
-            })
+        let draw_counter: Vec<u32> = draws.iter().map(|d| d.counter).collect();
+        let storage = |name, size: usize, extra: vk::BufferUsageFlags| {
+            let mut desc = BufferDesc::storage(name, size.max(16) as u64);
+            desc.usage |= extra;
+            desc
+        };
+        let none = vk::BufferUsageFlags::empty();
+        let mut geometry = ctx.create_buffers(&[
+            (
+                BufferDesc {
+                    name: "vertices",
+                    size: std::mem::size_of_val(vertices.as_slice()).max(16) as u64,
+                    usage: vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                    location: MemoryLocation::GpuOnly,
+                },
+                Some(bytemuck::cast_slice(&vertices)),
+            ),
+            (
+                BufferDesc {
+                    name: "indices",
+                    size: std::mem::size_of_val(indices.as_slice()).max(16) as u64,
+                    usage: vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                    location: MemoryLocation::GpuOnly,
+                },
+                Some(bytemuck::cast_slice(&indices)),
+            ),
+        ])?;
+        let buffers = ctx.create_buffers(&[
+            (
+                storage("instance_slots", total * 8, none),
+                Some(bytemuck::cast_slice(&instance_slots)),
+            ),
+            (
+                storage(
+                    "visible (full)",
+                    total * ENTRY_BYTES,
+                    vk::BufferUsageFlags::VERTEX_BUFFER,
+                ),
+                None,
+            ),
+            (
+                storage(
+                    "visible (coarse)",
+                    total * ENTRY_BYTES,
+                    vk::BufferUsageFlags::VERTEX_BUFFER,
+                ),
+                None,
+            ),
+            (storage("cull counters", culls.len() * 8, none), None),
+            (
+                storage("draw counters", draws.len() * 4, none),
+                Some(bytemuck::cast_slice(&draw_counter)),
+            ),
+            (
+                storage(
+                    "indirect draws",
+                    draws.len() * 20,
+                    vk::BufferUsageFlags::INDIRECT_BUFFER,
+                ),
+                Some(bytemuck::cast_slice(&indirect)),
+            ),
+        ]);
+        let buffers = match buffers {
+            Ok(b) => b,
+            Err(e) => {
+                for b in geometry {
+                    ctx.destroy_buffer(b);
+                }
+                return Err(e);
+            }
+        };
+        let indices_buf = geometry.pop().expect("two geometry buffers");
+        let vertices_buf = geometry.pop().expect("two geometry buffers");
+        let mut renderer = Renderer {
+            layout: vk::PipelineLayout::null(),
+            mesh_pipeline: vk::Pipeline::null(),
+            grid_pipeline: vk::Pipeline::null(),
+            cull_layout: ComputeLayout {
+                set_layout: vk::DescriptorSetLayout::null(),
+                layout: vk::PipelineLayout::null(),
+                push_constant_bytes: 0,
+            },
+            cull_pipeline: vk::Pipeline::null(),
+            finish_pipeline: vk::Pipeline::null(),
+            cull_set: StorageSet {
+                pool: vk::DescriptorPool::null(),
+                set: vk::DescriptorSet::null(),
+            },
+            vertices: vertices_buf,
+            indices: indices_buf,
+            buffers,
+            meshes: culls,
+            draws,
+            samples,
+            color_format,
+            instance_count: total as u64,
+            triangle_count,
+        };
+        // Every object made below is recorded in `renderer` as soon as it
+        // exists, so one `destroy` cleans up after a failure at any point
+        // (destroying a null handle is a no-op).
+        match renderer.create_pipelines(ctx, worlds) {
+            Ok(()) => Ok(renderer),
+            Err(e) => {
+                renderer.destroy(ctx);
+                Err(e)
+            }
         }
     }
 
-    /// Records the draws inside an active dynamic-rendering pass.
+    fn create_pipelines(&mut self, ctx: &Context, worlds: &Buffer) -> Result<(), GpuError> {
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .size(std::mem::size_of::<Push>() as u32)];
+        // SAFETY: valid device and create info; the layout is stored in
+        // `self` and destroyed by `destroy`.
+        self.layout = unsafe {
+            ctx.device.create_pipeline_layout(
+                &vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&ranges),
+                None,
+            )
+        }
+        .call("vkCreatePipelineLayout")?;
+        self.mesh_pipeline =
+            create_pipeline(ctx, self.layout, self.color_format, self.samples, true)?;
+        self.grid_pipeline =
+            create_pipeline(ctx, self.layout, self.color_format, self.samples, false)?;
+        ctx.set_name(self.mesh_pipeline, "draw meshes");
+        ctx.set_name(self.grid_pipeline, "draw grid");
+        self.cull_layout =
+            ctx.create_compute_layout("cull", 7, std::mem::size_of::<CullPush>() as u32)?;
+        self.cull_pipeline =
+            ctx.create_compute_pipeline(&self.cull_layout, spirv!("cull", "cull"))?;
+        self.finish_pipeline =
+            ctx.create_compute_pipeline(&self.cull_layout, spirv!("cull", "finish"))?;
+        let b = &self.buffers;
+        self.cull_set = ctx.create_storage_set(
+            self.cull_layout.set_layout,
+            &[
+                worlds,
+                &b[INSTANCES],
+                &b[VISIBLE[0]],
+                &b[VISIBLE[1]],
+                &b[COUNTERS],
+                &b[DRAW_COUNTER],
+                &b[INDIRECT],
+            ],
+        )?;
+        Ok(())
+    }
+
+    /// Records the culling and level-of-detail passes for `view` at
+    /// `extent`; outside a rendering pass, after propagation and before
+    /// [`record_draws`](Self::record_draws).
+    pub fn record_cull(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        view: &View,
+        extent: vk::Extent2D,
+    ) {
+        let d = &ctx.device;
+        let mut push = CullPush {
+            view_proj: view.view_proj.to_cols_array(),
+            sphere: [0.0; 4],
+            lod: [extent.height as f32 * 0.5, 0.0, HIDDEN_BELOW_PIXELS, 0.0],
+            range: [0; 4],
+        };
+        let barrier = |src_stage, src_access, dst_stage, dst_access| {
+            let b = [vk::MemoryBarrier::default()
+                .src_access_mask(src_access)
+                .dst_access_mask(dst_access)];
+            // SAFETY: a plain dependency in a recording command buffer.
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    src_stage,
+                    dst_stage,
+                    vk::DependencyFlags::empty(),
+                    &b,
+                    &[],
+                    &[],
+                )
+            };
+        };
+        // The previous frame's draws have read the lists and records.
+        barrier(
+            vk::PipelineStageFlags::DRAW_INDIRECT | vk::PipelineStageFlags::VERTEX_SHADER,
+            vk::AccessFlags::empty(),
+            vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::empty(),
+        );
+        let counters = &self.buffers[COUNTERS];
+        // SAFETY: the buffer is alive and TRANSFER_DST.
+        unsafe { d.cmd_fill_buffer(cmd, counters.raw, 0, vk::WHOLE_SIZE, 0) };
+        barrier(
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_WRITE,
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+        );
+        let layout = self.cull_layout.layout;
+        // SAFETY: pipelines, layout and set are owned by `self`; push
+        // constants match the layout's range.
+        unsafe {
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                layout,
+                0,
+                &[self.cull_set.set],
+                &[],
+            );
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.cull_pipeline);
+            for m in &self.meshes {
+                push.sphere = m.sphere;
+                push.lod[1] = if m.has_coarse {
+                    COARSE_BELOW_PIXELS
+                } else {
+                    0.0
+                };
+                push.range = [m.first, m.count, 0, m.counter];
+                d.cmd_push_constants(
+                    cmd,
+                    layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    bytemuck::bytes_of(&push),
+                );
+                let g = dispatch_grid(ctx, m.count);
+                d.cmd_dispatch(cmd, g[0], g[1], g[2]);
+            }
+        }
+        barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ,
+        );
+        push.range = [self.draws.len() as u32, 0, 0, 0];
+        // SAFETY: as above.
+        unsafe {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.finish_pipeline);
+            d.cmd_push_constants(
+                cmd,
+                layout,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            d.cmd_dispatch(cmd, (self.draws.len() as u32).div_ceil(64).max(1), 1, 1);
+        }
+        barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+            vk::PipelineStageFlags::DRAW_INDIRECT
+                | vk::PipelineStageFlags::VERTEX_SHADER
+                | vk::PipelineStageFlags::TRANSFER
+                | vk::PipelineStageFlags::HOST,
+            vk::AccessFlags::INDIRECT_COMMAND_READ
+                | vk::AccessFlags::SHADER_READ
+                | vk::AccessFlags::TRANSFER_READ
+                | vk::AccessFlags::HOST_READ,
+        );
+    }
+
+    /// What the last culled frame drew; read after it finished.
+    pub fn read_drawn(&self, ctx: &Context) -> Result<Drawn, GpuError> {
+        // Copied out: the bytes read back need not be aligned for u32.
+        let bytes = ctx.read_buffer(&self.buffers[INDIRECT], self.draws.len() as u64 * 20)?;
+        let records: Vec<[u32; 5]> = bytemuck::pod_collect_to_vec(&bytes);
+        let counts = ctx.read_buffer(&self.buffers[COUNTERS], self.meshes.len() as u64 * 8)?;
+        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&counts);
+        let mut drawn = Drawn::default();
+        for pair in counts.chunks_exact(2) {
+            drawn.full += pair[0] as u64;
+            drawn.coarse += pair[1] as u64;
+        }
+        drawn.triangles = records
+            .iter()
+            .map(|r| (r[0] / 3) as u64 * r[1] as u64)
+            .sum();
+        Ok(drawn)
+    }
+
+    /// Records the draws inside an active dynamic-rendering pass, after
+    /// [`record_cull`](Self::record_cull) for the same view.
     pub fn record_draws(
         &self,
         ctx: &Context,
@@ -267,20 +550,18 @@ impl Renderer {
                     .max_depth(1.0)],
             );
             d.cmd_set_scissor(cmd, 0, &[vk::Rect2D::default().extent(extent)]);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::GRAPHICS,
-                self.layout,
-                0,
-                &[self.set],
-                &[],
-            );
             if !self.draws.is_empty() {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.mesh_pipeline);
-                d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
-                for draw in &self.draws {
+                for (i, draw) in self.draws.iter().enumerate() {
                     push.color = draw.color;
+                    d.cmd_bind_vertex_buffers(
+                        cmd,
+                        0,
+                        &[self.vertices.raw, self.buffers[VISIBLE[draw.level]].raw],
+                        &[0, draw.first as u64 * ENTRY_BYTES as u64],
+                    );
+                    d.cmd_set_cull_mode(cmd, draw.cull);
                     d.cmd_push_constants(
                         cmd,
                         self.layout,
@@ -288,18 +569,18 @@ impl Renderer {
                         0,
                         bytemuck::bytes_of(&push),
                     );
-                    d.cmd_draw_indexed(
+                    d.cmd_draw_indexed_indirect(
                         cmd,
-                        draw.index_count,
-                        draw.instance_count,
-                        draw.first_index,
-                        draw.vertex_offset,
-                        draw.first_instance,
+                        self.buffers[INDIRECT].raw,
+                        i as u64 * 20,
+                        1,
+                        20,
                     );
                 }
             }
             push.color = [view.grid_cell, view.ground_y, view.grid_radius, 0.0];
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.grid_pipeline);
+            d.cmd_set_cull_mode(cmd, vk::CullModeFlags::NONE);
             d.cmd_push_constants(
                 cmd,
                 self.layout,
@@ -312,19 +593,20 @@ impl Renderer {
     }
 
     pub fn destroy(self, ctx: &Context) {
-        ctx.destroy_storage_set(super::pipeline::StorageSet {
-            pool: self.pool,
-            set: self.set,
-        });
-        // SAFETY: no pending submission uses these objects.
+        ctx.destroy_storage_set(self.cull_set);
+        ctx.destroy_pipeline(self.finish_pipeline);
+        ctx.destroy_pipeline(self.cull_pipeline);
+        ctx.destroy_compute_layout(self.cull_layout);
+        // SAFETY: no pending submission uses these objects (null handles are
+        // ignored).
         unsafe {
             ctx.device.destroy_pipeline(self.grid_pipeline, None);
             ctx.device.destroy_pipeline(self.mesh_pipeline, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
-            ctx.device
-                .destroy_descriptor_set_layout(self.set_layout, None);
         }
-        ctx.destroy_buffer(self.instances);
+        for b in self.buffers {
+            ctx.destroy_buffer(b);
+        }
         ctx.destroy_buffer(self.indices);
         ctx.destroy_buffer(self.vertices);
     }
@@ -375,10 +657,23 @@ fn create_pipeline(
             .module(fs_module)
             .name(&fs_c),
     ];
-    let bindings = [vk::VertexInputBindingDescription::default()
-        .binding(0)
-        .stride(std::mem::size_of::<Vertex>() as u32)
-        .input_rate(vk::VertexInputRate::VERTEX)];
+    let bindings = [
+        vk::VertexInputBindingDescription::default()
+            .binding(0)
+            .stride(std::mem::size_of::<Vertex>() as u32)
+            .input_rate(vk::VertexInputRate::VERTEX),
+        vk::VertexInputBindingDescription::default()
+            .binding(1)
+            .stride(ENTRY_BYTES as u32)
+            .input_rate(vk::VertexInputRate::INSTANCE),
+    ];
+    let row = |location: u32, offset: u32| {
+        vk::VertexInputAttributeDescription::default()
+            .binding(1)
+            .location(location)
+            .format(vk::Format::R32G32B32A32_SFLOAT)
+            .offset(offset)
+    };
     let attributes = [
         vk::VertexInputAttributeDescription::default()
             .location(0)
@@ -392,6 +687,14 @@ fn create_pipeline(
             .location(2)
             .format(vk::Format::R32G32B32A32_SFLOAT)
             .offset(24),
+        row(3, 0),
+        row(4, 16),
+        row(5, 32),
+        vk::VertexInputAttributeDescription::default()
+            .binding(1)
+            .location(6)
+            .format(vk::Format::R32_UINT)
+            .offset(48),
     ];
     let vertex_input = if mesh {
         vk::PipelineVertexInputStateCreateInfo::default()
@@ -405,7 +708,8 @@ fn create_pipeline(
     let viewport = vk::PipelineViewportStateCreateInfo::default()
         .viewport_count(1)
         .scissor_count(1);
-    // No culling: the fragment shader flips back-facing normals (see draw.wgsl).
+    // The cull mode is set per draw (dynamic state); where nothing is culled
+    // the fragment shader flips back-facing normals (see draw.wgsl).
     let raster = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
         .cull_mode(vk::CullModeFlags::NONE)
@@ -432,7 +736,11 @@ fn create_pipeline(
             .color_write_mask(vk::ColorComponentFlags::RGBA)
     }];
     let blend_state = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend);
-    let dynamic = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic = [
+        vk::DynamicState::VIEWPORT,
+        vk::DynamicState::SCISSOR,
+        vk::DynamicState::CULL_MODE,
+    ];
     let dynamic_state = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic);
     let formats = [color_format];
     let mut rendering = vk::PipelineRenderingCreateInfo::default()
@@ -524,13 +832,14 @@ impl Offscreen {
         })
     }
 
-    /// Records: clear, draw, resolve, copy to the readback buffer.
+    /// Records: cull, clear, draw, resolve, copy to the readback buffer.
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, renderer: &Renderer, view: &View) {
         let d = &ctx.device;
         let extent = vk::Extent2D {
             width: self.color.width,
             height: self.color.height,
         };
+        renderer.record_cull(ctx, cmd, view, extent);
         begin_rendering(
             ctx,
             cmd,

@@ -28,6 +28,7 @@ impl Stage {
         flat: &Flat,
         binding: Option<&Binding>,
         color_format: vk::Format,
+        samples: u32,
         bounds: Option<(DVec3, DVec3)>,
     ) -> Result<Stage, GpuError> {
         let rest = cpu::locals_f32(&flat.local);
@@ -42,14 +43,13 @@ impl Stage {
                 return Err(e);
             }
         };
-        let node_mesh = |n: u32| scene.nodes[n as usize].mesh;
         let renderer = match Renderer::new(
             ctx,
-            &scene.meshes,
+            scene,
             flat,
-            &node_mesh,
             propagator.worlds_buffer(),
             color_format,
+            samples,
         ) {
             Ok(r) => r,
             Err(e) => {

@@ -209,7 +209,7 @@ pub(crate) fn load_gltf(
                 .iter()
                 .map(|m| crate::mesh::Mesh {
                     name: m.name.clone(),
-                    primitives: vec![],
+                    ..Default::default()
                 })
                 .collect()
         }
@@ -545,7 +545,7 @@ fn read_meshes(
     for mesh in document.meshes() {
         let mut out = Mesh {
             name: mesh.name().map(str::to_string),
-            primitives: vec![],
+            ..Default::default()
         };
         for (pi, prim) in mesh.primitives().enumerate() {
             let shown = format!("mesh {} primitive {pi}", mesh.index());
@@ -613,6 +613,7 @@ fn read_meshes(
                     colors,
                     indices,
                     base_color: pbr.base_color_factor(),
+                    double_sided: material.double_sided(),
                 }
                 .complete(),
             );

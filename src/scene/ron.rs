@@ -37,6 +37,9 @@ enum Ref {
     Name(String),
 }
 
+/// Segments of the coarse stand-in of a round built-in shape.
+const COARSE_SEGMENTS: u32 = 4;
+
 /// Built-in primitives, each with an optional linear RGB `color`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -110,41 +113,55 @@ impl Mesh {
     }
 
     fn build(&self, index: usize) -> crate::mesh::Mesh {
+        let seg = |n: &Option<u32>| n.unwrap_or(32).clamp(3, 256);
+        let segments = match self {
+            Mesh::Box { .. } => None,
+            Mesh::Sphere { segments, .. }
+            | Mesh::Cylinder { segments, .. }
+            | Mesh::Capsule { segments, .. }
+            | Mesh::Cone { segments, .. } => Some(seg(segments)),
+        };
+        // The stand-in for a few pixels: the same shape with 4 segments.
+        let coarse = match segments {
+            Some(n) if n > COARSE_SEGMENTS => vec![self.primitive(index, COARSE_SEGMENTS)],
+            _ => vec![],
+        };
+        crate::mesh::Mesh {
+            name: self.name().cloned(),
+            primitives: vec![self.primitive(index, segments.unwrap_or(0))],
+            coarse,
+        }
+    }
+
+    fn primitive(&self, index: usize, segments: u32) -> crate::mesh::Primitive {
         use crate::mesh;
         let color = |c: &Option<[f64; 3]>| match c {
             Some(c) => [c[0] as f32, c[1] as f32, c[2] as f32, 1.0],
             None => mesh::palette(index),
         };
-        let seg = |n: &Option<u32>| n.unwrap_or(32).clamp(3, 256);
         let mut p = match self {
             Mesh::Box { size, color: c, .. } => mesh::cuboid(size.map(|v| v as f32), color(c)),
             Mesh::Sphere {
-                radius,
-                color: c,
-                segments: n,
-                ..
-            } => mesh::sphere(*radius as f32, seg(n), color(c)),
+                radius, color: c, ..
+            } => mesh::sphere(*radius as f32, segments, color(c)),
             Mesh::Cylinder {
                 radius,
                 height,
                 color: c,
-                segments: n,
                 ..
-            } => mesh::cylinder(*radius as f32, *height as f32, seg(n), color(c)),
+            } => mesh::cylinder(*radius as f32, *height as f32, segments, color(c)),
             Mesh::Capsule {
                 radius,
                 height,
                 color: c,
-                segments: n,
                 ..
-            } => mesh::capsule(*radius as f32, *height as f32, seg(n), color(c)),
+            } => mesh::capsule(*radius as f32, *height as f32, segments, color(c)),
             Mesh::Cone {
                 radius,
                 height,
                 color: c,
-                segments: n,
                 ..
-            } => mesh::cone(*radius as f32, *height as f32, seg(n), color(c)),
+            } => mesh::cone(*radius as f32, *height as f32, segments, color(c)),
         };
         let offset = match self {
             Mesh::Box { offset, .. }
@@ -158,10 +175,7 @@ impl Mesh {
                 v[k] += offset[k] as f32;
             }
         }
-        crate::mesh::Mesh {
-            name: self.name().cloned(),
-            primitives: vec![p],
-        }
+        p
     }
 
     fn dimensions(&self) -> Vec<(&'static str, f64)> {

@@ -1,0 +1,133 @@
+// Frustum culling and level of detail for the instanced draws, on the GPU
+// from the world transforms propagation wrote (no CPU round trip).
+//
+// cull: one dispatch per mesh, one invocation per placement of the mesh.
+// The mesh's bounding sphere is moved to the world (its radius scaled by the
+// Frobenius norm of L, an upper bound of the largest stretch, so culling is
+// conservative under any scale or shear) and tested against the frustum's
+// six planes, taken from the rows of view_proj. A visible placement whose
+// sphere covers fewer than `lod.y` pixels of radius goes to the coarse list
+// (level 1), otherwise to the full one (level 0); each list is compacted with
+// an atomic counter, so the order within a list is not deterministic. A
+// placement whose sphere is under half a pixel in radius is not drawn. A
+// list entry is what the vertex stage reads per instance (as instance-rate
+// vertex attributes): the world rows and the tint, 13 words. Copying them
+// here once per placement is what keeps the vertex shader free of storage
+// loads, which cost lavapipe ~9 ns each per vertex.
+//
+// finish: copies each list's count into the instanceCount of every indirect
+// draw that reads the list (one per primitive of the mesh at that level).
+
+struct Affine {
+    r0: vec4<f32>,
+    r1: vec4<f32>,
+    r2: vec4<f32>,
+}
+
+struct Push {
+    view_proj: mat4x4<f32>,
+    // Mesh-space bounding sphere: centre (xyz), radius (w).
+    sphere: vec4<f32>,
+    // (viewport height / 2 in pixels, coarse below this radius in pixels or
+    // 0 for no coarse level, not drawn below this radius in pixels, _).
+    lod: vec4<f32>,
+    // cull: (first placement of the mesh, placements, _, first of the
+    // mesh's two counters). finish: (draws, _, _, _).
+    range: vec4<u32>,
+}
+
+var<immediate> pc: Push;
+
+@group(0) @binding(0) var<storage, read> worlds: array<Affine>;
+// Per placement: (slot, RGBA8 tint), meshes one after another.
+@group(0) @binding(1) var<storage, read> instances: array<vec2<u32>>;
+// The full (0) and coarse (1) lists: entry k of a mesh's list is at
+// (first + k) * 13 words.
+@group(0) @binding(2) var<storage, read_write> visible0: array<u32>;
+@group(0) @binding(3) var<storage, read_write> visible1: array<u32>;
+@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
+// Per indirect draw: which counter holds its instance count.
+@group(0) @binding(5) var<storage, read> draw_counter: array<u32>;
+// VkDrawIndexedIndirectCommand records, five words each.
+@group(0) @binding(6) var<storage, read_write> indirect: array<u32>;
+
+const ENTRY_WORDS: u32 = 13u;
+
+fn outside(plane: vec4<f32>, p: vec4<f32>, radius: f32) -> bool {
+    return dot(plane, p) < -radius * length(plane.xyz);
+}
+
+@compute @workgroup_size(64)
+fn cull(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    let i = gid.x + gid.y * groups.x * 64u;
+    if i >= pc.range.y {
+        return;
+    }
+    let src = instances[pc.range.x + i];
+    let w = worlds[src.x];
+    let c = pc.sphere.xyz;
+    let p = vec4<f32>(
+        dot(w.r0.xyz, c) + w.r0.w,
+        dot(w.r1.xyz, c) + w.r1.w,
+        dot(w.r2.xyz, c) + w.r2.w,
+        1.0,
+    );
+    let frobenius = sqrt(dot(w.r0.xyz, w.r0.xyz) + dot(w.r1.xyz, w.r1.xyz) + dot(w.r2.xyz, w.r2.xyz));
+    let radius = pc.sphere.w * frobenius;
+    let m = pc.view_proj;
+    let row0 = vec4<f32>(m[0].x, m[1].x, m[2].x, m[3].x);
+    let row1 = vec4<f32>(m[0].y, m[1].y, m[2].y, m[3].y);
+    let row2 = vec4<f32>(m[0].z, m[1].z, m[2].z, m[3].z);
+    let row3 = vec4<f32>(m[0].w, m[1].w, m[2].w, m[3].w);
+    // Left, right, bottom, top, near (depth 0), far (depth 1).
+    if outside(row3 + row0, p, radius) || outside(row3 - row0, p, radius)
+        || outside(row3 + row1, p, radius) || outside(row3 - row1, p, radius)
+        || outside(row2, p, radius) || outside(row3 - row2, p, radius) {
+        return;
+    }
+    // Pixels of radius: the largest column stretch of L (the usual size),
+    // the focal scale (|row 1| of a rigid view times P11), depth.
+    let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
+    let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
+    let c2 = vec3<f32>(w.r0.z, w.r1.z, w.r2.z);
+    let stretch = max(length(c0), max(length(c1), length(c2)));
+    let depth = max(dot(row3, p), 1e-6);
+    let pixels = pc.sphere.w * stretch * length(row1.xyz) * pc.lod.x / depth;
+    if pixels < pc.lod.z {
+        // Smaller than a pixel across: it would cover a sample or none.
+        return;
+    }
+    var level = 0u;
+    if pixels < pc.lod.y {
+        level = 1u;
+    }
+    let k = atomicAdd(&counters[pc.range.w + level], 1u);
+    let e = (pc.range.x + k) * ENTRY_WORDS;
+    let words = array<u32, 13>(
+        bitcast<u32>(w.r0.x), bitcast<u32>(w.r0.y), bitcast<u32>(w.r0.z), bitcast<u32>(w.r0.w),
+        bitcast<u32>(w.r1.x), bitcast<u32>(w.r1.y), bitcast<u32>(w.r1.z), bitcast<u32>(w.r1.w),
+        bitcast<u32>(w.r2.x), bitcast<u32>(w.r2.y), bitcast<u32>(w.r2.z), bitcast<u32>(w.r2.w),
+        src.y,
+    );
+    if level == 0u {
+        for (var j = 0u; j < ENTRY_WORDS; j++) {
+            visible0[e + j] = words[j];
+        }
+    } else {
+        for (var j = 0u; j < ENTRY_WORDS; j++) {
+            visible1[e + j] = words[j];
+        }
+    }
+}
+
+@compute @workgroup_size(64)
+fn finish(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let d = gid.x;
+    if d >= pc.range.x {
+        return;
+    }
+    indirect[d * 5u + 1u] = atomicLoad(&counters[draw_counter[d]]);
+}
