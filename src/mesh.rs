@@ -144,10 +144,22 @@ pub fn cuboid(size: [f32; 3], color: [f32; 4]) -> Primitive {
 /// gets a fan rather than a band of degenerate triangles; a repeated profile
 /// point (a crease, two normals) gets no triangles between its copies.
 fn lathe(profile: &[(f32, f32, f32, f32)], segments: u32, color: [f32; 4]) -> Primitive {
+    // A radius that is zero but for rounding (sin π in f32) is on the axis.
+    let widest = profile.iter().map(|q| q.0.abs()).fold(0.0, f32::max);
+    let profile: Vec<_> = profile
+        .iter()
+        .map(|&(r, y, nr, ny)| {
+            if r.abs() <= widest * 1e-5 {
+                (0.0, y, 0.0, ny.signum())
+            } else {
+                (r, y, nr, ny)
+            }
+        })
+        .collect();
     let (mut p, mut n, mut idx) = (vec![], vec![], vec![]);
     // Vertex of profile point j in column i (i taken modulo `segments`).
     let mut first = Vec::with_capacity(profile.len());
-    for &(r, y, nr, ny) in profile {
+    for &(r, y, nr, ny) in &profile {
         first.push(p.len() as u32);
         let columns = if r == 0.0 { 1 } else { segments };
         for i in 0..columns {

@@ -381,16 +381,28 @@ fn a_million_deep_chain_in_ron_loads_and_flattens() {
 }
 
 /// Every undirected edge of a closed, consistently wound mesh is used by
-/// exactly two triangles, once in each direction; the signed volume is
+/// triangles as often in one direction as in the other; the signed volume is
 /// positive when the faces point outwards.
 fn check_closed(name: &str, p: &orrery::mesh::Primitive) {
     use std::collections::HashMap;
+    // Vertices at one position (split for flat-shaded creases) are one
+    // point of the surface.
+    let mut welded: HashMap<[u32; 3], u32> = HashMap::new();
+    let point: Vec<u32> = p
+        .positions
+        .iter()
+        .map(|q| {
+            let key = q.map(|c| ((c * 1e5).round() + 0.0).to_bits());
+            let next = welded.len() as u32;
+            *welded.entry(key).or_insert(next)
+        })
+        .collect();
     let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
     let mut volume = 0.0f64;
     let v = |i: u32| glam::DVec3::from_array(p.positions[i as usize].map(f64::from));
     for t in p.indices.chunks_exact(3) {
         for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
+            let (a, b) = (point[t[k] as usize], point[t[(k + 1) % 3] as usize]);
             *edges.entry((a.min(b), a.max(b))).or_default() += if a < b { 1 } else { -1 };
         }
         volume += v(t[0]).dot(v(t[1]).cross(v(t[2]))) / 6.0;
