@@ -17,6 +17,7 @@ pub mod gpu;
 pub mod math;
 pub mod mesh;
 pub mod output;
+pub mod plot;
 pub mod render;
 pub mod scene;
 pub mod view;

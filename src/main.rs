@@ -137,6 +137,10 @@ enum Command {
         /// Also write the results as JSON.
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
+        /// Also draw time per frame against nodes (log–log, one panel per
+        /// shape, one line per stage) as PNG.
+        #[arg(long, value_name = "FILE.png")]
+        plot: Option<PathBuf>,
     },
     /// Render one frame offscreen to a PNG.
     Render {
@@ -338,9 +342,17 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             shapes,
             frames,
             json,
+            plot,
         }) => {
             let sizes = orrery::bench::parse_sizes(&sizes).map_err(usage)?;
-            bench(&desc, &shapes, &sizes, frames.max(1), json.as_deref())?;
+            bench(
+                &desc,
+                &shapes,
+                &sizes,
+                frames.max(1),
+                json.as_deref(),
+                plot.as_deref(),
+            )?;
             Ok(ExitCode::SUCCESS)
         }
         Some(Command::Render {
@@ -534,6 +546,7 @@ fn bench(
     sizes: &[usize],
     frames: usize,
     json: Option<&std::path::Path>,
+    plot: Option<&std::path::Path>,
 ) -> Result<(), Failure> {
     use orrery::bench;
     let ctx = open_gpu(desc)?;
@@ -581,6 +594,10 @@ fn bench(
         std::fs::write(&tmp, text)
             .and_then(|_| std::fs::rename(&tmp, path))
             .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = plot {
+        orrery::plot::plot(&report, path).context("drawing the bench plot")?;
         println!("wrote {}", path.display());
     }
     Ok(())

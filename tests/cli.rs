@@ -462,3 +462,70 @@ fn no_arguments_without_a_display_renders_the_default_scene_headless() {
     );
     assert!(dir.join("orrery-default.png").exists());
 }
+
+#[test]
+fn bench_prints_the_table_and_writes_json_and_a_plot() {
+    if common::gpu_skipped("bench") {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("orrery-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (json, plot) = (dir.join("b.json"), dir.join("b.png"));
+    let o = orrery(&[
+        "bench",
+        "--shapes",
+        "crowd,chain",
+        "--sizes",
+        "1k,3k",
+        "--frames",
+        "2",
+        "--json",
+        json.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    let (out, _) = expect_status(&o, 0, "bench");
+    for row in ["crowd", "chain", "gpu/copy", "cpu/copy", "gpu/cpu"] {
+        assert!(out.contains(row), "bench table lacks {row:?}:\n{out}");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(report["device"].is_string() && report["threads"].as_u64() >= Some(1));
+    let results = report["results"].as_array().unwrap();
+    for stage in [
+        "gpu_sample",
+        "gpu_propagate",
+        "gpu_copy",
+        "gpu_draw",
+        "cpu_propagate_1t",
+        "cpu_propagate_mt",
+        "cpu_copy_1t",
+    ] {
+        let found = results
+            .iter()
+            .filter(|r| r["stage"] == stage && r["shape"] == "crowd")
+            .count();
+        assert_eq!(found, 2, "crowd results for {stage} (two sizes)");
+    }
+    assert!(
+        results
+            .iter()
+            .all(|r| r["ns_per_node"].as_f64().unwrap() > 0.0)
+    );
+    // One 420-pixel panel per shape under a 40-pixel title.
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&plot).unwrap()));
+    let info = decoder.read_info().unwrap();
+    assert_eq!((info.info().width, info.info().height), (900, 40 + 2 * 420));
+    let leftovers = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .to_string_lossy()
+                .ends_with(".tmp")
+        })
+        .count();
+    assert_eq!(leftovers, 0, "no temporary file left in {}", dir.display());
+    std::fs::remove_dir_all(&dir).ok();
+}
