@@ -50,6 +50,8 @@ pub struct BenchReport {
     pub threads: usize,
     pub frames: usize,
     pub draw_size: [u32; 2],
+    /// MSAA samples of the drawing measurement.
+    pub draw_samples: u32,
     pub results: Vec<Measurement>,
 }
 

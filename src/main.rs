@@ -580,6 +580,7 @@ fn bench(
         threads: rayon::current_num_threads(),
         frames,
         draw_size: [draw_size.0, draw_size.1],
+        draw_samples: ctx.info.samples(4),
         results,
     };
     finish_gpu(ctx)?;
@@ -606,8 +607,8 @@ fn bench(
 fn print_bench(r: &orrery::bench::BenchReport) {
     println!("device: {}", r.device);
     println!(
-        "cpu: {} ({} threads); median of {} frames; draw at {}×{}",
-        r.cpu, r.threads, r.frames, r.draw_size[0], r.draw_size[1]
+        "cpu: {} ({} threads); median of {} frames; draw at {}×{}, {}× MSAA",
+        r.cpu, r.threads, r.frames, r.draw_size[0], r.draw_size[1], r.draw_samples
     );
     let stages = [
         "gpu_sample",
