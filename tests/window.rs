@@ -17,9 +17,19 @@ fn have(tool: &str) -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
+/// Ends the child when dropped: SIGTERM first (Xvfb then removes its lock
+/// and socket), SIGKILL if it is still running a second later.
 struct Kill(Child);
 impl Drop for Kill {
     fn drop(&mut self) {
+        let _ = Command::new("kill").arg(self.0.id().to_string()).status();
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(1) {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
@@ -99,23 +109,37 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
             "the window test needs {tool}: `apt-get install xvfb xdotool imagemagick` (or set ORRERY_SKIP_WINDOW_TESTS=1)"
         );
     }
-    let display = format!(":{}", 50 + std::process::id() % 200);
-    let _xvfb = Kill(
+    // Xvfb picks a free display itself and writes its number once it
+    // accepts connections (a fixed number can collide with a stale lock or
+    // socket left by an earlier server).
+    let mut xvfb = Kill(
         Command::new("Xvfb")
-            .args([&display, "-screen", "0", "800x600x24", "-nolisten", "tcp"])
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "800x600x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
             .unwrap(),
     );
-    let socket = format!("/tmp/.X11-unix/X{}", &display[1..]);
-    let t0 = Instant::now();
-    while !std::path::Path::new(&socket).exists() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(20),
-            "Xvfb did not start on {display}"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    let mut line = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(xvfb.0.stdout.as_mut().unwrap()),
+        &mut line,
+    )
+    .unwrap();
+    let number: u32 = line
+        .trim()
+        .parse()
+        .unwrap_or_else(|_| panic!("Xvfb did not report a display: {line:?}"));
+    let display = format!(":{number}");
+    let _xvfb = xvfb;
     let mut app = Kill(
         Command::new(env!("CARGO_BIN_EXE_orrery"))
             .args([
