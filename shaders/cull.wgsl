@@ -11,7 +11,7 @@
 // an atomic counter, so the order within a list is not deterministic. A
 // placement whose sphere is under half a pixel in radius is not drawn. A
 // list entry is what the vertex stage reads per instance (as instance-rate
-// vertex attributes): the world rows and the tint, 13 words. Copying them
+// vertex attributes): the world rows and the tint, four vec4. Copying them
 // here once per placement is what keeps the vertex shader free of storage
 // loads, which cost lavapipe ~9 ns each per vertex.
 //
@@ -41,17 +41,16 @@ var<immediate> pc: Push;
 @group(0) @binding(0) var<storage, read> worlds: array<Affine>;
 // Per placement: (slot, RGBA8 tint), meshes one after another.
 @group(0) @binding(1) var<storage, read> instances: array<vec2<u32>>;
-// The full (0) and coarse (1) lists: entry k of a mesh's list is at
-// (first + k) * 13 words.
-@group(0) @binding(2) var<storage, read_write> visible0: array<u32>;
-@group(0) @binding(3) var<storage, read_write> visible1: array<u32>;
+// The full (0) and coarse (1) lists: entry k of a mesh's list is the four
+// vec4 from (first + k) * 4: rows 0-2 of [L | t], then the tint's bits in x.
+@group(0) @binding(2) var<storage, read_write> visible0: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> visible1: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
 // Per indirect draw: which counter holds its instance count.
 @group(0) @binding(5) var<storage, read> draw_counter: array<u32>;
 // VkDrawIndexedIndirectCommand records, five words each.
 @group(0) @binding(6) var<storage, read_write> indirect: array<u32>;
 
-const ENTRY_WORDS: u32 = 13u;
 
 fn outside(plane: vec4<f32>, p: vec4<f32>, radius: f32) -> bool {
     return dot(plane, p) < -radius * length(plane.xyz);
@@ -105,21 +104,20 @@ fn cull(
         level = 1u;
     }
     let k = atomicAdd(&counters[pc.range.w + level], 1u);
-    let e = (pc.range.x + k) * ENTRY_WORDS;
-    let words = array<u32, 13>(
-        bitcast<u32>(w.r0.x), bitcast<u32>(w.r0.y), bitcast<u32>(w.r0.z), bitcast<u32>(w.r0.w),
-        bitcast<u32>(w.r1.x), bitcast<u32>(w.r1.y), bitcast<u32>(w.r1.z), bitcast<u32>(w.r1.w),
-        bitcast<u32>(w.r2.x), bitcast<u32>(w.r2.y), bitcast<u32>(w.r2.z), bitcast<u32>(w.r2.w),
-        src.y,
-    );
+    // Whole-vec4 stores, no private array (lavapipe pays dearly for
+    // dynamically indexed ones).
+    let e = (pc.range.x + k) * 4u;
+    let tint = vec4<f32>(bitcast<f32>(src.y), 0.0, 0.0, 0.0);
     if level == 0u {
-        for (var j = 0u; j < ENTRY_WORDS; j++) {
-            visible0[e + j] = words[j];
-        }
+        visible0[e] = w.r0;
+        visible0[e + 1u] = w.r1;
+        visible0[e + 2u] = w.r2;
+        visible0[e + 3u] = tint;
     } else {
-        for (var j = 0u; j < ENTRY_WORDS; j++) {
-            visible1[e + j] = words[j];
-        }
+        visible1[e] = w.r0;
+        visible1[e + 1u] = w.r1;
+        visible1[e + 2u] = w.r2;
+        visible1[e + 3u] = tint;
     }
 }
 

@@ -129,8 +129,9 @@ const COUNTERS: usize = 3;
 const DRAW_COUNTER: usize = 4;
 const INDIRECT: usize = 5;
 
-/// Bytes of one visible-list entry: world rows (12 floats) and tint.
-const ENTRY_BYTES: usize = 52;
+/// Bytes of one visible-list entry: world rows (three vec4) and a vec4
+/// whose first word is the tint.
+const ENTRY_BYTES: usize = 64;
 
 impl Renderer {
     /// Uploads the scene's meshes and the per-mesh placement lists; `worlds`
