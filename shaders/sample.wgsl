@@ -6,21 +6,19 @@
 // Key lookup is a binary search over the channel's key times.
 //
 // Buffers (src/gpu/animate.rs):
-//   slots:  one AnimSlot per animated slot
+//   slots:  one AnimSlot (six words) per animated slot, read as three vec2
 //   clip:   u32 words: channel table (4 words each) at 0, key times (f32 bits)
-//           at params.times_base, key values (4 words each) at params.values_base
+//           at params.times_base, key values (4 words each) at
+//           params.values_base (a multiple of 4); bound twice, as words and
+//           as vec4, so a channel header or a key value is one load
 //   poses:  f32: rest poses (12 each: t.xyz_, q.xyzw, s.xyz_) at 0,
-//           placement (offset, speed) pairs at params.placements_base
+//           placement (offset, speed) pairs at params.placements_base; bound
+//           twice, as floats and as vec4
 //   locals: the propagation pass's local transforms (written here)
-
-struct AnimSlot {
-    slot: u32,
-    placement: u32,
-    rest: u32,
-    ch_t: u32,
-    ch_r: u32,
-    ch_s: u32,
-}
+//
+// Loads are what lavapipe pays for (per load, per invocation, about the same
+// for a vec4 as for a word), so each datum is read whole and rest-pose parts
+// only where no channel replaces them.
 
 struct Affine {
     r0: vec4<f32>,
@@ -43,22 +41,20 @@ const WORKGROUP: u32 = 64u;
 
 var<immediate> params: Params;
 
-@group(0) @binding(0) var<storage, read> slots: array<AnimSlot>;
+// AnimSlot (src/anim/bind.rs): (slot, placement), (rest, ch_t), (ch_r, ch_s).
+@group(0) @binding(0) var<storage, read> slots: array<vec2<u32>>;
 @group(0) @binding(1) var<storage, read> clip: array<u32>;
 @group(0) @binding(2) var<storage, read> poses: array<f32>;
 @group(0) @binding(3) var<storage, read_write> locals: array<Affine>;
+@group(0) @binding(4) var<storage, read> clip4: array<vec4<u32>>;
+@group(0) @binding(5) var<storage, read> poses4: array<vec4<f32>>;
 
 fn key_time(i: u32) -> f32 {
     return bitcast<f32>(clip[params.times_base + i]);
 }
 
 fn value(i: u32) -> vec4<f32> {
-    let w = params.values_base + 4u * i;
-    return vec4<f32>(bitcast<f32>(clip[w]), bitcast<f32>(clip[w + 1u]), bitcast<f32>(clip[w + 2u]), bitcast<f32>(clip[w + 3u]));
-}
-
-fn pose(i: u32) -> vec4<f32> {
-    return vec4<f32>(poses[i], poses[i + 1u], poses[i + 2u], poses[i + 3u]);
+    return bitcast<vec4<f32>>(clip4[params.values_base / 4u + i]);
 }
 
 fn wrap_time(t: f32) -> f32 {
@@ -96,11 +92,11 @@ fn hermite(v0: vec4<f32>, m0: vec4<f32>, v1: vec4<f32>, m1: vec4<f32>, u: f32) -
 }
 
 fn sample(channel: u32, t: f32, rotation: bool) -> vec4<f32> {
-    let c = 4u * channel;
-    let start = clip[c];
-    let n = clip[c + 1u];
-    let vstart = clip[c + 2u];
-    let interp = clip[c + 3u];
+    let header = clip4[channel];
+    let start = header.x;
+    let n = header.y;
+    let vstart = header.z;
+    let interp = header.w;
     // Binary search: k is the last key with time <= t, u the fraction after it.
     var k = 0u;
     var u = 0.0;
@@ -188,21 +184,29 @@ fn sample_locals(
     if i >= params.count {
         return;
     }
-    let a = slots[i];
-    let pm = params.placements_base + 2u * a.placement;
+    let a0 = slots[3u * i];
+    let a1 = slots[3u * i + 1u];
+    let a2 = slots[3u * i + 2u];
+    let pm = params.placements_base + 2u * a0.y;
     let tc = wrap_time(poses[pm] + poses[pm + 1u] * params.time);
-    let r = 12u * a.rest;
-    var t = pose(r).xyz;
-    var q = pose(r + 4u);
-    var s = pose(r + 8u).xyz;
-    if a.ch_t != NO_CHANNEL {
-        t = sample(a.ch_t, tc, false).xyz;
+    let r = 3u * a1.x;
+    var t: vec3<f32>;
+    var q: vec4<f32>;
+    var s: vec3<f32>;
+    if a1.y != NO_CHANNEL {
+        t = sample(a1.y, tc, false).xyz;
+    } else {
+        t = poses4[r].xyz;
     }
-    if a.ch_r != NO_CHANNEL {
-        q = sample(a.ch_r, tc, true);
+    if a2.x != NO_CHANNEL {
+        q = sample(a2.x, tc, true);
+    } else {
+        q = poses4[r + 1u];
     }
-    if a.ch_s != NO_CHANNEL {
-        s = sample(a.ch_s, tc, false).xyz;
+    if a2.y != NO_CHANNEL {
+        s = sample(a2.y, tc, false).xyz;
+    } else {
+        s = poses4[r + 2u].xyz;
     }
-    locals[a.slot] = trs_to_affine(t, q, s);
+    locals[a0.x] = trs_to_affine(t, q, s);
 }

@@ -44,6 +44,8 @@ impl Animator {
         }
         let times_base = clip.len() as u32;
         clip.extend(binding.times.iter().map(|t| t.to_bits()));
+        // Values are read as whole vec4: start them on a 16-byte boundary.
+        clip.resize(clip.len().next_multiple_of(4), 0);
         let values_base = clip.len() as u32;
         clip.extend(binding.values.iter().flatten().map(|v| v.to_bits()));
         let mut poses: Vec<f32> = binding
@@ -67,11 +69,15 @@ impl Animator {
         let clip_buf = bufs.pop().unwrap();
         let slots = bufs.pop().unwrap();
 
+        // Bindings 4 and 5 are vec4 views of the clip and pose buffers (the
+        // shader reads a key value or a rest pose part in one load).
         let layout =
-            ctx.create_compute_layout("sample", 4, std::mem::size_of::<Params>() as u32)?;
+            ctx.create_compute_layout("sample", 6, std::mem::size_of::<Params>() as u32)?;
         let pipeline = ctx.create_compute_pipeline(&layout, spirv!("sample", "sample_locals"))?;
-        let StorageSet { pool, set } =
-            ctx.create_storage_set(layout.set_layout, &[&slots, &clip_buf, &poses_buf, locals])?;
+        let StorageSet { pool, set } = ctx.create_storage_set(
+            layout.set_layout,
+            &[&slots, &clip_buf, &poses_buf, locals, &clip_buf, &poses_buf],
+        )?;
         Ok(Animator {
             layout,
             pipeline,
