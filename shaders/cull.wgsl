@@ -46,8 +46,9 @@ var<immediate> pc: Push;
 @group(0) @binding(2) var<storage, read_write> visible0: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> visible1: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
-// Per indirect draw: which counter holds its instance count.
-@group(0) @binding(5) var<storage, read> draw_counter: array<u32>;
+// Per indirect draw: which counter holds its list's length, and how many
+// entries one instance of the draw covers (copies of the primitive).
+@group(0) @binding(5) var<storage, read> draw_counter: array<vec2<u32>>;
 // VkDrawIndexedIndirectCommand records, five words each.
 @group(0) @binding(6) var<storage, read_write> indirect: array<u32>;
 
@@ -127,5 +128,6 @@ fn finish(@builtin(global_invocation_id) gid: vec3<u32>) {
     if d >= pc.range.x {
         return;
     }
-    indirect[d * 5u + 1u] = atomicLoad(&counters[draw_counter[d]]);
+    let c = draw_counter[d];
+    indirect[d * 5u + 1u] = (atomicLoad(&counters[c.x]) + c.y - 1u) / c.y;
 }

@@ -25,7 +25,15 @@ struct Push {
     light: vec4<f32>,
     // Camera position (xyz).
     eye: vec4<f32>,
+    // Mesh draws: (first entry of the mesh's list, copies per instance,
+    // counter holding the list's length, _).
+    batch: vec4<u32>,
 }
+
+// The list this draw reads (full or coarse: one descriptor set per level),
+// four vec4 per entry (rows of [L | t], tint bits in x), and the counters.
+@group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read> counts: array<u32>;
 
 var<immediate> pc: Push;
 
@@ -42,12 +50,14 @@ fn vs_mesh(
     @location(0) p: vec3<f32>,
     @location(1) n: vec3<f32>,
     @location(2) c: vec4<f32>,
-    @location(3) r0: vec4<f32>,
-    @location(4) r1: vec4<f32>,
-    @location(5) r2: vec4<f32>,
-    @location(6) tint: u32,
+    @location(3) copy: u32,
+    @builtin(instance_index) instance: u32,
 ) -> MeshOut {
-    let w = Affine(r0, r1, r2);
+    let k = instance * pc.batch.y + copy;
+    let count = counts[pc.batch.z];
+    let e = (pc.batch.x + min(k, max(count, 1u) - 1u)) * 4u;
+    let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
+    let tint = bitcast<u32>(entries[e + 3u].x);
     let wp = vec3<f32>(dot(w.r0.xyz, p) + w.r0.w, dot(w.r1.xyz, p) + w.r1.w, dot(w.r2.xyz, p) + w.r2.w);
     let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
     let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
@@ -58,6 +68,10 @@ fn vs_mesh(
     out.normal = cross(c1, c2) * n.x + cross(c2, c0) * n.y + cross(c0, c1) * n.z;
     out.color = c * pc.color * unpack4x8unorm(tint);
     out.world = wp;
+    if k >= count {
+        // A copy past the list's end: beyond the far plane, clipped away.
+        out.position = vec4<f32>(0.0, 0.0, 2.0, 1.0);
+    }
     return out;
 }
 

@@ -29,6 +29,19 @@ pub struct Push {
     pub color: [f32; 4],
     pub light: [f32; 4],
     pub eye: [f32; 4],
+    /// Mesh draws: first entry of the mesh's list, copies per instance,
+    /// counter of the list, unused.
+    pub batch: [u32; 4],
+}
+
+/// A primitive is copied into a batch until the batch has this many
+/// vertices (or holds every placement of the mesh).
+pub const BATCH_VERTICES: usize = 256;
+
+/// Copies of a `vertices`-vertex primitive drawn per instance when it is
+/// placed `placements` times.
+pub fn batch_copies(vertices: usize, placements: usize) -> usize {
+    (BATCH_VERTICES / vertices.max(1)).clamp(1, placements.max(1))
 }
 
 #[repr(C)]
@@ -37,6 +50,8 @@ struct Vertex {
     position: [f32; 3],
     normal: [f32; 3],
     color: [f32; 4],
+    /// Which copy of the primitive in its batch.
+    copy: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -47,8 +62,9 @@ struct Draw {
     /// Which list (0 full, 1 coarse) and where the mesh's entries start.
     level: usize,
     first: u32,
-    /// The cull counter holding its instance count.
+    /// The cull counter holding its list's length.
     counter: u32,
+    copies: u32,
     cull: vk::CullModeFlags,
     color: [f32; 4],
 }
@@ -103,7 +119,10 @@ pub struct Drawn {
 }
 
 pub struct Renderer {
+    set_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
+    /// Per level: the list and the counters, for the vertex shader.
+    sets: [StorageSet; 2],
     mesh_pipeline: vk::Pipeline,
     grid_pipeline: vk::Pipeline,
     cull_layout: ComputeLayout,
@@ -206,20 +225,26 @@ impl Renderer {
                 for p in prims {
                     let vertex_offset = vertices.len() as i32;
                     let first_index = indices.len() as u32;
-                    vertices.extend(p.positions.iter().zip(&p.normals).zip(&p.colors).map(
-                        |((&position, &normal), &color)| Vertex {
-                            position,
-                            normal,
-                            color,
-                        },
-                    ));
-                    indices.extend_from_slice(&p.indices);
+                    let copies = batch_copies(p.positions.len(), slots.len());
+                    for copy in 0..copies as u32 {
+                        vertices.extend(p.positions.iter().zip(&p.normals).zip(&p.colors).map(
+                            |((&position, &normal), &color)| Vertex {
+                                position,
+                                normal,
+                                color,
+                                copy,
+                            },
+                        ));
+                        let base = copy * p.positions.len() as u32;
+                        indices.extend(p.indices.iter().map(|&i| i + base));
+                    }
                     if level == 0 {
                         triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
                     }
                     draws.push(Draw {
                         first_index,
-                        index_count: p.indices.len() as u32,
+                        index_count: (p.indices.len() * copies) as u32,
+                        copies: copies as u32,
                         vertex_offset,
                         level,
                         first,
@@ -238,7 +263,7 @@ impl Renderer {
             .iter()
             .map(|d| [d.index_count, 0, d.first_index, d.vertex_offset as u32, 0])
             .collect();
-        let draw_counter: Vec<u32> = draws.iter().map(|d| d.counter).collect();
+        let draw_counter: Vec<[u32; 2]> = draws.iter().map(|d| [d.counter, d.copies]).collect();
         let storage = |name, size: usize, extra: vk::BufferUsageFlags| {
             let mut desc = BufferDesc::storage(name, size.max(16) as u64);
             desc.usage |= extra;
@@ -270,25 +295,11 @@ impl Renderer {
                 storage("instance_slots", total * 8, none),
                 Some(bytemuck::cast_slice(&instance_slots)),
             ),
-            (
-                storage(
-                    "visible (full)",
-                    total * ENTRY_BYTES,
-                    vk::BufferUsageFlags::VERTEX_BUFFER,
-                ),
-                None,
-            ),
-            (
-                storage(
-                    "visible (coarse)",
-                    total * ENTRY_BYTES,
-                    vk::BufferUsageFlags::VERTEX_BUFFER,
-                ),
-                None,
-            ),
+            (storage("visible (full)", total * ENTRY_BYTES, none), None),
+            (storage("visible (coarse)", total * ENTRY_BYTES, none), None),
             (storage("cull counters", culls.len() * 8, none), None),
             (
-                storage("draw counters", draws.len() * 4, none),
+                storage("draw counters", draws.len() * 8, none),
                 Some(bytemuck::cast_slice(&draw_counter)),
             ),
             (
@@ -311,8 +322,14 @@ impl Renderer {
         };
         let indices_buf = geometry.pop().expect("two geometry buffers");
         let vertices_buf = geometry.pop().expect("two geometry buffers");
+        let null_set = || StorageSet {
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
+        };
         let mut renderer = Renderer {
+            set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
+            sets: [null_set(), null_set()],
             mesh_pipeline: vk::Pipeline::null(),
             grid_pipeline: vk::Pipeline::null(),
             cull_layout: ComputeLayout {
@@ -322,10 +339,7 @@ impl Renderer {
             },
             cull_pipeline: vk::Pipeline::null(),
             finish_pipeline: vk::Pipeline::null(),
-            cull_set: StorageSet {
-                pool: vk::DescriptorPool::null(),
-                set: vk::DescriptorSet::null(),
-            },
+            cull_set: null_set(),
             vertices: vertices_buf,
             indices: indices_buf,
             buffers,
@@ -349,18 +363,44 @@ impl Renderer {
     }
 
     fn create_pipelines(&mut self, ctx: &Context, worlds: &Buffer) -> Result<(), GpuError> {
+        let d = &ctx.device;
+        let bindings: Vec<_> = (0..2)
+            .map(|b| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::VERTEX)
+            })
+            .collect();
         let ranges = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
             .size(std::mem::size_of::<Push>() as u32)];
-        // SAFETY: valid device and create info; the layout is stored in
+        // SAFETY: valid device and create infos; the handles are stored in
         // `self` and destroyed by `destroy`.
-        self.layout = unsafe {
-            ctx.device.create_pipeline_layout(
-                &vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&ranges),
-                None,
-            )
+        unsafe {
+            self.set_layout = d
+                .create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                    None,
+                )
+                .call("vkCreateDescriptorSetLayout")?;
+            let set_layouts = [self.set_layout];
+            self.layout = d
+                .create_pipeline_layout(
+                    &vk::PipelineLayoutCreateInfo::default()
+                        .set_layouts(&set_layouts)
+                        .push_constant_ranges(&ranges),
+                    None,
+                )
+                .call("vkCreatePipelineLayout")?;
         }
-        .call("vkCreatePipelineLayout")?;
+        for (set, list) in self.sets.iter_mut().zip(VISIBLE) {
+            *set = ctx.create_storage_set(
+                self.set_layout,
+                &[&self.buffers[list], &self.buffers[COUNTERS]],
+            )?;
+        }
         self.mesh_pipeline =
             create_pipeline(ctx, self.layout, self.color_format, self.samples, true)?;
         self.grid_pipeline =
@@ -507,18 +547,19 @@ impl Renderer {
     /// What the last culled frame drew; read after it finished.
     pub fn read_drawn(&self, ctx: &Context) -> Result<Drawn, GpuError> {
         // Copied out: the bytes read back need not be aligned for u32.
-        let bytes = ctx.read_buffer(&self.buffers[INDIRECT], self.draws.len() as u64 * 20)?;
-        let records: Vec<[u32; 5]> = bytemuck::pod_collect_to_vec(&bytes);
-        let counts = ctx.read_buffer(&self.buffers[COUNTERS], self.meshes.len() as u64 * 8)?;
-        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&counts);
+        let bytes = ctx.read_buffer(&self.buffers[COUNTERS], self.meshes.len() as u64 * 8)?;
+        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
         let mut drawn = Drawn::default();
         for pair in counts.chunks_exact(2) {
             drawn.full += pair[0] as u64;
             drawn.coarse += pair[1] as u64;
         }
-        drawn.triangles = records
+        // Triangles of the placements drawn, not of the batch copies past a
+        // list's end (those are clipped away).
+        drawn.triangles = self
+            .draws
             .iter()
-            .map(|r| (r[0] / 3) as u64 * r[1] as u64)
+            .map(|d| (d.index_count / d.copies / 3) as u64 * counts[d.counter as usize] as u64)
             .sum();
         Ok(drawn)
     }
@@ -538,6 +579,7 @@ impl Renderer {
             color: [1.0; 4],
             light: [0.45, 0.8, 0.35, 0.3],
             eye: view.eye.extend(1.0).to_array(),
+            batch: [0; 4],
         };
         // SAFETY: handles owned by `self`, a recording command buffer inside
         // a rendering pass with formats matching the pipelines.
@@ -554,14 +596,22 @@ impl Renderer {
             if !self.draws.is_empty() {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.mesh_pipeline);
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
+                d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
+                let mut bound = None;
                 for (i, draw) in self.draws.iter().enumerate() {
                     push.color = draw.color;
-                    d.cmd_bind_vertex_buffers(
-                        cmd,
-                        0,
-                        &[self.vertices.raw, self.buffers[VISIBLE[draw.level]].raw],
-                        &[0, draw.first as u64 * ENTRY_BYTES as u64],
-                    );
+                    push.batch = [draw.first, draw.copies, draw.counter, 0];
+                    if bound != Some(draw.level) {
+                        d.cmd_bind_descriptor_sets(
+                            cmd,
+                            vk::PipelineBindPoint::GRAPHICS,
+                            self.layout,
+                            0,
+                            &[self.sets[draw.level].set],
+                            &[],
+                        );
+                        bound = Some(draw.level);
+                    }
                     d.cmd_set_cull_mode(cmd, draw.cull);
                     d.cmd_push_constants(
                         cmd,
@@ -598,12 +648,17 @@ impl Renderer {
         ctx.destroy_pipeline(self.finish_pipeline);
         ctx.destroy_pipeline(self.cull_pipeline);
         ctx.destroy_compute_layout(self.cull_layout);
+        for set in self.sets {
+            ctx.destroy_storage_set(set);
+        }
         // SAFETY: no pending submission uses these objects (null handles are
         // ignored).
         unsafe {
             ctx.device.destroy_pipeline(self.grid_pipeline, None);
             ctx.device.destroy_pipeline(self.mesh_pipeline, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
         }
         for b in self.buffers {
             ctx.destroy_buffer(b);
@@ -658,23 +713,10 @@ fn create_pipeline(
             .module(fs_module)
             .name(&fs_c),
     ];
-    let bindings = [
-        vk::VertexInputBindingDescription::default()
-            .binding(0)
-            .stride(std::mem::size_of::<Vertex>() as u32)
-            .input_rate(vk::VertexInputRate::VERTEX),
-        vk::VertexInputBindingDescription::default()
-            .binding(1)
-            .stride(ENTRY_BYTES as u32)
-            .input_rate(vk::VertexInputRate::INSTANCE),
-    ];
-    let row = |location: u32, offset: u32| {
-        vk::VertexInputAttributeDescription::default()
-            .binding(1)
-            .location(location)
-            .format(vk::Format::R32G32B32A32_SFLOAT)
-            .offset(offset)
-    };
+    let bindings = [vk::VertexInputBindingDescription::default()
+        .binding(0)
+        .stride(std::mem::size_of::<Vertex>() as u32)
+        .input_rate(vk::VertexInputRate::VERTEX)];
     let attributes = [
         vk::VertexInputAttributeDescription::default()
             .location(0)
@@ -688,14 +730,10 @@ fn create_pipeline(
             .location(2)
             .format(vk::Format::R32G32B32A32_SFLOAT)
             .offset(24),
-        row(3, 0),
-        row(4, 16),
-        row(5, 32),
         vk::VertexInputAttributeDescription::default()
-            .binding(1)
-            .location(6)
+            .location(3)
             .format(vk::Format::R32_UINT)
-            .offset(48),
+            .offset(40),
     ];
     let vertex_input = if mesh {
         vk::PipelineVertexInputStateCreateInfo::default()
