@@ -9,7 +9,7 @@
 // sphere covers fewer than `lod.y` pixels of radius goes to the coarse list
 // (level 1), otherwise to the full one (level 0); each list is compacted with
 // an atomic counter, so the order within a list is not deterministic. A
-// placement whose sphere is under half a pixel in radius is not drawn. A
+// placement whose sphere is under a tenth of a pixel in radius is not drawn. A
 // list entry is what the vertex stage reads per instance (as instance-rate
 // vertex attributes): the world rows and the tint, four vec4. Copying them
 // here once per placement is what keeps the vertex shader free of storage
@@ -97,7 +97,7 @@ fn cull(
     let depth = max(dot(row3, p), 1e-6);
     let pixels = pc.sphere.w * stretch * length(row1.xyz) * pc.lod.x / depth;
     if pixels < pc.lod.z {
-        // Smaller than a pixel across: it would cover a sample or none.
+        // Far under a pixel: it would cover a sample ~3 % of the time.
         return;
     }
     var level = 0u;

@@ -224,6 +224,14 @@ fn culling_and_level_of_detail_follow_the_camera() {
         let d = all.drawn;
         assert_eq!(all.instances, 16 * 1024);
         assert!(d.full + d.coarse <= all.instances);
+        // Walkers a few pixels tall stay visible: only parts under a tenth
+        // of a pixel (hands at the back) may be dropped.
+        assert!(
+            d.full + d.coarse >= all.instances * 97 / 100,
+            "whole crowd at 320×240: {} of {} placements drawn",
+            d.full + d.coarse,
+            all.instances
+        );
         assert!(
             d.coarse > d.full,
             "whole crowd at 320×240: {} coarse, {} full",

@@ -84,8 +84,10 @@ pub struct View {
 /// with its coarse stand-in, where it has one.
 pub const COARSE_BELOW_PIXELS: f32 = 8.0;
 /// A placement whose sphere projects to less than this radius in pixels is
-/// not drawn (it would cover one sample or none).
-pub const HIDDEN_BELOW_PIXELS: f32 = 0.5;
+/// not drawn: it would cover a sample in about 3 % of cases. (Half a pixel
+/// was tried: a 100,000-walker crowd seen whole, every limb ~0.2 px, then
+/// drew nothing at all; at a tenth it draws as the speckled field it is.)
+pub const HIDDEN_BELOW_PIXELS: f32 = 0.1;
 
 /// Push constants of `cull.wgsl`, in field order.
 #[repr(C)]
@@ -193,6 +195,19 @@ impl Renderer {
             }
         }
         let total: usize = per_mesh.iter().map(Vec::len).sum();
+        // Each visible list is one storage binding.
+        let limit = ctx.info.max_storage_buffer_range;
+        let bytes = (total * ENTRY_BYTES) as u64;
+        if bytes > limit {
+            return Err(GpuError::TooLarge {
+                buffer: "visible placements",
+                nodes: total,
+                per_node: ENTRY_BYTES as u64,
+                bytes,
+                limit,
+                max_nodes: limit / ENTRY_BYTES as u64,
+            });
+        }
         let (mut vertices, mut indices, mut instance_slots, mut draws, mut culls) =
             (vec![], vec![], vec![], vec![], vec![]);
         let mut triangle_count = 0u64;
