@@ -101,6 +101,11 @@ impl CpuPlan {
     /// are not ascending, is planned as one sequential sweep (still correct
     /// where every parent precedes its child).
     pub fn new(parent: &[u32], level_offsets: &[u32]) -> CpuPlan {
+        CpuPlan::with_tile(parent, level_offsets, TILE_NODES)
+    }
+
+    /// [`CpuPlan::new`] with tiles of about `tile_nodes` nodes.
+    pub fn with_tile(parent: &[u32], level_offsets: &[u32], tile_nodes: usize) -> CpuPlan {
         let len = parent.len();
         let kernel = Kernel::best();
         let sequential = CpuPlan {
@@ -152,7 +157,7 @@ impl CpuPlan {
         while a < split_range.end {
             let mut b = a;
             let mut nodes = 0usize;
-            while b < split_range.end && (b == a || nodes + (size[b - top] as usize) <= TILE_NODES)
+            while b < split_range.end && (b == a || nodes + (size[b - top] as usize) <= tile_nodes)
             {
                 nodes += size[b - top] as usize;
                 b += 1;
@@ -188,10 +193,10 @@ impl CpuPlan {
     /// The same plan composing with `kernel` (every kernel gives the same
     /// bits; this is for tests and benchmarks).
     pub fn with_kernel(mut self, kernel: Kernel) -> CpuPlan {
-        self.kernel = if kernel == Kernel::Avx && Kernel::best() != Kernel::Avx {
-            Kernel::Portable
-        } else {
+        self.kernel = if kernel.available() {
             kernel
+        } else {
+            Kernel::Portable
         };
         self
     }
@@ -311,15 +316,36 @@ pub enum Kernel {
     /// x86-64 AVX: rows 0 and 1 of the child in one 8-wide register, about
     /// half the instructions; chosen at run time where the CPU has AVX.
     Avx,
+    /// x86-64 AVX-512: all three rows in one 16-wide register (masked load
+    /// and store of the 12 floats); chosen where the CPU has AVX-512F.
+    Avx512,
 }
 
 impl Kernel {
     pub fn best() -> Kernel {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx") {
-            return Kernel::Avx;
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Kernel::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx") {
+                return Kernel::Avx;
+            }
         }
         Kernel::Portable
+    }
+
+    /// Whether this CPU can run the kernel.
+    pub fn available(self) -> bool {
+        match self {
+            Kernel::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx => std::is_x86_feature_detected!("avx"),
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
     }
 
     /// Slots `start .. start + out.len()`, whose parents all lie in
@@ -341,6 +367,9 @@ impl Kernel {
             // SAFETY: `Kernel::Avx` is only chosen where the CPU has AVX
             // (`best` and `with_kernel` check).
             Kernel::Avx => unsafe { avx::sweep(parent, local, base, parents, out) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX-512F.
+            Kernel::Avx512 => unsafe { avx::sweep512(parent, local, base, parents, out) },
             _ => {
                 for ((w, &p), l) in out.iter_mut().zip(parent).zip(local) {
                     *w = if p == ROOT {
@@ -380,6 +409,60 @@ mod avx {
             } else {
                 compose(&parents[(p as usize).wrapping_sub(base)], l)
             };
+        }
+    }
+
+    /// [`super::Kernel::sweep`] with AVX-512F.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn sweep512(
+        parent: &[u32],
+        local: &[Affine32],
+        base: usize,
+        parents: &[Affine32],
+        out: &mut [Affine32],
+    ) {
+        for ((w, &p), l) in out.iter_mut().zip(parent).zip(local) {
+            if p == ROOT {
+                *w = *l;
+            } else {
+                compose512(&parents[(p as usize).wrapping_sub(base)], l, w);
+            }
+        }
+    }
+
+    /// [`Affine32::compose`] into `c`, with the three rows side by side in
+    /// one register, the same operations in the same order. It stores
+    /// straight into the output: a masked store to a temporary that is then
+    /// copied defeats store-to-load forwarding (measured 2-3× slower).
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn compose512(a: &Affine32, b: &Affine32, c: &mut Affine32) {
+        const ROWS: __mmask16 = 0x0FFF;
+        let keep_w = _mm512_setr_epi32(0, 0, 0, -1, 0, 0, 0, -1, 0, 0, 0, -1, 0, 0, 0, 0);
+        let ap: *const f32 = a.rows.as_ptr().cast();
+        let bp: *const f32 = b.rows.as_ptr().cast();
+        let cp: *mut f32 = c.rows.as_mut_ptr().cast();
+        // SAFETY: an `Affine32` is 12 contiguous f32; the masked load and
+        // store touch lanes 0..12 only, the row loads 4 floats each.
+        unsafe {
+            let av = _mm512_maskz_loadu_ps(ROWS, ap);
+            let b0 = _mm512_broadcast_f32x4(_mm_loadu_ps(bp));
+            let b1 = _mm512_broadcast_f32x4(_mm_loadu_ps(bp.add(4)));
+            let b2 = _mm512_broadcast_f32x4(_mm_loadu_ps(bp.add(8)));
+            let r = _mm512_add_ps(
+                _mm512_add_ps(
+                    _mm512_add_ps(
+                        _mm512_mul_ps(b0, _mm512_permute_ps::<0x00>(av)),
+                        _mm512_mul_ps(b1, _mm512_permute_ps::<0x55>(av)),
+                    ),
+                    _mm512_mul_ps(b2, _mm512_permute_ps::<0xAA>(av)),
+                ),
+                _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(av), keep_w)),
+            );
+            _mm512_mask_storeu_ps(cp, ROWS, r);
         }
     }
 

@@ -928,26 +928,14 @@ fn info(scene: &Scene) -> anyhow::Result<()> {
         ),
         None => (0, 0),
     };
-    let instances = flat
-        .source
-        .iter()
-        .filter(|s| {
-            s.cell == orrery::flat::NOT_A_CELL && scene.nodes[s.node as usize].mesh.is_some()
-        })
-        .count()
-        * 8;
-    let mesh_bytes: usize = scene
-        .meshes
-        .iter()
-        .flat_map(|m| &m.primitives)
-        .map(|p| p.positions.len() * 40 + p.indices.len() * 4)
-        .sum();
+    let (instances, mesh_bytes) = orrery::gpu::render::device_bytes(scene, &flat);
     let total = hierarchy + anim_slots + key_bytes + instances + mesh_bytes;
     writeln!(
         out,
         "GPU memory: {:.1} bytes/node in all ({bytes_per_node} for parent 4 + local 48 + world 48, \
-         {:.1} for animation records, {:.1} for instance lists); {total} bytes in total, of which \
-         {key_bytes} of clip keys, rest poses and placement clocks, {mesh_bytes} of meshes",
+         {:.1} for animation records, {:.1} for mesh placement lists: source and visible); \
+         {total} bytes in total, of which {key_bytes} of clip keys, rest poses and placement \
+         clocks, {mesh_bytes} of meshes (with batch copies)",
         total as f64 / flat.len().max(1) as f64,
         anim_slots as f64 / flat.len().max(1) as f64,
         instances as f64 / flat.len().max(1) as f64,

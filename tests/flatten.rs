@@ -122,7 +122,7 @@ fn every_cpu_f32_path_gives_the_same_bits() {
         if name != "chain" {
             assert!(plan.tiles() > 1, "{name}: {} tiles", plan.tiles());
         }
-        for kernel in [cpu::Kernel::Portable, cpu::Kernel::best()] {
+        for kernel in [cpu::Kernel::Portable, cpu::Kernel::Avx, cpu::Kernel::Avx512] {
             let plan = plan.clone().with_kernel(kernel);
             let mut world = vec![];
             plan.run(&f.parent, &locals, &mut world);

@@ -120,6 +120,34 @@ pub struct Drawn {
     pub triangles: u64,
 }
 
+/// Device bytes a [`Renderer`] allocates for `scene`: the placement lists
+/// (the source list and the full and coarse visible lists) and the meshes
+/// (vertices and indices with their batch copies, indirect records).
+pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
+    let mut placements = vec![0usize; scene.meshes.len()];
+    for src in &flat.source {
+        if src.cell == NOT_A_CELL
+            && let Some(m) = scene.nodes[src.node as usize].mesh
+        {
+            placements[m as usize] += 1;
+        }
+    }
+    let total: usize = placements.iter().sum();
+    let lists = total * (8 + 2 * ENTRY_BYTES);
+    let meshes = scene
+        .meshes
+        .iter()
+        .zip(&placements)
+        .filter(|&(_, &n)| n > 0)
+        .flat_map(|(m, &n)| m.primitives.iter().chain(&m.coarse).map(move |p| (p, n)))
+        .map(|(p, n)| {
+            let copies = batch_copies(p.positions.len(), n);
+            copies * (p.positions.len() * std::mem::size_of::<Vertex>() + p.indices.len() * 4) + 28
+        })
+        .sum();
+    (lists, meshes)
+}
+
 pub struct Renderer {
     set_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
