@@ -41,16 +41,17 @@ var<immediate> pc: Push;
 @group(0) @binding(0) var<storage, read> worlds: array<Affine>;
 // Per placement: (slot, RGBA8 tint), meshes one after another.
 @group(0) @binding(1) var<storage, read> instances: array<vec2<u32>>;
-// The full (0) and coarse (1) lists: entry k of a mesh's list is the four
-// vec4 from (first + k) * 4: rows 0-2 of [L | t], then the tint's bits in x.
-@group(0) @binding(2) var<storage, read_write> visible0: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read_write> visible1: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> counters: array<atomic<u32>>;
+// The visible entries, four vec4 each (rows 0-2 of [L | t], then the tint's
+// bits in x). A mesh owns entries first .. first + count: its full list
+// fills them from the start, its coarse list from the end, so one entry per
+// placement suffices for both.
+@group(0) @binding(2) var<storage, read_write> visible: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> counters: array<atomic<u32>>;
 // Per indirect draw: which counter holds its list's length, and how many
 // entries one instance of the draw covers (copies of the primitive).
-@group(0) @binding(5) var<storage, read> draw_counter: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> draw_counter: array<vec2<u32>>;
 // VkDrawIndexedIndirectCommand records, five words each.
-@group(0) @binding(6) var<storage, read_write> indirect: array<u32>;
+@group(0) @binding(5) var<storage, read_write> indirect: array<u32>;
 
 
 fn outside(plane: vec4<f32>, p: vec4<f32>, radius: f32) -> bool {
@@ -107,19 +108,15 @@ fn cull(
     let k = atomicAdd(&counters[pc.range.w + level], 1u);
     // Whole-vec4 stores, no private array (lavapipe pays dearly for
     // dynamically indexed ones).
-    let e = (pc.range.x + k) * 4u;
-    let tint = vec4<f32>(bitcast<f32>(src.y), 0.0, 0.0, 0.0);
-    if level == 0u {
-        visible0[e] = w.r0;
-        visible0[e + 1u] = w.r1;
-        visible0[e + 2u] = w.r2;
-        visible0[e + 3u] = tint;
-    } else {
-        visible1[e] = w.r0;
-        visible1[e + 1u] = w.r1;
-        visible1[e + 2u] = w.r2;
-        visible1[e + 3u] = tint;
+    var entry = pc.range.x + k;
+    if level == 1u {
+        entry = pc.range.x + pc.range.y - 1u - k;
     }
+    let e = entry * 4u;
+    visible[e] = w.r0;
+    visible[e + 1u] = w.r1;
+    visible[e + 2u] = w.r2;
+    visible[e + 3u] = vec4<f32>(bitcast<f32>(src.y), 0.0, 0.0, 0.0);
 }
 
 @compute @workgroup_size(64)

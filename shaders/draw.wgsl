@@ -25,13 +25,14 @@ struct Push {
     light: vec4<f32>,
     // Camera position (xyz).
     eye: vec4<f32>,
-    // Mesh draws: (first entry of the mesh's list, copies per instance,
-    // counter holding the list's length, _).
+    // Mesh draws: (first entry of the mesh's range, copies per instance,
+    // counter holding the list's length, 0 for the full list or the end of
+    // the range for the coarse list, which fills it backwards).
     batch: vec4<u32>,
 }
 
-// The list this draw reads (full or coarse: one descriptor set per level),
-// four vec4 per entry (rows of [L | t], tint bits in x), and the counters.
+// The visible entries cull.wgsl wrote, four vec4 each (rows of [L | t], tint
+// bits in x), and the list lengths.
 @group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read> counts: array<u32>;
 
@@ -55,7 +56,12 @@ fn vs_mesh(
 ) -> MeshOut {
     let k = instance * pc.batch.y + copy;
     let count = counts[pc.batch.z];
-    let e = (pc.batch.x + min(k, max(count, 1u) - 1u)) * 4u;
+    let kk = min(k, max(count, 1u) - 1u);
+    var entry = pc.batch.x + kk;
+    if pc.batch.w != 0u {
+        entry = pc.batch.w - 1u - kk;
+    }
+    let e = entry * 4u;
     let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
     let tint = bitcast<u32>(entries[e + 3u].x);
     let wp = vec3<f32>(dot(w.r0.xyz, p) + w.r0.w, dot(w.r1.xyz, p) + w.r1.w, dot(w.r2.xyz, p) + w.r2.w);

@@ -59,9 +59,10 @@ struct Draw {
     first_index: u32,
     index_count: u32,
     vertex_offset: i32,
-    /// Which list (0 full, 1 coarse) and where the mesh's entries start.
-    level: usize,
+    /// Where the mesh's entries start, and 0 for the full list or, for the
+    /// coarse list (filled from the end), where they end.
     first: u32,
+    end: u32,
     /// The cull counter holding its list's length.
     counter: u32,
     copies: u32,
@@ -133,7 +134,7 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
         }
     }
     let total: usize = placements.iter().sum();
-    let lists = total * (8 + 2 * ENTRY_BYTES);
+    let lists = total * (8 + ENTRY_BYTES);
     let meshes = scene
         .meshes
         .iter()
@@ -151,8 +152,8 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
 pub struct Renderer {
     set_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
-    /// Per level: the list and the counters, for the vertex shader.
-    sets: [StorageSet; 2],
+    /// The visible entries and the counters, for the vertex shader.
+    set: StorageSet,
     mesh_pipeline: vk::Pipeline,
     grid_pipeline: vk::Pipeline,
     cull_layout: ComputeLayout,
@@ -173,10 +174,10 @@ pub struct Renderer {
 }
 
 const INSTANCES: usize = 0;
-const VISIBLE: [usize; 2] = [1, 2];
-const COUNTERS: usize = 3;
-const DRAW_COUNTER: usize = 4;
-const INDIRECT: usize = 5;
+const VISIBLE: usize = 1;
+const COUNTERS: usize = 2;
+const DRAW_COUNTER: usize = 3;
+const INDIRECT: usize = 4;
 
 /// Bytes of one visible-list entry: world rows (three vec4) and a vec4
 /// whose first word is the tint.
@@ -289,8 +290,12 @@ impl Renderer {
                         index_count: (p.indices.len() * copies) as u32,
                         copies: copies as u32,
                         vertex_offset,
-                        level,
                         first,
+                        end: if level == 0 {
+                            0
+                        } else {
+                            first + slots.len() as u32
+                        },
                         counter: counter + level as u32,
                         cull: if p.double_sided {
                             vk::CullModeFlags::NONE
@@ -338,8 +343,10 @@ impl Renderer {
                 storage("instance_slots", total * 8, none),
                 Some(bytemuck::cast_slice(&instance_slots)),
             ),
-            (storage("visible (full)", total * ENTRY_BYTES, none), None),
-            (storage("visible (coarse)", total * ENTRY_BYTES, none), None),
+            (
+                storage("visible placements", total * ENTRY_BYTES, none),
+                None,
+            ),
             (storage("cull counters", culls.len() * 8, none), None),
             (
                 storage("draw counters", draws.len() * 8, none),
@@ -372,7 +379,7 @@ impl Renderer {
         let mut renderer = Renderer {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
-            sets: [null_set(), null_set()],
+            set: null_set(),
             mesh_pipeline: vk::Pipeline::null(),
             grid_pipeline: vk::Pipeline::null(),
             cull_layout: ComputeLayout {
@@ -438,12 +445,10 @@ impl Renderer {
                 )
                 .call("vkCreatePipelineLayout")?;
         }
-        for (set, list) in self.sets.iter_mut().zip(VISIBLE) {
-            *set = ctx.create_storage_set(
-                self.set_layout,
-                &[&self.buffers[list], &self.buffers[COUNTERS]],
-            )?;
-        }
+        self.set = ctx.create_storage_set(
+            self.set_layout,
+            &[&self.buffers[VISIBLE], &self.buffers[COUNTERS]],
+        )?;
         self.mesh_pipeline =
             create_pipeline(ctx, self.layout, self.color_format, self.samples, true)?;
         self.grid_pipeline =
@@ -451,7 +456,7 @@ impl Renderer {
         ctx.set_name(self.mesh_pipeline, "draw meshes");
         ctx.set_name(self.grid_pipeline, "draw grid");
         self.cull_layout =
-            ctx.create_compute_layout("cull", 7, std::mem::size_of::<CullPush>() as u32)?;
+            ctx.create_compute_layout("cull", 6, std::mem::size_of::<CullPush>() as u32)?;
         self.cull_pipeline =
             ctx.create_compute_pipeline(&self.cull_layout, spirv!("cull", "cull"))?;
         self.finish_pipeline =
@@ -462,8 +467,7 @@ impl Renderer {
             &[
                 worlds,
                 &b[INSTANCES],
-                &b[VISIBLE[0]],
-                &b[VISIBLE[1]],
+                &b[VISIBLE],
                 &b[COUNTERS],
                 &b[DRAW_COUNTER],
                 &b[INDIRECT],
@@ -640,21 +644,17 @@ impl Renderer {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.mesh_pipeline);
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
                 d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
-                let mut bound = None;
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.layout,
+                    0,
+                    &[self.set.set],
+                    &[],
+                );
                 for (i, draw) in self.draws.iter().enumerate() {
                     push.color = draw.color;
-                    push.batch = [draw.first, draw.copies, draw.counter, 0];
-                    if bound != Some(draw.level) {
-                        d.cmd_bind_descriptor_sets(
-                            cmd,
-                            vk::PipelineBindPoint::GRAPHICS,
-                            self.layout,
-                            0,
-                            &[self.sets[draw.level].set],
-                            &[],
-                        );
-                        bound = Some(draw.level);
-                    }
+                    push.batch = [draw.first, draw.copies, draw.counter, draw.end];
                     d.cmd_set_cull_mode(cmd, draw.cull);
                     d.cmd_push_constants(
                         cmd,
@@ -691,9 +691,7 @@ impl Renderer {
         ctx.destroy_pipeline(self.finish_pipeline);
         ctx.destroy_pipeline(self.cull_pipeline);
         ctx.destroy_compute_layout(self.cull_layout);
-        for set in self.sets {
-            ctx.destroy_storage_set(set);
-        }
+        ctx.destroy_storage_set(self.set);
         // SAFETY: no pending submission uses these objects (null handles are
         // ignored).
         unsafe {
