@@ -876,20 +876,34 @@ impl Offscreen {
             usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
             samples: 1,
         })?;
-        let msaa = if samples > 1 {
-            Some(ctx.create_image(&ImageDesc {
-                name: "offscreen msaa",
-                width,
-                height,
-                format: OFFSCREEN_FORMAT,
-                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
-                    | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
-                samples,
-            })?)
-        } else {
-            None
+        // Each failure below destroys what was made before it.
+        let msaa = (samples > 1)
+            .then(|| {
+                ctx.create_image(&ImageDesc {
+                    name: "offscreen msaa",
+                    width,
+                    height,
+                    format: OFFSCREEN_FORMAT,
+                    usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
+                        | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+                    samples,
+                })
+            })
+            .transpose();
+        let msaa = match msaa {
+            Ok(m) => m,
+            Err(e) => {
+                ctx.destroy_image(color);
+                return Err(e);
+            }
         };
-        let depth = ctx.create_image(&ImageDesc {
+        let undo = |msaa: Option<Image>, color: Image| {
+            if let Some(m) = msaa {
+                ctx.destroy_image(m);
+            }
+            ctx.destroy_image(color);
+        };
+        let depth = match ctx.create_image(&ImageDesc {
             name: "offscreen depth",
             width,
             height,
@@ -897,13 +911,26 @@ impl Offscreen {
             usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
                 | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
             samples,
-        })?;
-        let readback = ctx.create_buffer(&BufferDesc {
+        }) {
+            Ok(d) => d,
+            Err(e) => {
+                undo(msaa, color);
+                return Err(e);
+            }
+        };
+        let readback = match ctx.create_buffer(&BufferDesc {
             name: "offscreen readback",
             size: width as u64 * height as u64 * 4,
             usage: vk::BufferUsageFlags::TRANSFER_DST,
             location: MemoryLocation::GpuToCpu,
-        })?;
+        }) {
+            Ok(b) => b,
+            Err(e) => {
+                ctx.destroy_image(depth);
+                undo(msaa, color);
+                return Err(e);
+            }
+        };
         Ok(Offscreen {
             msaa,
             color,
