@@ -69,20 +69,15 @@ impl Animator {
         let clip_buf = bufs.pop().unwrap();
         let slots = bufs.pop().unwrap();
 
-        // Bindings 4 and 5 are vec4 views of the clip and pose buffers (the
-        // shader reads a key value or a rest pose part in one load).
-        let layout =
-            ctx.create_compute_layout("sample", 6, std::mem::size_of::<Params>() as u32)?;
-        let pipeline = ctx.create_compute_pipeline(&layout, spirv!("sample", "sample_locals"))?;
-        let StorageSet { pool, set } = ctx.create_storage_set(
-            layout.set_layout,
-            &[&slots, &clip_buf, &poses_buf, locals, &clip_buf, &poses_buf],
-        )?;
-        Ok(Animator {
-            layout,
-            pipeline,
-            pool,
-            set,
+        let mut a = Animator {
+            layout: ComputeLayout {
+                set_layout: vk::DescriptorSetLayout::null(),
+                layout: vk::PipelineLayout::null(),
+                push_constant_bytes: 0,
+            },
+            pipeline: vk::Pipeline::null(),
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
             slots,
             clip: clip_buf,
             poses: poses_buf,
@@ -95,7 +90,30 @@ impl Animator {
                 values_base,
                 placements_base,
             },
-        })
+        };
+        // Each object is stored in `a` as soon as it exists, so one `destroy`
+        // cleans up after a failure (null handles are ignored).
+        let made = (|| {
+            // Bindings 4 and 5 are vec4 views of the clip and pose buffers
+            // (the shader reads a key value or a rest pose part in one load).
+            a.layout =
+                ctx.create_compute_layout("sample", 6, std::mem::size_of::<Params>() as u32)?;
+            a.pipeline =
+                ctx.create_compute_pipeline(&a.layout, spirv!("sample", "sample_locals"))?;
+            let StorageSet { pool, set } = ctx.create_storage_set(
+                a.layout.set_layout,
+                &[&a.slots, &a.clip, &a.poses, locals, &a.clip, &a.poses],
+            )?;
+            (a.pool, a.set) = (pool, set);
+            Ok(())
+        })();
+        match made {
+            Ok(()) => Ok(a),
+            Err(e) => {
+                a.destroy(ctx);
+                Err(e)
+            }
+        }
     }
 
     /// Records the sampling dispatch for global time `time` (seconds).

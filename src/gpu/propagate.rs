@@ -95,45 +95,59 @@ impl Propagator {
         let locals_buf = buffers.pop().unwrap();
         let parents = buffers.pop().unwrap();
 
-        let layout = ctx.create_compute_layout("propagate", 4, 8)?;
-        let level = ctx.create_compute_pipeline(&layout, spirv!("propagate", "propagate_level"))?;
-        let run = ctx.create_compute_pipeline(&layout, spirv!("propagate", "propagate_run"))?;
-        let chain = ctx.create_compute_pipeline(&layout, spirv!("propagate", "propagate_chain"))?;
-
-        let StorageSet { pool, set } = ctx.create_storage_set(
-            layout.set_layout,
-            &[&parents, &locals_buf, &worlds, &offsets],
-        )?;
-
-        let queries = match ctx.info.timestamp_period_ns {
-            Some(_) => {
-                let info = vk::QueryPoolCreateInfo::default()
-                    .query_type(vk::QueryType::TIMESTAMP)
-                    .query_count(4);
-                // SAFETY: valid device and create info.
-                Some(
-                    unsafe { ctx.device.create_query_pool(&info, None) }
-                        .call("vkCreateQueryPool")?,
-                )
-            }
-            None => None,
-        };
-
-        Ok(Propagator {
-            layout,
-            level,
-            run,
-            chain,
-            pool,
-            set,
+        // Every object below is stored in `p` as soon as it exists, so one
+        // `destroy` cleans up after a failure at any step (null handles are
+        // ignored).
+        let mut p = Propagator {
+            layout: ComputeLayout {
+                set_layout: vk::DescriptorSetLayout::null(),
+                layout: vk::PipelineLayout::null(),
+                push_constant_bytes: 0,
+            },
+            level: vk::Pipeline::null(),
+            run: vk::Pipeline::null(),
+            chain: vk::Pipeline::null(),
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
             parents,
             locals: locals_buf,
             worlds,
             offsets,
-            queries,
+            queries: None,
             steps: plan::plan(level_offsets),
             nodes,
-        })
+        };
+        match p.create_objects(ctx) {
+            Ok(()) => Ok(p),
+            Err(e) => {
+                p.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    fn create_objects(&mut self, ctx: &Context) -> Result<(), GpuError> {
+        self.layout = ctx.create_compute_layout("propagate", 4, 8)?;
+        let layout = &self.layout;
+        self.level = ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_level"))?;
+        self.run = ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_run"))?;
+        self.chain = ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_chain"))?;
+        let StorageSet { pool, set } = ctx.create_storage_set(
+            self.layout.set_layout,
+            &[&self.parents, &self.locals, &self.worlds, &self.offsets],
+        )?;
+        (self.pool, self.set) = (pool, set);
+        if ctx.info.timestamp_period_ns.is_some() {
+            let info = vk::QueryPoolCreateInfo::default()
+                .query_type(vk::QueryType::TIMESTAMP)
+                .query_count(4);
+            // SAFETY: valid device and create info; the pool is stored in
+            // `self` and destroyed by `destroy`.
+            self.queries = Some(
+                unsafe { ctx.device.create_query_pool(&info, None) }.call("vkCreateQueryPool")?,
+            );
+        }
+        Ok(())
     }
 
     pub fn steps(&self) -> &[Step] {
