@@ -43,6 +43,17 @@ pub struct Measurement {
     pub ns_per_node: f64,
 }
 
+/// Every stage `bench` measures, in table and legend order.
+pub const STAGES: [&str; 7] = [
+    "gpu_sample",
+    "gpu_propagate",
+    "gpu_copy",
+    "gpu_draw",
+    "cpu_propagate_1t",
+    "cpu_propagate_mt",
+    "cpu_copy_1t",
+];
+
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
     pub device: String,

@@ -610,15 +610,7 @@ fn print_bench(r: &orrery::bench::BenchReport) {
         "cpu: {} ({} threads); median of {} frames; draw at {}×{}, {}× MSAA",
         r.cpu, r.threads, r.frames, r.draw_size[0], r.draw_size[1], r.draw_samples
     );
-    let stages = [
-        "gpu_sample",
-        "gpu_propagate",
-        "gpu_copy",
-        "gpu_draw",
-        "cpu_propagate_1t",
-        "cpu_propagate_mt",
-        "cpu_copy_1t",
-    ];
+    let stages = orrery::bench::STAGES;
     print!("{:<7} {:>9}", "shape", "nodes");
     for s in stages {
         print!(" {:>16}", s);

@@ -8,15 +8,16 @@ use plotters::prelude::*;
 
 use crate::bench::{BenchReport, Shape};
 
-/// The stages plotted, in legend order, with their colours.
-const STAGES: [(&str, RGBColor); 7] = [
-    ("gpu_sample", RGBColor(230, 159, 0)),
-    ("gpu_propagate", RGBColor(0, 114, 178)),
-    ("gpu_copy", RGBColor(86, 180, 233)),
-    ("gpu_draw", RGBColor(204, 121, 167)),
-    ("cpu_propagate_1t", RGBColor(213, 94, 0)),
-    ("cpu_propagate_mt", RGBColor(0, 158, 115)),
-    ("cpu_copy_1t", RGBColor(120, 120, 120)),
+/// A colour per stage of [`crate::bench::STAGES`], in its order (a
+/// colour-blind-safe palette).
+const COLORS: [RGBColor; 7] = [
+    RGBColor(230, 159, 0),
+    RGBColor(0, 114, 178),
+    RGBColor(86, 180, 233),
+    RGBColor(204, 121, 167),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(120, 120, 120),
 ];
 
 const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
@@ -129,7 +130,7 @@ where
         .draw()
         .map_err(draw_err)?;
     let mut shown = 0;
-    for (stage, color) in STAGES {
+    for (stage, color) in crate::bench::STAGES.into_iter().zip(COLORS) {
         let mut points: Vec<(f64, f64)> = rows
             .iter()
             .filter(|m| m.stage == stage)
