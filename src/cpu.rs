@@ -52,7 +52,12 @@ pub fn propagate_f32(parent: &[u32], local: &[Affine32]) -> Vec<Affine32> {
 pub fn propagate_f32_into(parent: &[u32], local: &[Affine32], world: &mut Vec<Affine32>) {
     assert_eq!(parent.len(), local.len());
     world.resize(local.len(), Affine32::IDENTITY);
-    for i in 0..local.len() {
+    sweep_in_order(parent, local, world);
+}
+
+/// Slots `0 .. world.len()` in slot order, each parent before its child.
+fn sweep_in_order(parent: &[u32], local: &[Affine32], world: &mut [Affine32]) {
+    for i in 0..world.len() {
         let p = parent[i];
         world[i] = if p == ROOT {
             local[i]
@@ -264,15 +269,7 @@ impl CpuPlan {
     }
 
     fn run_top(&self, parent: &[u32], local: &[Affine32], world: &mut [Affine32]) {
-        for i in 0..self.top {
-            let p = parent[i];
-            world[i] = if p == ROOT {
-                local[i]
-            } else {
-                assert!((p as usize) < i, "parent {p} of slot {i} must precede it");
-                world[p as usize].compose(&local[i])
-            };
-        }
+        sweep_in_order(parent, local, &mut world[..self.top]);
     }
 }
 

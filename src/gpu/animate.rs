@@ -70,11 +70,7 @@ impl Animator {
         let slots = bufs.pop().unwrap();
 
         let mut a = Animator {
-            layout: ComputeLayout {
-                set_layout: vk::DescriptorSetLayout::null(),
-                layout: vk::PipelineLayout::null(),
-                push_constant_bytes: 0,
-            },
+            layout: ComputeLayout::null(),
             pipeline: vk::Pipeline::null(),
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),

@@ -26,6 +26,18 @@ pub struct ComputeLayout {
     pub push_constant_bytes: u32,
 }
 
+impl ComputeLayout {
+    /// No objects yet: a placeholder for a struct filled in step by step
+    /// (destroying null handles does nothing).
+    pub fn null() -> ComputeLayout {
+        ComputeLayout {
+            set_layout: vk::DescriptorSetLayout::null(),
+            layout: vk::PipelineLayout::null(),
+            push_constant_bytes: 0,
+        }
+    }
+}
+
 impl Context {
     pub fn create_compute_layout(
         &self,
@@ -119,6 +131,16 @@ impl Context {
 pub struct StorageSet {
     pub pool: vk::DescriptorPool,
     pub set: vk::DescriptorSet,
+}
+
+impl StorageSet {
+    /// No pool yet (see [`ComputeLayout::null`]).
+    pub fn null() -> StorageSet {
+        StorageSet {
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
+        }
+    }
 }
 
 impl Context {

@@ -99,11 +99,7 @@ impl Propagator {
         // `destroy` cleans up after a failure at any step (null handles are
         // ignored).
         let mut p = Propagator {
-            layout: ComputeLayout {
-                set_layout: vk::DescriptorSetLayout::null(),
-                layout: vk::PipelineLayout::null(),
-                push_constant_bytes: 0,
-            },
+            layout: ComputeLayout::null(),
             level: vk::Pipeline::null(),
             run: vk::Pipeline::null(),
             chain: vk::Pipeline::null(),

@@ -126,13 +126,7 @@ pub struct Drawn {
 /// (vertices and indices with their batch copies, indirect records).
 pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
     let mut placements = vec![0usize; scene.meshes.len()];
-    for src in &flat.source {
-        if src.cell == NOT_A_CELL
-            && let Some(m) = scene.nodes[src.node as usize].mesh
-        {
-            placements[m as usize] += 1;
-        }
-    }
+    for_each_placement(scene, flat, |m, _| placements[m] += 1);
     let total: usize = placements.iter().sum();
     let lists = total * (8 + ENTRY_BYTES);
     let meshes = scene
@@ -147,6 +141,18 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
         })
         .sum();
     (lists, meshes)
+}
+
+/// Calls `f(mesh, slot)` for every slot that places a mesh (generated grid
+/// cells carry none), in slot order.
+fn for_each_placement(scene: &Scene, flat: &Flat, mut f: impl FnMut(usize, usize)) {
+    for (slot, src) in flat.source.iter().enumerate() {
+        if src.cell == NOT_A_CELL
+            && let Some(m) = scene.nodes[src.node as usize].mesh
+        {
+            f(m as usize, slot);
+        }
+    }
 }
 
 pub struct Renderer {
@@ -200,29 +206,24 @@ impl Renderer {
             return Err(GpuError::NoRendering);
         }
         let meshes: &[Mesh] = &scene.meshes;
-        let node_mesh = |n: u32| scene.nodes[n as usize].mesh;
         let det_sign = crate::flat::world_det_signs(scene, flat);
         // Per placement: (slot, RGBA8 tint), grouped by mesh.
         let mut per_mesh: Vec<Vec<[u32; 2]>> = vec![Vec::new(); meshes.len()];
         let mut sign: Vec<Option<i8>> = vec![None; meshes.len()];
-        for (slot, src) in flat.source.iter().enumerate() {
-            if src.cell == NOT_A_CELL
-                && let Some(m) = node_mesh(src.node)
-            {
-                let tint = flat
-                    .placement_tint
-                    .get(src.placement as usize)
-                    .copied()
-                    .unwrap_or(u32::MAX);
-                per_mesh[m as usize].push([slot as u32, tint]);
-                let s = &mut sign[m as usize];
-                *s = Some(match *s {
-                    None => det_sign[slot],
-                    Some(prev) if prev == det_sign[slot] => prev,
-                    Some(_) => 0,
-                });
-            }
-        }
+        for_each_placement(scene, flat, |m, slot| {
+            let tint = flat
+                .placement_tint
+                .get(flat.source[slot].placement as usize)
+                .copied()
+                .unwrap_or(u32::MAX);
+            per_mesh[m].push([slot as u32, tint]);
+            let s = &mut sign[m];
+            *s = Some(match *s {
+                None => det_sign[slot],
+                Some(prev) if prev == det_sign[slot] => prev,
+                Some(_) => 0,
+            });
+        });
         let total: usize = per_mesh.iter().map(Vec::len).sum();
         // Each visible list is one storage binding.
         let limit = ctx.info.max_storage_buffer_range;
@@ -372,24 +373,16 @@ impl Renderer {
         };
         let indices_buf = geometry.pop().expect("two geometry buffers");
         let vertices_buf = geometry.pop().expect("two geometry buffers");
-        let null_set = || StorageSet {
-            pool: vk::DescriptorPool::null(),
-            set: vk::DescriptorSet::null(),
-        };
         let mut renderer = Renderer {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
-            set: null_set(),
+            set: StorageSet::null(),
             mesh_pipeline: vk::Pipeline::null(),
             grid_pipeline: vk::Pipeline::null(),
-            cull_layout: ComputeLayout {
-                set_layout: vk::DescriptorSetLayout::null(),
-                layout: vk::PipelineLayout::null(),
-                push_constant_bytes: 0,
-            },
+            cull_layout: ComputeLayout::null(),
             cull_pipeline: vk::Pipeline::null(),
             finish_pipeline: vk::Pipeline::null(),
-            cull_set: null_set(),
+            cull_set: StorageSet::null(),
             vertices: vertices_buf,
             indices: indices_buf,
             buffers,
