@@ -6,17 +6,18 @@
 // Frobenius norm of L, an upper bound of the largest stretch, so culling is
 // conservative under any scale or shear) and tested against the frustum's
 // six planes, taken from the rows of view_proj. A visible placement whose
-// sphere covers fewer than `lod.y` pixels of radius goes to the coarse list
-// (level 1), otherwise to the full one (level 0); each list is compacted with
-// an atomic counter, so the order within a list is not deterministic. A
-// placement whose sphere is under a tenth of a pixel in radius is not drawn. A
-// list entry is what the vertex stage reads per instance (as instance-rate
-// vertex attributes): the world rows and the tint, four vec4. Copying them
-// here once per placement is what keeps the vertex shader free of storage
-// loads, which cost lavapipe ~9 ns each per vertex.
+// sphere covers fewer than `lod.y` pixels of radius goes to the impostor
+// list (level 1: a ray-cast quad of the mesh's solid, draw.wgsl vs_solid),
+// otherwise to the full one (level 0); each list is compacted with an atomic
+// counter, so the order within a list is not deterministic. A placement
+// whose sphere is under a tenth of a pixel in radius is not drawn. A list
+// entry is what the vertex stage pulls per placement: the world rows and
+// the tint, four vec4, so a vertex reads its placement with four loads and
+// no indirection through the slot.
 //
 // finish: copies each list's count into the instanceCount of every indirect
-// draw that reads the list (one per primitive of the mesh at that level).
+// draw that reads the list (one per primitive of the mesh, or its impostor
+// draw), divided by the copies of the primitive one instance draws.
 
 struct Affine {
     r0: vec4<f32>,
@@ -28,8 +29,8 @@ struct Push {
     view_proj: mat4x4<f32>,
     // Mesh-space bounding sphere: centre (xyz), radius (w).
     sphere: vec4<f32>,
-    // (viewport height / 2 in pixels, coarse below this radius in pixels or
-    // 0 for no coarse level, not drawn below this radius in pixels, _).
+    // (viewport height / 2 in pixels, impostor below this radius in pixels
+    // or 0 for no impostor, not drawn below this radius in pixels, _).
     lod: vec4<f32>,
     // cull: (first placement of the mesh, placements, _, first of the
     // mesh's two counters). finish: (draws, _, _, _).
@@ -43,8 +44,8 @@ var<immediate> pc: Push;
 @group(0) @binding(1) var<storage, read> instances: array<vec2<u32>>;
 // The visible entries, four vec4 each (rows 0-2 of [L | t], then the tint's
 // bits in x). A mesh owns entries first .. first + count: its full list
-// fills them from the start, its coarse list from the end, so one entry per
-// placement suffices for both.
+// fills them from the start, its impostor list from the end, so one entry
+// per placement suffices for both.
 @group(0) @binding(2) var<storage, read_write> visible: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> counters: array<atomic<u32>>;
 // Per indirect draw: which counter holds its list's length, and how many

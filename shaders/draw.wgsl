@@ -1,14 +1,21 @@
 // Drawing the placements culling left visible.
 //
-// vs_mesh/fs_mesh: one indirect instanced draw per mesh primitive and level
-// of detail. Each instance brings its world rows [L | t] (src/math/affine.rs)
-// and RGBA8 tint as instance-rate vertex attributes, copied from the world
-// buffer by cull.wgsl, so the vertex shader reads no storage buffer.
-// Normals use the cofactor of L, correct under non-uniform and negative
-// scale. Back faces are culled where every placement's determinant sign is
-// known (front faces where all are mirrored); elsewhere (double-sided
-// materials, signs that vary or are animated) culling is off and a
-// back-facing fragment flips its normal.
+// vs_mesh/fs_mesh: one indirect instanced draw per mesh primitive. Several
+// copies of a small primitive make one instance (the vertex `copy`
+// attribute says which); the vertex shader pulls its placement's entry
+// (world rows [L | t] and RGBA8 tint, four vec4 that cull.wgsl compacted)
+// from the visible list. Normals use the cofactor of L, correct under
+// non-uniform and negative scale. Back faces are culled where every
+// placement's determinant sign is known (front faces where all are
+// mirrored); elsewhere (double-sided materials, signs that vary or are
+// animated) culling is off and a back-facing fragment flips its normal.
+// vs_solid/fs_solid: the impostor level of a built-in shape, for placements
+// under a few pixels: one quad facing the eye, bounding the projection of
+// the shape's box, on which each fragment intersects its ray with the exact
+// surface (box, sphere, cylinder, capsule or cone) in the shape's own frame,
+// so any affine L, mirrored or sheared, is exact; it writes the hit's depth
+// and shades the hit's normal like fs_mesh. Two triangles per placement
+// instead of tens: lavapipe pays ~0.2-0.3 us to set up and bin each one.
 // vs_grid/fs_grid: an anti-aliased ground grid, alpha-blended.
 
 struct Affine {
@@ -26,8 +33,9 @@ struct Push {
     // Camera position (xyz).
     eye: vec4<f32>,
     // Mesh draws: (first entry of the mesh's range, copies per instance,
-    // counter holding the list's length, 0 for the full list or the end of
-    // the range for the coarse list, which fills it backwards).
+    // counter holding the list's length, 0 for the full list). Impostor
+    // draws: (index of the solid, copies per instance, counter, end of the
+    // mesh's range: the impostor list fills it backwards).
     batch: vec4<u32>,
 }
 
@@ -35,6 +43,9 @@ struct Push {
 // bits in x), and the list lengths.
 @group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read> counts: array<u32>;
+// Per solid (src/mesh.rs Solid), three vec4: (centre, kind), (size, _),
+// (half extents of its box, _).
+@group(0) @binding(2) var<storage, read> solids: array<vec4<f32>>;
 
 var<immediate> pc: Push;
 
@@ -81,22 +92,266 @@ fn vs_mesh(
     return out;
 }
 
-@fragment
-fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    var n = normalize(in.normal);
-    if !front {
-        n = -n;
-    }
+// Lit colour of a surface point `world` with unit normal `n`.
+fn shade(n: vec3<f32>, world: vec3<f32>, color: vec4<f32>) -> vec4<f32> {
     let l = normalize(pc.light.xyz);
-    let v = normalize(pc.eye.xyz - in.world);
+    let v = normalize(pc.eye.xyz - world);
     let diffuse = max(dot(n, l), 0.0);
     let h = normalize(l + v);
     let specular = pow(max(dot(n, h), 0.0), 48.0) * 0.25;
     // A little light from the sky side keeps shadowed faces readable.
     let sky = 0.5 + 0.5 * n.y;
     let ambient = pc.light.w * (0.6 + 0.4 * sky);
-    let rgb = in.color.rgb * (ambient + (1.0 - pc.light.w) * diffuse) + vec3<f32>(specular);
-    return vec4<f32>(rgb, in.color.a);
+    let rgb = color.rgb * (ambient + (1.0 - pc.light.w) * diffuse) + vec3<f32>(specular);
+    return vec4<f32>(rgb, color.a);
+}
+
+@fragment
+fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var n = normalize(in.normal);
+    if !front {
+        n = -n;
+    }
+    return shade(n, in.world, in.color);
+}
+
+struct SolidOut {
+    @builtin(position) position: vec4<f32>,
+    // The quad's point in world space, and in the solid's frame (L^-1 of
+    // it, origin at the solid's centre) with the ray towards it from the
+    // eye: all linear over the quad, so interpolation keeps them exact.
+    @location(0) world: vec3<f32>,
+    @location(1) local: vec3<f32>,
+    @location(2) ray: vec3<f32>,
+    // Rows of L^-1: the normal of the hit is L^-T n.
+    @location(3) @interpolate(flat) inv0: vec3<f32>,
+    @location(4) @interpolate(flat) inv1: vec3<f32>,
+    @location(5) @interpolate(flat) inv2: vec3<f32>,
+    @location(6) @interpolate(flat) color: vec4<f32>,
+    // The solid's size, and its kind as a number.
+    @location(7) @interpolate(flat) size: vec4<f32>,
+}
+
+@vertex
+fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u32) -> SolidOut {
+    var out: SolidOut;
+    let k = instance * pc.batch.y + v / 4u;
+    let count = counts[pc.batch.z];
+    let entry = pc.batch.w - 1u - min(k, max(count, 1u) - 1u);
+    let e = entry * 4u;
+    let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
+    let tint = bitcast<u32>(entries[e + 3u].x);
+    let s = pc.batch.x * 3u;
+    let centre = solids[s].xyz;
+    let half = solids[s + 2u].xyz;
+    let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
+    let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
+    let c2 = vec3<f32>(w.r0.z, w.r1.z, w.r2.z);
+    // Rows of L^-1 are the cross products of column pairs over det L.
+    let x0 = cross(c1, c2);
+    let det = dot(c0, x0);
+    let inv0 = x0 / det;
+    let inv1 = cross(c2, c0) / det;
+    let inv2 = cross(c0, c1) / det;
+    let cw = vec3<f32>(dot(w.r0.xyz, centre) + w.r0.w, dot(w.r1.xyz, centre) + w.r1.w, dot(w.r2.xyz, centre) + w.r2.w);
+    let to = cw - pc.eye.xyz;
+    let dist = length(to);
+    let n = to / dist;
+    var up = vec3<f32>(0.0, 1.0, 0.0);
+    if abs(n.y) > 0.9 {
+        up = vec3<f32>(1.0, 0.0, 0.0);
+    }
+    let right = normalize(cross(n, up));
+    let up2 = cross(right, n);
+    // The quad lies in the plane through the centre facing the eye and
+    // bounds the central projection onto it of the box's eight corners.
+    var lo = vec2<f32>(1e30);
+    var hi = vec2<f32>(-1e30);
+    var behind = false;
+    for (var i = 0u; i < 8u; i++) {
+        let sx = select(-half.x, half.x, (i & 1u) != 0u);
+        let sy = select(-half.y, half.y, (i & 2u) != 0u);
+        let sz = select(-half.z, half.z, (i & 4u) != 0u);
+        let r = to + c0 * sx + c1 * sy + c2 * sz;
+        let along = dot(r, n);
+        behind = behind || along <= 1e-4 * dist;
+        let p = r * (dist / max(along, 1e-30)) - to;
+        let uv = vec2<f32>(dot(p, right), dot(p, up2));
+        lo = min(lo, uv);
+        hi = max(hi, uv);
+    }
+    let corner = select(lo, hi, vec2<bool>((v & 1u) != 0u, (v & 2u) != 0u));
+    let world = cw + right * corner.x + up2 * corner.y;
+    let ray = world - pc.eye.xyz;
+    let rel = world - vec3<f32>(w.r0.w, w.r1.w, w.r2.w);
+    out.position = pc.view_proj * vec4<f32>(world, 1.0);
+    out.world = world;
+    out.local = vec3<f32>(dot(inv0, rel), dot(inv1, rel), dot(inv2, rel)) - centre;
+    out.ray = vec3<f32>(dot(inv0, ray), dot(inv1, ray), dot(inv2, ray));
+    out.inv0 = inv0;
+    out.inv1 = inv1;
+    out.inv2 = inv2;
+    out.color = pc.color * unpack4x8unorm(tint);
+    out.size = vec4<f32>(solids[s + 1u].xyz, solids[s].w);
+    // Past the list's end, a singular L (the solid is flat: nothing to
+    // hit) or a corner behind the eye: beyond the far plane, clipped away.
+    let tiny = dot(c0, c0) * length(c0) * 1e-9;
+    if k >= count || !(abs(det) > tiny) || behind {
+        out.position = vec4<f32>(0.0, 0.0, 2.0, 1.0);
+    }
+    return out;
+}
+
+// A ray's first hit: (normal in the solid's frame, distance along it), or a
+// negative distance for none. `o` is near the solid, `d` has unit length.
+const MISS: vec4<f32> = vec4<f32>(0.0, 0.0, 0.0, -1e30);
+
+fn nearer(a: vec4<f32>, b: vec4<f32>, after: f32) -> vec4<f32> {
+    if b.w > after && (a.w <= after || b.w < a.w) {
+        return b;
+    }
+    return a;
+}
+
+fn hit_sphere(o: vec3<f32>, d: vec3<f32>, r: f32) -> vec4<f32> {
+    let b = dot(o, d);
+    let h = b * b - (dot(o, o) - r * r);
+    if h < 0.0 {
+        return MISS;
+    }
+    let t = -b - sqrt(h);
+    return vec4<f32>((o + t * d) / r, t);
+}
+
+// The side of the infinite cylinder of radius r about y, within |y| <= h.
+fn hit_side(o: vec3<f32>, d: vec3<f32>, r: f32, h: f32) -> vec4<f32> {
+    let a = d.x * d.x + d.z * d.z;
+    if a < 1e-12 {
+        return MISS;
+    }
+    let b = o.x * d.x + o.z * d.z;
+    let disc = b * b - a * (o.x * o.x + o.z * o.z - r * r);
+    if disc < 0.0 {
+        return MISS;
+    }
+    let t = (-b - sqrt(disc)) / a;
+    let p = o + t * d;
+    if abs(p.y) > h {
+        return MISS;
+    }
+    return vec4<f32>(p.x / r, 0.0, p.z / r, t);
+}
+
+// The disc y = y0 of radius r, facing `sign` along y.
+fn hit_disc(o: vec3<f32>, d: vec3<f32>, y0: f32, r: f32, sign: f32) -> vec4<f32> {
+    if abs(d.y) < 1e-12 {
+        return MISS;
+    }
+    let t = (y0 - o.y) / d.y;
+    let p = o + t * d;
+    if p.x * p.x + p.z * p.z > r * r {
+        return MISS;
+    }
+    return vec4<f32>(0.0, sign, 0.0, t);
+}
+
+fn hit_box(o: vec3<f32>, d: vec3<f32>, half: vec3<f32>) -> vec4<f32> {
+    // Slabs. A component of d near zero is made a tiny positive one: its
+    // slab is then entered and left far away (or never), without relying on
+    // division by zero, which Vulkan leaves undefined.
+    let inv = 1.0 / select(d, vec3<f32>(1e-20), abs(d) < vec3<f32>(1e-20));
+    let t0 = (-half - o) * inv;
+    let t1 = (half - o) * inv;
+    let near = min(t0, t1);
+    let far = max(t0, t1);
+    let enter = max(near.x, max(near.y, near.z));
+    let exit = min(far.x, min(far.y, far.z));
+    if enter > exit {
+        return MISS;
+    }
+    var n = vec3<f32>(0.0, 0.0, -sign(d.z));
+    if enter == near.x {
+        n = vec3<f32>(-sign(d.x), 0.0, 0.0);
+    } else if enter == near.y {
+        n = vec3<f32>(0.0, -sign(d.y), 0.0);
+    }
+    return vec4<f32>(n, enter);
+}
+
+// Cone about y: base disc of radius r at y = -h, apex at y = +h.
+fn hit_cone(o: vec3<f32>, d: vec3<f32>, r: f32, h: f32, after: f32) -> vec4<f32> {
+    let k = r / (2.0 * h);
+    let k2 = k * k;
+    let w = h - o.y;
+    let a = d.x * d.x + d.z * d.z - k2 * d.y * d.y;
+    let b = o.x * d.x + o.z * d.z + k2 * w * d.y;
+    let c = o.x * o.x + o.z * o.z - k2 * w * w;
+    var t0 = MISS.w;
+    var t1 = MISS.w;
+    if abs(a) > 1e-12 {
+        let disc = b * b - a * c;
+        if disc >= 0.0 {
+            let q = sqrt(disc);
+            t0 = (-b - q) / a;
+            t1 = (-b + q) / a;
+        }
+    } else if abs(b) > 1e-12 {
+        t0 = -c / (2.0 * b);
+    }
+    let base = hit_disc(o, d, -h, r, -1.0);
+    return nearer(base, nearer(cone_side(o, d, t0, k2, h), cone_side(o, d, t1, k2, h), after), after);
+}
+
+// The point at distance t on the cone's side (one nappe, |y| <= h), or MISS.
+fn cone_side(o: vec3<f32>, d: vec3<f32>, t: f32, k2: f32, h: f32) -> vec4<f32> {
+    let p = o + t * d;
+    if t <= MISS.w || abs(p.y) > h {
+        return MISS;
+    }
+    return vec4<f32>(normalize(vec3<f32>(p.x, k2 * (h - p.y), p.z)), t);
+}
+
+fn hit_solid(kind: f32, size: vec3<f32>, o: vec3<f32>, d: vec3<f32>, after: f32) -> vec4<f32> {
+    let r = size.x;
+    let h = size.y;
+    if kind < 0.5 {
+        return hit_box(o, d, size);
+    } else if kind < 1.5 {
+        return hit_sphere(o, d, r);
+    } else if kind < 2.5 {
+        let side = hit_side(o, d, r, h);
+        let caps = nearer(hit_disc(o, d, h, r, 1.0), hit_disc(o, d, -h, r, -1.0), after);
+        return nearer(side, caps, after);
+    } else if kind < 3.5 {
+        let top = hit_sphere(o - vec3<f32>(0.0, h, 0.0), d, r);
+        let bottom = hit_sphere(o + vec3<f32>(0.0, h, 0.0), d, r);
+        return nearer(hit_side(o, d, r, h), nearer(top, bottom, after), after);
+    }
+    return hit_cone(o, d, r, h, after);
+}
+
+struct SolidFragment {
+    @builtin(frag_depth) depth: f32,
+    @location(0) color: vec4<f32>,
+}
+
+@fragment
+fn fs_solid(in: SolidOut) -> SolidFragment {
+    // Distances along the unit ray, from the quad's point; the eye is at
+    // -|ray|, and hits must lie ahead of it.
+    let span = length(in.ray);
+    let d = in.ray / span;
+    let hit = hit_solid(in.size.w, in.size.xyz, in.local, d, -span);
+    if hit.w <= -span {
+        discard;
+    }
+    let world = in.world + (hit.w / span) * (in.world - pc.eye.xyz);
+    let n = normalize(in.inv0 * hit.x + in.inv1 * hit.y + in.inv2 * hit.z);
+    let clip = pc.view_proj * vec4<f32>(world, 1.0);
+    var out: SolidFragment;
+    out.depth = clamp(clip.z / clip.w, 0.0, 1.0);
+    out.color = shade(n, world, in.color);
+    return out;
 }
 
 struct GridOut {

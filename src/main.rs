@@ -52,6 +52,11 @@ struct Cli {
     /// frame rate). The device's largest supported count not above N is used.
     #[arg(long, global = true, value_name = "N", value_parser = parse_msaa)]
     msaa: Option<u32>,
+    /// Draw a built-in shape as a ray-cast impostor (one quad, exact
+    /// surface) where it covers fewer than PX pixels of radius; 0 draws
+    /// every placement's triangles.
+    #[arg(long, global = true, value_name = "PX", default_value_t = orrery::gpu::render::IMPOSTOR_BELOW_PIXELS, value_parser = parse_pixels)]
+    impostors_below: f32,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -249,6 +254,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         }
     }
     let _ = SCENE_EDITS.set((cli.crowd, cli.instances));
+    let drawing = cli.drawing();
     match cli.command {
         None => {
             let scene = edit_scene(builtin::load(builtin::default_name())?)?;
@@ -265,7 +271,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                     Default::default(),
                     (1280, 720),
                     None,
-                    cli.msaa,
+                    drawing,
                 );
             }
             let anim = AnimArgs {
@@ -287,7 +293,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 (1280, 720),
                 anim.time,
                 None,
-                cli.msaa,
+                drawing,
             )?;
             println!(
                 "open a window with `orrery view` where there is a display; `orrery --help` lists the commands"
@@ -318,7 +324,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 trackball,
                 size,
                 quit_after,
-                cli.msaa,
+                drawing,
             )
         }
         Some(Command::Info { scene, scene_index }) => {
@@ -371,7 +377,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 .map_err(usage)?;
             let scene = load(&scene, scene_index)?;
             let setup = Setup::new(&scene, &anim)?;
-            render(&desc, &setup, &output, size, anim.time, camera, cli.msaa)?;
+            render(&desc, &setup, &output, size, anim.time, camera, drawing)?;
             Ok(ExitCode::SUCCESS)
         }
         Some(Command::Validate {
@@ -405,7 +411,7 @@ fn view(
     trackball: orrery::camera::TrackballMode,
     size: (u32, u32),
     quit_after: Option<f64>,
-    samples: Option<u32>,
+    drawing: Drawing,
 ) -> Result<ExitCode, Failure> {
     let clip = choose_clip(scene, animation)?;
     let flat = flat::flatten(scene);
@@ -416,7 +422,8 @@ fn view(
         animation: clip,
         wrap,
         quit_after,
-        samples,
+        samples: drawing.msaa,
+        impostors_below: drawing.impostors_below,
     };
     let summary = orrery::view::run(scene, &flat, desc.clone(), options)?;
     println!(
@@ -470,7 +477,7 @@ fn render(
     size: (u32, u32),
     time: f64,
     camera: Option<Camera>,
-    samples: Option<u32>,
+    drawing: Drawing,
 ) -> Result<(), Failure> {
     let worlds = cpu::propagate_f64(&setup.flat.parent, &setup.locals_f64(time));
     let bounds = orrery::render::scene_bounds(setup.scene, &setup.flat, &worlds);
@@ -489,7 +496,10 @@ fn render(
         bounds,
         size,
         time,
-        samples: samples.unwrap_or_else(|| ctx.info.default_samples(false)),
+        samples: drawing
+            .msaa
+            .unwrap_or_else(|| ctx.info.default_samples(false)),
+        impostors_below: drawing.impostors_below,
     };
     let result = orrery::render::render_png(&ctx, setup.scene, &setup.flat, binding, &shot, output);
     let wall = clock.elapsed().as_secs_f64();
@@ -511,11 +521,11 @@ fn render(
         setup.describe()
     );
     println!(
-        "drawn: {} placements in full, {} coarse (under {} px in radius), {} culled (outside the view or under {} px); {} triangles",
+        "drawn: {} placements in full, {} as ray-cast impostors (under {} px in radius), {} culled (outside the view or under {} px); {} triangles",
         r.drawn.full,
-        r.drawn.coarse,
-        orrery::gpu::render::COARSE_BELOW_PIXELS,
-        r.instances - r.drawn.full - r.drawn.coarse,
+        r.drawn.impostors,
+        drawing.impostors_below,
+        r.instances - r.drawn.full - r.drawn.impostors,
         orrery::gpu::render::HIDDEN_BELOW_PIXELS,
         r.drawn.triangles
     );
@@ -645,6 +655,31 @@ fn print_bench(r: &orrery::bench::BenchReport) {
             ratio("cpu_propagate_1t", "cpu_copy_1t"),
             ratio("gpu_propagate", "cpu_propagate_1t")
         );
+    }
+}
+
+/// The drawing options every drawing command shares.
+#[derive(Debug, Clone, Copy)]
+struct Drawing {
+    msaa: Option<u32>,
+    impostors_below: f32,
+}
+
+impl Cli {
+    fn drawing(&self) -> Drawing {
+        Drawing {
+            msaa: self.msaa,
+            impostors_below: self.impostors_below,
+        }
+    }
+}
+
+fn parse_pixels(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "expected a number of pixels, 0 or more (such as 8), not `{s}`"
+        )),
     }
 }
 

@@ -21,9 +21,46 @@ pub struct Primitive {
 pub struct Mesh {
     pub name: Option<String>,
     pub primitives: Vec<Primitive>,
-    /// A cheaper stand-in drawn where the mesh covers only a few pixels
-    /// (built-in shapes with fewer segments); empty when there is none.
-    pub coarse: Vec<Primitive>,
+    /// The exact surface a built-in shape tessellates, which placements
+    /// covering only a few pixels ray-cast on one quad instead of drawing
+    /// the triangles (`shaders/draw.wgsl`); `None` for glTF meshes.
+    pub solid: Option<Solid>,
+}
+
+/// Which analytic surface a [`Solid`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolidKind {
+    Box = 0,
+    Sphere = 1,
+    Cylinder = 2,
+    Capsule = 3,
+    Cone = 4,
+}
+
+/// A built-in shape as an analytic surface in mesh space: axis +Y through
+/// `centre`, as the tessellating functions below build it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Solid {
+    pub kind: SolidKind,
+    pub centre: [f32; 3],
+    /// Box: half extents. Sphere: radius. Cylinder, capsule, cone: radius
+    /// and half the height of the straight part (a capsule's caps add its
+    /// radius at each end; a cone's base is at `-y`, its apex at `+y`).
+    pub size: [f32; 3],
+    pub color: [f32; 4],
+}
+
+impl Solid {
+    /// Half extents of the solid's box around `centre`.
+    pub fn half_extents(&self) -> [f32; 3] {
+        let [a, b, c] = self.size;
+        match self.kind {
+            SolidKind::Box => [a, b, c],
+            SolidKind::Sphere => [a; 3],
+            SolidKind::Cylinder | SolidKind::Cone => [a, b, a],
+            SolidKind::Capsule => [a, b + a, a],
+        }
+    }
 }
 
 impl Mesh {

@@ -10,7 +10,11 @@ use crate::{
     anim::bind::Binding,
     camera::Camera,
     flat::{Flat, NOT_A_CELL},
-    gpu::{Context, GpuError, render::Offscreen, stage::Stage},
+    gpu::{
+        Context, GpuError,
+        render::{Offscreen, View},
+        stage::Stage,
+    },
     mesh::Mesh,
     scene::Scene,
 };
@@ -83,7 +87,7 @@ pub struct Rendered {
     pub gpu_propagate_ms: Option<f64>,
     pub gpu_draw_ms: Option<f64>,
     pub samples: u32,
-    /// What survived culling, full and coarse.
+    /// What survived culling: in full and as impostors.
     pub drawn: crate::gpu::render::Drawn,
 }
 
@@ -97,6 +101,9 @@ pub struct Shot<'a> {
     pub time: f64,
     /// MSAA samples (the device's largest supported count not above this).
     pub samples: u32,
+    /// Impostors below this radius in pixels
+    /// ([`crate::gpu::render::IMPOSTOR_BELOW_PIXELS`]; 0: never).
+    pub impostors_below: f32,
 }
 
 /// Renders one frame and writes it to `path` as PNG.
@@ -130,6 +137,7 @@ pub fn render_pixels(
         size: (width, height),
         time,
         samples,
+        impostors_below,
     } = shot;
     let samples = ctx.info.samples(samples);
     let stage = Stage::new(
@@ -148,7 +156,10 @@ pub fn render_pixels(
             return Err(e.into());
         }
     };
-    let view = stage.view(camera, width as f64 / height as f64);
+    let view = View {
+        impostors_below,
+        ..stage.view(camera, width as f64 / height as f64)
+    };
     let anim = stage.animator.as_ref().map(|a| (a, time as f32));
     let result = ctx
         .submit_and_wait("render", |cmd| {

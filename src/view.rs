@@ -58,6 +58,9 @@ pub struct ViewOptions {
     pub quit_after: Option<f64>,
     /// MSAA samples (default: [`crate::gpu::DeviceInfo::default_samples`]).
     pub samples: Option<u32>,
+    /// Impostors below this radius in pixels (see
+    /// [`crate::gpu::render::IMPOSTOR_BELOW_PIXELS`]).
+    pub impostors_below: f32,
 }
 
 /// What the window session did, printed when it closes.
@@ -280,7 +283,11 @@ impl App<'_> {
             return;
         };
         let camera = r.camera;
-        let view_of = |aspect: f64| stage.view(&camera, aspect);
+        let below = self.options.impostors_below;
+        let view_of = |aspect: f64| crate::gpu::render::View {
+            impostors_below: below,
+            ..stage.view(&camera, aspect)
+        };
         match presenter.frame(
             &r.ctx,
             stage,

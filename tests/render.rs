@@ -50,6 +50,7 @@ fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
         size: SIZE,
         time: t,
         samples: 4,
+        impostors_below: orrery::gpu::render::IMPOSTOR_BELOW_PIXELS,
     };
     let (pixels, _) = render::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     pixels
@@ -193,6 +194,16 @@ fn png_output_is_atomic_and_names_the_file_on_error() {
 
 /// What culling left of `s` for `camera` (default: the fitted camera).
 fn drawn(ctx: &Context, s: &Scene, camera: Option<Camera>) -> (render::Rendered, Vec<u8>) {
+    drawn_with(ctx, s, camera, orrery::gpu::render::IMPOSTOR_BELOW_PIXELS)
+}
+
+/// As [`drawn`], with impostors below `impostors_below` pixels of radius.
+fn drawn_with(
+    ctx: &Context,
+    s: &Scene,
+    camera: Option<Camera>,
+    impostors_below: f32,
+) -> (render::Rendered, Vec<u8>) {
     let f = flat::flatten(s);
     let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, s.clips[0].wrap).unwrap().0);
     let worlds = cpu::propagate_f64(&f.parent, &f.local);
@@ -209,6 +220,7 @@ fn drawn(ctx: &Context, s: &Scene, camera: Option<Camera>) -> (render::Rendered,
         size: SIZE,
         time: 0.0,
         samples: 1,
+        impostors_below,
     };
     let (pixels, r) = render::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     (r, pixels)
@@ -219,28 +231,28 @@ fn culling_and_level_of_detail_follow_the_camera() {
     with_gpu("culling", |ctx| {
         let s = scene_from("builtin:crowd");
         // The whole crowd at 320×240: every walker in view, most limbs a few
-        // pixels across, so drawn with their coarse stand-ins.
+        // pixels across, so drawn as impostors.
         let (all, _) = drawn(ctx, &s, None);
         let d = all.drawn;
         assert_eq!(all.instances, 16 * 1024);
-        assert!(d.full + d.coarse <= all.instances);
+        assert!(d.full + d.impostors <= all.instances);
         // Walkers a few pixels tall stay visible: only parts under a tenth
         // of a pixel (hands at the back) may be dropped.
         assert!(
-            d.full + d.coarse >= all.instances * 97 / 100,
+            d.full + d.impostors >= all.instances * 97 / 100,
             "whole crowd at 320×240: {} of {} placements drawn",
-            d.full + d.coarse,
+            d.full + d.impostors,
             all.instances
         );
         assert!(
-            d.coarse > d.full,
-            "whole crowd at 320×240: {} coarse, {} full",
-            d.coarse,
+            d.impostors > d.full,
+            "whole crowd at 320×240: {} impostors, {} full",
+            d.impostors,
             d.full
         );
         assert!(
             d.triangles < all.triangles,
-            "coarse stand-ins draw fewer triangles: {} of {}",
+            "impostors draw fewer triangles: {} of {}",
             d.triangles,
             all.triangles
         );
@@ -255,13 +267,13 @@ fn culling_and_level_of_detail_follow_the_camera() {
         let (close, _) = drawn(ctx, &s, Some(near));
         let c = close.drawn;
         assert!(
-            c.full + c.coarse < all.instances / 4,
-            "close up: {} full + {} coarse of {} placements drawn",
+            c.full + c.impostors < all.instances / 4,
+            "close up: {} full + {} impostors of {} placements drawn",
             c.full,
-            c.coarse,
+            c.impostors,
             all.instances
         );
-        let share = |d: &orrery::gpu::render::Drawn| d.full as f64 / (d.full + d.coarse) as f64;
+        let share = |d: &orrery::gpu::render::Drawn| d.full as f64 / (d.full + d.impostors) as f64;
         assert!(
             share(&c) > share(&d),
             "share drawn in full: close up {:.2}, whole crowd {:.2}",
@@ -275,9 +287,55 @@ fn culling_and_level_of_detail_follow_the_camera() {
         away.orientation = glam::DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2);
         let (none, _) = drawn(ctx, &s, Some(away));
         assert_eq!(
-            (none.drawn.full, none.drawn.coarse, none.drawn.triangles),
+            (none.drawn.full, none.drawn.impostors, none.drawn.triangles),
             (0, 0, 0),
             "camera above the crowd looking up"
+        );
+    });
+}
+
+#[test]
+fn impostors_match_the_triangles_they_replace() {
+    // Every built-in shape, rotated, stretched, mirrored and sheared, and
+    // finely tessellated: drawn once as triangles and once as ray-cast
+    // impostors, the two images agree but for the facets' silhouette.
+    with_gpu("impostors", |ctx| {
+        let s = scene_from("tests/data/solids.ron");
+        let (tri, tri_px) = drawn_with(ctx, &s, None, 0.0);
+        let (imp, imp_px) = drawn_with(ctx, &s, None, f32::MAX);
+        assert_eq!((tri.drawn.full, tri.drawn.impostors), (6, 0), "triangles");
+        assert_eq!((imp.drawn.full, imp.drawn.impostors), (0, 6), "impostors");
+        assert_eq!(imp.drawn.triangles, 12, "two triangles per impostor");
+        let background = |p: &[u8]| p.iter().zip(&tri_px[..4]).all(|(a, b)| a.abs_diff(*b) < 40);
+        let pixels = (SIZE.0 * SIZE.1) as usize;
+        let (mut covered, mut differ) = (0, 0);
+        let mut worst = (0u8, 0usize);
+        for (i, (a, b)) in tri_px
+            .chunks_exact(4)
+            .zip(imp_px.chunks_exact(4))
+            .enumerate()
+        {
+            let d = a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
+            if !background(a) || !background(b) {
+                covered += 1;
+            }
+            if d > 26 {
+                differ += 1;
+            }
+            if d > worst.0 {
+                worst = (d, i);
+            }
+        }
+        assert!(
+            covered > pixels / 10,
+            "the shapes cover {covered} of {pixels} pixels"
+        );
+        assert!(
+            differ * 400 < covered,
+            "{differ} of {covered} covered pixels differ by more than 10 % (at most 0.25 % may; worst {} at pixel ({}, {}))",
+            worst.0,
+            worst.1 % SIZE.0 as usize,
+            worst.1 / SIZE.0 as usize
         );
     });
 }

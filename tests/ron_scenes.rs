@@ -449,23 +449,61 @@ fn built_in_shapes_are_closed_and_share_their_vertices() {
 }
 
 #[test]
-fn round_shapes_get_a_coarse_stand_in() {
+fn built_in_shapes_carry_the_solid_they_tessellate() {
+    use orrery::mesh::SolidKind;
     let s = orrery::scene::ron::load_ron_str(
-        "lod.ron",
+        "solids.ron",
         r#"(meshes: [
+            Box(name: "b", size: (0.8, 0.5, 0.6), offset: (0, 0.1, 0)),
+            Sphere(name: "s", radius: 0.4, segments: 12),
+            Cylinder(name: "y", radius: 0.3, height: 0.9, offset: (0.05, 0, 0)),
             Capsule(name: "c", radius: 0.1, height: 0.5, segments: 12),
-            Sphere(name: "s", radius: 0.1, segments: 4),
-            Box(name: "b", size: (1, 1, 1)),
+            Cone(name: "k", radius: 0.35, height: 0.8, offset: (0, 0.1, -0.2)),
         ], nodes: [])"#,
     )
     .unwrap();
-    let tris = |p: &[orrery::mesh::Primitive]| p.iter().map(|p| p.indices.len() / 3).sum::<usize>();
-    assert_eq!(s.meshes[0].coarse.len(), 1, "capsule");
-    assert!(tris(&s.meshes[0].coarse) < tris(&s.meshes[0].primitives) / 2);
-    check_closed("coarse capsule", &s.meshes[0].coarse[0]);
-    assert!(
-        s.meshes[1].coarse.is_empty(),
-        "a 4-segment sphere is as coarse as it gets"
-    );
-    assert!(s.meshes[2].coarse.is_empty(), "a box has no stand-in");
+    let expected = [
+        (SolidKind::Box, [0.0, 0.1, 0.0], [0.4, 0.25, 0.3]),
+        (SolidKind::Sphere, [0.0; 3], [0.4, 0.0, 0.0]),
+        (SolidKind::Cylinder, [0.05, 0.0, 0.0], [0.3, 0.45, 0.0]),
+        (SolidKind::Capsule, [0.0; 3], [0.1, 0.15, 0.0]),
+        (SolidKind::Cone, [0.0, 0.1, -0.2], [0.35, 0.4, 0.0]),
+    ];
+    for (mesh, (kind, centre, size)) in s.meshes.iter().zip(expected) {
+        let name = mesh.name.as_deref().unwrap();
+        let solid = mesh.solid.unwrap_or_else(|| panic!("{name}: no solid"));
+        assert_eq!(solid.kind, kind, "{name}");
+        for k in 0..3 {
+            assert!(
+                (solid.centre[k] - centre[k]).abs() < 1e-6
+                    && (solid.size[k] - size[k]).abs() < 1e-6,
+                "{name}: centre {:?} size {:?}, expected {centre:?} {size:?}",
+                solid.centre,
+                solid.size
+            );
+        }
+        assert_eq!(solid.color, mesh.primitives[0].base_color, "{name}: colour");
+        // The impostor's quad bounds the solid's box: every vertex of the
+        // tessellation lies in it, and the box is tight on each axis.
+        let half = solid.half_extents();
+        let mut reach = [0.0f32; 3];
+        for p in &mesh.primitives[0].positions {
+            for k in 0..3 {
+                let d = (p[k] - solid.centre[k]).abs();
+                assert!(
+                    d <= half[k] + 1e-5,
+                    "{name}: vertex {p:?} outside ±{half:?}"
+                );
+                reach[k] = reach[k].max(d);
+            }
+        }
+        for k in 0..3 {
+            assert!(
+                reach[k] >= half[k] * 0.96,
+                "{name}: axis {k} reaches {} of a half extent {}",
+                reach[k],
+                half[k]
+            );
+        }
+    }
 }

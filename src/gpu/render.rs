@@ -30,7 +30,8 @@ pub struct Push {
     pub light: [f32; 4],
     pub eye: [f32; 4],
     /// Mesh draws: first entry of the mesh's list, copies per instance,
-    /// counter of the list, unused.
+    /// counter of the list, 0. Impostor draws: the solid's index, copies per
+    /// instance, counter of the list, end of the mesh's range.
     pub batch: [u32; 4],
 }
 
@@ -54,13 +55,24 @@ struct Vertex {
     copy: u32,
 }
 
+/// Which pipeline an indirect draw uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pipeline {
+    /// Triangles of a primitive.
+    Mesh,
+    /// One ray-cast quad per placement (`vs_solid`/`fs_solid`).
+    Solid,
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Draw {
+    pipeline: Pipeline,
     first_index: u32,
     index_count: u32,
     vertex_offset: i32,
-    /// Where the mesh's entries start, and 0 for the full list or, for the
-    /// coarse list (filled from the end), where they end.
+    /// Mesh draws: where the mesh's entries start, and 0. Impostor draws:
+    /// the solid's index, and where the mesh's entries end (the impostor
+    /// list fills them from the end).
     first: u32,
     end: u32,
     /// The cull counter holding its list's length.
@@ -79,11 +91,16 @@ pub struct View {
     pub ground_y: f32,
     pub grid_cell: f32,
     pub grid_radius: f32,
+    /// Placements of built-in shapes under this radius in pixels are drawn
+    /// as impostors ([`IMPOSTOR_BELOW_PIXELS`] by default; 0: never).
+    pub impostors_below: f32,
 }
 
-/// A mesh whose sphere projects to fewer pixels of radius than this is drawn
-/// with its coarse stand-in, where it has one.
-pub const COARSE_BELOW_PIXELS: f32 = 8.0;
+/// A placement whose sphere projects to fewer pixels of radius than this is
+/// drawn as a ray-cast impostor of its solid, where the mesh has one
+/// (built-in shapes). Below it, the quad's aliased edge (the fragment shader
+/// discards whole pixels) is not seen and the triangles saved are many.
+pub const IMPOSTOR_BELOW_PIXELS: f32 = 8.0;
 /// A placement whose sphere projects to less than this radius in pixels is
 /// not drawn: it would cover a sample in about 3 % of cases. (Half a pixel
 /// was tried: a 100,000-walker crowd seen whole, every limb ~0.2 px, then
@@ -106,7 +123,7 @@ struct MeshCull {
     first: u32,
     count: u32,
     sphere: [f32; 4],
-    has_coarse: bool,
+    has_solid: bool,
     counter: u32,
 }
 
@@ -114,16 +131,17 @@ struct MeshCull {
 /// [`Renderer::read_drawn`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Drawn {
-    /// Placements drawn with their full mesh and with the coarse stand-in.
+    /// Placements drawn with their full mesh and as ray-cast impostors.
     pub full: u64,
-    pub coarse: u64,
+    pub impostors: u64,
     /// Triangles drawn.
     pub triangles: u64,
 }
 
 /// Device bytes a [`Renderer`] allocates for `scene`: the placement lists
-/// (the source list and the full and coarse visible lists) and the meshes
-/// (vertices and indices with their batch copies, indirect records).
+/// (the source list and the full and impostor visible lists) and the meshes
+/// (vertices and indices with their batch copies, impostor quads and
+/// solids, indirect records).
 pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
     let mut placements = vec![0usize; scene.meshes.len()];
     for_each_placement(scene, flat, |m, _| placements[m] += 1);
@@ -134,10 +152,21 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
         .iter()
         .zip(&placements)
         .filter(|&(_, &n)| n > 0)
-        .flat_map(|(m, &n)| m.primitives.iter().chain(&m.coarse).map(move |p| (p, n)))
-        .map(|(p, n)| {
-            let copies = batch_copies(p.positions.len(), n);
-            copies * (p.positions.len() * std::mem::size_of::<Vertex>() + p.indices.len() * 4) + 28
+        .map(|(m, &n)| {
+            let triangles: usize = m
+                .primitives
+                .iter()
+                .map(|p| {
+                    let copies = batch_copies(p.positions.len(), n);
+                    copies
+                        * (p.positions.len() * std::mem::size_of::<Vertex>() + p.indices.len() * 4)
+                        + 28
+                })
+                .sum();
+            let quads = m
+                .solid
+                .map_or(0, |_| batch_copies(4, n) * 6 * 4 + SOLID_BYTES + 28);
+            triangles + quads
         })
         .sum();
     (lists, meshes)
@@ -161,6 +190,7 @@ pub struct Renderer {
     /// The visible entries and the counters, for the vertex shader.
     set: StorageSet,
     mesh_pipeline: vk::Pipeline,
+    solid_pipeline: vk::Pipeline,
     grid_pipeline: vk::Pipeline,
     cull_layout: ComputeLayout,
     cull_pipeline: vk::Pipeline,
@@ -168,7 +198,8 @@ pub struct Renderer {
     cull_set: StorageSet,
     vertices: Buffer,
     indices: Buffer,
-    /// instances, the two visible lists, counters, draw_counter, indirect.
+    /// instances, the two visible lists, counters, draw_counter, indirect,
+    /// solids.
     buffers: Vec<Buffer>,
     meshes: Vec<MeshCull>,
     draws: Vec<Draw>,
@@ -184,6 +215,10 @@ const VISIBLE: usize = 1;
 const COUNTERS: usize = 2;
 const DRAW_COUNTER: usize = 3;
 const INDIRECT: usize = 4;
+const SOLIDS: usize = 5;
+
+/// Bytes of one solid for `vs_solid`: three vec4.
+const SOLID_BYTES: usize = 48;
 
 /// Bytes of one visible-list entry: world rows (three vec4) and a vec4
 /// whose first word is the tint.
@@ -240,6 +275,7 @@ impl Renderer {
         }
         let (mut vertices, mut indices, mut instance_slots, mut draws, mut culls) =
             (vec![], vec![], vec![], vec![], vec![]);
+        let mut solids: Vec<[f32; 12]> = vec![];
         let mut triangle_count = 0u64;
         for (m, mesh) in meshes.iter().enumerate() {
             let slots = &per_mesh[m];
@@ -256,7 +292,7 @@ impl Renderer {
                 first,
                 count: slots.len() as u32,
                 sphere: [centre[0], centre[1], centre[2], radius],
-                has_coarse: !mesh.coarse.is_empty(),
+                has_solid: mesh.solid.is_some(),
                 counter,
             });
             // A closed mesh culls the faces that point away: back faces,
@@ -266,46 +302,75 @@ impl Renderer {
                 Some(-1) => vk::CullModeFlags::FRONT,
                 _ => vk::CullModeFlags::NONE,
             };
-            for (level, prims) in [&mesh.primitives, &mesh.coarse].into_iter().enumerate() {
-                for p in prims {
-                    let vertex_offset = vertices.len() as i32;
-                    let first_index = indices.len() as u32;
-                    let copies = batch_copies(p.positions.len(), slots.len());
-                    for copy in 0..copies as u32 {
-                        vertices.extend(p.positions.iter().zip(&p.normals).zip(&p.colors).map(
-                            |((&position, &normal), &color)| Vertex {
-                                position,
-                                normal,
-                                color,
-                                copy,
-                            },
-                        ));
-                        let base = copy * p.positions.len() as u32;
-                        indices.extend(p.indices.iter().map(|&i| i + base));
-                    }
-                    if level == 0 {
-                        triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
-                    }
-                    draws.push(Draw {
-                        first_index,
-                        index_count: (p.indices.len() * copies) as u32,
-                        copies: copies as u32,
-                        vertex_offset,
-                        first,
-                        end: if level == 0 {
-                            0
-                        } else {
-                            first + slots.len() as u32
+            for p in &mesh.primitives {
+                let vertex_offset = vertices.len() as i32;
+                let first_index = indices.len() as u32;
+                let copies = batch_copies(p.positions.len(), slots.len());
+                for copy in 0..copies as u32 {
+                    vertices.extend(p.positions.iter().zip(&p.normals).zip(&p.colors).map(
+                        |((&position, &normal), &color)| Vertex {
+                            position,
+                            normal,
+                            color,
+                            copy,
                         },
-                        counter: counter + level as u32,
-                        cull: if p.double_sided {
-                            vk::CullModeFlags::NONE
-                        } else {
-                            facing
-                        },
-                        color: p.base_color,
-                    });
+                    ));
+                    let base = copy * p.positions.len() as u32;
+                    indices.extend(p.indices.iter().map(|&i| i + base));
                 }
+                triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
+                draws.push(Draw {
+                    pipeline: Pipeline::Mesh,
+                    first_index,
+                    index_count: (p.indices.len() * copies) as u32,
+                    copies: copies as u32,
+                    vertex_offset,
+                    first,
+                    end: 0,
+                    counter,
+                    cull: if p.double_sided {
+                        vk::CullModeFlags::NONE
+                    } else {
+                        facing
+                    },
+                    color: p.base_color,
+                });
+            }
+            if let Some(solid) = &mesh.solid {
+                // Quads with no vertex buffer: the index is 4 × copy + corner.
+                let first_index = indices.len() as u32;
+                let copies = batch_copies(4, slots.len()) as u32;
+                for copy in 0..copies {
+                    let b = 4 * copy;
+                    indices.extend([b, b + 1, b + 2, b + 2, b + 1, b + 3]);
+                }
+                let half = solid.half_extents();
+                solids.push([
+                    solid.centre[0],
+                    solid.centre[1],
+                    solid.centre[2],
+                    solid.kind as u32 as f32,
+                    solid.size[0],
+                    solid.size[1],
+                    solid.size[2],
+                    0.0,
+                    half[0],
+                    half[1],
+                    half[2],
+                    0.0,
+                ]);
+                draws.push(Draw {
+                    pipeline: Pipeline::Solid,
+                    first_index,
+                    index_count: 6 * copies,
+                    copies,
+                    vertex_offset: 0,
+                    first: solids.len() as u32 - 1,
+                    end: first + slots.len() as u32,
+                    counter: counter + 1,
+                    cull: vk::CullModeFlags::NONE,
+                    color: solid.color,
+                });
             }
         }
         let indirect: Vec<[u32; 5]> = draws
@@ -361,6 +426,10 @@ impl Renderer {
                 ),
                 Some(bytemuck::cast_slice(&indirect)),
             ),
+            (
+                storage("solids", solids.len() * SOLID_BYTES, none),
+                Some(bytemuck::cast_slice(&solids)),
+            ),
         ]);
         let buffers = match buffers {
             Ok(b) => b,
@@ -378,6 +447,7 @@ impl Renderer {
             layout: vk::PipelineLayout::null(),
             set: StorageSet::null(),
             mesh_pipeline: vk::Pipeline::null(),
+            solid_pipeline: vk::Pipeline::null(),
             grid_pipeline: vk::Pipeline::null(),
             cull_layout: ComputeLayout::null(),
             cull_pipeline: vk::Pipeline::null(),
@@ -407,7 +477,7 @@ impl Renderer {
 
     fn create_pipelines(&mut self, ctx: &Context, worlds: &Buffer) -> Result<(), GpuError> {
         let d = &ctx.device;
-        let bindings: Vec<_> = (0..2)
+        let bindings: Vec<_> = (0..3)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
@@ -440,13 +510,19 @@ impl Renderer {
         }
         self.set = ctx.create_storage_set(
             self.set_layout,
-            &[&self.buffers[VISIBLE], &self.buffers[COUNTERS]],
+            &[
+                &self.buffers[VISIBLE],
+                &self.buffers[COUNTERS],
+                &self.buffers[SOLIDS],
+            ],
         )?;
-        self.mesh_pipeline =
-            create_pipeline(ctx, self.layout, self.color_format, self.samples, true)?;
-        self.grid_pipeline =
-            create_pipeline(ctx, self.layout, self.color_format, self.samples, false)?;
+        let pipeline =
+            |kind| create_pipeline(ctx, self.layout, self.color_format, self.samples, kind);
+        self.mesh_pipeline = pipeline(Pass::Mesh)?;
+        self.solid_pipeline = pipeline(Pass::Solid)?;
+        self.grid_pipeline = pipeline(Pass::Grid)?;
         ctx.set_name(self.mesh_pipeline, "draw meshes");
+        ctx.set_name(self.solid_pipeline, "draw impostors");
         ctx.set_name(self.grid_pipeline, "draw grid");
         self.cull_layout =
             ctx.create_compute_layout("cull", 6, std::mem::size_of::<CullPush>() as u32)?;
@@ -534,8 +610,8 @@ impl Renderer {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.cull_pipeline);
             for m in &self.meshes {
                 push.sphere = m.sphere;
-                push.lod[1] = if m.has_coarse {
-                    COARSE_BELOW_PIXELS
+                push.lod[1] = if m.has_solid {
+                    view.impostors_below
                 } else {
                     0.0
                 };
@@ -592,10 +668,10 @@ impl Renderer {
         let mut drawn = Drawn::default();
         for pair in counts.chunks_exact(2) {
             drawn.full += pair[0] as u64;
-            drawn.coarse += pair[1] as u64;
+            drawn.impostors += pair[1] as u64;
         }
-        // Triangles of the placements drawn, not of the batch copies past a
-        // list's end (those are clipped away).
+        // Triangles of the placements drawn (two per impostor), not of the
+        // batch copies past a list's end (those are clipped away).
         drawn.triangles = self
             .draws
             .iter()
@@ -634,7 +710,6 @@ impl Renderer {
             );
             d.cmd_set_scissor(cmd, 0, &[vk::Rect2D::default().extent(extent)]);
             if !self.draws.is_empty() {
-                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.mesh_pipeline);
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
                 d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
                 d.cmd_bind_descriptor_sets(
@@ -645,7 +720,21 @@ impl Renderer {
                     &[self.set.set],
                     &[],
                 );
+            }
+            // All triangle draws, then all impostor draws: one pipeline bind each.
+            for (pipeline, handle) in [
+                (Pipeline::Mesh, self.mesh_pipeline),
+                (Pipeline::Solid, self.solid_pipeline),
+            ] {
+                let mut bound = false;
                 for (i, draw) in self.draws.iter().enumerate() {
+                    if draw.pipeline != pipeline {
+                        continue;
+                    }
+                    if !bound {
+                        d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, handle);
+                        bound = true;
+                    }
                     push.color = draw.color;
                     push.batch = [draw.first, draw.copies, draw.counter, draw.end];
                     d.cmd_set_cull_mode(cmd, draw.cull);
@@ -689,6 +778,7 @@ impl Renderer {
         // ignored).
         unsafe {
             ctx.device.destroy_pipeline(self.grid_pipeline, None);
+            ctx.device.destroy_pipeline(self.solid_pipeline, None);
             ctx.device.destroy_pipeline(self.mesh_pipeline, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device
@@ -712,18 +802,28 @@ fn shader(ctx: &Context, spirv: &[u8]) -> Result<vk::ShaderModule, GpuError> {
     .call("vkCreateShaderModule")
 }
 
+/// The three graphics pipelines of `draw.wgsl`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pass {
+    Mesh,
+    Solid,
+    Grid,
+}
+
 fn create_pipeline(
     ctx: &Context,
     layout: vk::PipelineLayout,
     color_format: vk::Format,
     samples: u32,
-    mesh: bool,
+    pass: Pass,
 ) -> Result<vk::Pipeline, GpuError> {
-    let ((vs_name, vs), (fs_name, fs)) = if mesh {
-        (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh"))
-    } else {
-        (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid"))
+    let ((vs_name, vs), (fs_name, fs)) = match pass {
+        Pass::Mesh => (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh")),
+        Pass::Solid => (spirv!("draw", "vs_solid"), spirv!("draw", "fs_solid")),
+        Pass::Grid => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
     };
+    let mesh = pass == Pass::Mesh;
+    let opaque = pass != Pass::Grid;
     let vs_module = shader(ctx, vs)?;
     let fs_module = match shader(ctx, fs) {
         Ok(m) => m,
@@ -792,9 +892,9 @@ fn create_pipeline(
         .rasterization_samples(sample_flags(samples));
     let depth = vk::PipelineDepthStencilStateCreateInfo::default()
         .depth_test_enable(true)
-        .depth_write_enable(mesh)
+        .depth_write_enable(opaque)
         .depth_compare_op(vk::CompareOp::LESS_OR_EQUAL);
-    let blend = [if mesh {
+    let blend = [if opaque {
         vk::PipelineColorBlendAttachmentState::default()
             .color_write_mask(vk::ColorComponentFlags::RGBA)
     } else {
@@ -1033,6 +1133,10 @@ pub fn begin_rendering(
     extent: vk::Extent2D,
 ) {
     let d = &ctx.device;
+    // The targets may be reused from the previous frame, possibly still in
+    // flight (the window's depth and MSAA images): each transition waits
+    // for earlier writes at the attachment's own stage, which also chains
+    // with the swapchain's acquire semaphore waited at that stage.
     let to_attachment = |image: vk::Image| {
         transition(
             d,
@@ -1041,8 +1145,8 @@ pub fn begin_rendering(
             vk::ImageAspectFlags::COLOR,
             (
                 vk::ImageLayout::UNDEFINED,
-                vk::AccessFlags::empty(),
-                vk::PipelineStageFlags::TOP_OF_PIPE,
+                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
             ),
             (
                 vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
@@ -1062,8 +1166,9 @@ pub fn begin_rendering(
         aspect_of(depth.format),
         (
             vk::ImageLayout::UNDEFINED,
-            vk::AccessFlags::empty(),
-            vk::PipelineStageFlags::TOP_OF_PIPE,
+            vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
+            vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS
+                | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS,
         ),
         (
             vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,

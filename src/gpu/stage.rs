@@ -87,6 +87,7 @@ impl Stage {
             ground_y: self.ground_y,
             grid_cell: cell,
             grid_radius: (self.extent * 3.0).max(camera.distance as f32 * 4.0),
+            impostors_below: crate::gpu::render::IMPOSTOR_BELOW_PIXELS,
         }
     }
 

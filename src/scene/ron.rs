@@ -37,9 +37,6 @@ enum Ref {
     Name(String),
 }
 
-/// Segments of the coarse stand-in of a round built-in shape.
-const COARSE_SEGMENTS: u32 = 4;
-
 /// Built-in primitives, each with an optional linear RGB `color`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -121,15 +118,45 @@ impl Mesh {
             | Mesh::Capsule { segments, .. }
             | Mesh::Cone { segments, .. } => Some(seg(segments)),
         };
-        // The stand-in for a few pixels: the same shape with 4 segments.
-        let coarse = match segments {
-            Some(n) if n > COARSE_SEGMENTS => vec![self.primitive(index, COARSE_SEGMENTS)],
-            _ => vec![],
-        };
+        let primitive = self.primitive(index, segments.unwrap_or(0));
+        let solid = self.solid(primitive.base_color);
         crate::mesh::Mesh {
             name: self.name().cloned(),
-            primitives: vec![self.primitive(index, segments.unwrap_or(0))],
-            coarse,
+            primitives: vec![primitive],
+            solid: Some(solid),
+        }
+    }
+
+    fn offset(&self) -> [f32; 3] {
+        match self {
+            Mesh::Box { offset, .. }
+            | Mesh::Sphere { offset, .. }
+            | Mesh::Cylinder { offset, .. }
+            | Mesh::Capsule { offset, .. }
+            | Mesh::Cone { offset, .. } => offset.unwrap_or([0.0; 3]).map(|v| v as f32),
+        }
+    }
+
+    /// The analytic surface [`primitive`](Self::primitive) tessellates.
+    fn solid(&self, color: [f32; 4]) -> crate::mesh::Solid {
+        use crate::mesh::SolidKind;
+        let (kind, size) = match *self {
+            Mesh::Box { size, .. } => (SolidKind::Box, size.map(|v| v * 0.5)),
+            Mesh::Sphere { radius, .. } => (SolidKind::Sphere, [radius, 0.0, 0.0]),
+            Mesh::Cylinder { radius, height, .. } => {
+                (SolidKind::Cylinder, [radius, height * 0.5, 0.0])
+            }
+            Mesh::Capsule { radius, height, .. } => (
+                SolidKind::Capsule,
+                [radius, (height * 0.5 - radius).max(0.0), 0.0],
+            ),
+            Mesh::Cone { radius, height, .. } => (SolidKind::Cone, [radius, height * 0.5, 0.0]),
+        };
+        crate::mesh::Solid {
+            kind,
+            centre: self.offset(),
+            size: size.map(|v| v as f32),
+            color,
         }
     }
 
@@ -163,16 +190,10 @@ impl Mesh {
                 ..
             } => mesh::cone(*radius as f32, *height as f32, segments, color(c)),
         };
-        let offset = match self {
-            Mesh::Box { offset, .. }
-            | Mesh::Sphere { offset, .. }
-            | Mesh::Cylinder { offset, .. }
-            | Mesh::Capsule { offset, .. }
-            | Mesh::Cone { offset, .. } => offset.unwrap_or([0.0; 3]),
-        };
+        let offset = self.offset();
         for v in &mut p.positions {
             for k in 0..3 {
-                v[k] += offset[k] as f32;
+                v[k] += offset[k];
             }
         }
         p
