@@ -92,3 +92,20 @@ impl<T> VkCall<T> for Result<T, vk::Result> {
         self.map_err(|result| GpuError::Vk { call: name, result })
     }
 }
+
+/// Asks the C allocator to keep memory it frees instead of handing it back
+/// to the kernel at once. A software Vulkan implementation (lavapipe)
+/// allocates and frees a few 4 MB blocks per frame on its queue thread;
+/// glibc returned each to the kernel (`madvise`) and the next frame faulted
+/// it back in page by page: ~14 % of a 1280×720 window frame here, 24 → 28
+/// fps. Up to 64 MB stay reserved per arena; blocks over 32 MB are still
+/// mapped and unmapped on their own. Elsewhere than glibc, nothing to do.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; called before other
+    // threads start allocating.
+    unsafe {
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+    }
+}
