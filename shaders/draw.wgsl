@@ -30,7 +30,7 @@ struct Push {
     color: vec4<f32>,
     // Direction towards the light (xyz), ambient share (w).
     light: vec4<f32>,
-    // Camera position (xyz).
+    // Camera position (xyz); impostor draws: the solid's kind (w).
     eye: vec4<f32>,
     // Mesh draws: (first entry of the mesh's range, copies per instance,
     // counter holding the list's length, 0 for the full list). Impostor
@@ -44,7 +44,7 @@ struct Push {
 @group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read> counts: array<u32>;
 // Per solid (src/mesh.rs Solid), three vec4: (centre, kind), (size, _),
-// (half extents of its box, _).
+// (half extents of its box, _). The draw's push constants repeat the kind.
 @group(0) @binding(2) var<storage, read> solids: array<vec4<f32>>;
 
 var<immediate> pc: Push;
@@ -128,8 +128,8 @@ struct SolidOut {
     @location(4) @interpolate(flat) inv1: vec3<f32>,
     @location(5) @interpolate(flat) inv2: vec3<f32>,
     @location(6) @interpolate(flat) color: vec4<f32>,
-    // The solid's size, and its kind as a number.
-    @location(7) @interpolate(flat) size: vec4<f32>,
+    // The solid's size.
+    @location(7) @interpolate(flat) size: vec3<f32>,
 }
 
 @vertex
@@ -192,7 +192,7 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
     out.inv1 = inv1;
     out.inv2 = inv2;
     out.color = pc.color * unpack4x8unorm(tint);
-    out.size = vec4<f32>(solids[s + 1u].xyz, solids[s].w);
+    out.size = solids[s + 1u].xyz;
     // Past the list's end, a singular L (the solid is flat: nothing to
     // hit) or a corner behind the eye: beyond the far plane, clipped away.
     let tiny = dot(c0, c0) * length(c0) * 1e-9;
@@ -341,7 +341,7 @@ fn fs_solid(in: SolidOut) -> SolidFragment {
     // -|ray|, and hits must lie ahead of it.
     let span = length(in.ray);
     let d = in.ray / span;
-    let hit = hit_solid(in.size.w, in.size.xyz, in.local, d, -span);
+    let hit = hit_solid(pc.eye.w, in.size, in.local, d, -span);
     if hit.w <= -span {
         discard;
     }

@@ -80,6 +80,11 @@ struct Draw {
     copies: u32,
     cull: vk::CullModeFlags,
     color: [f32; 4],
+    /// Impostor draws: the solid's kind, which the fragment shader reads
+    /// from the push constants so that it is uniform and only that kind's
+    /// intersection runs (a flat varying would run all five, masked, on a
+    /// SIMD CPU implementation).
+    kind: f32,
 }
 
 /// What a frame looks at.
@@ -334,6 +339,7 @@ impl Renderer {
                         facing
                     },
                     color: p.base_color,
+                    kind: 0.0,
                 });
             }
             if let Some(solid) = &mesh.solid {
@@ -370,6 +376,7 @@ impl Renderer {
                     counter: counter + 1,
                     cull: vk::CullModeFlags::NONE,
                     color: solid.color,
+                    kind: solid.kind as u32 as f32,
                 });
             }
         }
@@ -737,6 +744,7 @@ impl Renderer {
                     }
                     push.color = draw.color;
                     push.batch = [draw.first, draw.copies, draw.counter, draw.end];
+                    push.eye[3] = draw.kind;
                     d.cmd_set_cull_mode(cmd, draw.cull);
                     d.cmd_push_constants(
                         cmd,
