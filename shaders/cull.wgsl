@@ -35,6 +35,9 @@ struct Push {
     // cull: (first placement of the mesh, placements, _, first of the
     // mesh's two counters). finish: (draws, _, _, _).
     range: vec4<u32>,
+    // Mesh-space centre of the mesh's solid (xyz): an impostor entry's
+    // translation is moved there, so the vertex shader needs no offset.
+    solid: vec4<f32>,
 }
 
 var<immediate> pc: Push;
@@ -114,9 +117,18 @@ fn cull(
         entry = pc.range.x + pc.range.y - 1u - k;
     }
     let e = entry * 4u;
-    visible[e] = w.r0;
-    visible[e + 1u] = w.r1;
-    visible[e + 2u] = w.r2;
+    var r0 = w.r0;
+    var r1 = w.r1;
+    var r2 = w.r2;
+    if level == 1u {
+        let s = pc.solid.xyz;
+        r0.w += dot(w.r0.xyz, s);
+        r1.w += dot(w.r1.xyz, s);
+        r2.w += dot(w.r2.xyz, s);
+    }
+    visible[e] = r0;
+    visible[e + 1u] = r1;
+    visible[e + 2u] = r2;
     visible[e + 3u] = vec4<f32>(bitcast<f32>(src.y), 0.0, 0.0, 0.0);
 }
 

@@ -28,24 +28,26 @@ struct Push {
     view_proj: mat4x4<f32>,
     // Mesh: base colour. Grid: (cell size, ground y, fade radius, _).
     color: vec4<f32>,
-    // Direction towards the light (xyz), ambient share (w).
-    light: vec4<f32>,
-    // Camera position (xyz); impostor draws: the solid's kind (w).
+    // Impostor draws: the solid's size (src/mesh.rs Solid) and its kind as
+    // a number (uniform, so a fragment runs only that kind's intersection;
+    // a flat varying would run all five, masked, on a SIMD CPU device).
+    solid: vec4<f32>,
+    // Camera position (xyz).
     eye: vec4<f32>,
     // Mesh draws: (first entry of the mesh's range, copies per instance,
     // counter holding the list's length, 0 for the full list). Impostor
-    // draws: (index of the solid, copies per instance, counter, end of the
-    // mesh's range: the impostor list fills it backwards).
+    // draws: (_, copies per instance, counter, end of the mesh's range: the
+    // impostor list fills it backwards).
     batch: vec4<u32>,
 }
+
+// Direction towards the light (xyz), ambient share (w).
+const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 
 // The visible entries cull.wgsl wrote, four vec4 each (rows of [L | t], tint
 // bits in x), and the list lengths.
 @group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read> counts: array<u32>;
-// Per solid (src/mesh.rs Solid), three vec4: (centre, kind), (size, _),
-// (half extents of its box, _). The draw's push constants repeat the kind.
-@group(0) @binding(2) var<storage, read> solids: array<vec4<f32>>;
 
 var<immediate> pc: Push;
 
@@ -94,15 +96,15 @@ fn vs_mesh(
 
 // Lit colour of a surface point `world` with unit normal `n`.
 fn shade(n: vec3<f32>, world: vec3<f32>, color: vec4<f32>) -> vec4<f32> {
-    let l = normalize(pc.light.xyz);
+    let l = normalize(LIGHT.xyz);
     let v = normalize(pc.eye.xyz - world);
     let diffuse = max(dot(n, l), 0.0);
     let h = normalize(l + v);
     let specular = pow(max(dot(n, h), 0.0), 48.0) * 0.25;
     // A little light from the sky side keeps shadowed faces readable.
     let sky = 0.5 + 0.5 * n.y;
-    let ambient = pc.light.w * (0.6 + 0.4 * sky);
-    let rgb = color.rgb * (ambient + (1.0 - pc.light.w) * diffuse) + vec3<f32>(specular);
+    let ambient = LIGHT.w * (0.6 + 0.4 * sky);
+    let rgb = color.rgb * (ambient + (1.0 - LIGHT.w) * diffuse) + vec3<f32>(specular);
     return vec4<f32>(rgb, color.a);
 }
 
@@ -128,8 +130,6 @@ struct SolidOut {
     @location(4) @interpolate(flat) inv1: vec3<f32>,
     @location(5) @interpolate(flat) inv2: vec3<f32>,
     @location(6) @interpolate(flat) color: vec4<f32>,
-    // The solid's size.
-    @location(7) @interpolate(flat) size: vec3<f32>,
 }
 
 @vertex
@@ -141,9 +141,8 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
     let e = entry * 4u;
     let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
     let tint = bitcast<u32>(entries[e + 3u].x);
-    let s = pc.batch.x * 3u;
-    let centre = solids[s].xyz;
-    let half = solids[s + 2u].xyz;
+    // cull.wgsl moved the entry's origin to the solid's centre.
+    let half = half_extents(pc.solid.w, pc.solid.xyz);
     let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
     let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
     let c2 = vec3<f32>(w.r0.z, w.r1.z, w.r2.z);
@@ -153,7 +152,7 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
     let inv0 = x0 / det;
     let inv1 = cross(c2, c0) / det;
     let inv2 = cross(c0, c1) / det;
-    let cw = vec3<f32>(dot(w.r0.xyz, centre) + w.r0.w, dot(w.r1.xyz, centre) + w.r1.w, dot(w.r2.xyz, centre) + w.r2.w);
+    let cw = vec3<f32>(w.r0.w, w.r1.w, w.r2.w);
     let to = cw - pc.eye.xyz;
     let dist = length(to);
     let n = to / dist;
@@ -183,16 +182,15 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
     let corner = select(lo, hi, vec2<bool>((v & 1u) != 0u, (v & 2u) != 0u));
     let world = cw + right * corner.x + up2 * corner.y;
     let ray = world - pc.eye.xyz;
-    let rel = world - vec3<f32>(w.r0.w, w.r1.w, w.r2.w);
+    let rel = world - cw;
     out.position = pc.view_proj * vec4<f32>(world, 1.0);
     out.world = world;
-    out.local = vec3<f32>(dot(inv0, rel), dot(inv1, rel), dot(inv2, rel)) - centre;
+    out.local = vec3<f32>(dot(inv0, rel), dot(inv1, rel), dot(inv2, rel));
     out.ray = vec3<f32>(dot(inv0, ray), dot(inv1, ray), dot(inv2, ray));
     out.inv0 = inv0;
     out.inv1 = inv1;
     out.inv2 = inv2;
     out.color = pc.color * unpack4x8unorm(tint);
-    out.size = solids[s + 1u].xyz;
     // Past the list's end, a singular L (the solid is flat: nothing to
     // hit) or a corner behind the eye: beyond the far plane, clipped away.
     let tiny = dot(c0, c0) * length(c0) * 1e-9;
@@ -200,6 +198,18 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
         out.position = vec4<f32>(0.0, 0.0, 2.0, 1.0);
     }
     return out;
+}
+
+// Half extents of a solid's box (src/mesh.rs Solid::half_extents).
+fn half_extents(kind: f32, size: vec3<f32>) -> vec3<f32> {
+    if kind < 0.5 {
+        return size;
+    } else if kind < 1.5 {
+        return vec3<f32>(size.x);
+    } else if kind > 2.5 && kind < 3.5 {
+        return vec3<f32>(size.x, size.y + size.x, size.x);
+    }
+    return vec3<f32>(size.x, size.y, size.x);
 }
 
 // A ray's first hit: (normal in the solid's frame, distance along it), or a
@@ -341,7 +351,7 @@ fn fs_solid(in: SolidOut) -> SolidFragment {
     // -|ray|, and hits must lie ahead of it.
     let span = length(in.ray);
     let d = in.ray / span;
-    let hit = hit_solid(pc.eye.w, in.size, in.local, d, -span);
+    let hit = hit_solid(pc.solid.w, pc.solid.xyz, in.local, d, -span);
     if hit.w <= -span {
         discard;
     }

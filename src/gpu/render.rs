@@ -27,7 +27,8 @@ pub const CLEAR: [f32; 4] = [0.055, 0.063, 0.085, 1.0];
 pub struct Push {
     pub view_proj: [f32; 16],
     pub color: [f32; 4],
-    pub light: [f32; 4],
+    /// Impostor draws: the solid's size and kind.
+    pub solid: [f32; 4],
     pub eye: [f32; 4],
     /// Mesh draws: first entry of the mesh's list, copies per instance,
     /// counter of the list, 0. Impostor draws: the solid's index, copies per
@@ -80,11 +81,8 @@ struct Draw {
     copies: u32,
     cull: vk::CullModeFlags,
     color: [f32; 4],
-    /// Impostor draws: the solid's kind, which the fragment shader reads
-    /// from the push constants so that it is uniform and only that kind's
-    /// intersection runs (a flat varying would run all five, masked, on a
-    /// SIMD CPU implementation).
-    kind: f32,
+    /// Impostor draws: the solid's size and kind (`Push::solid`).
+    solid: [f32; 4],
 }
 
 /// What a frame looks at.
@@ -120,6 +118,7 @@ struct CullPush {
     sphere: [f32; 4],
     lod: [f32; 4],
     range: [u32; 4],
+    solid: [f32; 4],
 }
 
 /// One mesh's placements, culled by one dispatch.
@@ -128,7 +127,8 @@ struct MeshCull {
     first: u32,
     count: u32,
     sphere: [f32; 4],
-    has_solid: bool,
+    /// The centre of the mesh's solid, if it has one.
+    solid: Option<[f32; 3]>,
     counter: u32,
 }
 
@@ -146,7 +146,7 @@ pub struct Drawn {
 /// Device bytes a [`Renderer`] allocates for `scene`: the placement lists
 /// (the source list and the full and impostor visible lists) and the meshes
 /// (vertices and indices with their batch copies, impostor quads and
-/// solids, indirect records).
+/// indirect records).
 pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
     let mut placements = vec![0usize; scene.meshes.len()];
     for_each_placement(scene, flat, |m, _| placements[m] += 1);
@@ -168,9 +168,7 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
                         + 28
                 })
                 .sum();
-            let quads = m
-                .solid
-                .map_or(0, |_| batch_copies(4, n) * 6 * 4 + SOLID_BYTES + 28);
+            let quads = m.solid.map_or(0, |_| batch_copies(4, n) * 6 * 4 + 28);
             triangles + quads
         })
         .sum();
@@ -203,8 +201,7 @@ pub struct Renderer {
     cull_set: StorageSet,
     vertices: Buffer,
     indices: Buffer,
-    /// instances, the two visible lists, counters, draw_counter, indirect,
-    /// solids.
+    /// instances, the two visible lists, counters, draw_counter, indirect.
     buffers: Vec<Buffer>,
     meshes: Vec<MeshCull>,
     draws: Vec<Draw>,
@@ -220,10 +217,6 @@ const VISIBLE: usize = 1;
 const COUNTERS: usize = 2;
 const DRAW_COUNTER: usize = 3;
 const INDIRECT: usize = 4;
-const SOLIDS: usize = 5;
-
-/// Bytes of one solid for `vs_solid`: three vec4.
-const SOLID_BYTES: usize = 48;
 
 /// Bytes of one visible-list entry: world rows (three vec4) and a vec4
 /// whose first word is the tint.
@@ -280,7 +273,6 @@ impl Renderer {
         }
         let (mut vertices, mut indices, mut instance_slots, mut draws, mut culls) =
             (vec![], vec![], vec![], vec![], vec![]);
-        let mut solids: Vec<[f32; 12]> = vec![];
         let mut triangle_count = 0u64;
         for (m, mesh) in meshes.iter().enumerate() {
             let slots = &per_mesh[m];
@@ -297,7 +289,7 @@ impl Renderer {
                 first,
                 count: slots.len() as u32,
                 sphere: [centre[0], centre[1], centre[2], radius],
-                has_solid: mesh.solid.is_some(),
+                solid: mesh.solid.map(|s| s.centre),
                 counter,
             });
             // A closed mesh culls the faces that point away: back faces,
@@ -339,7 +331,7 @@ impl Renderer {
                         facing
                     },
                     color: p.base_color,
-                    kind: 0.0,
+                    solid: [0.0; 4],
                 });
             }
             if let Some(solid) = &mesh.solid {
@@ -350,33 +342,23 @@ impl Renderer {
                     let b = 4 * copy;
                     indices.extend([b, b + 1, b + 2, b + 2, b + 1, b + 3]);
                 }
-                let half = solid.half_extents();
-                solids.push([
-                    solid.centre[0],
-                    solid.centre[1],
-                    solid.centre[2],
-                    solid.kind as u32 as f32,
-                    solid.size[0],
-                    solid.size[1],
-                    solid.size[2],
-                    0.0,
-                    half[0],
-                    half[1],
-                    half[2],
-                    0.0,
-                ]);
                 draws.push(Draw {
                     pipeline: Pipeline::Solid,
                     first_index,
                     index_count: 6 * copies,
                     copies,
                     vertex_offset: 0,
-                    first: solids.len() as u32 - 1,
+                    first: 0,
                     end: first + slots.len() as u32,
                     counter: counter + 1,
                     cull: vk::CullModeFlags::NONE,
                     color: solid.color,
-                    kind: solid.kind as u32 as f32,
+                    solid: [
+                        solid.size[0],
+                        solid.size[1],
+                        solid.size[2],
+                        solid.kind as u32 as f32,
+                    ],
                 });
             }
         }
@@ -433,10 +415,6 @@ impl Renderer {
                 ),
                 Some(bytemuck::cast_slice(&indirect)),
             ),
-            (
-                storage("solids", solids.len() * SOLID_BYTES, none),
-                Some(bytemuck::cast_slice(&solids)),
-            ),
         ]);
         let buffers = match buffers {
             Ok(b) => b,
@@ -484,7 +462,7 @@ impl Renderer {
 
     fn create_pipelines(&mut self, ctx: &Context, worlds: &Buffer) -> Result<(), GpuError> {
         let d = &ctx.device;
-        let bindings: Vec<_> = (0..3)
+        let bindings: Vec<_> = (0..2)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
@@ -517,11 +495,7 @@ impl Renderer {
         }
         self.set = ctx.create_storage_set(
             self.set_layout,
-            &[
-                &self.buffers[VISIBLE],
-                &self.buffers[COUNTERS],
-                &self.buffers[SOLIDS],
-            ],
+            &[&self.buffers[VISIBLE], &self.buffers[COUNTERS]],
         )?;
         let pipeline =
             |kind| create_pipeline(ctx, self.layout, self.color_format, self.samples, kind);
@@ -568,6 +542,7 @@ impl Renderer {
             sphere: [0.0; 4],
             lod: [extent.height as f32 * 0.5, 0.0, HIDDEN_BELOW_PIXELS, 0.0],
             range: [0; 4],
+            solid: [0.0; 4],
         };
         let barrier = |src_stage, src_access, dst_stage, dst_access| {
             let b = [vk::MemoryBarrier::default()
@@ -617,11 +592,13 @@ impl Renderer {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.cull_pipeline);
             for m in &self.meshes {
                 push.sphere = m.sphere;
-                push.lod[1] = if m.has_solid {
+                push.lod[1] = if m.solid.is_some() {
                     view.impostors_below
                 } else {
                     0.0
                 };
+                let centre = m.solid.unwrap_or_default();
+                push.solid = [centre[0], centre[1], centre[2], 0.0];
                 push.range = [m.first, m.count, 0, m.counter];
                 d.cmd_push_constants(
                     cmd,
@@ -700,7 +677,7 @@ impl Renderer {
         let mut push = Push {
             view_proj: view.view_proj.to_cols_array(),
             color: [1.0; 4],
-            light: [0.45, 0.8, 0.35, 0.3],
+            solid: [0.0; 4],
             eye: view.eye.extend(1.0).to_array(),
             batch: [0; 4],
         };
@@ -744,7 +721,7 @@ impl Renderer {
                     }
                     push.color = draw.color;
                     push.batch = [draw.first, draw.copies, draw.counter, draw.end];
-                    push.eye[3] = draw.kind;
+                    push.solid = draw.solid;
                     d.cmd_set_cull_mode(cmd, draw.cull);
                     d.cmd_push_constants(
                         cmd,
