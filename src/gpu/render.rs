@@ -1,8 +1,11 @@
-//! The graphics pass: every placement of a mesh in one instanced draw per
-//! primitive, vertex shader reading the world transforms straight from the
-//! propagation pass's buffer (`shaders/draw.wgsl`), a depth buffer, MSAA
-//! where supported, a directional light, and a ground grid. Draws into any
-//! colour target: an offscreen image ([`Offscreen`]) or a swapchain image.
+//! The graphics pass: a compute pass culls the placements of each mesh from
+//! the propagation pass's world buffer and sorts them into a full list and,
+//! for built-in shapes a few pixels across, an impostor list
+//! (`shaders/cull.wgsl`); one indirect instanced draw per primitive and one
+//! per impostor list then pull their entries in the vertex shader
+//! (`shaders/draw.wgsl`), with a depth buffer, MSAA where supported, a
+//! directional light and a ground grid. Draws into any colour target: an
+//! offscreen image ([`Offscreen`]) or a swapchain image.
 
 use std::ffi::CString;
 
