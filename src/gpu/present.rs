@@ -49,7 +49,9 @@ struct Targets {
     /// Signalled when an image's rendering is done; one per image.
     rendered: Vec<vk::Semaphore>,
     extent: vk::Extent2D,
-    depth: Image,
+    /// Always there once the targets are stored in the presenter (made
+    /// last, so a failure part-way can destroy what exists).
+    depth: Option<Image>,
     msaa: Option<Image>,
 }
 
@@ -107,22 +109,25 @@ impl Presenter {
         }
         .call("vkCreateSurfaceKHR")?;
         // SAFETY: valid physical device, queue family and surface.
-        let (supported, formats, modes) = unsafe {
-            (
-                surface_loader
-                    .get_physical_device_surface_support(
-                        ctx.physical,
-                        ctx.info.queue_family,
-                        surface,
-                    )
-                    .call("vkGetPhysicalDeviceSurfaceSupportKHR")?,
-                surface_loader
-                    .get_physical_device_surface_formats(ctx.physical, surface)
-                    .call("vkGetPhysicalDeviceSurfaceFormatsKHR")?,
-                surface_loader
-                    .get_physical_device_surface_present_modes(ctx.physical, surface)
-                    .call("vkGetPhysicalDeviceSurfacePresentModesKHR")?,
-            )
+        let queried = unsafe {
+            let support = surface_loader
+                .get_physical_device_surface_support(ctx.physical, ctx.info.queue_family, surface)
+                .call("vkGetPhysicalDeviceSurfaceSupportKHR");
+            let formats = surface_loader
+                .get_physical_device_surface_formats(ctx.physical, surface)
+                .call("vkGetPhysicalDeviceSurfaceFormatsKHR");
+            let modes = surface_loader
+                .get_physical_device_surface_present_modes(ctx.physical, surface)
+                .call("vkGetPhysicalDeviceSurfacePresentModesKHR");
+            support.and_then(|a| Ok((a, formats?, modes?)))
+        };
+        let (supported, formats, modes) = match queried {
+            Ok(q) => q,
+            Err(e) => {
+                // SAFETY: the surface is unused.
+                unsafe { surface_loader.destroy_surface(surface, None) };
+                return Err(e);
+            }
         };
         if !supported || formats.is_empty() {
             // SAFETY: the surface is unused.
@@ -142,10 +147,38 @@ impl Presenter {
             vk::PresentModeKHR::FIFO
         };
         let swapchain_loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
+        let mut presenter = Presenter {
+            surface_loader,
+            swapchain_loader,
+            surface,
+            format: chosen.format,
+            color_space: chosen.color_space,
+            present_mode,
+            pool: vk::CommandPool::null(),
+            frames: Vec::new(),
+            current: 0,
+            targets: None,
+            samples,
+        };
+        // Each object is stored as soon as it exists, so one `destroy`
+        // cleans up after a failure at any point (null handles are no-ops).
+        match presenter.create_frames(ctx) {
+            Ok(()) => Ok(presenter),
+            Err(e) => {
+                presenter.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    /// The command pool and, per frame in flight, its command buffer,
+    /// acquire semaphore, fence and timestamp pool.
+    fn create_frames(&mut self, ctx: &Context) -> Result<(), GpuError> {
         let d = &ctx.device;
-        // SAFETY: valid device; everything created here is destroyed in `destroy`.
-        let (pool, frames) = unsafe {
-            let pool = d
+        // SAFETY: valid device; everything created is stored in `self` and
+        // destroyed in `destroy`.
+        unsafe {
+            self.pool = d
                 .create_command_pool(
                     &vk::CommandPoolCreateInfo::default()
                         .queue_family_index(ctx.info.queue_family)
@@ -156,68 +189,62 @@ impl Presenter {
             let cmds = d
                 .allocate_command_buffers(
                     &vk::CommandBufferAllocateInfo::default()
-                        .command_pool(pool)
+                        .command_pool(self.pool)
                         .level(vk::CommandBufferLevel::PRIMARY)
                         .command_buffer_count(FRAMES_IN_FLIGHT as u32),
                 )
                 .call("vkAllocateCommandBuffers")?;
-            let mut frames = Vec::new();
             for cmd in cmds {
-                frames.push(Frame {
+                self.frames.push(Frame {
                     cmd,
-                    acquired: d
-                        .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
-                        .call("vkCreateSemaphore")?,
-                    fence: d
-                        .create_fence(
-                            &vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED),
-                            None,
-                        )
-                        .call("vkCreateFence")?,
-                    queries: d
-                        .create_query_pool(
-                            &vk::QueryPoolCreateInfo::default()
-                                .query_type(vk::QueryType::TIMESTAMP)
-                                .query_count(4),
-                            None,
-                        )
-                        .call("vkCreateQueryPool")?,
+                    acquired: vk::Semaphore::null(),
+                    fence: vk::Fence::null(),
+                    queries: vk::QueryPool::null(),
                     submitted: false,
                 });
+                let frame = self.frames.last_mut().expect("just pushed");
+                frame.acquired = d
+                    .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
+                    .call("vkCreateSemaphore")?;
+                frame.fence = d
+                    .create_fence(
+                        &vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED),
+                        None,
+                    )
+                    .call("vkCreateFence")?;
+                frame.queries = d
+                    .create_query_pool(
+                        &vk::QueryPoolCreateInfo::default()
+                            .query_type(vk::QueryType::TIMESTAMP)
+                            .query_count(4),
+                        None,
+                    )
+                    .call("vkCreateQueryPool")?;
             }
-            (pool, frames)
-        };
-        Ok(Presenter {
-            surface_loader,
-            swapchain_loader,
-            surface,
-            format: chosen.format,
-            color_space: chosen.color_space,
-            present_mode,
-            pool,
-            frames,
-            current: 0,
-            targets: None,
-            samples,
-        })
+        }
+        Ok(())
     }
 
     fn destroy_targets(&mut self, ctx: &Context) {
         if let Some(t) = self.targets.take() {
-            // SAFETY: the device is idle (callers wait) and nothing uses these.
-            unsafe {
-                for &s in &t.rendered {
-                    ctx.device.destroy_semaphore(s, None);
-                }
-                for &v in &t.views {
-                    ctx.device.destroy_image_view(v, None);
-                }
-                self.swapchain_loader.destroy_swapchain(t.swapchain, None);
+            self.destroy_parts(ctx, t);
+        }
+    }
+
+    /// Destroys whatever `t` holds, complete or not.
+    fn destroy_parts(&self, ctx: &Context, t: Targets) {
+        // SAFETY: the device is idle (callers wait) and nothing uses these.
+        unsafe {
+            for &s in &t.rendered {
+                ctx.device.destroy_semaphore(s, None);
             }
-            ctx.destroy_image(t.depth);
-            if let Some(m) = t.msaa {
-                ctx.destroy_image(m);
+            for &v in &t.views {
+                ctx.device.destroy_image_view(v, None);
             }
+            self.swapchain_loader.destroy_swapchain(t.swapchain, None);
+        }
+        for image in [t.depth, t.msaa].into_iter().flatten() {
+            ctx.destroy_image(image);
         }
     }
 
@@ -271,12 +298,34 @@ impl Presenter {
         let swapchain = unsafe { self.swapchain_loader.create_swapchain(&info, None) }
             .call("vkCreateSwapchainKHR")?;
         self.destroy_targets(ctx);
+        let mut t = Targets {
+            swapchain,
+            images: Vec::new(),
+            views: Vec::new(),
+            rendered: Vec::new(),
+            extent,
+            depth: None,
+            msaa: None,
+        };
+        match self.fill_targets(ctx, &mut t) {
+            Ok(()) => {
+                self.targets = Some(t);
+                Ok(())
+            }
+            Err(e) => {
+                self.destroy_parts(ctx, t);
+                Err(e)
+            }
+        }
+    }
+
+    /// The swapchain's images, their views and "rendered" semaphores, and
+    /// the depth and MSAA targets, each stored in `t` as it is made.
+    fn fill_targets(&self, ctx: &Context, t: &mut Targets) -> Result<(), GpuError> {
         // SAFETY: images of the swapchain just created.
-        let images = unsafe { self.swapchain_loader.get_swapchain_images(swapchain) }
+        t.images = unsafe { self.swapchain_loader.get_swapchain_images(t.swapchain) }
             .call("vkGetSwapchainImagesKHR")?;
-        let mut views = Vec::new();
-        let mut rendered = Vec::new();
-        for &image in &images {
+        for &image in &t.images {
             let vi = vk::ImageViewCreateInfo::default()
                 .image(image)
                 .view_type(vk::ImageViewType::TYPE_2D)
@@ -284,49 +333,38 @@ impl Presenter {
                 .subresource_range(super::image::range(vk::ImageAspectFlags::COLOR));
             // SAFETY: valid image and create info.
             unsafe {
-                views.push(
+                t.views.push(
                     ctx.device
                         .create_image_view(&vi, None)
                         .call("vkCreateImageView")?,
                 );
-                rendered.push(
+                t.rendered.push(
                     ctx.device
                         .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
                         .call("vkCreateSemaphore")?,
                 );
             }
         }
-        let depth = ctx.create_image(&ImageDesc {
+        t.depth = Some(ctx.create_image(&ImageDesc {
             name: "window depth",
-            width: extent.width,
-            height: extent.height,
+            width: t.extent.width,
+            height: t.extent.height,
             format: DEPTH_FORMAT,
             usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
                 | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
             samples: self.samples,
-        })?;
-        let msaa = if self.samples > 1 {
-            Some(ctx.create_image(&ImageDesc {
+        })?);
+        if self.samples > 1 {
+            t.msaa = Some(ctx.create_image(&ImageDesc {
                 name: "window msaa",
-                width: extent.width,
-                height: extent.height,
+                width: t.extent.width,
+                height: t.extent.height,
                 format: self.format,
                 usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
                     | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
                 samples: self.samples,
-            })?)
-        } else {
-            None
-        };
-        self.targets = Some(Targets {
-            swapchain,
-            images,
-            views,
-            rendered,
-            extent,
-            depth,
-            msaa,
-        });
+            })?);
+        }
         Ok(())
     }
 
@@ -436,7 +474,7 @@ impl Presenter {
             cmd,
             targets.msaa.as_ref().map(|m| (m.raw, m.view)),
             (image, view_handle),
-            &targets.depth,
+            targets.depth.as_ref().expect("stored targets are complete"),
             extent,
         );
         stage.renderer.record_draws(ctx, cmd, &view, extent);
