@@ -34,8 +34,8 @@ pub struct Push {
     pub solid: [f32; 4],
     pub eye: [f32; 4],
     /// Mesh draws: first entry of the mesh's list, copies per instance,
-    /// counter of the list, 0. Impostor draws: the solid's index, copies per
-    /// instance, counter of the list, end of the mesh's range.
+    /// counter of the list, 0. Impostor draws: 0, copies per instance,
+    /// counter of the list, end of the mesh's range.
     pub batch: [u32; 4],
 }
 
@@ -59,24 +59,17 @@ struct Vertex {
     copy: u32,
 }
 
-/// Which pipeline an indirect draw uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Pipeline {
-    /// Triangles of a primitive.
-    Mesh,
-    /// One ray-cast quad per placement (`vs_solid`/`fs_solid`).
-    Solid,
-}
-
 #[derive(Debug, Clone, Copy)]
 struct Draw {
-    pipeline: Pipeline,
+    /// `Pass::Mesh` (triangles of a primitive) or `Pass::Solid` (one
+    /// ray-cast quad per placement).
+    pipeline: Pass,
     first_index: u32,
     index_count: u32,
     vertex_offset: i32,
     /// Mesh draws: where the mesh's entries start, and 0. Impostor draws:
-    /// the solid's index, and where the mesh's entries end (the impostor
-    /// list fills them from the end).
+    /// 0, and where the mesh's entries end (the impostor list fills them
+    /// from the end).
     first: u32,
     end: u32,
     /// The cull counter holding its list's length.
@@ -320,7 +313,7 @@ impl Renderer {
                 }
                 triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
                 draws.push(Draw {
-                    pipeline: Pipeline::Mesh,
+                    pipeline: Pass::Mesh,
                     first_index,
                     index_count: (p.indices.len() * copies) as u32,
                     copies: copies as u32,
@@ -346,7 +339,7 @@ impl Renderer {
                     indices.extend([b, b + 1, b + 2, b + 2, b + 1, b + 3]);
                 }
                 draws.push(Draw {
-                    pipeline: Pipeline::Solid,
+                    pipeline: Pass::Solid,
                     first_index,
                     index_count: 6 * copies,
                     copies,
@@ -710,8 +703,8 @@ impl Renderer {
             }
             // All triangle draws, then all impostor draws: one pipeline bind each.
             for (pipeline, handle) in [
-                (Pipeline::Mesh, self.mesh_pipeline),
-                (Pipeline::Solid, self.solid_pipeline),
+                (Pass::Mesh, self.mesh_pipeline),
+                (Pass::Solid, self.solid_pipeline),
             ] {
                 let mut bound = false;
                 for (i, draw) in self.draws.iter().enumerate() {
