@@ -362,7 +362,7 @@ fn measure_draw(
         let anim = stage.animator.as_ref().map(|a| (a, f as f32 / 30.0));
         result = ctx.submit_and_wait("bench draw", |cmd| {
             stage.propagator.record_frame(ctx, cmd, anim);
-            off.record(ctx, cmd, &stage.renderer, &view);
+            off.record(ctx, cmd, &stage.renderer, &view, None);
             stage.propagator.record_end_timestamp(ctx, cmd);
         });
         if result.is_err() {

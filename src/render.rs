@@ -164,7 +164,7 @@ pub fn render_pixels(
     let result = ctx
         .submit_and_wait("render", |cmd| {
             stage.propagator.record_frame(ctx, cmd, anim);
-            offscreen.record(ctx, cmd, &stage.renderer, &view);
+            offscreen.record(ctx, cmd, &stage.renderer, &view, None);
             stage.propagator.record_end_timestamp(ctx, cmd);
         })
         .and_then(|_| offscreen.pixels(ctx));

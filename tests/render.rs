@@ -339,3 +339,85 @@ fn impostors_match_the_triangles_they_replace() {
         );
     });
 }
+
+/// Frames of `s` seen by each camera in turn, rendered by one stage and one
+/// offscreen target; with `backdrop`, every frame starts from a copy of one
+/// backdrop (re-rendered only when the view moves) instead of drawing its
+/// grid.
+fn frames(
+    ctx: &Context,
+    s: &Scene,
+    cameras: &[Camera],
+    samples: u32,
+    backdrop: bool,
+) -> Vec<Vec<u8>> {
+    use orrery::gpu::{render::*, stage::Stage};
+    let f = flat::flatten(s);
+    let worlds = cpu::propagate_f64(&f.parent, &f.local);
+    let bounds = render::scene_bounds(s, &f, &worlds);
+    let samples = ctx.info.samples(samples);
+    let stage = Stage::new(ctx, s, &f, None, OFFSCREEN_FORMAT, samples, bounds).unwrap();
+    let off = Offscreen::new(ctx, SIZE.0, SIZE.1, stage.renderer.samples).unwrap();
+    let mut back = backdrop.then(|| {
+        Backdrop::new(
+            ctx,
+            SIZE.0,
+            SIZE.1,
+            OFFSCREEN_FORMAT,
+            stage.renderer.samples,
+        )
+        .unwrap()
+    });
+    let pixels = cameras
+        .iter()
+        .map(|camera| {
+            let view = stage.view(camera, SIZE.0 as f64 / SIZE.1 as f64);
+            ctx.submit_and_wait("frame", |cmd| {
+                stage.propagator.record_frame(ctx, cmd, None);
+                off.record(ctx, cmd, &stage.renderer, &view, back.as_mut());
+            })
+            .unwrap();
+            off.pixels(ctx).unwrap()
+        })
+        .collect();
+    if let Some(b) = back {
+        b.destroy(ctx);
+    }
+    off.destroy(ctx);
+    stage.destroy(ctx);
+    pixels
+}
+
+#[test]
+fn frames_started_from_the_backdrop_equal_frames_that_draw_the_grid() {
+    with_gpu("backdrop", |ctx| {
+        let s = scene_from("builtin:crowd");
+        let look = |x, y, z| {
+            Camera::look_at(glam::DVec3::new(x, y, z), glam::DVec3::Y, glam::DVec3::Y).unwrap()
+        };
+        let (a, b) = (look(50.0, 40.0, 75.0), look(-70.0, 25.0, 40.0));
+        // Drawn for `a`, copied while the view holds still, redrawn for `b`.
+        let cameras = [a, a, b];
+        for samples in [1, 4] {
+            let direct = frames(ctx, &s, &cameras, samples, false);
+            let copied = frames(ctx, &s, &cameras, samples, true);
+            assert_ne!(direct[0], direct[2], "the two views should differ");
+            for (i, (d, c)) in direct.iter().zip(&copied).enumerate() {
+                let differ: Vec<usize> = (0..d.len() / 4)
+                    .filter(|&p| d[4 * p..4 * p + 4] != c[4 * p..4 * p + 4])
+                    .collect();
+                assert!(
+                    differ.is_empty(),
+                    "{samples}× MSAA, frame {i}: {} of {} pixels differ from the frame \
+                     that draws its grid; first at ({}, {}): {:?} drawn, {:?} from the backdrop",
+                    differ.len(),
+                    d.len() / 4,
+                    differ[0] % SIZE.0 as usize,
+                    differ[0] / SIZE.0 as usize,
+                    &d[4 * differ[0]..4 * differ[0] + 4],
+                    &c[4 * differ[0]..4 * differ[0] + 4],
+                );
+            }
+        }
+    });
+}

@@ -9,7 +9,7 @@ use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 use super::{
     Context, GpuError, VkCall,
     image::{Image, ImageDesc, transition},
-    render::{DEPTH_FORMAT, View, begin_rendering},
+    render::{Backdrop, DEPTH_FORMAT, View, begin_rendering},
     stage::Stage,
 };
 
@@ -53,6 +53,9 @@ struct Targets {
     /// last, so a failure part-way can destroy what exists).
     depth: Option<Image>,
     msaa: Option<Image>,
+    /// Where the swapchain's images can be copied into (`TRANSFER_DST`);
+    /// otherwise every frame draws its grid.
+    backdrop: Option<Backdrop>,
 }
 
 struct Frame {
@@ -246,6 +249,9 @@ impl Presenter {
         for image in [t.depth, t.msaa].into_iter().flatten() {
             ctx.destroy_image(image);
         }
+        if let Some(b) = t.backdrop {
+            b.destroy(ctx);
+        }
     }
 
     /// (Re)creates the swapchain for a `width × height` window; a zero size
@@ -276,6 +282,14 @@ impl Presenter {
             self.destroy_targets(ctx);
             return Ok(());
         }
+        let copyable = caps
+            .supported_usage_flags
+            .contains(vk::ImageUsageFlags::TRANSFER_DST);
+        let usage = if copyable {
+            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_DST
+        } else {
+            vk::ImageUsageFlags::COLOR_ATTACHMENT
+        };
         let mut count = caps.min_image_count + 1;
         if caps.max_image_count > 0 {
             count = count.min(caps.max_image_count);
@@ -287,7 +301,7 @@ impl Presenter {
             .image_color_space(self.color_space)
             .image_extent(extent)
             .image_array_layers(1)
-            .image_usage(vk::ImageUsageFlags::COLOR_ATTACHMENT)
+            .image_usage(usage)
             .image_sharing_mode(vk::SharingMode::EXCLUSIVE)
             .pre_transform(caps.current_transform)
             .composite_alpha(vk::CompositeAlphaFlagsKHR::OPAQUE)
@@ -306,8 +320,9 @@ impl Presenter {
             extent,
             depth: None,
             msaa: None,
+            backdrop: None,
         };
-        match self.fill_targets(ctx, &mut t) {
+        match self.fill_targets(ctx, &mut t, copyable) {
             Ok(()) => {
                 self.targets = Some(t);
                 Ok(())
@@ -319,9 +334,10 @@ impl Presenter {
         }
     }
 
-    /// The swapchain's images, their views and "rendered" semaphores, and
-    /// the depth and MSAA targets, each stored in `t` as it is made.
-    fn fill_targets(&self, ctx: &Context, t: &mut Targets) -> Result<(), GpuError> {
+    /// The swapchain's images, their views and "rendered" semaphores, the
+    /// depth and MSAA targets, and the backdrop where the images can be
+    /// copied into, each stored in `t` as it is made.
+    fn fill_targets(&self, ctx: &Context, t: &mut Targets, copyable: bool) -> Result<(), GpuError> {
         // SAFETY: images of the swapchain just created.
         t.images = unsafe { self.swapchain_loader.get_swapchain_images(t.swapchain) }
             .call("vkGetSwapchainImagesKHR")?;
@@ -360,10 +376,19 @@ impl Presenter {
                 width: t.extent.width,
                 height: t.extent.height,
                 format: self.format,
-                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
-                    | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+                // Not transient: the backdrop is copied in.
+                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_DST,
                 samples: self.samples,
             })?);
+        }
+        if copyable {
+            t.backdrop = Some(Backdrop::new(
+                ctx,
+                t.extent.width,
+                t.extent.height,
+                self.format,
+                self.samples,
+            )?);
         }
         Ok(())
     }
@@ -419,7 +444,7 @@ impl Presenter {
                 });
             }
         }
-        let targets = self.targets.as_ref().unwrap();
+        let targets = self.targets.as_mut().unwrap();
         // SAFETY: the acquire semaphore of this slot is unsignalled (its last wait completed).
         let acquired = unsafe {
             self.swapchain_loader.acquire_next_image(
@@ -469,15 +494,22 @@ impl Presenter {
             queries,
         );
         stage.renderer.record_cull(ctx, cmd, &view, extent);
+        let depth = targets.depth.as_ref().expect("stored targets are complete");
+        if let Some(b) = targets.backdrop.as_mut() {
+            stage.renderer.record_backdrop(ctx, cmd, &view, b, depth);
+        }
         begin_rendering(
             ctx,
             cmd,
             targets.msaa.as_ref().map(|m| (m.raw, m.view)),
             (image, view_handle),
-            targets.depth.as_ref().expect("stored targets are complete"),
+            depth,
             extent,
+            targets.backdrop.as_ref(),
         );
-        stage.renderer.record_draws(ctx, cmd, &view, extent);
+        stage
+            .renderer
+            .record_draws(ctx, cmd, &view, extent, targets.backdrop.is_none());
         // SAFETY: the pass begun above.
         unsafe { d.cmd_end_rendering(cmd) };
         transition(
@@ -497,9 +529,8 @@ impl Presenter {
             ),
         );
         let waits = [frame.acquired];
-        let stages = [
-            vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | vk::PipelineStageFlags::TOP_OF_PIPE
-        ];
+        let stages =
+            [vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | vk::PipelineStageFlags::TRANSFER];
         let signals = [rendered];
         let cmds = [cmd];
         let submit = [vk::SubmitInfo::default()

@@ -95,6 +95,38 @@ pub struct View {
     pub impostors_below: f32,
 }
 
+impl Push {
+    /// The view's part, the rest zero (colour white).
+    fn for_view(view: &View) -> Push {
+        Push {
+            view_proj: view.view_proj.to_cols_array(),
+            color: [1.0; 4],
+            solid: [0.0; 4],
+            eye: view.eye.extend(1.0).to_array(),
+            batch: [0; 4],
+        }
+    }
+}
+
+impl View {
+    /// Everything the backdrop (clear colour and ground grid) depends on
+    /// besides the target's size, as bits.
+    fn backdrop_key(&self) -> [u32; 22] {
+        let mut key = [0u32; 22];
+        let values = self.view_proj.to_cols_array().into_iter().chain(
+            self.eye.to_array().into_iter().chain([
+                self.ground_y,
+                self.grid_cell,
+                self.grid_radius,
+            ]),
+        );
+        for (k, v) in key.iter_mut().zip(values) {
+            *k = v.to_bits();
+        }
+        key
+    }
+}
+
 /// A placement whose sphere projects to fewer pixels of radius than this is
 /// drawn as a ray-cast impostor of its solid, where the mesh has one
 /// (built-in shapes). Below it, the quad's aliased edge (the fragment shader
@@ -661,34 +693,26 @@ impl Renderer {
     }
 
     /// Records the draws inside an active dynamic-rendering pass, after
-    /// [`record_cull`](Self::record_cull) for the same view.
+    /// [`record_cull`](Self::record_cull) for the same view: the ground grid
+    /// first when `grid` (not when the pass starts from a [`Backdrop`]),
+    /// then the meshes and impostors over it.
     pub fn record_draws(
         &self,
         ctx: &Context,
         cmd: vk::CommandBuffer,
         view: &View,
         extent: vk::Extent2D,
+        grid: bool,
     ) {
+        if grid {
+            self.record_grid(ctx, cmd, view, extent);
+        }
         let d = &ctx.device;
-        let mut push = Push {
-            view_proj: view.view_proj.to_cols_array(),
-            color: [1.0; 4],
-            solid: [0.0; 4],
-            eye: view.eye.extend(1.0).to_array(),
-            batch: [0; 4],
-        };
+        let mut push = Push::for_view(view);
         // SAFETY: handles owned by `self`, a recording command buffer inside
         // a rendering pass with formats matching the pipelines.
         unsafe {
-            d.cmd_set_viewport(
-                cmd,
-                0,
-                &[vk::Viewport::default()
-                    .width(extent.width as f32)
-                    .height(extent.height as f32)
-                    .max_depth(1.0)],
-            );
-            d.cmd_set_scissor(cmd, 0, &[vk::Rect2D::default().extent(extent)]);
+            set_viewport(d, cmd, extent);
             if !self.draws.is_empty() {
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
                 d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
@@ -735,7 +759,26 @@ impl Renderer {
                     );
                 }
             }
-            push.color = [view.grid_cell, view.ground_y, view.grid_radius, 0.0];
+        }
+    }
+
+    /// Records the alpha-blended ground grid inside an active pass.
+    fn record_grid(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        view: &View,
+        extent: vk::Extent2D,
+    ) {
+        let d = &ctx.device;
+        let push = Push {
+            color: [view.grid_cell, view.ground_y, view.grid_radius, 0.0],
+            ..Push::for_view(view)
+        };
+        // SAFETY: the pipeline and layout are owned by `self`; a recording
+        // command buffer inside a pass with the pipelines' formats.
+        unsafe {
+            set_viewport(d, cmd, extent);
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.grid_pipeline);
             d.cmd_set_cull_mode(cmd, vk::CullModeFlags::NONE);
             d.cmd_push_constants(
@@ -747,6 +790,50 @@ impl Renderer {
             );
             d.cmd_draw(cmd, 6, 1, 0, 0);
         }
+    }
+
+    /// Brings `backdrop` up to date for `view`, outside a pass: when the
+    /// view has moved since it was last drawn (or it never was), renders the
+    /// clear colour and the ground grid into it, using `depth` (the frame's
+    /// depth target, cleared again by the frame's own pass).
+    pub fn record_backdrop(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        view: &View,
+        backdrop: &mut Backdrop,
+        depth: &Image,
+    ) {
+        let key = view.backdrop_key();
+        if backdrop.drawn_for == Some(key) {
+            return;
+        }
+        let image = &backdrop.image;
+        let extent = vk::Extent2D {
+            width: image.width,
+            height: image.height,
+        };
+        begin_rendering(ctx, cmd, None, (image.raw, image.view), depth, extent, None);
+        self.record_grid(ctx, cmd, view, extent);
+        // SAFETY: the pass begun above.
+        unsafe { ctx.device.cmd_end_rendering(cmd) };
+        transition(
+            &ctx.device,
+            cmd,
+            image.raw,
+            vk::ImageAspectFlags::COLOR,
+            (
+                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+            ),
+            (
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::AccessFlags::TRANSFER_READ,
+                vk::PipelineStageFlags::TRANSFER,
+            ),
+        );
+        backdrop.drawn_for = Some(key);
     }
 
     pub fn destroy(self, ctx: &Context) {
@@ -927,6 +1014,65 @@ fn create_pipeline(
         .call("vkCreateGraphicsPipelines")?[0])
 }
 
+/// Sets the dynamic viewport and scissor to the whole of `extent`.
+///
+/// # Safety
+/// `cmd` must be recording.
+unsafe fn set_viewport(d: &ash::Device, cmd: vk::CommandBuffer, extent: vk::Extent2D) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        d.cmd_set_viewport(
+            cmd,
+            0,
+            &[vk::Viewport::default()
+                .width(extent.width as f32)
+                .height(extent.height as f32)
+                .max_depth(1.0)],
+        );
+        d.cmd_set_scissor(cmd, 0, &[vk::Rect2D::default().extent(extent)]);
+    }
+}
+
+/// What every frame starts from, the clear colour and the ground grid,
+/// rendered once and copied into each frame's colour target while the view
+/// does not move ([`Renderer::record_backdrop`], [`begin_rendering`]). On
+/// lavapipe the grid's pixels cost ~5 ms of a 1280×720 frame and the copy
+/// ~0.3 ms; a still camera watching the crowd is the common case.
+pub struct Backdrop {
+    image: Image,
+    /// [`View::backdrop_key`] of the view last rendered into `image`.
+    drawn_for: Option<[u32; 22]>,
+}
+
+impl Backdrop {
+    /// A backdrop for colour targets of this size, format and sample count
+    /// (the targets need `TRANSFER_DST` usage).
+    pub fn new(
+        ctx: &Context,
+        width: u32,
+        height: u32,
+        format: vk::Format,
+        samples: u32,
+    ) -> Result<Backdrop, GpuError> {
+        let image = ctx.create_image(&ImageDesc {
+            name: "backdrop",
+            width,
+            height,
+            format,
+            usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+            samples,
+        })?;
+        Ok(Backdrop {
+            image,
+            drawn_for: None,
+        })
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_image(self.image);
+    }
+}
+
 /// Colour (MSAA + resolve), depth and readback for offscreen frames.
 pub struct Offscreen {
     msaa: Option<Image>,
@@ -947,7 +1093,9 @@ impl Offscreen {
             width,
             height,
             format: OFFSCREEN_FORMAT,
-            usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+            usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
+                | vk::ImageUsageFlags::TRANSFER_SRC
+                | vk::ImageUsageFlags::TRANSFER_DST,
             samples: 1,
         })?;
         // Each failure below destroys what was made before it.
@@ -958,8 +1106,9 @@ impl Offscreen {
                     width,
                     height,
                     format: OFFSCREEN_FORMAT,
+                    // Not transient: a backdrop may be copied in.
                     usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
-                        | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+                        | vk::ImageUsageFlags::TRANSFER_DST,
                     samples,
                 })
             })
@@ -1013,14 +1162,25 @@ impl Offscreen {
         })
     }
 
-    /// Records: cull, clear, draw, resolve, copy to the readback buffer.
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, renderer: &Renderer, view: &View) {
+    /// Records: cull, clear (or copy `backdrop`, re-rendered if the view
+    /// moved), draw, resolve, copy to the readback buffer.
+    pub fn record(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        renderer: &Renderer,
+        view: &View,
+        mut backdrop: Option<&mut Backdrop>,
+    ) {
         let d = &ctx.device;
         let extent = vk::Extent2D {
             width: self.color.width,
             height: self.color.height,
         };
         renderer.record_cull(ctx, cmd, view, extent);
+        if let Some(b) = backdrop.as_deref_mut() {
+            renderer.record_backdrop(ctx, cmd, view, b, &self.depth);
+        }
         begin_rendering(
             ctx,
             cmd,
@@ -1028,8 +1188,9 @@ impl Offscreen {
             (self.color.raw, self.color.view),
             &self.depth,
             extent,
+            backdrop.as_deref(),
         );
-        renderer.record_draws(ctx, cmd, view, extent);
+        renderer.record_draws(ctx, cmd, view, extent, backdrop.is_none());
         // SAFETY: the pass begun above; images and buffer alive.
         unsafe {
             d.cmd_end_rendering(cmd);
@@ -1104,7 +1265,9 @@ impl Offscreen {
 }
 
 /// Transitions the targets and begins a dynamic-rendering pass that clears
-/// colour and depth; with `msaa`, renders there and resolves into `color`.
+/// depth, and clears colour or, with `backdrop` (an image of the colour
+/// target's size, format and samples in `TRANSFER_SRC_OPTIMAL`), starts from
+/// a copy of it; with `msaa`, renders there and resolves into `color`.
 pub fn begin_rendering(
     ctx: &Context,
     cmd: vk::CommandBuffer,
@@ -1112,33 +1275,65 @@ pub fn begin_rendering(
     color: (vk::Image, vk::ImageView),
     depth: &Image,
     extent: vk::Extent2D,
+    backdrop: Option<&Backdrop>,
 ) {
     let d = &ctx.device;
     // The targets may be reused from the previous frame, possibly still in
     // flight (the window's depth and MSAA images): each transition waits
     // for earlier writes at the attachment's own stage, which also chains
     // with the swapchain's acquire semaphore waited at that stage.
-    let to_attachment = |image: vk::Image| {
-        transition(
-            d,
-            cmd,
-            image,
-            vk::ImageAspectFlags::COLOR,
-            (
-                vk::ImageLayout::UNDEFINED,
-                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-            ),
-            (
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-            ),
-        )
-    };
-    to_attachment(color.0);
-    if let Some((m, _)) = msaa {
-        to_attachment(m);
+    // Earlier uses: attachment writes, and copies from a backdrop
+    // re-rendered in place.
+    let earlier = (
+        vk::ImageLayout::UNDEFINED,
+        vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+        vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | vk::PipelineStageFlags::TRANSFER,
+    );
+    let attachment_use = (
+        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+        vk::AccessFlags::COLOR_ATTACHMENT_READ | vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+        vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+    );
+    let color_aspect = vk::ImageAspectFlags::COLOR;
+    // The image the pass draws into: the MSAA image, or `color` itself.
+    let target = msaa.map_or(color.0, |(m, _)| m);
+    if msaa.is_some() {
+        transition(d, cmd, color.0, color_aspect, earlier, attachment_use);
+    }
+    match backdrop {
+        None => transition(d, cmd, target, color_aspect, earlier, attachment_use),
+        Some(b) => {
+            let copying = (
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::AccessFlags::TRANSFER_WRITE,
+                vk::PipelineStageFlags::TRANSFER,
+            );
+            transition(d, cmd, target, color_aspect, earlier, copying);
+            let layers = vk::ImageSubresourceLayers::default()
+                .aspect_mask(color_aspect)
+                .layer_count(1);
+            let region = vk::ImageCopy::default()
+                .src_subresource(layers)
+                .dst_subresource(layers)
+                .extent(vk::Extent3D {
+                    width: extent.width,
+                    height: extent.height,
+                    depth: 1,
+                });
+            // SAFETY: both images alive, in the layouts named, of one size,
+            // format and sample count (the caller's contract).
+            unsafe {
+                d.cmd_copy_image(
+                    cmd,
+                    b.image.raw,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    target,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &[region],
+                )
+            };
+            transition(d, cmd, target, color_aspect, copying, attachment_use);
+        }
     }
     transition(
         d,
@@ -1164,7 +1359,11 @@ pub fn begin_rendering(
     };
     let mut attachment = vk::RenderingAttachmentInfo::default()
         .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .load_op(if backdrop.is_some() {
+            vk::AttachmentLoadOp::LOAD
+        } else {
+            vk::AttachmentLoadOp::CLEAR
+        })
         .clear_value(clear);
     attachment = match msaa {
         Some((_, view)) => attachment
