@@ -134,6 +134,22 @@ pub fn range(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
         .layer_count(1)
 }
 
+/// The colour aspect of mip level 0, layer 0, for copies.
+pub fn color_layers() -> vk::ImageSubresourceLayers {
+    vk::ImageSubresourceLayers::default()
+        .aspect_mask(vk::ImageAspectFlags::COLOR)
+        .layer_count(1)
+}
+
+/// A whole 2-D image's extent, for copies.
+pub fn whole(extent: vk::Extent2D) -> vk::Extent3D {
+    vk::Extent3D {
+        width: extent.width,
+        height: extent.height,
+        depth: 1,
+    }
+}
+
 /// Records a layout transition with the given access and stages.
 #[allow(clippy::too_many_arguments)]
 pub fn transition(

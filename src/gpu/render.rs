@@ -14,7 +14,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::{
     Buffer, BufferDesc, Context, GpuError, VkCall,
-    image::{Image, ImageDesc, aspect_of, sample_flags, transition},
+    image::{Image, ImageDesc, aspect_of, color_layers, sample_flags, transition, whole},
     pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
 };
 use crate::{flat::Flat, flat::NOT_A_CELL, mesh::Mesh, scene::Scene};
@@ -1212,16 +1212,8 @@ impl Offscreen {
             ),
         );
         let region = [vk::BufferImageCopy::default()
-            .image_subresource(
-                vk::ImageSubresourceLayers::default()
-                    .aspect_mask(vk::ImageAspectFlags::COLOR)
-                    .layer_count(1),
-            )
-            .image_extent(vk::Extent3D {
-                width: extent.width,
-                height: extent.height,
-                depth: 1,
-            })];
+            .image_subresource(color_layers())
+            .image_extent(whole(extent))];
         // SAFETY: as above; the barrier makes the copy visible to the host.
         unsafe {
             d.cmd_copy_image_to_buffer(
@@ -1309,17 +1301,10 @@ pub fn begin_rendering(
                 vk::PipelineStageFlags::TRANSFER,
             );
             transition(d, cmd, target, color_aspect, earlier, copying);
-            let layers = vk::ImageSubresourceLayers::default()
-                .aspect_mask(color_aspect)
-                .layer_count(1);
             let region = vk::ImageCopy::default()
-                .src_subresource(layers)
-                .dst_subresource(layers)
-                .extent(vk::Extent3D {
-                    width: extent.width,
-                    height: extent.height,
-                    depth: 1,
-                });
+                .src_subresource(color_layers())
+                .dst_subresource(color_layers())
+                .extent(whole(extent));
             // SAFETY: both images alive, in the layouts named, of one size,
             // format and sample count (the caller's contract).
             unsafe {
