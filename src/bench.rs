@@ -1,7 +1,9 @@
 //! `orrery bench`: time per frame of every stage over hierarchy shapes and
 //! sizes, beside rooflines measured in the same run (a CPU copy and a GPU
 //! copy kernel of the same bytes: 48-byte locals in, 48-byte worlds out).
-//! Each figure is the median over the measured frames.
+//! Each figure is the median over the measured frames; a stage and its
+//! roofline take turns frame by frame, so a drift in the machine's speed
+//! during the run does not tilt their ratio.
 
 use std::time::Instant;
 
@@ -125,17 +127,23 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-fn time_ms(frames: usize, mut f: impl FnMut()) -> f64 {
-    f(); // warm-up
-    median(
-        (0..frames)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64() * 1e3
-            })
-            .collect(),
-    )
+/// Median milliseconds per call of each of `stages`, after one warm-up call
+/// each. The stages take turns frame by frame, so a drift in the machine's
+/// speed during the run shifts them alike and leaves their ratios fair.
+fn time_interleaved<const N: usize>(frames: usize, stages: [&mut dyn FnMut(); N]) -> [f64; N] {
+    let mut stages = stages;
+    for f in stages.iter_mut() {
+        f();
+    }
+    let mut times: [Vec<f64>; N] = std::array::from_fn(|_| Vec::with_capacity(frames));
+    for _ in 0..frames {
+        for (f, t) in stages.iter_mut().zip(times.iter_mut()) {
+            let start = Instant::now();
+            f();
+            t.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    times.map(median)
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -181,29 +189,29 @@ pub fn measure(
     // The cache-tiled plan is made once per layout, as a caller animating
     // every frame would.
     let plan = cpu::CpuPlan::new(&flat.parent, &flat.level_offsets);
-    let mut world = Vec::with_capacity(n);
-    push(
-        "cpu_propagate_1t",
-        time_ms(frames, || {
-            plan.run(&flat.parent, &rest, &mut world);
-            std::hint::black_box(&world);
-        }),
-    );
-    push(
-        "cpu_propagate_mt",
-        time_ms(frames, || {
-            plan.run_parallel(&flat.parent, &rest, &mut world);
-            std::hint::black_box(&world);
-        }),
-    );
+    // One output buffer for both propagations, reused frame after frame.
+    let world = std::cell::RefCell::new(Vec::with_capacity(n));
     let mut dst = vec![Affine32::IDENTITY; n];
-    push(
-        "cpu_copy_1t",
-        time_ms(frames, || {
-            dst.copy_from_slice(std::hint::black_box(&rest));
-            std::hint::black_box(&dst);
-        }),
+    let [one, all, copy] = time_interleaved(
+        frames,
+        [
+            &mut || {
+                plan.run(&flat.parent, &rest, &mut world.borrow_mut());
+                std::hint::black_box(&world);
+            },
+            &mut || {
+                plan.run_parallel(&flat.parent, &rest, &mut world.borrow_mut());
+                std::hint::black_box(&world);
+            },
+            &mut || {
+                dst.copy_from_slice(std::hint::black_box(&rest));
+                std::hint::black_box(&dst);
+            },
+        ],
     );
+    push("cpu_propagate_1t", one);
+    push("cpu_propagate_mt", all);
+    push("cpu_copy_1t", copy);
 
     // GPU: sampling and propagation from timestamps, and the copy kernel.
     let p = Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?;
@@ -218,13 +226,29 @@ pub fn measure(
             return Err(e.into());
         }
     };
-    let (mut sample, mut prop) = (Vec::new(), Vec::new());
+    let copy = match CopyKernel::new(ctx, n) {
+        Ok(c) => c,
+        Err(e) => {
+            if let Some(a) = animator {
+                a.destroy(ctx);
+            }
+            p.destroy(ctx);
+            return Err(e.into());
+        }
+    };
+    // Propagation and the copy kernel take turns frame by frame, as the CPU
+    // stages do (see `time_interleaved`).
+    let (mut sample, mut prop, mut copies) = (Vec::new(), Vec::new(), Vec::new());
     let mut failure = None;
     for f in 0..frames + 1 {
-        match p.run_frame(ctx, animator.as_ref().map(|a| (a, f as f32 / 30.0))) {
-            Ok(t) if f > 0 => {
+        let times = p
+            .run_frame(ctx, animator.as_ref().map(|a| (a, f as f32 / 30.0)))
+            .and_then(|t| Ok((t, copy.run(ctx)?)));
+        match times {
+            Ok((t, c)) if f > 0 => {
                 sample.extend(t.sample_ns.map(|ns| ns / 1e6));
                 prop.extend(t.propagate_ns.map(|ns| ns / 1e6));
+                copies.extend(c);
             }
             Ok(_) => {}
             Err(e) => {
@@ -233,6 +257,7 @@ pub fn measure(
             }
         }
     }
+    copy.destroy(ctx);
     if let Some(a) = animator {
         a.destroy(ctx);
     }
@@ -246,21 +271,8 @@ pub fn measure(
     if !prop.is_empty() {
         push("gpu_propagate", median(prop));
     }
-    let copy = CopyKernel::new(ctx, n)?;
-    let mut times = Vec::new();
-    for f in 0..frames + 1 {
-        match copy.run(ctx) {
-            Ok(Some(ms)) if f > 0 => times.push(ms),
-            Ok(_) => {}
-            Err(e) => {
-                copy.destroy(ctx);
-                return Err(e.into());
-            }
-        }
-    }
-    copy.destroy(ctx);
-    if !times.is_empty() {
-        push("gpu_copy", median(times));
+    if !copies.is_empty() {
+        push("gpu_copy", median(copies));
     }
 
     // Drawing, for scenes with meshes, at a fixed resolution, in its own context.
