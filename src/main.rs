@@ -440,6 +440,12 @@ fn view(
             t.sample_ms, t.propagate_ms, t.draw_ms
         );
     }
+    if summary.backdrop_frames > 0 {
+        println!(
+            "backdrop (clear colour and ground grid) drawn in {} of {} frames: the first and any after the view moved",
+            summary.backdrop_redraws, summary.backdrop_frames
+        );
+    }
     if summary.validation_loaded {
         eprintln!("validation: {} errors", summary.validation_errors);
         if summary.validation_errors > 0 {

@@ -72,6 +72,10 @@ pub struct ViewSummary {
     pub last_times: Option<PassTimes>,
     pub validation_errors: u64,
     pub validation_loaded: bool,
+    /// Frames that started from the backdrop, and how many of them redrew
+    /// it (zero where the swapchain cannot be copied into).
+    pub backdrop_frames: u64,
+    pub backdrop_redraws: u64,
 }
 
 struct Running {
@@ -240,7 +244,9 @@ impl App<'_> {
         if let Some(s) = r.stage.take() {
             s.destroy(&r.ctx);
         }
+        let (mut backdrop_frames, mut backdrop_redraws) = (0, 0);
         if let Some(p) = r.presenter.take() {
+            (backdrop_frames, backdrop_redraws) = (p.backdrop_frames, p.backdrop_redraws);
             p.destroy(&r.ctx);
         }
         let watch = r.ctx.validation_watch();
@@ -254,6 +260,8 @@ impl App<'_> {
             last_times: self.last_times,
             validation_errors: report.errors,
             validation_loaded: report.layer_loaded,
+            backdrop_frames,
+            backdrop_redraws,
         }
     }
 

@@ -251,6 +251,24 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
         "orrery view exited with {status}\nstdout:\n{out}\nstderr:\n{err}"
     );
     assert!(out.contains("closed after"), "{out}");
+    // Where the swapchain can be copied into, frames start from the backdrop:
+    // drawn for the first frame and again while the drag moved the view, and
+    // copied in the seconds the view held still.
+    if let Some(line) = out.lines().find(|l| l.starts_with("backdrop")) {
+        let numbers: Vec<u64> = line
+            .split(' ')
+            .filter_map(|w| w.trim_end_matches(':').parse().ok())
+            .collect();
+        let [drawn, frames] = numbers[..] else {
+            panic!("unexpected backdrop line: {line}");
+        };
+        eprintln!("window: backdrop drawn in {drawn} of {frames} frames");
+        assert!(
+            drawn >= 2 && drawn < frames,
+            "the backdrop should be drawn for the first frame and during the drag, \
+             and copied otherwise: {line}"
+        );
+    }
     if std::env::var_os("CI").is_some() || err.contains("validation:") {
         assert!(
             err.contains("validation: 0 errors"),

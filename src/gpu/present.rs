@@ -77,6 +77,10 @@ pub struct Presenter {
     frames: Vec<Frame>,
     current: usize,
     targets: Option<Targets>,
+    /// Frames that started from a backdrop, and those of them that had to
+    /// redraw it first (the view moved).
+    pub backdrop_frames: u64,
+    pub backdrop_redraws: u64,
     /// MSAA samples of the window's colour and depth targets.
     pub samples: u32,
 }
@@ -161,6 +165,8 @@ impl Presenter {
             frames: Vec::new(),
             current: 0,
             targets: None,
+            backdrop_frames: 0,
+            backdrop_redraws: 0,
             samples,
         };
         // Each object is stored as soon as it exists, so one `destroy`
@@ -496,7 +502,10 @@ impl Presenter {
         stage.renderer.record_cull(ctx, cmd, &view, extent);
         let depth = targets.depth.as_ref().expect("stored targets are complete");
         if let Some(b) = targets.backdrop.as_mut() {
-            stage.renderer.record_backdrop(ctx, cmd, &view, b, depth);
+            self.backdrop_frames += 1;
+            if stage.renderer.record_backdrop(ctx, cmd, &view, b, depth) {
+                self.backdrop_redraws += 1;
+            }
         }
         begin_rendering(
             ctx,

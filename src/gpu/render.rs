@@ -795,7 +795,8 @@ impl Renderer {
     /// Brings `backdrop` up to date for `view`, outside a pass: when the
     /// view has moved since it was last drawn (or it never was), renders the
     /// clear colour and the ground grid into it, using `depth` (the frame's
-    /// depth target, cleared again by the frame's own pass).
+    /// depth target, cleared again by the frame's own pass). Returns
+    /// whether it rendered.
     pub fn record_backdrop(
         &self,
         ctx: &Context,
@@ -803,10 +804,10 @@ impl Renderer {
         view: &View,
         backdrop: &mut Backdrop,
         depth: &Image,
-    ) {
+    ) -> bool {
         let key = view.backdrop_key();
         if backdrop.drawn_for == Some(key) {
-            return;
+            return false;
         }
         let image = &backdrop.image;
         let extent = vk::Extent2D {
@@ -834,6 +835,7 @@ impl Renderer {
             ),
         );
         backdrop.drawn_for = Some(key);
+        true
     }
 
     pub fn destroy(self, ctx: &Context) {
