@@ -8,8 +8,8 @@ use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 
 use super::{
     Context, GpuError, VkCall,
-    image::{Image, ImageDesc, transition},
-    render::{Backdrop, DEPTH_FORMAT, View, begin_rendering},
+    image::{Image, ImageDesc},
+    render::{Backdrop, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
     stage::Stage,
 };
 
@@ -519,18 +519,10 @@ impl Presenter {
         stage
             .renderer
             .record_draws(ctx, cmd, &view, extent, targets.backdrop.is_none());
-        // SAFETY: the pass begun above.
-        unsafe { d.cmd_end_rendering(cmd) };
-        transition(
+        end_rendering_then(
             d,
             cmd,
             image,
-            vk::ImageAspectFlags::COLOR,
-            (
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-            ),
             (
                 vk::ImageLayout::PRESENT_SRC_KHR,
                 vk::AccessFlags::empty(),

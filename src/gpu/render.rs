@@ -816,24 +816,7 @@ impl Renderer {
         };
         begin_rendering(ctx, cmd, None, (image.raw, image.view), depth, extent, None);
         self.record_grid(ctx, cmd, view, extent);
-        // SAFETY: the pass begun above.
-        unsafe { ctx.device.cmd_end_rendering(cmd) };
-        transition(
-            &ctx.device,
-            cmd,
-            image.raw,
-            vk::ImageAspectFlags::COLOR,
-            (
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-            ),
-            (
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                vk::AccessFlags::TRANSFER_READ,
-                vk::PipelineStageFlags::TRANSFER,
-            ),
-        );
+        end_rendering_then(&ctx.device, cmd, image.raw, COPY_SOURCE);
         backdrop.drawn_for = Some(key);
         true
     }
@@ -1016,6 +999,37 @@ fn create_pipeline(
         .call("vkCreateGraphicsPipelines")?[0])
 }
 
+/// Ends the active pass, then moves `image`, written in it as a colour
+/// attachment, to its next use: `(layout, access, stage)`.
+pub fn end_rendering_then(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    next: (vk::ImageLayout, vk::AccessFlags, vk::PipelineStageFlags),
+) {
+    // SAFETY: a recording command buffer inside a pass begun by the caller.
+    unsafe { d.cmd_end_rendering(cmd) };
+    transition(
+        d,
+        cmd,
+        image,
+        vk::ImageAspectFlags::COLOR,
+        (
+            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+            vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+        ),
+        next,
+    );
+}
+
+/// The use [`end_rendering_then`] gives an image that is copied next.
+const COPY_SOURCE: (vk::ImageLayout, vk::AccessFlags, vk::PipelineStageFlags) = (
+    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+    vk::AccessFlags::TRANSFER_READ,
+    vk::PipelineStageFlags::TRANSFER,
+);
+
 /// Sets the dynamic viewport and scissor to the whole of `extent`.
 ///
 /// # Safety
@@ -1193,26 +1207,7 @@ impl Offscreen {
             backdrop.as_deref(),
         );
         renderer.record_draws(ctx, cmd, view, extent, backdrop.is_none());
-        // SAFETY: the pass begun above; images and buffer alive.
-        unsafe {
-            d.cmd_end_rendering(cmd);
-        }
-        transition(
-            d,
-            cmd,
-            self.color.raw,
-            vk::ImageAspectFlags::COLOR,
-            (
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-                vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-            ),
-            (
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                vk::AccessFlags::TRANSFER_READ,
-                vk::PipelineStageFlags::TRANSFER,
-            ),
-        );
+        end_rendering_then(d, cmd, self.color.raw, COPY_SOURCE);
         let region = [vk::BufferImageCopy::default()
             .image_subresource(color_layers())
             .image_extent(whole(extent))];
