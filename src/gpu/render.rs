@@ -704,15 +704,15 @@ impl Renderer {
         extent: vk::Extent2D,
         grid: bool,
     ) {
-        if grid {
-            self.record_grid(ctx, cmd, view, extent);
-        }
         let d = &ctx.device;
         let mut push = Push::for_view(view);
         // SAFETY: handles owned by `self`, a recording command buffer inside
         // a rendering pass with formats matching the pipelines.
         unsafe {
             set_viewport(d, cmd, extent);
+            if grid {
+                self.record_grid(ctx, cmd, view);
+            }
             if !self.draws.is_empty() {
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
                 d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
@@ -762,14 +762,9 @@ impl Renderer {
         }
     }
 
-    /// Records the alpha-blended ground grid inside an active pass.
-    fn record_grid(
-        &self,
-        ctx: &Context,
-        cmd: vk::CommandBuffer,
-        view: &View,
-        extent: vk::Extent2D,
-    ) {
+    /// Records the alpha-blended ground grid inside an active pass whose
+    /// viewport is set.
+    fn record_grid(&self, ctx: &Context, cmd: vk::CommandBuffer, view: &View) {
         let d = &ctx.device;
         let push = Push {
             color: [view.grid_cell, view.ground_y, view.grid_radius, 0.0],
@@ -778,7 +773,6 @@ impl Renderer {
         // SAFETY: the pipeline and layout are owned by `self`; a recording
         // command buffer inside a pass with the pipelines' formats.
         unsafe {
-            set_viewport(d, cmd, extent);
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.grid_pipeline);
             d.cmd_set_cull_mode(cmd, vk::CullModeFlags::NONE);
             d.cmd_push_constants(
@@ -815,7 +809,9 @@ impl Renderer {
             height: image.height,
         };
         begin_rendering(ctx, cmd, None, (image.raw, image.view), depth, extent, None);
-        self.record_grid(ctx, cmd, view, extent);
+        // SAFETY: inside the pass begun above.
+        unsafe { set_viewport(&ctx.device, cmd, extent) };
+        self.record_grid(ctx, cmd, view);
         end_rendering_then(&ctx.device, cmd, image.raw, COPY_SOURCE);
         backdrop.drawn_for = Some(key);
         true
