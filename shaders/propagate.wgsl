@@ -7,8 +7,10 @@
 // - propagate_level: one dispatch for one wide level, one invocation per slot;
 // - propagate_run:   one workgroup walks a run of narrow levels, with a
 //                    storage barrier between levels (no dispatch per level);
-// - propagate_chain: one invocation walks a run of width-1 levels (a chain),
-//                    carrying the parent's world transform in registers.
+// - propagate_columns: levels of equal width where each slot's parent is the
+//                    slot one level-width before it: one invocation per
+//                    column walks down it, carrying the world transform in
+//                    registers (a chain is one column).
 //
 // An affine transform is three rows of [L | t] (src/math/affine.rs); the
 // composition below is the same operation sequence as Affine32::compose.
@@ -20,11 +22,12 @@ struct Affine {
 }
 
 struct Params {
-    // propagate_level: first slot, slot count.
-    // propagate_run:   first level, end level (exclusive).
-    // propagate_chain: first slot, end slot (exclusive).
+    // propagate_level:   first slot, slot count.
+    // propagate_run:     first level, end level (exclusive).
+    // propagate_columns: first slot, width (columns), depth (levels).
     a: u32,
     b: u32,
+    c: u32,
 }
 
 const ROOT: u32 = 0xffffffffu;
@@ -79,17 +82,27 @@ fn propagate_run(@builtin(local_invocation_index) lane: u32) {
     }
 }
 
-@compute @workgroup_size(1)
-fn propagate_chain() {
-    let first = params.a;
-    let parent = parents[first];
-    var world = locals[first];
+@compute @workgroup_size(64)
+fn propagate_columns(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    let width = params.b;
+    let k = gid.x + gid.y * groups.x * WORKGROUP;
+    if k >= width {
+        return;
+    }
+    var i = params.a + k;
+    let parent = parents[i];
+    var world = locals[i];
     if parent != ROOT {
         world = compose(worlds[parent], world);
     }
-    worlds[first] = world;
-    // In a run of width-1 levels the parent of slot i is slot i - 1.
-    for (var i = first + 1u; i < params.b; i++) {
+    worlds[i] = world;
+    // Below the first level the parent of slot i is slot i - width, whose
+    // world this invocation has just computed.
+    for (var d = 1u; d < params.c; d++) {
+        i += width;
         world = compose(world, locals[i]);
         worlds[i] = world;
     }

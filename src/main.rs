@@ -1145,16 +1145,20 @@ fn dump(
 }
 
 fn describe_steps(steps: &[Step]) -> String {
-    let (mut levels, mut runs, mut chains) = (0, 0, 0);
+    let (mut levels, mut runs, mut columns, mut column_levels) = (0, 0, 0, 0);
     for s in steps {
         match s {
             Step::Level { .. } => levels += 1,
             Step::Run { .. } => runs += 1,
-            Step::Chain { .. } => chains += 1,
+            Step::Columns { depth, .. } => {
+                columns += 1;
+                column_levels += depth;
+            }
         }
     }
     format!(
-        "{} dispatches: {levels} per-level, {runs} narrow-level runs, {chains} chains",
+        "{} dispatches: {levels} per-level, {runs} narrow-level runs, \
+         {columns} of columns ({column_levels} levels, parent carried in registers)",
         steps.len()
     )
 }

@@ -26,16 +26,17 @@ fn random_100k_tree_with_non_uniform_and_negative_scales() {
 }
 
 #[test]
-fn chain_10k_deep_uses_one_chain_step() {
+fn chain_10k_deep_is_one_column() {
     with_gpu("chain_10k", |ctx| {
         let s = common::chain(10_000, 12);
         let f = common::flatten(&s);
         check_against_reference(ctx, &s, &f);
         assert_eq!(
-            orrery::gpu::plan::plan(&f.level_offsets),
-            vec![Step::Chain {
+            orrery::gpu::plan::plan(&f.level_offsets, &f.parent),
+            vec![Step::Columns {
                 first: 0,
-                end: 10_000
+                width: 1,
+                depth: 10_000
             }]
         );
     });
@@ -57,7 +58,7 @@ fn one_root_with_100k_children() {
         let f = common::flatten(&s);
         check_against_reference(ctx, &s, &f);
         assert!(
-            orrery::gpu::plan::plan(&f.level_offsets)
+            orrery::gpu::plan::plan(&f.level_offsets, &f.parent)
                 .iter()
                 .any(|s| matches!(s, Step::Level { count: 100_000, .. }))
         );
@@ -69,6 +70,15 @@ fn dag_crowd_of_1000_placements() {
     with_gpu("dag_crowd", |ctx| {
         let s = common::dag_crowd(40, 25, 15);
         let f = common::flatten(&s);
+        // The prototype's limbs are runs of only children, so below the
+        // placements whole levels continue the one above: columns.
+        let steps = orrery::gpu::plan::plan(&f.level_offsets, &f.parent);
+        assert!(
+            steps.iter().any(
+                |s| matches!(s, Step::Columns { width, depth, .. } if *width >= 1000 && *depth >= 2)
+            ),
+            "{steps:?}"
+        );
         check_against_reference(ctx, &s, &f);
     });
 }
@@ -86,7 +96,7 @@ fn mixed_shapes_exercise_every_step_kind() {
         }));
         s.nodes[5].children.push(n0);
         let f = common::flatten(&s);
-        let steps = orrery::gpu::plan::plan(&f.level_offsets);
+        let steps = orrery::gpu::plan::plan(&f.level_offsets, &f.parent);
         assert!(
             steps.iter().any(|s| matches!(s, Step::Level { .. })),
             "{steps:?}"
@@ -94,14 +104,14 @@ fn mixed_shapes_exercise_every_step_kind() {
         assert!(
             steps
                 .iter()
-                .any(|s| matches!(s, Step::Chain { first, .. } if *first > 0)),
+                .any(|s| matches!(s, Step::Columns { first, width: 1, .. } if *first > 0)),
             "{steps:?}"
         );
         check_against_reference(ctx, &s, &f);
         let s = common::random_tree(3000, 2, 18, true);
         let f = common::flatten(&s);
         assert!(
-            orrery::gpu::plan::plan(&f.level_offsets)
+            orrery::gpu::plan::plan(&f.level_offsets, &f.parent)
                 .iter()
                 .any(|s| matches!(s, Step::Run { .. }))
         );

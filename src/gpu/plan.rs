@@ -1,15 +1,24 @@
 //! Chooses, from the flattened shape alone, how the GPU walks the levels:
 //! a dispatch per wide level, one workgroup looping over a run of narrow
-//! levels, or one invocation walking a chain of width-1 levels. A
-//! 1,000,000-deep chain is then one dispatch, not a million.
+//! levels, or columns: one invocation per slot of a level walking straight
+//! down through the levels below it that merely continue it (every slot
+//! with exactly one child, children in the same order), carrying the world
+//! transform in registers. A chain of width-1 levels is one column, so a
+//! 1,000,000-deep chain is one dispatch, not a million; a crowd's spines
+//! are 1,024 columns side by side.
 //!
 //! The thresholds are from lavapipe's costs (a dispatch plus its barrier
 //! ≈ 18 µs ≈ the work of ~200 slots on one core) and suit real GPUs too,
 //! where a dispatch is a few µs and one workgroup is a tiny share of the chip.
+//! On lavapipe each 32-bit storage access costs about the same whatever the
+//! kernel, so what a scheme is worth is the accesses it saves: per slot a
+//! level step makes 37 (parent index, parent world, local, world), a column
+//! below its first level 24 (local, world).
 
 /// A level at most this wide is walked inside a single-workgroup run.
 pub const NARROW_LEVEL: u32 = 256;
-/// This many or more consecutive width-1 levels become one chain step.
+/// Columns of narrow levels need this many levels (a chain: width 1) to get
+/// their own dispatch instead of joining a run; wide columns need two.
 pub const MIN_CHAIN: usize = 4;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,53 +27,53 @@ pub enum Step {
     Level { first: u32, count: u32 },
     /// Levels `first_level .. end_level`, one workgroup, barrier between levels.
     Run { first_level: u32, end_level: u32 },
-    /// Slots `first .. end`, each the only slot of its level and the parent
-    /// of the next: one invocation carries the world transform along.
-    Chain { first: u32, end: u32 },
+    /// `depth` consecutive levels of `width` slots starting at slot `first`,
+    /// where the parent of slot `i` of every level but the first is slot
+    /// `i - width`: invocation `k` walks slots `first + k + d·width`,
+    /// `d = 0 .. depth`. A chain is `width` 1.
+    Columns { first: u32, width: u32, depth: u32 },
 }
 
-pub fn plan(level_offsets: &[u32]) -> Vec<Step> {
+/// The steps for a hierarchy with these level offsets and parents
+/// (`parents[i]` for slot `i`, `u32::MAX` for roots).
+pub fn plan(level_offsets: &[u32], parents: &[u32]) -> Vec<Step> {
     let levels = level_offsets.len().saturating_sub(1);
     let width = |l: usize| level_offsets[l + 1] - level_offsets[l];
+    // column[l]: how many levels, from l down, each continue the one above.
+    let mut column = vec![1usize; levels];
+    for l in (0..levels.saturating_sub(1)).rev() {
+        if continues(level_offsets, parents, l + 1) {
+            column[l] = column[l + 1] + 1;
+        }
+    }
+    let columns_at = |l: usize| {
+        let depth = column[l];
+        (depth >= MIN_CHAIN || (depth >= 2 && width(l) > NARROW_LEVEL)).then_some(depth)
+    };
     let mut steps = Vec::new();
     let mut l = 0;
     while l < levels {
-        if width(l) > NARROW_LEVEL {
+        if let Some(depth) = columns_at(l) {
+            steps.push(Step::Columns {
+                first: level_offsets[l],
+                width: width(l),
+                depth: depth as u32,
+            });
+            l += depth;
+        } else if width(l) > NARROW_LEVEL {
             steps.push(Step::Level {
                 first: level_offsets[l],
                 count: width(l),
             });
             l += 1;
-            continue;
-        }
-        // A maximal segment of narrow levels, split into chains and runs.
-        let mut run_start = l;
-        while l < levels && width(l) <= NARROW_LEVEL {
-            if width(l) == 1 {
-                let chain_start = l;
-                while l < levels && width(l) == 1 {
-                    l += 1;
-                }
-                if l - chain_start >= MIN_CHAIN {
-                    if run_start < chain_start {
-                        steps.push(Step::Run {
-                            first_level: run_start as u32,
-                            end_level: chain_start as u32,
-                        });
-                    }
-                    steps.push(Step::Chain {
-                        first: level_offsets[chain_start],
-                        end: level_offsets[l],
-                    });
-                    run_start = l;
-                }
-            } else {
+        } else {
+            // A maximal run of narrow levels that start no columns.
+            let start = l;
+            while l < levels && width(l) <= NARROW_LEVEL && columns_at(l).is_none() {
                 l += 1;
             }
-        }
-        if run_start < l {
             steps.push(Step::Run {
-                first_level: run_start as u32,
+                first_level: start as u32,
                 end_level: l as u32,
             });
         }
@@ -72,35 +81,65 @@ pub fn plan(level_offsets: &[u32]) -> Vec<Step> {
     steps
 }
 
+/// Whether level `l` (≥ 1) continues level `l - 1`: as wide, and the parent
+/// of its `k`-th slot is the `k`-th slot of the level above.
+fn continues(level_offsets: &[u32], parents: &[u32], l: usize) -> bool {
+    let (above, start, end) = (level_offsets[l - 1], level_offsets[l], level_offsets[l + 1]);
+    end - start == start - above
+        && parents[start as usize..end as usize]
+            .iter()
+            .zip(above..)
+            .all(|(&p, k)| p == k)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn offsets(widths: &[u32]) -> Vec<u32> {
+    const ROOT: u32 = u32::MAX;
+
+    /// Level offsets and parents for levels of these widths where level `l`
+    /// continues level `l - 1` when `continued[l]`, and otherwise hangs
+    /// every slot from the first slot of the level above.
+    fn shape(widths: &[u32], continued: &[bool]) -> (Vec<u32>, Vec<u32>) {
         let mut o = vec![0];
-        for w in widths {
-            o.push(o.last().unwrap() + w);
+        let mut parents = Vec::new();
+        for (l, &w) in widths.iter().enumerate() {
+            let start = *o.last().unwrap();
+            o.push(start + w);
+            for k in 0..w {
+                parents.push(match l {
+                    0 => ROOT,
+                    _ if continued[l] => o[l - 1] + k,
+                    _ => o[l - 1],
+                });
+            }
         }
-        o
+        (o, parents)
+    }
+
+    fn fan(widths: &[u32]) -> (Vec<u32>, Vec<u32>) {
+        shape(widths, &vec![false; widths.len()])
     }
 
     #[test]
-    fn deep_chain_is_one_step() {
-        let o = offsets(&vec![1; 1_000_000]);
+    fn deep_chain_is_one_column() {
+        let (o, p) = fan(&vec![1; 1_000_000]);
         assert_eq!(
-            plan(&o),
-            vec![Step::Chain {
+            plan(&o, &p),
+            vec![Step::Columns {
                 first: 0,
-                end: 1_000_000
+                width: 1,
+                depth: 1_000_000
             }]
         );
     }
 
     #[test]
     fn wide_levels_get_a_dispatch_each_and_narrow_ones_share_a_run() {
-        let o = offsets(&[1, 3, 1000, 5, 5, 1, 1, 1, 1, 1, 2]);
+        let (o, p) = fan(&[1, 3, 1000, 5, 5, 1, 1, 1, 1, 1, 2]);
         assert_eq!(
-            plan(&o),
+            plan(&o, &p),
             vec![
                 Step::Run {
                     first_level: 0,
@@ -114,9 +153,10 @@ mod tests {
                     first_level: 3,
                     end_level: 5
                 },
-                Step::Chain {
+                Step::Columns {
                     first: 1014,
-                    end: 1019
+                    width: 1,
+                    depth: 5
                 },
                 Step::Run {
                     first_level: 10,
@@ -127,7 +167,82 @@ mod tests {
     }
 
     #[test]
+    fn continued_wide_levels_become_columns() {
+        // The crowd's shape: a root, 1,024 placements each on a spine of
+        // five, a fan of three, one more level each, then narrower fans.
+        let w = 1024;
+        let widths = [1, w, w, w, w, w, 3 * w, 3 * w, 5 * w, 3 * w];
+        let continued = [
+            false, false, true, true, true, true, false, true, false, false,
+        ];
+        let (o, p) = shape(&widths, &continued);
+        assert_eq!(
+            plan(&o, &p),
+            vec![
+                Step::Run {
+                    first_level: 0,
+                    end_level: 1
+                },
+                Step::Columns {
+                    first: 1,
+                    width: w,
+                    depth: 5
+                },
+                Step::Columns {
+                    first: o[6],
+                    width: 3 * w,
+                    depth: 2
+                },
+                Step::Level {
+                    first: o[8],
+                    count: 5 * w
+                },
+                Step::Level {
+                    first: o[9],
+                    count: 3 * w
+                },
+            ]
+        );
+    }
+
+    #[test]
+    fn equal_widths_in_another_order_are_not_columns() {
+        // Level 2 is as wide as level 1, but its first two slots swap parents.
+        let (o, mut p) = shape(&[1, 500, 500], &[false, false, true]);
+        p.swap(501, 502);
+        assert_eq!(
+            plan(&o, &p),
+            vec![
+                Step::Run {
+                    first_level: 0,
+                    end_level: 1
+                },
+                Step::Level {
+                    first: 1,
+                    count: 500
+                },
+                Step::Level {
+                    first: 501,
+                    count: 500
+                },
+            ]
+        );
+    }
+
+    #[test]
+    fn short_narrow_columns_stay_in_their_run() {
+        let (o, p) = shape(&[2, 2, 2, 7], &[false, true, true, false]);
+        assert_eq!(
+            plan(&o, &p),
+            vec![Step::Run {
+                first_level: 0,
+                end_level: 4
+            }]
+        );
+    }
+
+    #[test]
     fn empty_scene_has_no_steps() {
-        assert_eq!(plan(&[0]), vec![]);
+        assert_eq!(plan(&[0], &[]), vec![]);
     }
 }

@@ -30,7 +30,7 @@ pub struct Propagator {
     layout: ComputeLayout,
     level: vk::Pipeline,
     run: vk::Pipeline,
-    chain: vk::Pipeline,
+    columns: vk::Pipeline,
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
     parents: Buffer,
@@ -102,7 +102,7 @@ impl Propagator {
             layout: ComputeLayout::null(),
             level: vk::Pipeline::null(),
             run: vk::Pipeline::null(),
-            chain: vk::Pipeline::null(),
+            columns: vk::Pipeline::null(),
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),
             parents,
@@ -110,7 +110,7 @@ impl Propagator {
             worlds,
             offsets,
             queries: None,
-            steps: plan::plan(level_offsets),
+            steps: plan::plan(level_offsets, parent),
             nodes,
         };
         match p.create_objects(ctx) {
@@ -123,11 +123,12 @@ impl Propagator {
     }
 
     fn create_objects(&mut self, ctx: &Context) -> Result<(), GpuError> {
-        self.layout = ctx.create_compute_layout("propagate", 4, 8)?;
+        self.layout = ctx.create_compute_layout("propagate", 4, 12)?;
         let layout = &self.layout;
         self.level = ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_level"))?;
         self.run = ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_run"))?;
-        self.chain = ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_chain"))?;
+        self.columns =
+            ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_columns"))?;
         let StorageSet { pool, set } = ctx.create_storage_set(
             self.layout.set_layout,
             &[&self.parents, &self.locals, &self.worlds, &self.offsets],
@@ -233,7 +234,7 @@ impl Propagator {
             }
         }
         // SAFETY: all handles are alive and owned by `self`; push constants
-        // match the layout's 8-byte range.
+        // match the layout's 12-byte range.
         unsafe {
             d.cmd_bind_descriptor_sets(
                 cmd,
@@ -247,18 +248,25 @@ impl Propagator {
                 if i > 0 {
                     compute_barrier();
                 }
-                let (pipeline, a, b, groups) = match *step {
+                let (pipeline, params, groups) = match *step {
                     Step::Level { first, count } => {
-                        (self.level, first, count, dispatch_grid(ctx, count))
+                        (self.level, [first, count, 0], dispatch_grid(ctx, count))
                     }
                     Step::Run {
                         first_level,
                         end_level,
-                    } => (self.run, first_level, end_level, [1, 1, 1]),
-                    Step::Chain { first, end } => (self.chain, first, end, [1, 1, 1]),
+                    } => (self.run, [first_level, end_level, 0], [1, 1, 1]),
+                    Step::Columns {
+                        first,
+                        width,
+                        depth,
+                    } => (
+                        self.columns,
+                        [first, width, depth],
+                        dispatch_grid(ctx, width),
+                    ),
                 };
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
-                let params = [a, b];
                 d.cmd_push_constants(
                     cmd,
                     self.layout.layout,
@@ -381,7 +389,7 @@ impl Propagator {
             pool: self.pool,
             set: self.set,
         });
-        ctx.destroy_pipeline(self.chain);
+        ctx.destroy_pipeline(self.columns);
         ctx.destroy_pipeline(self.run);
         ctx.destroy_pipeline(self.level);
         ctx.destroy_compute_layout(self.layout);
