@@ -33,7 +33,9 @@ fn compile(path: &Path, out_dir: &Path) -> Result<(), String> {
         .map_err(|e| e.emit_to_string_with_path(&source, &shown))?;
     let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::IMMEDIATES,
+        // MULTISAMPLED_SHADING: per-sample interpolation (draw.wgsl's
+        // fs_solid_per_sample, used only where the device has sampleRateShading).
+        naga::valid::Capabilities::IMMEDIATES | naga::valid::Capabilities::MULTISAMPLED_SHADING,
     )
     .validate(&module)
     .map_err(|e| e.emit_to_string_with_path(&source, &shown))?;

@@ -345,23 +345,57 @@ struct SolidFragment {
     @location(0) color: vec4<f32>,
 }
 
-@fragment
-fn fs_solid(in: SolidOut) -> SolidFragment {
+// fs_solid's inputs interpolated at each sample instead of the pixel's
+// centre: under MSAA the shader then runs once per covered sample, each
+// sample casting its own ray, so an impostor's edges and depth are exact
+// per sample (antialiased) rather than one test for the whole pixel.
+struct SolidSampleIn {
+    @location(0) @interpolate(perspective, sample) world: vec3<f32>,
+    @location(1) @interpolate(perspective, sample) local: vec3<f32>,
+    @location(2) @interpolate(perspective, sample) ray: vec3<f32>,
+    @location(3) @interpolate(flat) inv0: vec3<f32>,
+    @location(4) @interpolate(flat) inv1: vec3<f32>,
+    @location(5) @interpolate(flat) inv2: vec3<f32>,
+    @location(6) @interpolate(flat) color: vec4<f32>,
+}
+
+// The ray-cast of one impostor fragment: `world_q` and `local` are the
+// quad's point in world space and in the solid's frame, `ray` the ray to it
+// from the eye, `inv` the rows of L^-1 as columns (see SolidOut).
+fn solid_fragment(
+    world_q: vec3<f32>,
+    local: vec3<f32>,
+    ray: vec3<f32>,
+    inv: mat3x3<f32>,
+    color: vec4<f32>,
+) -> SolidFragment {
     // Distances along the unit ray, from the quad's point; the eye is at
     // -|ray|, and hits must lie ahead of it.
-    let span = length(in.ray);
-    let d = in.ray / span;
-    let hit = hit_solid(pc.solid.w, pc.solid.xyz, in.local, d, -span);
+    let span = length(ray);
+    let d = ray / span;
+    let hit = hit_solid(pc.solid.w, pc.solid.xyz, local, d, -span);
     if hit.w <= -span {
         discard;
     }
-    let world = in.world + (hit.w / span) * (in.world - pc.eye.xyz);
-    let n = normalize(in.inv0 * hit.x + in.inv1 * hit.y + in.inv2 * hit.z);
+    let world = world_q + (hit.w / span) * (world_q - pc.eye.xyz);
+    let n = normalize(inv[0] * hit.x + inv[1] * hit.y + inv[2] * hit.z);
     let clip = pc.view_proj * vec4<f32>(world, 1.0);
     var out: SolidFragment;
     out.depth = clamp(clip.z / clip.w, 0.0, 1.0);
-    out.color = shade(n, world, in.color);
+    out.color = shade(n, world, color);
     return out;
+}
+
+@fragment
+fn fs_solid(in: SolidOut) -> SolidFragment {
+    let inv = mat3x3<f32>(in.inv0, in.inv1, in.inv2);
+    return solid_fragment(in.world, in.local, in.ray, inv, in.color);
+}
+
+@fragment
+fn fs_solid_per_sample(in: SolidSampleIn) -> SolidFragment {
+    let inv = mat3x3<f32>(in.inv0, in.inv1, in.inv2);
+    return solid_fragment(in.world, in.local, in.ray, inv, in.color);
 }
 
 struct GridOut {

@@ -194,15 +194,23 @@ fn png_output_is_atomic_and_names_the_file_on_error() {
 
 /// What culling left of `s` for `camera` (default: the fitted camera).
 fn drawn(ctx: &Context, s: &Scene, camera: Option<Camera>) -> (render::Rendered, Vec<u8>) {
-    drawn_with(ctx, s, camera, orrery::gpu::render::IMPOSTOR_BELOW_PIXELS)
+    drawn_with(
+        ctx,
+        s,
+        camera,
+        orrery::gpu::render::IMPOSTOR_BELOW_PIXELS,
+        1,
+    )
 }
 
-/// As [`drawn`], with impostors below `impostors_below` pixels of radius.
+/// As [`drawn`], with impostors below `impostors_below` pixels of radius,
+/// at `samples` MSAA samples.
 fn drawn_with(
     ctx: &Context,
     s: &Scene,
     camera: Option<Camera>,
     impostors_below: f32,
+    samples: u32,
 ) -> (render::Rendered, Vec<u8>) {
     let f = flat::flatten(s);
     let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, s.clips[0].wrap).unwrap().0);
@@ -219,7 +227,7 @@ fn drawn_with(
         bounds,
         size: SIZE,
         time: 0.0,
-        samples: 1,
+        samples,
         impostors_below,
     };
     let (pixels, r) = render::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
@@ -301,8 +309,8 @@ fn impostors_match_the_triangles_they_replace() {
     // impostors, the two images agree but for the facets' silhouette.
     with_gpu("impostors", |ctx| {
         let s = scene_from("tests/data/solids.ron");
-        let (tri, tri_px) = drawn_with(ctx, &s, None, 0.0);
-        let (imp, imp_px) = drawn_with(ctx, &s, None, f32::MAX);
+        let (tri, tri_px) = drawn_with(ctx, &s, None, 0.0, 1);
+        let (imp, imp_px) = drawn_with(ctx, &s, None, f32::MAX, 1);
         assert_eq!((tri.drawn.full, tri.drawn.impostors), (6, 0), "triangles");
         assert_eq!((imp.drawn.full, imp.drawn.impostors), (0, 6), "impostors");
         assert_eq!(imp.drawn.triangles, 12, "two triangles per impostor");
@@ -336,6 +344,38 @@ fn impostors_match_the_triangles_they_replace() {
             worst.0,
             worst.1 % SIZE.0 as usize,
             worst.1 / SIZE.0 as usize
+        );
+    });
+}
+
+#[test]
+fn impostor_edges_are_antialiased_under_msaa() {
+    // At 4× MSAA the triangles' silhouettes are antialiased (each sample
+    // tested against the edge); impostors shaded once per sample are too,
+    // so the two images agree at the silhouettes as well as inside.
+    with_gpu("impostors_msaa", |ctx| {
+        if !ctx.info.sample_shading {
+            eprintln!(
+                "{}: no sampleRateShading, impostors are tested once per pixel; not checked",
+                ctx.info.name
+            );
+            return;
+        }
+        let s = scene_from("tests/data/solids.ron");
+        let (_, tri) = drawn_with(ctx, &s, None, 0.0, 4);
+        let (_, imp) = drawn_with(ctx, &s, None, f32::MAX, 4);
+        let differ = tri
+            .chunks_exact(4)
+            .zip(imp.chunks_exact(4))
+            .filter(|(a, b)| a.iter().zip(*b).any(|(x, y)| x.abs_diff(*y) > 26))
+            .count();
+        // One ray per pixel (the pixel's hit decides all four samples) made
+        // 308 pixels differ by more than 10 % here, nearly all on the
+        // silhouettes; one ray per sample, 12.
+        assert!(
+            differ <= 40,
+            "{differ} of {} pixels differ by more than 10 % between triangles and impostors at 4× MSAA (at most 40 may)",
+            SIZE.0 * SIZE.1
         );
     });
 }

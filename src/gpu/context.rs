@@ -66,6 +66,9 @@ pub struct DeviceInfo {
     /// Sample counts that colour and depth attachments both support
     /// (bits of `VkSampleCountFlags`); see [`DeviceInfo::samples`].
     pub sample_counts: u32,
+    /// `sampleRateShading` is available and enabled: under MSAA the
+    /// ray-cast impostors cast one ray per sample (antialiased edges).
+    pub sample_shading: bool,
     pub queue_family: u32,
 }
 
@@ -366,9 +369,14 @@ impl Context {
             && dev_exts
                 .iter()
                 .any(|e| e.extension_name_as_c_str() == Ok(ash::khr::swapchain::NAME));
+        // SAFETY: a plain query on a valid physical device.
+        let sample_shading = unsafe { instance.get_physical_device_features(physical) }
+            .sample_rate_shading
+            == vk::TRUE;
         let mut info = info;
         info.rendering = rendering;
         info.swapchain = swapchain;
+        info.sample_shading = sample_shading;
         let device_exts: Vec<*const std::ffi::c_char> = if swapchain {
             vec![ash::khr::swapchain::NAME.as_ptr()]
         } else {
@@ -376,9 +384,11 @@ impl Context {
         };
         let mut enable13 =
             vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(rendering);
+        let features = vk::PhysicalDeviceFeatures::default().sample_rate_shading(sample_shading);
         let mut device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
-            .enabled_extension_names(&device_exts);
+            .enabled_extension_names(&device_exts)
+            .enabled_features(&features);
         if api13 {
             device_info = device_info.push_next(&mut enable13);
         }
@@ -583,6 +593,7 @@ fn choose_device(
                 .then_some(limits.timestamp_period as f64),
             rendering: false,
             swapchain: false,
+            sample_shading: false,
             sample_counts: (limits.framebuffer_color_sample_counts
                 & limits.framebuffer_depth_sample_counts)
                 .as_raw(),

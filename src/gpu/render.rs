@@ -129,8 +129,8 @@ impl View {
 
 /// A placement whose sphere projects to fewer pixels of radius than this is
 /// drawn as a ray-cast impostor of its solid, where the mesh has one
-/// (built-in shapes). Below it, the quad's aliased edge (the fragment shader
-/// discards whole pixels) is not seen and the triangles saved are many.
+/// (built-in shapes). Below it the facets' silhouette the ray-cast replaces
+/// is not seen, and the triangles saved are many.
 pub const IMPOSTOR_BELOW_PIXELS: f32 = 8.0;
 /// A placement whose sphere projects to less than this radius in pixels is
 /// not drawn: it would cover a sample in about 3 % of cases. (Half a pixel
@@ -868,6 +868,11 @@ fn create_pipeline(
 ) -> Result<vk::Pipeline, GpuError> {
     let ((vs_name, vs), (fs_name, fs)) = match pass {
         Pass::Mesh => (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh")),
+        // Under MSAA one ray per sample, where the device can shade per sample.
+        Pass::Solid if samples > 1 && ctx.info.sample_shading => (
+            spirv!("draw", "vs_solid"),
+            spirv!("draw", "fs_solid_per_sample"),
+        ),
         Pass::Solid => (spirv!("draw", "vs_solid"), spirv!("draw", "fs_solid")),
         Pass::Grid => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
     };
