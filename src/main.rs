@@ -440,10 +440,16 @@ fn view(
             t.sample_ms, t.propagate_ms, t.draw_ms
         );
     }
-    if summary.backdrop_frames > 0 {
+    if summary.backdrop_frames + summary.grid_frames > 0 {
         println!(
-            "backdrop (clear colour and ground grid) drawn in {} of {} frames: the first and any after the view moved",
-            summary.backdrop_redraws, summary.backdrop_frames
+            "backdrop (clear colour and ground grid): copied into {} of {} frames, rendered {} when the view came to rest; {} frames drew their own grid (the view moving)",
+            summary.backdrop_frames,
+            summary.backdrop_frames + summary.grid_frames,
+            match summary.backdrop_redraws {
+                1 => "once".to_string(),
+                n => format!("{n} times"),
+            },
+            summary.grid_frames
         );
     }
     if summary.validation_loaded {

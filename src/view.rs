@@ -72,10 +72,12 @@ pub struct ViewSummary {
     pub last_times: Option<PassTimes>,
     pub validation_errors: u64,
     pub validation_loaded: bool,
-    /// Frames that started from the backdrop, and how many of them redrew
-    /// it (zero where the swapchain cannot be copied into).
+    /// Frames that started from the backdrop, how many of them rendered it
+    /// first, and frames that drew their own grid because the view moved
+    /// (all zero where the swapchain cannot be copied into).
     pub backdrop_frames: u64,
     pub backdrop_redraws: u64,
+    pub grid_frames: u64,
 }
 
 struct Running {
@@ -244,9 +246,10 @@ impl App<'_> {
         if let Some(s) = r.stage.take() {
             s.destroy(&r.ctx);
         }
-        let (mut backdrop_frames, mut backdrop_redraws) = (0, 0);
+        let (mut backdrop_frames, mut backdrop_redraws, mut grid_frames) = (0, 0, 0);
         if let Some(p) = r.presenter.take() {
-            (backdrop_frames, backdrop_redraws) = (p.backdrop_frames, p.backdrop_redraws);
+            (backdrop_frames, backdrop_redraws, grid_frames) =
+                (p.backdrop_frames, p.backdrop_redraws, p.grid_frames);
             p.destroy(&r.ctx);
         }
         let watch = r.ctx.validation_watch();
@@ -262,6 +265,7 @@ impl App<'_> {
             validation_loaded: report.layer_loaded,
             backdrop_frames,
             backdrop_redraws,
+            grid_frames,
         }
     }
 

@@ -381,16 +381,16 @@ fn impostor_edges_are_antialiased_under_msaa() {
 }
 
 /// Frames of `s` seen by each camera in turn, rendered by one stage and one
-/// offscreen target; with `backdrop`, every frame starts from a copy of one
-/// backdrop (re-rendered only when the view moves) instead of drawing its
-/// grid.
+/// offscreen target, with what each did with the backdrop: with `backdrop`,
+/// frames start from a copy of one backdrop where the view held still
+/// instead of drawing their grid.
 fn frames(
     ctx: &Context,
     s: &Scene,
     cameras: &[Camera],
     samples: u32,
     backdrop: bool,
-) -> Vec<Vec<u8>> {
+) -> Vec<(Vec<u8>, Option<orrery::gpu::render::BackdropUse>)> {
     use orrery::gpu::{render::*, stage::Stage};
     let f = flat::flatten(s);
     let worlds = cpu::propagate_f64(&f.parent, &f.local);
@@ -412,12 +412,13 @@ fn frames(
         .iter()
         .map(|camera| {
             let view = stage.view(camera, SIZE.0 as f64 / SIZE.1 as f64);
+            let mut used = None;
             ctx.submit_and_wait("frame", |cmd| {
                 stage.propagator.record_frame(ctx, cmd, None);
-                off.record(ctx, cmd, &stage.renderer, &view, back.as_mut());
+                used = off.record(ctx, cmd, &stage.renderer, &view, back.as_mut());
             })
             .unwrap();
-            off.pixels(ctx).unwrap()
+            (off.pixels(ctx).unwrap(), used)
         })
         .collect();
     if let Some(b) = back {
@@ -436,13 +437,24 @@ fn frames_started_from_the_backdrop_equal_frames_that_draw_the_grid() {
             Camera::look_at(glam::DVec3::new(x, y, z), glam::DVec3::Y, glam::DVec3::Y).unwrap()
         };
         let (a, b) = (look(50.0, 40.0, 75.0), look(-70.0, 25.0, 40.0));
-        // Drawn for `a`, copied while the view holds still, redrawn for `b`.
-        let cameras = [a, a, b];
+        // The first frame draws its grid, the backdrop is rendered when the
+        // view holds still and copied while it does; `b` moves the view, and
+        // the backdrop must be rendered again when it rests there.
+        use orrery::gpu::render::BackdropUse::*;
+        let cameras = [a, a, a, b, b, b];
         for samples in [1, 4] {
             let direct = frames(ctx, &s, &cameras, samples, false);
             let copied = frames(ctx, &s, &cameras, samples, true);
-            assert_ne!(direct[0], direct[2], "the two views should differ");
-            for (i, (d, c)) in direct.iter().zip(&copied).enumerate() {
+            assert_ne!(direct[0].0, direct[3].0, "the two views should differ");
+            let uses: Vec<_> = copied.iter().map(|f| f.1).collect();
+            assert_eq!(
+                uses,
+                [Bypassed, Redrawn, Copied, Bypassed, Redrawn, Copied].map(Some),
+                "{samples}× MSAA: what each frame did with the backdrop"
+            );
+            let direct = direct.iter().map(|f| &f.0);
+            let copied = copied.iter().map(|f| &f.0);
+            for (i, (d, c)) in direct.zip(copied).enumerate() {
                 let differ: Vec<usize> = (0..d.len() / 4)
                     .filter(|&p| d[4 * p..4 * p + 4] != c[4 * p..4 * p + 4])
                     .collect();

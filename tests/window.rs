@@ -251,22 +251,27 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
         "orrery view exited with {status}\nstdout:\n{out}\nstderr:\n{err}"
     );
     assert!(out.contains("closed after"), "{out}");
-    // Where the swapchain can be copied into, frames start from the backdrop:
-    // drawn for the first frame and again while the drag moved the view, and
-    // copied in the seconds the view held still.
+    // Where the swapchain can be copied into, frames start from the backdrop
+    // while the view holds still: the first frame and the frames of the drag
+    // draw their own grid, the backdrop is rendered when the view comes to
+    // rest, and copied in the seconds it holds still.
     if let Some(line) = out.lines().find(|l| l.starts_with("backdrop")) {
         let numbers: Vec<u64> = line
+            .replace(" once ", " 1 ")
             .split(' ')
-            .filter_map(|w| w.trim_end_matches(':').parse().ok())
+            .filter_map(|w| w.trim_end_matches([':', ';', ',']).parse().ok())
             .collect();
-        let [drawn, frames] = numbers[..] else {
+        let [copied, frames, rendered, moving] = numbers[..] else {
             panic!("unexpected backdrop line: {line}");
         };
-        eprintln!("window: backdrop drawn in {drawn} of {frames} frames");
+        eprintln!(
+            "window: backdrop copied into {copied} of {frames} frames, rendered {rendered} times; {moving} frames drew the grid"
+        );
+        assert_eq!(copied + moving, frames, "{line}");
         assert!(
-            drawn >= 2 && drawn < frames,
-            "the backdrop should be drawn for the first frame and during the drag, \
-             and copied otherwise: {line}"
+            moving >= 2 && copied >= 1 && (1..=copied).contains(&rendered),
+            "the first frame and the drag's should draw their own grid, the backdrop \
+             should be rendered when the view rests and copied while it holds: {line}"
         );
     }
     if std::env::var_os("CI").is_some() || err.contains("validation:") {

@@ -9,7 +9,7 @@ use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 use super::{
     Context, GpuError, VkCall,
     image::{Image, ImageDesc},
-    render::{Backdrop, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
+    render::{Backdrop, BackdropUse, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
     stage::Stage,
 };
 
@@ -77,10 +77,12 @@ pub struct Presenter {
     frames: Vec<Frame>,
     current: usize,
     targets: Option<Targets>,
-    /// Frames that started from a backdrop, and those of them that had to
-    /// redraw it first (the view moved).
+    /// Where the window has a backdrop: frames that started from it, those
+    /// of them that rendered it first (the view came to rest), and frames
+    /// that drew their own grid instead (the view moved).
     pub backdrop_frames: u64,
     pub backdrop_redraws: u64,
+    pub grid_frames: u64,
     /// MSAA samples of the window's colour and depth targets.
     pub samples: u32,
 }
@@ -167,6 +169,7 @@ impl Presenter {
             targets: None,
             backdrop_frames: 0,
             backdrop_redraws: 0,
+            grid_frames: 0,
             samples,
         };
         // Each object is stored as soon as it exists, so one `destroy`
@@ -501,12 +504,20 @@ impl Presenter {
         );
         stage.renderer.record_cull(ctx, cmd, &view, extent);
         let depth = targets.depth.as_ref().expect("stored targets are complete");
-        if let Some(b) = targets.backdrop.as_mut() {
-            self.backdrop_frames += 1;
-            if stage.renderer.record_backdrop(ctx, cmd, &view, b, depth) {
-                self.backdrop_redraws += 1;
-            }
-        }
+        let backdrop = match targets.backdrop.as_mut() {
+            Some(b) => match stage.renderer.record_backdrop(ctx, cmd, &view, b, depth) {
+                BackdropUse::Bypassed => {
+                    self.grid_frames += 1;
+                    None
+                }
+                used => {
+                    self.backdrop_frames += 1;
+                    self.backdrop_redraws += (used == BackdropUse::Redrawn) as u64;
+                    Some(&*b)
+                }
+            },
+            None => None,
+        };
         begin_rendering(
             ctx,
             cmd,
@@ -514,11 +525,11 @@ impl Presenter {
             (image, view_handle),
             depth,
             extent,
-            targets.backdrop.as_ref(),
+            backdrop,
         );
         stage
             .renderer
-            .record_draws(ctx, cmd, &view, extent, targets.backdrop.is_none());
+            .record_draws(ctx, cmd, &view, extent, backdrop.is_none());
         end_rendering_then(
             d,
             cmd,

@@ -786,11 +786,14 @@ impl Renderer {
         }
     }
 
-    /// Brings `backdrop` up to date for `view`, outside a pass: when the
-    /// view has moved since it was last drawn (or it never was), renders the
-    /// clear colour and the ground grid into it, using `depth` (the frame's
-    /// depth target, cleared again by the frame's own pass). Returns
-    /// whether it rendered.
+    /// Decides, outside a pass, whether this frame starts from `backdrop`,
+    /// and brings it up to date for `view` if so. While the view moves
+    /// (another view than the last frame's) the frame draws its grid itself:
+    /// a backdrop rendered now would be stale by the next frame, and drawing
+    /// it then copying it costs more than the grid alone. Once the view
+    /// holds still for a second frame the backdrop is rendered for it (clear
+    /// colour and grid, using `depth`, the frame's depth target, cleared
+    /// again by the frame's own pass) and copied in from then on.
     pub fn record_backdrop(
         &self,
         ctx: &Context,
@@ -798,10 +801,13 @@ impl Renderer {
         view: &View,
         backdrop: &mut Backdrop,
         depth: &Image,
-    ) -> bool {
+    ) -> BackdropUse {
         let key = view.backdrop_key();
         if backdrop.drawn_for == Some(key) {
-            return false;
+            return BackdropUse::Copied;
+        }
+        if backdrop.last_view.replace(key) != Some(key) {
+            return BackdropUse::Bypassed;
         }
         let image = &backdrop.image;
         let extent = vk::Extent2D {
@@ -814,7 +820,7 @@ impl Renderer {
         self.record_grid(ctx, cmd, view);
         end_rendering_then(&ctx.device, cmd, image.raw, COPY_SOURCE);
         backdrop.drawn_for = Some(key);
-        true
+        BackdropUse::Redrawn
     }
 
     pub fn destroy(self, ctx: &Context) {
@@ -1059,6 +1065,26 @@ pub struct Backdrop {
     image: Image,
     /// [`View::backdrop_key`] of the view last rendered into `image`.
     drawn_for: Option<[u32; 22]>,
+    /// [`View::backdrop_key`] of the last frame's view.
+    last_view: Option<[u32; 22]>,
+}
+
+/// What [`Renderer::record_backdrop`] did for a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BackdropUse {
+    /// The view moved since the last frame: the frame draws its own grid.
+    Bypassed,
+    /// The view held still: the backdrop was rendered for it and is copied in.
+    Redrawn,
+    /// The backdrop was up to date: copied in.
+    Copied,
+}
+
+impl BackdropUse {
+    /// Whether the frame starts from the backdrop (and draws no grid).
+    pub fn starts_frame(self) -> bool {
+        self != BackdropUse::Bypassed
+    }
 }
 
 impl Backdrop {
@@ -1082,6 +1108,7 @@ impl Backdrop {
         Ok(Backdrop {
             image,
             drawn_for: None,
+            last_view: None,
         })
     }
 
@@ -1179,25 +1206,30 @@ impl Offscreen {
         })
     }
 
-    /// Records: cull, clear (or copy `backdrop`, re-rendered if the view
-    /// moved), draw, resolve, copy to the readback buffer.
+    /// Records: cull, clear (or copy `backdrop`, where
+    /// [`Renderer::record_backdrop`] says so), draw, resolve, copy to the
+    /// readback buffer. Returns what was done with `backdrop`.
     pub fn record(
         &self,
         ctx: &Context,
         cmd: vk::CommandBuffer,
         renderer: &Renderer,
         view: &View,
-        mut backdrop: Option<&mut Backdrop>,
-    ) {
+        backdrop: Option<&mut Backdrop>,
+    ) -> Option<BackdropUse> {
         let d = &ctx.device;
         let extent = vk::Extent2D {
             width: self.color.width,
             height: self.color.height,
         };
         renderer.record_cull(ctx, cmd, view, extent);
-        if let Some(b) = backdrop.as_deref_mut() {
-            renderer.record_backdrop(ctx, cmd, view, b, &self.depth);
-        }
+        let (backdrop, used) = match backdrop {
+            Some(b) => {
+                let used = renderer.record_backdrop(ctx, cmd, view, b, &self.depth);
+                (used.starts_frame().then_some(&*b), Some(used))
+            }
+            None => (None, None),
+        };
         begin_rendering(
             ctx,
             cmd,
@@ -1205,7 +1237,7 @@ impl Offscreen {
             (self.color.raw, self.color.view),
             &self.depth,
             extent,
-            backdrop.as_deref(),
+            backdrop,
         );
         renderer.record_draws(ctx, cmd, view, extent, backdrop.is_none());
         end_rendering_then(d, cmd, self.color.raw, COPY_SOURCE);
@@ -1234,6 +1266,7 @@ impl Offscreen {
                 &[],
             );
         }
+        used
     }
 
     /// The RGBA8 (sRGB) pixels of the last recorded frame, row by row.
