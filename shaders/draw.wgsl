@@ -132,6 +132,31 @@ struct SolidOut {
     @location(6) @interpolate(flat) color: vec4<f32>,
 }
 
+// The extent along `axis` (a unit vector in the plane through the solid's
+// centre facing the eye, at `dist` along the unit `n` from it) of the
+// central projection onto that plane of the ellipsoid centred `delta` from
+// the solid's centre with the columns of `m` as its semi-axes. A plane
+// through the eye that holds the plane's other axis and the plane's point
+// x·axis has normal N = -dist·axis + x·n (up to scale); it touches the
+// ellipsoid where the centre's offset along N equals the ellipsoid's support
+// |mᵀN|: (α + xβ)² = |A + xB|² with α = -dist axis·delta, β = dist + n·delta,
+// A = -dist mᵀaxis, B = mᵀn. Its two roots are the extent (lo, hi); lo > hi
+// (or NaN) where the ellipsoid reaches the eye's side of that plane.
+fn ellipsoid_extent(axis: vec3<f32>, n: vec3<f32>, dist: f32, delta: vec3<f32>, m: mat3x3<f32>) -> vec2<f32> {
+    let alpha = -dist * dot(axis, delta);
+    let beta = dist + dot(n, delta);
+    let a = -dist * (axis * m);
+    let b = n * m;
+    let qa = beta * beta - dot(b, b);
+    let qb = alpha * beta - dot(a, b);
+    let qc = alpha * alpha - dot(a, a);
+    let root = sqrt(qb * qb - qa * qc);
+    if !(qa > 1e-6 * dist * dist) {
+        return vec2<f32>(1.0, -1.0);
+    }
+    return vec2<f32>(-qb - root, -qb + root) / qa;
+}
+
 @vertex
 fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u32) -> SolidOut {
     var out: SolidOut;
@@ -156,28 +181,67 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
     let to = cw - pc.eye.xyz;
     let dist = length(to);
     let n = to / dist;
+    let kind = pc.solid.w;
+    let size = pc.solid.xyz;
+    // The quad lies in the plane through the centre facing the eye. Its
+    // sides run along `right` and `up2`: for a solid of revolution, right
+    // follows the solid's axis as seen from the eye, so a slanted limb gets
+    // a slanted, tight quad.
     var up = vec3<f32>(0.0, 1.0, 0.0);
     if abs(n.y) > 0.9 {
         up = vec3<f32>(1.0, 0.0, 0.0);
     }
-    let right = normalize(cross(n, up));
+    var right = normalize(cross(n, up));
+    let seen_axis = c1 - n * dot(c1, n);
+    if kind > 1.5 && dot(seen_axis, seen_axis) > 1e-6 * dot(c1, c1) {
+        right = normalize(seen_axis);
+    }
     let up2 = cross(right, n);
-    // The quad lies in the plane through the centre facing the eye and
-    // bounds the central projection onto it of the box's eight corners.
     var lo = vec2<f32>(1e30);
     var hi = vec2<f32>(-1e30);
     var behind = false;
-    for (var i = 0u; i < 8u; i++) {
-        let sx = select(-half.x, half.x, (i & 1u) != 0u);
-        let sy = select(-half.y, half.y, (i & 2u) != 0u);
-        let sz = select(-half.z, half.z, (i & 4u) != 0u);
-        let r = to + c0 * sx + c1 * sy + c2 * sz;
-        let along = dot(r, n);
-        behind = behind || along <= 1e-4 * dist;
-        let p = r * (dist / max(along, 1e-30)) - to;
-        let uv = vec2<f32>(dot(p, right), dot(p, up2));
-        lo = min(lo, uv);
-        hi = max(hi, uv);
+    if kind < 0.5 {
+        // A box: the central projection onto the plane of its eight corners.
+        for (var i = 0u; i < 8u; i++) {
+            let sx = select(-half.x, half.x, (i & 1u) != 0u);
+            let sy = select(-half.y, half.y, (i & 2u) != 0u);
+            let sz = select(-half.z, half.z, (i & 4u) != 0u);
+            let r = to + c0 * sx + c1 * sy + c2 * sz;
+            let along = dot(r, n);
+            behind = behind || along <= 1e-4 * dist;
+            let p = r * (dist / max(along, 1e-30)) - to;
+            let uv = vec2<f32>(dot(p, right), dot(p, up2));
+            lo = min(lo, uv);
+            hi = max(hi, uv);
+        }
+    } else {
+        // The others are convex hulls of one or two ellipsoids (a sphere; the
+        // end spheres of a capsule; the end discs of a cylinder; a cone's base
+        // disc and apex), affine images under L of a ball, a disc or a point,
+        // and the central projection keeps hulls: the bound of the ends'
+        // exact projected extents bounds the solid.
+        let r = size.x;
+        let h = size.y;
+        let disc = (kind > 1.5 && kind < 2.5) || kind > 3.5;
+        let flat_y = select(r, 0.0, disc);
+        let m = mat3x3<f32>(c0 * r, c1 * flat_y, c2 * r);
+        var ends = array<vec3<f32>, 2>(vec3<f32>(0.0), vec3<f32>(0.0));
+        var count = 1u;
+        if kind > 1.5 {
+            ends[0] = -c1 * h;
+            ends[1] = c1 * h;
+            count = 2u;
+        }
+        for (var i = 0u; i < count; i++) {
+            // A cone's second end is its apex, a point.
+            let keep = f32(!(kind > 3.5 && i == 1u));
+            let mi = m * keep;
+            let u = ellipsoid_extent(right, n, dist, ends[i], mi);
+            let v2 = ellipsoid_extent(up2, n, dist, ends[i], mi);
+            behind = behind || !(u.x <= u.y && v2.x <= v2.y);
+            lo = min(lo, vec2<f32>(u.x, v2.x));
+            hi = max(hi, vec2<f32>(u.y, v2.y));
+        }
     }
     let corner = select(lo, hi, vec2<bool>((v & 1u) != 0u, (v & 2u) != 0u));
     let world = cw + right * corner.x + up2 * corner.y;
@@ -250,6 +314,31 @@ fn hit_side(o: vec3<f32>, d: vec3<f32>, r: f32, h: f32) -> vec4<f32> {
         return MISS;
     }
     return vec4<f32>(p.x / r, 0.0, p.z / r, t);
+}
+
+// Capsule about y: the cylinder of radius r over |y| <= h with a hemisphere
+// on each end. It lies inside the infinite cylinder, so a ray missing that
+// misses it; one entering it at |y| <= h hits the side there; one entering
+// beyond an end (or running along the axis) can only hit that end's sphere
+// first: two quadratics instead of three.
+fn hit_capsule(o: vec3<f32>, d: vec3<f32>, r: f32, h: f32) -> vec4<f32> {
+    let a = d.x * d.x + d.z * d.z;
+    let b = o.x * d.x + o.z * d.z;
+    let disc = b * b - a * (o.x * o.x + o.z * o.z - r * r);
+    if disc < 0.0 {
+        return MISS;
+    }
+    // Along the axis (a ~ 0) the entry is where the ray meets y = ∓h.
+    var y = o.y - sign(d.y) * 1e30;
+    if a >= 1e-12 {
+        let t = (-b - sqrt(disc)) / a;
+        y = o.y + t * d.y;
+        if abs(y) <= h {
+            let p = o + t * d;
+            return vec4<f32>(p.x / r, 0.0, p.z / r, t);
+        }
+    }
+    return hit_sphere(o - vec3<f32>(0.0, sign(y) * h, 0.0), d, r);
 }
 
 // The disc y = y0 of radius r, facing `sign` along y.
@@ -333,9 +422,7 @@ fn hit_solid(kind: f32, size: vec3<f32>, o: vec3<f32>, d: vec3<f32>, after: f32)
         let caps = nearer(hit_disc(o, d, h, r, 1.0), hit_disc(o, d, -h, r, -1.0), after);
         return nearer(side, caps, after);
     } else if kind < 3.5 {
-        let top = hit_sphere(o - vec3<f32>(0.0, h, 0.0), d, r);
-        let bottom = hit_sphere(o + vec3<f32>(0.0, h, 0.0), d, r);
-        return nearer(hit_side(o, d, r, h), nearer(top, bottom, after), after);
+        return hit_capsule(o, d, r, h);
     }
     return hit_cone(o, d, r, h, after);
 }
