@@ -167,7 +167,6 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
     let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
     let tint = bitcast<u32>(entries[e + 3u].x);
     // cull.wgsl moved the entry's origin to the solid's centre.
-    let half = half_extents(pc.solid.w, pc.solid.xyz);
     let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
     let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
     let c2 = vec3<f32>(w.r0.z, w.r1.z, w.r2.z);
@@ -201,11 +200,12 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
     var hi = vec2<f32>(-1e30);
     var behind = false;
     if kind < 0.5 {
-        // A box: the central projection onto the plane of its eight corners.
+        // A box (half extents `size`): the central projection onto the plane
+        // of its eight corners.
         for (var i = 0u; i < 8u; i++) {
-            let sx = select(-half.x, half.x, (i & 1u) != 0u);
-            let sy = select(-half.y, half.y, (i & 2u) != 0u);
-            let sz = select(-half.z, half.z, (i & 4u) != 0u);
+            let sx = select(-size.x, size.x, (i & 1u) != 0u);
+            let sy = select(-size.y, size.y, (i & 2u) != 0u);
+            let sz = select(-size.z, size.z, (i & 4u) != 0u);
             let r = to + c0 * sx + c1 * sy + c2 * sz;
             let along = dot(r, n);
             behind = behind || along <= 1e-4 * dist;
@@ -262,18 +262,6 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
         out.position = vec4<f32>(0.0, 0.0, 2.0, 1.0);
     }
     return out;
-}
-
-// Half extents of a solid's box (src/mesh.rs Solid::half_extents).
-fn half_extents(kind: f32, size: vec3<f32>) -> vec3<f32> {
-    if kind < 0.5 {
-        return size;
-    } else if kind < 1.5 {
-        return vec3<f32>(size.x);
-    } else if kind > 2.5 && kind < 3.5 {
-        return vec3<f32>(size.x, size.y + size.x, size.x);
-    }
-    return vec3<f32>(size.x, size.y, size.x);
 }
 
 // A ray's first hit: (normal in the solid's frame, distance along it), or a
