@@ -48,8 +48,10 @@ struct Cli {
     #[arg(long, global = true, value_name = "N")]
     instances: Option<u64>,
     /// MSAA samples for drawing: 1, 2, 4 or 8 (default 4; 1 in a window on
-    /// a CPU implementation such as lavapipe, where 4× costs a third of the
-    /// frame rate). The device's largest supported count not above N is used.
+    /// a CPU implementation such as lavapipe, where 4× costs more than half
+    /// the frame rate). The device's largest supported count not above N is
+    /// used. Under MSAA, impostors are shaded once per sample where the
+    /// device can, so their edges are antialiased too.
     #[arg(long, global = true, value_name = "N", value_parser = parse_msaa)]
     msaa: Option<u32>,
     /// Draw a built-in shape as a ray-cast impostor (one quad, exact

@@ -82,9 +82,9 @@ impl DeviceInfo {
     }
 
     /// The sample count drawing uses unless told: 4× MSAA, except in a
-    /// window on a CPU implementation (lavapipe), where multisampling costs
-    /// about a third of the frame rate and the window should stay
-    /// interactive; `--msaa` overrides either.
+    /// window on a CPU implementation (lavapipe), where 4× costs more than
+    /// half the frame rate (38 → 15 fps, default crowd) and the window
+    /// should stay interactive; `--msaa` overrides either.
     pub fn default_samples(&self, window: bool) -> u32 {
         if window && self.kind == "CPU" {
             1
