@@ -66,6 +66,33 @@ fn one_root_with_100k_children() {
 }
 
 #[test]
+fn a_forest_of_chains_is_one_column_step_from_its_roots() {
+    with_gpu("forest", |ctx| {
+        // 1,000 roots, each the top of a chain of 6 (wild scales included):
+        // one column step whose first level is the roots themselves.
+        let mut s = common::random_tree(6000, 1, 19, true);
+        for (i, node) in s.nodes.iter_mut().enumerate() {
+            node.children = if i % 6 == 5 {
+                vec![]
+            } else {
+                vec![i as u32 + 1]
+            };
+        }
+        s.roots = (0..1000).map(|r| r * 6).collect();
+        let f = common::flatten(&s);
+        assert_eq!(
+            orrery::gpu::plan::plan(&f.level_offsets, &f.parent),
+            vec![Step::Columns {
+                first: 0,
+                width: 1000,
+                depth: 6
+            }]
+        );
+        check_against_reference(ctx, &s, &f);
+    });
+}
+
+#[test]
 fn dag_crowd_of_1000_placements() {
     with_gpu("dag_crowd", |ctx| {
         let s = common::dag_crowd(40, 25, 15);
