@@ -138,8 +138,9 @@ enum Command {
             default_value = "crowd,chain,wide,random"
         )]
         shapes: Vec<orrery::bench::Shape>,
-        /// Measured frames per figure (the median is reported).
-        #[arg(long, default_value_t = 15)]
+        /// Measured frames per figure (the median is reported; on a noisy
+        /// machine fewer than ~25 let the CPU figures stray).
+        #[arg(long, default_value_t = 25)]
         frames: usize,
         /// Also write the results as JSON.
         #[arg(long, value_name = "FILE")]
