@@ -441,7 +441,10 @@ fn frames_started_from_the_backdrop_equal_frames_that_draw_the_grid() {
         // view holds still and copied while it does; `b` moves the view, and
         // the backdrop must be rendered again when it rests there.
         use orrery::gpu::render::BackdropUse::*;
-        let cameras = [a, a, a, b, b, b];
+        // Back at `a` (the backdrop holds `b`) a frame draws its grid; back
+        // at `b` the backdrop is copied; and `a` once more is a move, not a
+        // rest, however recently `a` was seen.
+        let cameras = [a, a, a, b, b, b, a, b, a];
         for samples in [1, 4] {
             let direct = frames(ctx, &s, &cameras, samples, false);
             let copied = frames(ctx, &s, &cameras, samples, true);
@@ -449,7 +452,11 @@ fn frames_started_from_the_backdrop_equal_frames_that_draw_the_grid() {
             let uses: Vec<_> = copied.iter().map(|f| f.1).collect();
             assert_eq!(
                 uses,
-                [Bypassed, Redrawn, Copied, Bypassed, Redrawn, Copied].map(Some),
+                [
+                    Bypassed, Redrawn, Copied, Bypassed, Redrawn, Copied, Bypassed, Copied,
+                    Bypassed
+                ]
+                .map(Some),
                 "{samples}× MSAA: what each frame did with the backdrop"
             );
             let direct = direct.iter().map(|f| &f.0);

@@ -803,10 +803,11 @@ impl Renderer {
         depth: &Image,
     ) -> BackdropUse {
         let key = view.backdrop_key();
+        let moved = backdrop.last_view.replace(key) != Some(key);
         if backdrop.drawn_for == Some(key) {
             return BackdropUse::Copied;
         }
-        if backdrop.last_view.replace(key) != Some(key) {
+        if moved {
             return BackdropUse::Bypassed;
         }
         let image = &backdrop.image;
