@@ -464,12 +464,11 @@ mod avx {
     }
 
     /// [`Affine32::compose`] with the same operations in the same order:
-    /// `row_i = ((b0·a_i0 + b1·a_i1) + b2·a_i2) + (0, 0, 0, a_i3)`.
+    /// `row_i = ((b0·a_i0 + b1·a_i1) + b2·a_i2) + (0, 0, 0, a_i3)`, rows 0
+    /// and 1 in one 256-bit register, row 2 in the low half of another.
     #[target_feature(enable = "avx")]
     #[inline]
     fn compose(a: &Affine32, b: &Affine32) -> Affine32 {
-        let keep_w = _mm_castsi128_ps(_mm_setr_epi32(0, 0, 0, -1));
-        let keep_w2 = _mm256_castsi256_ps(_mm256_setr_epi32(0, 0, 0, -1, 0, 0, 0, -1));
         let ap: *const f32 = a.rows.as_ptr().cast();
         let bp: *const __m128 = b.rows.as_ptr().cast();
         let mut c = Affine32::IDENTITY;
@@ -478,39 +477,34 @@ mod avx {
         // 0..8 and 8..12 of `a` and `c` and rows 0..3 of `b` are in bounds;
         // the loads and stores are unaligned.
         unsafe {
-            let a01 = _mm256_loadu_ps(ap);
-            let a2 = _mm_loadu_ps(ap.add(8));
-            let b0 = _mm256_broadcast_ps(&*bp);
-            let b1 = _mm256_broadcast_ps(&*bp.add(1));
-            let b2 = _mm256_broadcast_ps(&*bp.add(2));
-            let r01 = _mm256_add_ps(
-                _mm256_add_ps(
-                    _mm256_add_ps(
-                        _mm256_mul_ps(b0, _mm256_permute_ps::<0x00>(a01)),
-                        _mm256_mul_ps(b1, _mm256_permute_ps::<0x55>(a01)),
-                    ),
-                    _mm256_mul_ps(b2, _mm256_permute_ps::<0xAA>(a01)),
-                ),
-                _mm256_and_ps(a01, keep_w2),
-            );
-            let (c0, c1, c2) = (
-                _mm256_castps256_ps128(b0),
-                _mm256_castps256_ps128(b1),
-                _mm256_castps256_ps128(b2),
-            );
-            let r2 = _mm_add_ps(
-                _mm_add_ps(
-                    _mm_add_ps(
-                        _mm_mul_ps(c0, _mm_permute_ps::<0x00>(a2)),
-                        _mm_mul_ps(c1, _mm_permute_ps::<0x55>(a2)),
-                    ),
-                    _mm_mul_ps(c2, _mm_permute_ps::<0xAA>(a2)),
-                ),
-                _mm_and_ps(a2, keep_w),
-            );
+            let b = [
+                _mm256_broadcast_ps(&*bp),
+                _mm256_broadcast_ps(&*bp.add(1)),
+                _mm256_broadcast_ps(&*bp.add(2)),
+            ];
+            let r01 = two_rows(&b, _mm256_loadu_ps(ap));
+            let r2 = two_rows(&b, _mm256_zextps128_ps256(_mm_loadu_ps(ap.add(8))));
             _mm256_storeu_ps(cp, r01);
-            _mm_storeu_ps(cp.add(8), r2);
+            _mm_storeu_ps(cp.add(8), _mm256_castps256_ps128(r2));
         }
         c
+    }
+
+    /// Two rows of [`compose`]: `a` holds rows `i` and `j` of the parent,
+    /// `b` the local's three rows, each in both halves.
+    #[target_feature(enable = "avx")]
+    #[inline]
+    fn two_rows(b: &[__m256; 3], a: __m256) -> __m256 {
+        let keep_w = _mm256_castsi256_ps(_mm256_setr_epi32(0, 0, 0, -1, 0, 0, 0, -1));
+        _mm256_add_ps(
+            _mm256_add_ps(
+                _mm256_add_ps(
+                    _mm256_mul_ps(b[0], _mm256_permute_ps::<0x00>(a)),
+                    _mm256_mul_ps(b[1], _mm256_permute_ps::<0x55>(a)),
+                ),
+                _mm256_mul_ps(b[2], _mm256_permute_ps::<0xAA>(a)),
+            ),
+            _mm256_and_ps(a, keep_w),
+        )
     }
 }
