@@ -444,15 +444,20 @@ fn view(
         );
     }
     if summary.backdrop_frames + summary.grid_frames > 0 {
+        let times = |n: u64| match n {
+            1 => "once".to_string(),
+            n => format!("{n} times"),
+        };
+        let frames = |n: u64| match n {
+            1 => "1 frame".to_string(),
+            n => format!("{n} frames"),
+        };
         println!(
-            "backdrop (clear colour and ground grid): copied into {} of {} frames, rendered {} when the view came to rest; {} frames drew their own grid (the view moving)",
+            "backdrop (clear colour and ground grid): copied into {} of {}, rendered {} when the view came to rest; grid drawn in the pass in {} (the view moving)",
             summary.backdrop_frames,
-            summary.backdrop_frames + summary.grid_frames,
-            match summary.backdrop_redraws {
-                1 => "once".to_string(),
-                n => format!("{n} times"),
-            },
-            summary.grid_frames
+            frames(summary.backdrop_frames + summary.grid_frames),
+            times(summary.backdrop_redraws),
+            frames(summary.grid_frames)
         );
     }
     if summary.validation_loaded {
