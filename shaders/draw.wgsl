@@ -141,7 +141,7 @@ struct SolidOut {
 // ellipsoid where the centre's offset along N equals the ellipsoid's support
 // |mᵀN|: (α + xβ)² = |A + xB|² with α = -dist axis·delta, β = dist + n·delta,
 // A = -dist mᵀaxis, B = mᵀn. Its two roots are the extent (lo, hi); lo > hi
-// (or NaN) where the ellipsoid reaches the eye's side of that plane.
+// where the ellipsoid reaches the plane through the eye facing along n.
 fn ellipsoid_extent(axis: vec3<f32>, n: vec3<f32>, dist: f32, delta: vec3<f32>, m: mat3x3<f32>) -> vec2<f32> {
     let alpha = -dist * dot(axis, delta);
     let beta = dist + dot(n, delta);
@@ -150,10 +150,12 @@ fn ellipsoid_extent(axis: vec3<f32>, n: vec3<f32>, dist: f32, delta: vec3<f32>, 
     let qa = beta * beta - dot(b, b);
     let qb = alpha * beta - dot(a, b);
     let qc = alpha * alpha - dot(a, a);
-    let root = sqrt(qb * qb - qa * qc);
-    if !(qa > 1e-6 * dist * dist) {
+    if !(qa > 1e-6 * dist * dist && beta > 0.0) {
         return vec2<f32>(1.0, -1.0);
     }
+    // In front of the eye the discriminant is >= 0; a point (m = 0, a
+    // cone's apex) makes it exactly 0, which rounding may take below.
+    let root = sqrt(max(qb * qb - qa * qc, 0.0));
     return vec2<f32>(-qb - root, -qb + root) / qa;
 }
 

@@ -309,42 +309,61 @@ fn impostors_match_the_triangles_they_replace() {
     // impostors, the two images agree but for the facets' silhouette.
     with_gpu("impostors", |ctx| {
         let s = scene_from("tests/data/solids.ron");
-        let (tri, tri_px) = drawn_with(ctx, &s, None, 0.0, 1);
-        let (imp, imp_px) = drawn_with(ctx, &s, None, f32::MAX, 1);
-        assert_eq!((tri.drawn.full, tri.drawn.impostors), (6, 0), "triangles");
-        assert_eq!((imp.drawn.full, imp.drawn.impostors), (0, 6), "impostors");
-        assert_eq!(imp.drawn.triangles, 12, "two triangles per impostor");
-        let background = |p: &[u8]| p.iter().zip(&tri_px[..4]).all(|(a, b)| a.abs_diff(*b) < 40);
-        let pixels = (SIZE.0 * SIZE.1) as usize;
-        let (mut covered, mut differ) = (0, 0);
-        let mut worst = (0u8, 0usize);
-        for (i, (a, b)) in tri_px
-            .chunks_exact(4)
-            .zip(imp_px.chunks_exact(4))
-            .enumerate()
-        {
-            let d = a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
-            if !background(a) || !background(b) {
-                covered += 1;
+        // The fitted view, then one close up and off to the side, where the
+        // perspective is strong and shapes reach the image's edges.
+        let close = Camera::look_at(
+            glam::DVec3::new(1.6, 1.9, 2.1),
+            glam::DVec3::new(-0.2, 0.8, 0.0),
+            glam::DVec3::Y,
+        )
+        .unwrap();
+        for (view, camera) in [("fitted", None), ("close", Some(close))] {
+            let (tri, tri_px) = drawn_with(ctx, &s, camera, 0.0, 1);
+            let (imp, imp_px) = drawn_with(ctx, &s, camera, f32::MAX, 1);
+            assert_eq!(tri.drawn.impostors, 0, "{view}: triangles");
+            assert_eq!(imp.drawn.full, 0, "{view}: impostors");
+            assert_eq!(
+                imp.drawn.triangles,
+                2 * imp.drawn.impostors,
+                "{view}: two triangles per impostor"
+            );
+            if view == "fitted" {
+                assert_eq!((tri.drawn.full, imp.drawn.impostors), (6, 6), "{view}");
             }
-            if d > 26 {
-                differ += 1;
+            let background =
+                |p: &[u8]| p.iter().zip(&tri_px[..4]).all(|(a, b)| a.abs_diff(*b) < 40);
+            let pixels = (SIZE.0 * SIZE.1) as usize;
+            let (mut covered, mut differ) = (0, 0);
+            let mut worst = (0u8, 0usize);
+            for (i, (a, b)) in tri_px
+                .chunks_exact(4)
+                .zip(imp_px.chunks_exact(4))
+                .enumerate()
+            {
+                let d = a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap();
+                if !background(a) || !background(b) {
+                    covered += 1;
+                }
+                if d > 26 {
+                    differ += 1;
+                }
+                if d > worst.0 {
+                    worst = (d, i);
+                }
             }
-            if d > worst.0 {
-                worst = (d, i);
-            }
+            eprintln!("{view}: {differ} of {covered} covered pixels differ");
+            assert!(
+                covered > pixels / 10,
+                "{view}: the shapes cover {covered} of {pixels} pixels"
+            );
+            assert!(
+                differ * 400 < covered,
+                "{view}: {differ} of {covered} covered pixels differ by more than 10 % (at most 0.25 % may; worst {} at pixel ({}, {}))",
+                worst.0,
+                worst.1 % SIZE.0 as usize,
+                worst.1 / SIZE.0 as usize
+            );
         }
-        assert!(
-            covered > pixels / 10,
-            "the shapes cover {covered} of {pixels} pixels"
-        );
-        assert!(
-            differ * 400 < covered,
-            "{differ} of {covered} covered pixels differ by more than 10 % (at most 0.25 % may; worst {} at pixel ({}, {}))",
-            worst.0,
-            worst.1 % SIZE.0 as usize,
-            worst.1 / SIZE.0 as usize
-        );
     });
 }
 
