@@ -951,8 +951,10 @@ fn create_pipeline(
         .line_width(1.0);
     let multisample = vk::PipelineMultisampleStateCreateInfo::default()
         .rasterization_samples(sample_flags(samples));
+    // The grid is drawn first, on a cleared depth target, so testing its
+    // depth would only read the buffer for nothing.
     let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-        .depth_test_enable(true)
+        .depth_test_enable(opaque)
         .depth_write_enable(opaque)
         .depth_compare_op(vk::CompareOp::LESS_OR_EQUAL);
     let blend = [if opaque {
