@@ -443,7 +443,8 @@ fn view(
             t.sample_ms, t.propagate_ms, t.draw_ms
         );
     }
-    if summary.backdrop_frames + summary.grid_frames > 0 {
+    let b = summary.backdrop;
+    if b.frames() > 0 {
         let times = |n: u64| match n {
             1 => "once".to_string(),
             n => format!("{n} times"),
@@ -454,10 +455,10 @@ fn view(
         };
         println!(
             "backdrop (clear colour and ground grid): copied into {} of {}, rendered {} when the view came to rest; grid drawn in the pass in {} (the view moving)",
-            summary.backdrop_frames,
-            frames(summary.backdrop_frames + summary.grid_frames),
-            times(summary.backdrop_redraws),
-            frames(summary.grid_frames)
+            b.started,
+            frames(b.frames()),
+            times(b.rendered),
+            frames(b.bypassed)
         );
     }
     if summary.validation_loaded {

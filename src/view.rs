@@ -28,6 +28,7 @@ use crate::{
     gpu::{
         Context, ContextDesc, GpuError,
         present::{PassTimes, PresentMode, Presenter, surface_extensions},
+        render::BackdropCounts,
         stage::Stage,
     },
     render::scene_bounds,
@@ -72,12 +73,9 @@ pub struct ViewSummary {
     pub last_times: Option<PassTimes>,
     pub validation_errors: u64,
     pub validation_loaded: bool,
-    /// Frames that started from the backdrop, how many of them rendered it
-    /// first, and frames that drew their own grid because the view moved
-    /// (all zero where the swapchain cannot be copied into).
-    pub backdrop_frames: u64,
-    pub backdrop_redraws: u64,
-    pub grid_frames: u64,
+    /// How the frames used the backdrop (all zero where the swapchain
+    /// cannot be copied into).
+    pub backdrop: BackdropCounts,
 }
 
 struct Running {
@@ -246,10 +244,9 @@ impl App<'_> {
         if let Some(s) = r.stage.take() {
             s.destroy(&r.ctx);
         }
-        let (mut backdrop_frames, mut backdrop_redraws, mut grid_frames) = (0, 0, 0);
+        let mut backdrop = BackdropCounts::default();
         if let Some(p) = r.presenter.take() {
-            (backdrop_frames, backdrop_redraws, grid_frames) =
-                (p.backdrop_frames, p.backdrop_redraws, p.grid_frames);
+            backdrop = p.backdrop;
             p.destroy(&r.ctx);
         }
         let watch = r.ctx.validation_watch();
@@ -263,9 +260,7 @@ impl App<'_> {
             last_times: self.last_times,
             validation_errors: report.errors,
             validation_loaded: report.layer_loaded,
-            backdrop_frames,
-            backdrop_redraws,
-            grid_frames,
+            backdrop,
         }
     }
 

@@ -9,7 +9,7 @@ use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 use super::{
     Context, GpuError, VkCall,
     image::{Image, ImageDesc},
-    render::{Backdrop, BackdropUse, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
+    render::{Backdrop, BackdropCounts, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
     stage::Stage,
 };
 
@@ -77,12 +77,9 @@ pub struct Presenter {
     frames: Vec<Frame>,
     current: usize,
     targets: Option<Targets>,
-    /// Where the window has a backdrop: frames that started from it, those
-    /// of them that rendered it first (the view came to rest), and frames
-    /// that drew their own grid instead (the view moved).
-    pub backdrop_frames: u64,
-    pub backdrop_redraws: u64,
-    pub grid_frames: u64,
+    /// How the frames used the backdrop (all zero where the swapchain
+    /// cannot be copied into).
+    pub backdrop: BackdropCounts,
     /// MSAA samples of the window's colour and depth targets.
     pub samples: u32,
 }
@@ -167,9 +164,7 @@ impl Presenter {
             frames: Vec::new(),
             current: 0,
             targets: None,
-            backdrop_frames: 0,
-            backdrop_redraws: 0,
-            grid_frames: 0,
+            backdrop: BackdropCounts::default(),
             samples,
         };
         // Each object is stored as soon as it exists, so one `destroy`
@@ -504,20 +499,11 @@ impl Presenter {
         );
         stage.renderer.record_cull(ctx, cmd, &view, extent);
         let depth = targets.depth.as_ref().expect("stored targets are complete");
-        let backdrop = match targets.backdrop.as_mut() {
-            Some(b) => match stage.renderer.record_backdrop(ctx, cmd, &view, b, depth) {
-                BackdropUse::Bypassed => {
-                    self.grid_frames += 1;
-                    None
-                }
-                used => {
-                    self.backdrop_frames += 1;
-                    self.backdrop_redraws += (used == BackdropUse::Redrawn) as u64;
-                    Some(&*b)
-                }
-            },
-            None => None,
-        };
+        let backdrop = targets.backdrop.as_mut().and_then(|b| {
+            let used = stage.renderer.record_backdrop(ctx, cmd, &view, b, depth);
+            self.backdrop.count(used);
+            used.starts_frame().then_some(&*b)
+        });
         begin_rendering(
             ctx,
             cmd,

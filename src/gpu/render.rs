@@ -1059,9 +1059,10 @@ unsafe fn set_viewport(d: &ash::Device, cmd: vk::CommandBuffer, extent: vk::Exte
     }
 }
 
-/// What every frame starts from, the clear colour and the ground grid,
-/// rendered once and copied into each frame's colour target while the view
-/// does not move ([`Renderer::record_backdrop`], [`begin_rendering`]). On
+/// What a frame starts from while the view holds still: the clear colour
+/// and the ground grid, rendered when the view comes to rest and copied into
+/// each frame's colour target ([`Renderer::record_backdrop`],
+/// [`begin_rendering`]). On
 /// lavapipe the grid's pixels cost ~5 ms of a 1280×720 frame and the copy
 /// ~0.3 ms; a still camera watching the crowd is the common case.
 pub struct Backdrop {
@@ -1087,6 +1088,35 @@ impl BackdropUse {
     /// Whether the frame starts from the backdrop (and draws no grid).
     pub fn starts_frame(self) -> bool {
         self != BackdropUse::Bypassed
+    }
+}
+
+/// How a window's frames used its backdrop, counted by [`BackdropCounts::count`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BackdropCounts {
+    /// Frames that started from the backdrop (`Redrawn` or `Copied`).
+    pub started: u64,
+    /// Of those, the frames that rendered it first (the view came to rest).
+    pub rendered: u64,
+    /// Frames that drew their own grid (the view moved).
+    pub bypassed: u64,
+}
+
+impl BackdropCounts {
+    pub fn count(&mut self, used: BackdropUse) {
+        match used {
+            BackdropUse::Bypassed => self.bypassed += 1,
+            BackdropUse::Redrawn => {
+                self.started += 1;
+                self.rendered += 1;
+            }
+            BackdropUse::Copied => self.started += 1,
+        }
+    }
+
+    /// Frames counted.
+    pub fn frames(&self) -> u64 {
+        self.started + self.bypassed
     }
 }
 
