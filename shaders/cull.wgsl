@@ -133,8 +133,11 @@ fn cull(
 }
 
 @compute @workgroup_size(64)
-fn finish(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let d = gid.x;
+fn finish(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    let d = gid.x + gid.y * groups.x * 64u;
     if d >= pc.range.x {
         return;
     }

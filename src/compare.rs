@@ -84,6 +84,9 @@ pub fn error_bounds(
     sampled: &[(usize, LocalError)],
 ) -> Vec<Rows> {
     let mut bounds: Vec<Rows> = Vec::with_capacity(local.len());
+    // The normwise companion per slot: (spectral-norm bound of the linear
+    // part's error, length bound of the translation's error).
+    let mut norms: Vec<(f64, f64)> = Vec::with_capacity(local.len());
     let mut next = sampled.iter().peekable();
     for (i, &p) in parent.iter().enumerate() {
         let l = rows(&local[i]);
@@ -106,19 +109,74 @@ pub fn error_bounds(
                 }
             })
         });
-        let e = if p == ROOT {
-            dl
+        let d_lin = frobenius(&dl, 0..3);
+        let d_t = frobenius(&dl, 3..4);
+        let (e, norm) = if p == ROOT {
+            (dl, (d_lin, d_t))
         } else {
-            let wp = abs_rows(&rows(&world[p as usize]));
+            let wp_rows = rows(&world[p as usize]);
+            let wp = abs_rows(&wp_rows);
             let ep = &bounds[p as usize];
             let term1 = mul_rows(ep, &la, true);
             let term2 = mul_rows(&wp, &dl, false);
             let term3 = mul_rows(&wp, &la, true);
-            add_rows(&add_rows(&term1, &term2, 1.0), &term3, GAMMA4)
+            let e = add_rows(&add_rows(&term1, &term2, 1.0), &term3, GAMMA4);
+            let (a_p, b_p) = norms[p as usize];
+            let w_lin = world[p as usize].matrix3;
+            let (w2, wf) = (spectral_norm(&w_lin), w_lin.to_cols_array().map(|v| v * v));
+            let wf = wf.iter().sum::<f64>().sqrt();
+            let l_lin = local[i].matrix3;
+            let l2 = spectral_norm(&l_lin);
+            let lf = frobenius(&l, 0..3);
+            let tl = local[i].translation.length();
+            let tp = world[p as usize].translation.length();
+            let a = a_p * (l2 + d_lin) + w2 * d_lin + GAMMA4 * wf * lf;
+            let b = b_p + a_p * (tl + d_t) + w2 * d_t + GAMMA4 * (wf * tl + tp);
+            (e, (a, b))
         };
+        // Both bound every entry (an entry is at most the spectral norm of
+        // its part); the entrywise one is tight for axis-aligned frames, the
+        // normwise one does not grow geometrically down a chain of general
+        // rotations, whose |L| has row sums up to √3.
+        let e: Rows = std::array::from_fn(|r| {
+            std::array::from_fn(|c| e[r][c].min(if c < 3 { norm.0 } else { norm.1 }))
+        });
+        norms.push(norm);
         bounds.push(e);
     }
     bounds
+}
+
+/// Frobenius norm of the columns `cols` of `a`.
+fn frobenius(a: &Rows, cols: std::ops::Range<usize>) -> f64 {
+    a.iter()
+        .flat_map(|r| r[cols.clone()].iter())
+        .map(|v| v * v)
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The largest singular value of `m`: the square root of the largest
+/// eigenvalue of `mᵀm` (closed form for symmetric 3×3), with a relative
+/// margin of 1e-12 for its own rounding.
+fn spectral_norm(m: &DMat3) -> f64 {
+    let a = m.transpose() * *m;
+    let (a00, a11, a22) = (a.x_axis.x, a.y_axis.y, a.z_axis.z);
+    let (a01, a02, a12) = (a.y_axis.x, a.z_axis.x, a.z_axis.y);
+    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
+    let q = (a00 + a11 + a22) / 3.0;
+    let p2 = (a00 - q).powi(2) + (a11 - q).powi(2) + (a22 - q).powi(2) + 2.0 * p1;
+    let largest = if p2 <= 1e-300 {
+        q
+    } else {
+        let p = (p2 / 6.0).sqrt();
+        let b = (a - DMat3::from_diagonal(DVec3::splat(q))) * (1.0 / p);
+        let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+        q + 2.0 * p * (r.acos() / 3.0).cos()
+    };
+    // The Frobenius norm is an upper bound too; keep the smaller.
+    let frob = a00 + a11 + a22;
+    largest.max(0.0).min(frob).sqrt() * (1.0 + 1e-12)
 }
 
 /// Errors of one slot and their tolerances (before `tolerance_scale`).
@@ -134,14 +192,16 @@ pub struct SlotErrors {
 
 impl SlotErrors {
     /// Largest error/tolerance ratio of the three metrics (∞ for a non-finite
-    /// result or an error where the bound is exactly zero).
+    /// result, or an error where the bound is zero or not finite).
     pub fn ratio(&self) -> f64 {
         let r = |e: f64, t: f64| {
             if !e.is_finite() {
                 f64::INFINITY
             } else if e == 0.0 {
                 0.0
-            } else if t == 0.0 {
+            } else if !t.is_finite() || t == 0.0 {
+                // No bound to hold the error to (a bound that overflowed, or
+                // an exact zero): never a pass.
                 f64::INFINITY
             } else {
                 e / t

@@ -286,3 +286,80 @@ fn teardown_reports_no_leaks_or_errors() {
     assert_eq!(before.errors, 0, "{:#?}", before.messages);
     assert_eq!(report.errors, 0, "{:#?}", report.messages);
 }
+
+/// Workgroups along x in the 2-D grid tests: small, so that the boundary
+/// of one row of workgroups (`CAP × 64` invocations) is a small scene, and
+/// above `NARROW_LEVEL` so that such a level gets a dispatch of its own.
+const CAP: u32 = 5;
+
+#[test]
+fn wide_levels_and_columns_across_the_2d_grid_boundary() {
+    with_gpu("grid_boundary", |ctx| {
+        let row = CAP * 64;
+        ctx.cap_workgroups_x(Some(CAP));
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            for n in [row - 1, row, row + 1, 2 * row, 2 * row + 1, 5 * row + 7] {
+                let s = common::wide(n as usize, 40 + n as u64);
+                let f = common::flatten(&s);
+                assert!(
+                    orrery::gpu::plan::plan(&f.level_offsets, &f.parent)
+                        .iter()
+                        .any(|s| matches!(s, Step::Level { count, .. } if *count == n)),
+                    "a level of {n} slots"
+                );
+                check_against_reference(ctx, &s, &f);
+                // A forest of n chains of 4: n columns.
+                let mut s = common::random_tree(4 * n as usize, 1, 50 + n as u64, true);
+                for (i, node) in s.nodes.iter_mut().enumerate() {
+                    node.children = if i % 4 == 3 {
+                        vec![]
+                    } else {
+                        vec![i as u32 + 1]
+                    };
+                }
+                s.roots = (0..n).map(|r| r * 4).collect();
+                let f = common::flatten(&s);
+                assert_eq!(
+                    orrery::gpu::plan::plan(&f.level_offsets, &f.parent),
+                    vec![Step::Columns {
+                        first: 0,
+                        width: n,
+                        depth: 4
+                    }],
+                    "{n} columns"
+                );
+                check_against_reference(ctx, &s, &f);
+            }
+        }));
+        ctx.cap_workgroups_x(None);
+        if let Err(e) = result {
+            std::panic::resume_unwind(e);
+        }
+    });
+}
+
+#[test]
+fn sampling_across_the_2d_grid_boundary() {
+    with_gpu("sampling_grid_boundary", |ctx| {
+        // The animated crowd samples 10 joints per placement: with 5
+        // workgroups along x (320 invocations a row), 40 and 80 placements
+        // take 2 and 3 rows.
+        ctx.cap_workgroups_x(Some(CAP));
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            for (nx, nz) in [(8, 5), (10, 8)] {
+                let s = common::animated_crowd(nx, nz, 60);
+                let a = common::Animated::new(&s, 0, orrery::anim::Wrap::Loop);
+                let animated = a.binding.slots.len();
+                assert!(
+                    animated > (CAP * 64) as usize,
+                    "{animated} animated slots reach past one row of workgroups"
+                );
+                common::check_animated(ctx, &a, &[0.0, 0.37, 0.9]);
+            }
+        }));
+        ctx.cap_workgroups_x(None);
+        if let Err(e) = result {
+            std::panic::resume_unwind(e);
+        }
+    });
+}

@@ -499,3 +499,30 @@ fn frames_started_from_the_backdrop_equal_frames_that_draw_the_grid() {
         }
     });
 }
+
+#[test]
+fn culling_across_the_2d_grid_boundary_draws_the_same_frame() {
+    with_gpu("cull_grid_boundary", |ctx| {
+        // 1,024 placements per mesh: with 5 workgroups along x (320
+        // invocations a row) the cull pass takes 4 rows per mesh.
+        let s = scene_from("builtin:crowd");
+        let (whole, pixels) = drawn(ctx, &s, None);
+        ctx.cap_workgroups_x(Some(5));
+        let capped =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drawn(ctx, &s, None)));
+        ctx.cap_workgroups_x(None);
+        let (rows, rows_pixels) = capped.unwrap_or_else(|e| std::panic::resume_unwind(e));
+        let (d, r) = (whole.drawn, rows.drawn);
+        assert_eq!(
+            (d.full, d.impostors, d.triangles),
+            (r.full, r.impostors, r.triangles),
+            "drawn (full, impostors, triangles): one row of workgroups, then rows of 5"
+        );
+        let differing = pixels
+            .chunks(4)
+            .zip(rows_pixels.chunks(4))
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(differing, 0, "pixels differing between the two grids");
+    });
+}

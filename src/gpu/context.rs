@@ -10,7 +10,7 @@ use std::{
     mem::ManuallyDrop,
     sync::{
         Arc, Mutex,
-        atomic::{AtomicBool, AtomicU64, Ordering},
+        atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering},
     },
 };
 
@@ -196,6 +196,7 @@ pub struct Context {
     messages: Arc<Messages>,
     layer_loaded: bool,
     force_staging: AtomicBool,
+    workgroups_x_cap: AtomicU32,
     pub info: DeviceInfo,
 }
 
@@ -440,6 +441,7 @@ impl Context {
             messages,
             layer_loaded,
             force_staging: AtomicBool::new(false),
+            workgroups_x_cap: AtomicU32::new(0),
             info,
         })
     }
@@ -479,6 +481,23 @@ impl Context {
 
     pub(crate) fn staging_forced(&self) -> bool {
         self.force_staging.load(Ordering::Relaxed)
+    }
+
+    /// Dispatches at most `cap` workgroups along x (`None`: the device's
+    /// `maxComputeWorkGroupCount[0]`), so the tests reach the 2-D grid path
+    /// (past 65,535 × 64 invocations on most devices) with small scenes.
+    pub fn cap_workgroups_x(&self, cap: Option<u32>) {
+        self.workgroups_x_cap
+            .store(cap.unwrap_or(0), Ordering::Relaxed);
+    }
+
+    /// The most workgroups one dispatch may have along x.
+    pub fn max_workgroups_x(&self) -> u32 {
+        let limit = self.info.max_workgroup_count[0].max(1);
+        match self.workgroups_x_cap.load(Ordering::Relaxed) {
+            0 => limit,
+            cap => cap.min(limit),
+        }
     }
 
     /// Names a Vulkan object for the validation layer and debuggers.

@@ -210,7 +210,48 @@ impl Context {
 /// into a 2-D grid past the device's `maxComputeWorkGroupCount[0]`; the
 /// shaders index `gid.x + gid.y · groups.x · 64` and skip indices ≥ `items`.
 pub fn dispatch_grid(ctx: &Context, items: u32) -> [u32; 3] {
+    grid(items, ctx.max_workgroups_x())
+}
+
+/// Workgroups of 64 for `items` invocations, at most `max_x` along x:
+/// `[x, y, 1]` with `x · y · 64 ≥ items`; the kernels index
+/// `gid.x + gid.y · x · 64` and skip indices past `items`. At least one
+/// workgroup, so an empty list still dispatches (and does nothing).
+pub fn grid(items: u32, max_x: u32) -> [u32; 3] {
     let n = items.div_ceil(64);
-    let x = n.min(ctx.info.max_workgroup_count[0].max(1)).max(1);
-    [x, n.div_ceil(x), 1]
+    let x = n.min(max_x.max(1)).max(1);
+    [x, n.div_ceil(x).max(1), 1]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::grid;
+
+    #[test]
+    fn grids_cover_every_item_and_stay_within_the_limits() {
+        let max = 65_535u32;
+        for items in [
+            0,
+            1,
+            64,
+            65,
+            max * 64 - 1,
+            max * 64,
+            max * 64 + 1,
+            max * 64 * 2 + 63,
+            u32::MAX,
+        ] {
+            let [x, y, z] = grid(items, max);
+            assert!(x <= max && y <= max && z == 1, "{items}: [{x}, {y}, {z}]");
+            let covered = x as u64 * y as u64 * 64;
+            assert!(covered >= items as u64, "{items}: covers {covered}");
+            // No whole row of workgroups is wasted.
+            assert!(
+                items == 0 || covered - (items as u64) < x as u64 * 64,
+                "{items}: [{x}, {y}] covers {covered}"
+            );
+        }
+        assert_eq!(grid(max * 64, max), [max, 1, 1]);
+        assert_eq!(grid(max * 64 + 1, max), [max, 2, 1]);
+    }
 }

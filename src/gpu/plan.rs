@@ -20,6 +20,17 @@ pub const NARROW_LEVEL: u32 = 256;
 /// Columns of narrow levels need this many levels (a chain: width 1) to get
 /// their own dispatch instead of joining a run; wide columns need two.
 pub const MIN_CHAIN: usize = 4;
+/// The most levels one invocation walks in one dispatch (a column's depth,
+/// a run's levels); deeper columns and longer runs are split into several
+/// steps, each starting from the worlds the one before wrote.
+///
+/// llvmpipe (lavapipe) ends every shader loop after 65,535 iterations
+/// (gallivm's `LP_MAX_TGSI_LOOP_ITERATIONS`, a guard against hangs), so a
+/// 65,537-deep chain walked in one loop left its last slot unwritten. A
+/// bound well below that also keeps one invocation's work short on GPUs
+/// with a watchdog; a dispatch per 16,384 levels costs a 1,000,000-deep
+/// chain 62 dispatches (~1 ms on lavapipe) against ~50 ms of composing.
+pub const MAX_LOOP_LEVELS: u32 = 16_384;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Step {
@@ -54,11 +65,19 @@ pub fn plan(level_offsets: &[u32], parents: &[u32]) -> Vec<Step> {
     let mut l = 0;
     while l < levels {
         if let Some(depth) = columns_at(l) {
-            steps.push(Step::Columns {
-                first: level_offsets[l],
-                width: width(l),
-                depth: depth as u32,
-            });
+            // Split at MAX_LOOP_LEVELS; a piece's first level reads its
+            // parents' worlds (the previous piece's last level) from memory.
+            let w = width(l);
+            let mut done = 0;
+            while done < depth {
+                let d = (depth - done).min(MAX_LOOP_LEVELS as usize);
+                steps.push(Step::Columns {
+                    first: level_offsets[l + done],
+                    width: w,
+                    depth: d as u32,
+                });
+                done += d;
+            }
             l += depth;
         } else if width(l) > NARROW_LEVEL {
             steps.push(Step::Level {
@@ -69,7 +88,11 @@ pub fn plan(level_offsets: &[u32], parents: &[u32]) -> Vec<Step> {
         } else {
             // A maximal run of narrow levels that start no columns.
             let start = l;
-            while l < levels && width(l) <= NARROW_LEVEL && columns_at(l).is_none() {
+            while l < levels
+                && l - start < MAX_LOOP_LEVELS as usize
+                && width(l) <= NARROW_LEVEL
+                && columns_at(l).is_none()
+            {
                 l += 1;
             }
             steps.push(Step::Run {
@@ -123,15 +146,78 @@ mod tests {
     }
 
     #[test]
-    fn deep_chain_is_one_column() {
-        let (o, p) = fan(&vec![1; 1_000_000]);
-        assert_eq!(
-            plan(&o, &p),
-            vec![Step::Columns {
-                first: 0,
+    fn deep_chain_is_one_column_in_pieces_of_at_most_max_loop_levels() {
+        let n = 1_000_000u32;
+        let (o, p) = fan(&vec![1; n as usize]);
+        let m = MAX_LOOP_LEVELS;
+        let mut expected: Vec<Step> = (0..n / m)
+            .map(|k| Step::Columns {
+                first: k * m,
                 width: 1,
-                depth: 1_000_000
-            }]
+                depth: m,
+            })
+            .collect();
+        expected.push(Step::Columns {
+            first: n / m * m,
+            width: 1,
+            depth: n % m,
+        });
+        assert_eq!(plan(&o, &p), expected);
+    }
+
+    #[test]
+    fn chains_at_the_loop_bound_split_exactly_there() {
+        let m = MAX_LOOP_LEVELS;
+        for (n, depths) in [
+            (m - 1, vec![m - 1]),
+            (m, vec![m]),
+            (m + 1, vec![m, 1]),
+            (2 * m, vec![m, m]),
+        ] {
+            let (o, p) = fan(&vec![1; n as usize]);
+            let got: Vec<u32> = plan(&o, &p)
+                .iter()
+                .map(|s| match *s {
+                    Step::Columns { depth, .. } => depth,
+                    other => panic!("chain of {n}: {other:?} is not a column"),
+                })
+                .collect();
+            assert_eq!(got, depths, "chain of {n} levels");
+        }
+    }
+
+    #[test]
+    fn long_narrow_runs_are_split_at_the_loop_bound() {
+        // Width-2 levels whose slots swap parents: no columns, one long run.
+        let m = MAX_LOOP_LEVELS;
+        let levels = 2 * m + 3;
+        let mut o = vec![0u32];
+        let mut parents = Vec::new();
+        for l in 0..levels {
+            let start = *o.last().unwrap();
+            o.push(start + 2);
+            if l == 0 {
+                parents.extend([ROOT, ROOT]);
+            } else {
+                parents.extend([start - 1, start - 2]);
+            }
+        }
+        assert_eq!(
+            plan(&o, &parents),
+            vec![
+                Step::Run {
+                    first_level: 0,
+                    end_level: m
+                },
+                Step::Run {
+                    first_level: m,
+                    end_level: 2 * m
+                },
+                Step::Run {
+                    first_level: 2 * m,
+                    end_level: levels
+                },
+            ]
         );
     }
 

@@ -303,12 +303,21 @@ impl Propagator {
     }
 
     /// Runs one frame and waits; returns GPU times when the device has timestamps.
+    ///
+    /// This is the frame whose worlds are read back (`validate`, `dump`, the
+    /// tests), so it first fills the worlds buffer with NaN: a slot the
+    /// steps fail to write reads back as NaN, which every comparison fails,
+    /// instead of a stale or zero world that a loose tolerance deep in a
+    /// tree could let pass.
     pub fn run_frame(
         &self,
         ctx: &Context,
         animator: Option<(&Animator, f32)>,
     ) -> Result<FrameTiming, GpuError> {
-        ctx.submit_and_wait("frame", |cmd| self.record_frame(ctx, cmd, animator))?;
+        ctx.submit_and_wait("frame", |cmd| {
+            self.record_poison(ctx, cmd);
+            self.record_frame(ctx, cmd, animator)
+        })?;
         let (Some(q), Some(period)) = (self.queries, ctx.info.timestamp_period_ns) else {
             return Ok(FrameTiming::default());
         };
@@ -328,6 +337,29 @@ impl Propagator {
             sample_ns: Some(ns(stamps[0], stamps[1])),
             propagate_ns: Some(ns(stamps[1], stamps[2])),
         })
+    }
+
+    /// Fills the worlds with a quiet NaN (`0x7fc00000`), made visible to
+    /// the compute stage.
+    fn record_poison(&self, ctx: &Context, cmd: vk::CommandBuffer) {
+        let d = &ctx.device;
+        let barrier = [vk::MemoryBarrier::default()
+            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+            .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)];
+        // SAFETY: the worlds buffer is alive, has TRANSFER_DST usage, and no
+        // earlier submission still uses it (every readback frame is waited for).
+        unsafe {
+            d.cmd_fill_buffer(cmd, self.worlds.raw, 0, vk::WHOLE_SIZE, 0x7fc0_0000);
+            d.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            );
+        }
     }
 
     /// Records timestamp 3 of the propagator's own pool (after the draws of

@@ -656,7 +656,8 @@ impl Renderer {
                 0,
                 bytemuck::bytes_of(&push),
             );
-            d.cmd_dispatch(cmd, (self.draws.len() as u32).div_ceil(64).max(1), 1, 1);
+            let g = dispatch_grid(ctx, self.draws.len() as u32);
+            d.cmd_dispatch(cmd, g[0], g[1], g[2]);
         }
         barrier(
             vk::PipelineStageFlags::COMPUTE_SHADER,
