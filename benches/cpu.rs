@@ -4,8 +4,8 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use orrery::{
-    anim::bind::Binding,
     bench::{Shape, shape_scene},
+    bind::Binding,
     cpu, flat,
     math::Affine32,
 };

@@ -11,7 +11,7 @@ use glam::{DQuat, DVec3};
 use serde::Serialize;
 
 use crate::{
-    anim::bind::Binding,
+    bind::Binding,
     camera::Camera,
     cpu,
     flat::{self, Flat},

@@ -16,7 +16,7 @@
 //! `δL_i` the error of the f32 local: `8u·‖column j‖` on each linear entry of
 //! column j (rounding to f32, with headroom for an f32 TRS → matrix
 //! conversion) and `u·|t|` on the translation, plus, for animated slots, the
-//! error of the f32 sampler (`anim::bind::Binding::local_errors`: the f32
+//! error of the f32 sampler (`bind::Binding::local_errors`: the f32
 //! evaluation of the interpolant and the f32 clip time times the channel's
 //! rate of change). The bound grows with depth and
 //! with the magnitudes along the path, as f32 error does. From it:
@@ -34,7 +34,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::{
-    anim::bind::LocalError,
+    bind::LocalError,
     flat::ROOT,
     math::{
         Affine32,

@@ -9,7 +9,9 @@
 
 pub mod anim;
 pub mod bench;
+pub mod bind;
 pub mod camera;
+pub mod cli;
 pub mod compare;
 pub mod cpu;
 pub mod flat;

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use glam::{DAffine3, DVec3};
 
 use crate::{
-    anim::bind::Binding,
+    bind::Binding,
     camera::Camera,
     flat::{Flat, NOT_A_CELL},
     gpu::{

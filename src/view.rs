@@ -21,7 +21,8 @@ use winit::{
 };
 
 use crate::{
-    anim::{Wrap, bind::Binding},
+    anim::Wrap,
+    bind::Binding,
     camera::{Camera, Trackball, TrackballMode},
     cpu,
     flat::Flat,

@@ -434,7 +434,7 @@ fn wrap_modes_and_time_maps() {
         (-0.5, 2.0, Wrap::Loop),
         (9.0, 2.0, Wrap::Clamp),
     ] {
-        let f = orrery::anim::bind::wrap_f32(t as f32, d as f32, w) as f64;
+        let f = orrery::bind::wrap_f32(t as f32, d as f32, w) as f64;
         assert!(
             (f - wrap_time(t, d, w)).abs() < 1e-6,
             "{w:?} f32 {f} vs f64 {}",
@@ -474,7 +474,7 @@ fn placements_play_a_shared_clip_at_their_own_times() {
     )
     .unwrap();
     let f = flat::flatten(&s);
-    let (b, _) = orrery::anim::bind::Binding::new(&s, &f, 0, Wrap::Clamp).unwrap();
+    let (b, _) = orrery::bind::Binding::new(&s, &f, 0, Wrap::Clamp).unwrap();
     assert_eq!(b.slots.len(), 2, "two placements of one animated node");
     assert_eq!(b.times.len(), 2, "the clip's keys are stored once");
     let locals = b.locals_f64(&s.clips[0], &f, 4.0);

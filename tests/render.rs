@@ -10,7 +10,8 @@ use std::path::PathBuf;
 
 use common::{repo, with_gpu};
 use orrery::{
-    anim::{Wrap, bind::Binding},
+    anim::Wrap,
+    bind::Binding,
     camera::Camera,
     cpu, flat,
     gpu::Context,

@@ -13,14 +13,16 @@
 //! unused), `xyzw` for rotation quaternions. How many values a key has
 //! depends on the interpolation (see [`Interpolation`]).
 
-pub mod bind;
 pub mod sample;
 pub mod spline;
 
 use glam::DVec4;
 use serde::{Deserialize, Serialize};
 
-use crate::scene::NodeId;
+/// Index of a node in the scene's node list (`scene::Scene::nodes`); a
+/// channel names its target by it. Defined here, below `scene`, so that
+/// clips do not depend on the scene model that holds them.
+pub type NodeId = u32;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Path {

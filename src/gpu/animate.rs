@@ -9,7 +9,7 @@ use super::{
     Buffer, Context, GpuError,
     pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
 };
-use crate::anim::bind::Binding;
+use crate::bind::Binding;
 
 /// Push constants of `sample_locals`, in WGSL field order.
 #[repr(C)]

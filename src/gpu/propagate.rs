@@ -15,7 +15,7 @@ use super::{
     pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
     plan::{self, Step},
 };
-use crate::{anim::bind::Binding, math::Affine32};
+use crate::{bind::Binding, math::Affine32};
 
 /// GPU times of one frame (timestamps), nanoseconds.
 #[derive(Debug, Clone, Copy, Default)]

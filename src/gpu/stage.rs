@@ -9,7 +9,7 @@ use super::{
     animate::Animator,
     render::{Renderer, View},
 };
-use crate::{anim::bind::Binding, camera::Camera, cpu, flat::Flat, scene::Scene};
+use crate::{bind::Binding, camera::Camera, cpu, flat::Flat, scene::Scene};
 
 /// The GPU objects of one scene: propagation, animation, drawing.
 pub struct Stage {

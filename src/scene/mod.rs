@@ -19,8 +19,7 @@ use std::{
 
 use glam::{DAffine3, DMat4, DQuat, DVec3};
 
-/// Index of a node in [`Scene::nodes`].
-pub type NodeId = u32;
+pub use crate::anim::NodeId;
 
 /// A node's transform relative to its parent.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -299,14 +299,14 @@ pub fn assert_close(expected: &[f64], actual: &[f64], tol: f64, what: &str) {
 pub struct Animated<'a> {
     pub scene: &'a Scene,
     pub flat: Flat,
-    pub binding: orrery::anim::bind::Binding,
+    pub binding: orrery::bind::Binding,
 }
 
 impl<'a> Animated<'a> {
     pub fn new(scene: &'a Scene, clip: usize, wrap: orrery::anim::Wrap) -> Animated<'a> {
         let flat = flatten(scene);
         let (binding, _) =
-            orrery::anim::bind::Binding::new(scene, &flat, clip, wrap).expect("bind the clip");
+            orrery::bind::Binding::new(scene, &flat, clip, wrap).expect("bind the clip");
         Animated {
             scene,
             flat,

@@ -13,8 +13,8 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DAffine3, DQuat, DVec3, DVec4, Quat, Vec3, Vec4};
 use rayon::prelude::*;
 
-use super::{Clip, Interpolation, Path, TimeMap, Wrap, sample, wrap_time};
 use crate::{
+    anim::{Clip, Interpolation, Path, TimeMap, Wrap, sample, wrap_time},
     flat::{Flat, NOT_A_CELL},
     math::Affine32,
     scene::{Local, Scene, SceneError},
@@ -317,7 +317,7 @@ impl Binding {
                     let (v0, vm, vp) = (at(tc), at(tc - d), at(tc + d));
                     let dist = |x: DVec4, y: DVec4| {
                         if rot {
-                            super::spline::rotation_angle(x, y)
+                            crate::anim::spline::rotation_angle(x, y)
                         } else {
                             (x - y).truncate().length()
                         }
@@ -376,7 +376,7 @@ pub struct LocalError {
     pub linear: [f64; 3],
 }
 
-/// [`super::wrap_time`] in f32, as the shader writes it.
+/// [`crate::anim::wrap_time`] in f32, as the shader writes it.
 pub fn wrap_f32(t: f32, duration: f32, wrap: Wrap) -> f32 {
     if duration <= 0.0 {
         return 0.0;

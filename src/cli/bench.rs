@@ -1,0 +1,162 @@
+//! `orrery bench`: time per frame of every stage over hierarchy shapes and
+//! sizes, beside the copy rooflines; a table, JSON and a log–log plot.
+
+use std::{path::PathBuf, process::ExitCode};
+
+use anyhow::Context as _;
+
+use super::{
+    Failure,
+    common::{finish_gpu, open_gpu, usage},
+};
+use crate::gpu::ContextDesc;
+
+/// Time every stage per frame over hierarchy shapes and sizes, with
+/// rooflines (a CPU copy and a GPU copy kernel of the same bytes).
+#[derive(clap::Args)]
+pub struct Args {
+    /// Node counts, e.g. 1k,10k,100k,1M.
+    #[arg(long, default_value = "1k,10k,100k,1M")]
+    sizes: String,
+    /// Hierarchy shapes.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "crowd,chain,wide,random"
+    )]
+    shapes: Vec<crate::bench::Shape>,
+    /// Measured frames per figure (the median is reported; on a noisy
+    /// machine fewer than ~25 let the CPU figures stray).
+    #[arg(long, default_value_t = 25)]
+    frames: usize,
+    /// Also write the results as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Also draw time per frame against nodes (log–log, one panel per
+    /// shape, one line per stage) as PNG.
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
+}
+
+pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
+    let sizes = crate::bench::parse_sizes(&args.sizes).map_err(usage)?;
+    bench(
+        desc,
+        &args.shapes,
+        &sizes,
+        args.frames.max(1),
+        args.json.as_deref(),
+        args.plot.as_deref(),
+    )?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bench(
+    desc: &ContextDesc,
+    shapes: &[crate::bench::Shape],
+    sizes: &[usize],
+    frames: usize,
+    json: Option<&std::path::Path>,
+    plot: Option<&std::path::Path>,
+) -> Result<(), Failure> {
+    use crate::bench;
+    let ctx = open_gpu(desc)?;
+    let draw_size = (640u32, 360u32);
+    let bar = indicatif::ProgressBar::new((shapes.len() * sizes.len()) as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix("bench");
+    let mut results = Vec::new();
+    let mut outcome = Ok(());
+    'all: for &shape in shapes {
+        for &n in sizes {
+            bar.set_message(format!("{shape:?} {n}"));
+            match bench::measure(&ctx, Some(desc), shape, n, frames, draw_size) {
+                Ok(m) => results.extend(m),
+                Err(e) => {
+                    outcome = Err(e);
+                    break 'all;
+                }
+            }
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    let report = bench::BenchReport {
+        device: ctx.info.to_string(),
+        cpu: bench::cpu_name(),
+        threads: rayon::current_num_threads(),
+        frames,
+        draw_size: [draw_size.0, draw_size.1],
+        draw_samples: ctx.info.samples(4),
+        results,
+    };
+    finish_gpu(ctx)?;
+    outcome.map_err(|e| match e {
+        bench::BenchError::Scene(s) => Failure::from(s),
+        bench::BenchError::Gpu(g) => Failure::from(g),
+    })?;
+    print_bench(&report);
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(&report).context("serialising the bench report")?;
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text)
+            .and_then(|_| std::fs::rename(&tmp, path))
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = plot {
+        crate::plot::plot(&report, path).context("drawing the bench plot")?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// Prints the table of a bench report.
+pub fn print_bench(r: &crate::bench::BenchReport) {
+    println!("device: {}", r.device);
+    println!(
+        "cpu: {} ({} threads); median of {} frames; draw at {}×{}, {}× MSAA",
+        r.cpu, r.threads, r.frames, r.draw_size[0], r.draw_size[1], r.draw_samples
+    );
+    let stages = crate::bench::STAGES;
+    print!("{:<7} {:>9}", "shape", "nodes");
+    for s in stages {
+        print!(" {:>16}", s);
+    }
+    println!(" {:>9} {:>9} {:>9}", "gpu/copy", "cpu/copy", "gpu/cpu");
+    println!("{:<7} {:>9}  each stage: ns/node (ms/frame)", "", "");
+    let mut keys: Vec<(crate::bench::Shape, usize)> =
+        r.results.iter().map(|m| (m.shape, m.nodes)).collect();
+    keys.dedup();
+    for (shape, nodes) in keys {
+        let get = |stage: &str| {
+            r.results
+                .iter()
+                .find(|m| m.shape == shape && m.nodes == nodes && m.stage == stage)
+        };
+        print!("{:<7} {:>9}", format!("{shape:?}").to_lowercase(), nodes);
+        for s in stages {
+            match get(s) {
+                Some(m) => print!(" {:>7.1} ({:>6.2})", m.ns_per_node, m.ms_per_frame),
+                None => print!(" {:>16}", "—"),
+            }
+        }
+        let ratio = |a: &str, b: &str| match (get(a), get(b)) {
+            (Some(x), Some(y)) if y.ms_per_frame > 0.0 => {
+                format!("{:.2}", x.ms_per_frame / y.ms_per_frame)
+            }
+            _ => "—".into(),
+        };
+        println!(
+            " {:>9} {:>9} {:>9}",
+            ratio("gpu_propagate", "gpu_copy"),
+            ratio("cpu_propagate_1t", "cpu_copy_1t"),
+            ratio("gpu_propagate", "cpu_propagate_1t")
+        );
+    }
+}

@@ -1,0 +1,330 @@
+//! What the commands share: the animation arguments, loading a scene with
+//! the global edits (`--crowd`, `--instances`), a flattened scene with its
+//! bound clip, opening and closing the GPU, and the errors that map to exit
+//! statuses.
+
+use std::{path::PathBuf, sync::OnceLock};
+
+use crate::{
+    anim::{Clip, Wrap},
+    bind::Binding,
+    cpu,
+    flat::{self, Flat},
+    gpu::{Context, ContextDesc, GpuError},
+    math::Affine32,
+    scene::{self, LoadOptions, Scene, SceneError, builtin},
+};
+
+/// Which clip plays, and when.
+#[derive(clap::Args, Debug, Clone)]
+pub struct AnimArgs {
+    /// Animation to play: index, name, or `none` for the rest pose
+    /// (default: the first animation, if any).
+    #[arg(long, value_name = "N|NAME|none")]
+    pub animation: Option<String>,
+    /// Global time in seconds.
+    #[arg(long, default_value_t = 0.0, value_name = "T")]
+    pub time: f64,
+    /// How clip time wraps past its duration (default: the clip's own, loop for glTF).
+    #[arg(long, value_enum)]
+    pub wrap: Option<Wrap>,
+}
+
+/// A failed command and the exit status it maps to.
+pub struct Failure {
+    pub status: u8,
+    pub error: anyhow::Error,
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Failure {
+        let error = e.into();
+        let status = if error.downcast_ref::<SceneError>().is_some() {
+            2
+        } else if let Some(crate::render::RenderError::Gpu(g)) =
+            error.downcast_ref::<crate::render::RenderError>()
+        {
+            if matches!(g, GpuError::TooLarge { .. }) {
+                2
+            } else {
+                3
+            }
+        } else if let Some(g) = error.downcast_ref::<GpuError>() {
+            if matches!(g, GpuError::TooLarge { .. }) {
+                2
+            } else {
+                3
+            }
+        } else {
+            3
+        };
+        Failure { status, error }
+    }
+}
+
+/// A bad command-line value: exit status 2.
+pub(crate) fn usage(message: String) -> Failure {
+    Failure {
+        status: 2,
+        error: anyhow::anyhow!(message),
+    }
+}
+
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
+    let bad = || {
+        usage(format!(
+            "--size {s:?}: expected WxH, e.g. 1280x720, each 1..=16384"
+        ))
+    };
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    if !(1..=16384).contains(&w) || !(1..=16384).contains(&h) {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
+/// The drawing options every drawing command shares.
+#[derive(Debug, Clone, Copy)]
+pub struct Drawing {
+    pub msaa: Option<u32>,
+    pub impostors_below: f32,
+}
+
+pub(crate) fn parse_pixels(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "expected a number of pixels, 0 or more (such as 8), not `{s}`"
+        )),
+    }
+}
+
+pub(crate) fn parse_msaa(s: &str) -> Result<u32, String> {
+    match s.parse::<u32>() {
+        Ok(n @ (1 | 2 | 4 | 8)) => Ok(n),
+        _ => Err(format!("{s:?} is not 1, 2, 4 or 8")),
+    }
+}
+
+/// The frame times of `--frames A..B --fps F`, or the single `--time`.
+pub(crate) fn frame_times(frames: Option<&str>, fps: f64, time: f64) -> Result<Vec<f64>, Failure> {
+    if !time.is_finite() {
+        return Err(usage(format!(
+            "--time must be a finite number of seconds, not {time}"
+        )));
+    }
+    let Some(spec) = frames else {
+        return Ok(vec![time]);
+    };
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(usage(format!("--fps must be a positive number, not {fps}")));
+    }
+    let bad = || {
+        usage(format!(
+            "--frames {spec:?}: expected A..B or A..=B with whole frame numbers"
+        ))
+    };
+    let (a, b, inclusive) = match spec.split_once("..=") {
+        Some((a, b)) => (a, b, true),
+        None => {
+            let (a, b) = spec.split_once("..").ok_or_else(bad)?;
+            (a, b, false)
+        }
+    };
+    let a: i64 = a.trim().parse().map_err(|_| bad())?;
+    let b: i64 = b.trim().parse().map_err(|_| bad())?;
+    let end = if inclusive { b + 1 } else { b };
+    if end <= a {
+        return Err(usage(format!("--frames {spec:?} is empty")));
+    }
+    const MAX_FRAMES: i64 = 1_000_000;
+    if end - a > MAX_FRAMES {
+        return Err(usage(format!(
+            "--frames {spec:?} has {} frames; at most {MAX_FRAMES}",
+            end - a
+        )));
+    }
+    Ok((a..end).map(|f| f as f64 / fps).collect())
+}
+
+/// The clip `--animation` asks for (default: the first, if any).
+pub(crate) fn choose_clip(scene: &Scene, arg: Option<&str>) -> Result<Option<usize>, Failure> {
+    let n = scene.clips.len();
+    match arg {
+        None => Ok((n > 0).then_some(0)),
+        Some("none") => Ok(None),
+        Some(a) => {
+            if let Ok(i) = a.parse::<usize>() {
+                return if i < n {
+                    Ok(Some(i))
+                } else {
+                    Err(usage(format!(
+                        "--animation {i} is out of range: {} has {n} animations",
+                        scene.file.display()
+                    )))
+                };
+            }
+            scene
+                .clips
+                .iter()
+                .position(|c| c.name.as_deref() == Some(a))
+                .map(Some)
+                .ok_or_else(|| {
+                    let names: Vec<String> = scene
+                        .clips
+                        .iter()
+                        .enumerate()
+                        .map(|(i, c)| format!("{i}: {}", c.name.as_deref().unwrap_or("(unnamed)")))
+                        .collect();
+                    usage(format!(
+                        "--animation {a:?}: {} has no animation of that name (animations: {})",
+                        scene.file.display(),
+                        if names.is_empty() {
+                            "none".into()
+                        } else {
+                            names.join(", ")
+                        }
+                    ))
+                })
+        }
+    }
+}
+
+/// A flattened scene with its bound clip, if any.
+pub struct Setup<'a> {
+    pub scene: &'a Scene,
+    pub flat: Flat,
+    pub rest32: Vec<Affine32>,
+    pub anim: Option<(Binding, &'a Clip)>,
+}
+
+impl<'a> Setup<'a> {
+    pub fn new(scene: &'a Scene, args: &AnimArgs) -> Result<Setup<'a>, Failure> {
+        let flat = flat::flatten(scene);
+        let rest32 = cpu::locals_f32(&flat.local);
+        let anim = match choose_clip(scene, args.animation.as_deref())? {
+            Some(i) => {
+                let clip = &scene.clips[i];
+                let (binding, warnings) =
+                    Binding::new(scene, &flat, i, args.wrap.unwrap_or(clip.wrap))?;
+                for w in warnings {
+                    eprintln!("warning: {w}");
+                }
+                Some((binding, clip))
+            }
+            None => None,
+        };
+        Ok(Setup {
+            scene,
+            flat,
+            rest32,
+            anim,
+        })
+    }
+
+    pub fn locals_f64(&self, t: f64) -> Vec<glam::DAffine3> {
+        match &self.anim {
+            Some((b, clip)) => b.locals_f64(clip, &self.flat, t),
+            None => self.flat.local.clone(),
+        }
+    }
+
+    pub fn locals_f32(&self, t: f64) -> Vec<Affine32> {
+        match &self.anim {
+            Some((b, _)) => b.locals_f32(&self.rest32, t as f32),
+            None => self.rest32.clone(),
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match &self.anim {
+            Some((b, clip)) => format!(
+                "animation {} {:?} ({:.3} s, wrap {:?}, {} animated slots)",
+                b.clip,
+                clip.name.as_deref().unwrap_or("(unnamed)"),
+                b.duration,
+                b.wrap,
+                b.slots.len()
+            ),
+            None => "rest pose".into(),
+        }
+    }
+}
+
+/// `--crowd` and `--instances`, applied to every scene a command loads.
+pub(crate) static SCENE_EDITS: OnceLock<(Option<u64>, Option<u64>)> = OnceLock::new();
+
+pub(crate) fn load(arg: &str, scene_index: Option<usize>) -> Result<Scene, SceneError> {
+    let scene = match arg.strip_prefix(builtin::PREFIX) {
+        Some(name) => builtin::load(name)?,
+        None => scene::load(&PathBuf::from(arg), &LoadOptions { scene: scene_index })?,
+    };
+    report_warnings(&scene);
+    edit_scene(scene)
+}
+
+pub(crate) fn edit_scene(mut scene: Scene) -> Result<Scene, SceneError> {
+    let (crowd, instances) = SCENE_EDITS.get().copied().unwrap_or_default();
+    if let Some(n) = crowd {
+        scene = scene.with_crowd(n)?;
+    }
+    if let Some(n) = instances {
+        // Space the copies by the scene's rest-pose size.
+        let f = flat::flatten(&scene);
+        let w = cpu::propagate_f64(&f.parent, &f.local);
+        let spacing = crate::render::scene_bounds(&scene, &f, &w)
+            .map(|(lo, hi)| {
+                let d = hi - lo;
+                d.x.max(d.z).max(1e-3) * 1.25
+            })
+            .unwrap_or(1.0);
+        let phases = scene.clips.iter().map(|c| c.duration).fold(0.0, f64::max);
+        scene = scene.instanced(n, spacing, phases)?;
+    }
+    Ok(scene)
+}
+
+pub(crate) fn report_warnings(scene: &Scene) {
+    const SHOWN: usize = 10;
+    for w in scene.warnings.iter().take(SHOWN) {
+        eprintln!("warning: {w}");
+    }
+    if scene.warnings.len() > SHOWN {
+        eprintln!(
+            "warning: … and {} more warnings",
+            scene.warnings.len() - SHOWN
+        );
+    }
+}
+
+pub(crate) fn open_gpu(desc: &ContextDesc) -> Result<Context, GpuError> {
+    let ctx = Context::new(desc)?;
+    eprintln!("device: {}", ctx.info);
+    Ok(ctx)
+}
+
+/// Fails when the validation layer reported errors during the command.
+pub(crate) fn finish_gpu(ctx: Context) -> Result<(), Failure> {
+    let watch = ctx.validation_watch();
+    drop(ctx);
+    let report = watch.report();
+    if report.layer_loaded {
+        eprintln!(
+            "validation: {} errors, {} warnings",
+            report.errors, report.warnings
+        );
+        if report.errors > 0 {
+            return Err(anyhow::anyhow!(
+                "the validation layer reported {} errors; first: {}",
+                report.errors,
+                report.messages.first().map(String::as_str).unwrap_or("")
+            )
+            .into());
+        }
+    }
+    Ok(())
+}

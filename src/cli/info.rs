@@ -1,0 +1,200 @@
+//! `orrery info SCENE`: nodes, placements, depth, nodes per level, meshes,
+//! bytes on the GPU; every clip with its duration, channels and
+//! interpolations; for SQUAD and FITTED rotation channels, the
+//! angular-acceleration energy of slerp, squad and the fitted spline.
+
+use std::{io::Write, process::ExitCode};
+
+use super::{Failure, common::load};
+use crate::{bind::Binding, flat, scene::Scene};
+
+/// Nodes, placements, depth, nodes per level, meshes, animations.
+#[derive(clap::Args)]
+pub struct Args {
+    scene: String,
+    /// glTF scene index (default: the file's default scene).
+    #[arg(long = "scene", value_name = "N")]
+    scene_index: Option<usize>,
+}
+
+pub fn exec(args: Args) -> Result<ExitCode, Failure> {
+    let scene = load(&args.scene, args.scene_index)?;
+    let mut out = std::io::stdout().lock();
+    write_info(&mut out, &scene)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes the report of `scene` to `out`.
+pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
+    let flat = flat::flatten(scene);
+    writeln!(out, "scene: {}", scene.file.display())?;
+    if let Some((i, n)) = scene.scene_index {
+        writeln!(out, "glTF scene: {i} of {n} (0-based)")?;
+    }
+    writeln!(out, "source nodes: {}", scene.nodes.len())?;
+    writeln!(out, "roots: {}", scene.roots.len())?;
+    writeln!(
+        out,
+        "placements (instances + grid cells): {}",
+        flat.placements
+    )?;
+    writeln!(out, "flattened nodes: {}", flat.len())?;
+    writeln!(out, "depth (levels): {}", flat.levels())?;
+    let widths: Vec<usize> = (0..flat.levels())
+        .map(|l| flat.level_range(l).len())
+        .collect();
+    writeln!(out, "nodes per level: {}", summarize_widths(&widths))?;
+    let bytes_per_node = 4 + 2 * std::mem::size_of::<crate::math::Affine32>();
+    // Device memory: per-slot arrays, the first clip's packed keys and
+    // animated-slot records, the instance lists and the shared meshes.
+    let hierarchy = bytes_per_node * flat.len();
+    let (anim_slots, key_bytes) = match (!scene.clips.is_empty())
+        .then(|| Binding::new(scene, &flat, 0, scene.clips[0].wrap))
+        .and_then(Result::ok)
+    {
+        Some((b, _)) => (
+            b.slots.len() * std::mem::size_of::<crate::bind::AnimSlot>(),
+            b.channels.len() * 16
+                + b.times.len() * 4
+                + b.values.len() * 16
+                + b.rest.len() * 48
+                + b.placements.len() * 8,
+        ),
+        None => (0, 0),
+    };
+    let (instances, mesh_bytes) = crate::gpu::render::device_bytes(scene, &flat);
+    let total = hierarchy + anim_slots + key_bytes + instances + mesh_bytes;
+    writeln!(
+        out,
+        "GPU memory: {:.1} bytes/node in all ({bytes_per_node} for parent 4 + local 48 + world 48, \
+         {:.1} for animation records, {:.1} for mesh placement lists: source and visible); \
+         {total} bytes in total, of which {key_bytes} of clip keys, rest poses and placement \
+         clocks, {mesh_bytes} of meshes (with batch copies)",
+        total as f64 / flat.len().max(1) as f64,
+        anim_slots as f64 / flat.len().max(1) as f64,
+        instances as f64 / flat.len().max(1) as f64,
+    )?;
+    let mesh_refs = scene.nodes.iter().filter(|n| n.mesh.is_some()).count();
+    writeln!(
+        out,
+        "meshes: {} (referenced by {mesh_refs} source nodes)",
+        scene.meshes.len()
+    )?;
+    for (i, m) in scene.meshes.iter().enumerate() {
+        let tris: usize = m.primitives.iter().map(|p| p.indices.len() / 3).sum();
+        writeln!(
+            out,
+            "  mesh {i}: {} — {} primitives, {tris} triangles",
+            m.name.as_deref().unwrap_or("(unnamed)"),
+            m.primitives.len()
+        )?;
+    }
+    writeln!(out, "animations: {}", scene.clips.len())?;
+    for (i, c) in scene.clips.iter().enumerate() {
+        let interps: Vec<&str> = c.interpolations().iter().map(|i| i.name()).collect();
+        let keys: usize = c.channels.iter().map(|ch| ch.times.len()).sum();
+        writeln!(
+            out,
+            "  animation {i}: {} — {:.3} s, {} channels, {keys} keys, {}, wrap {:?}",
+            c.name.as_deref().unwrap_or("(unnamed)"),
+            c.duration,
+            c.channels.len(),
+            if interps.is_empty() {
+                "no keys".to_string()
+            } else {
+                interps.join(" + ")
+            },
+            c.wrap
+        )?;
+        for ch in &c.channels {
+            if ch.path == crate::anim::Path::Rotation
+                && matches!(
+                    ch.interpolation,
+                    crate::anim::Interpolation::Fitted | crate::anim::Interpolation::Squad
+                )
+            {
+                spline_report(out, scene, ch)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// For a SQUAD or FITTED rotation channel: on the same keys, the
+/// angular-acceleration energy of piecewise slerp, squad and the fitted
+/// spline, their continuity at the keys, and the fit time.
+fn spline_report(
+    out: &mut dyn Write,
+    scene: &Scene,
+    ch: &crate::anim::Channel,
+) -> anyhow::Result<()> {
+    use crate::anim::{Interpolation, Path, sample::f64s, spline};
+    let keys: Vec<glam::DVec4> = (0..ch.times.len()).map(|k| ch.key_value(k)).collect();
+    let times = &ch.times;
+    if times.len() < 3 {
+        return Ok(());
+    }
+    let squad = spline::squad_values(times, &keys);
+    let fitted = match ch.interpolation {
+        Interpolation::Fitted => ch.values.clone(),
+        _ => spline::fit(times, &keys).values,
+    };
+    type Curve<'a> = Box<dyn Fn(f64) -> glam::DVec4 + 'a>;
+    let curves: [(&str, Curve); 3] = [
+        ("slerp", Box::new(|t| spline::slerp_curve(times, &keys, t))),
+        (
+            "squad",
+            Box::new(|t| f64s::sample(times, &squad, Interpolation::Squad, Path::Rotation, t)),
+        ),
+        (
+            "fitted",
+            Box::new(|t| f64s::sample(times, &fitted, Interpolation::Fitted, Path::Rotation, t)),
+        ),
+    ];
+    writeln!(
+        out,
+        "    {} rotation of {} ({} keys): ∫|angular acceleration|² dt, and the largest jumps at the keys",
+        ch.interpolation.name(),
+        scene.label(ch.node),
+        times.len()
+    )?;
+    for (name, curve) in &curves {
+        let m = spline::measure(times, &keys, curve.as_ref());
+        writeln!(
+            out,
+            "      {name:<6} energy {:>12.4} rad²/s³   |Δω| {:.2e} rad/s   |Δα| {:>9.4} rad/s²   off-key {:.1e} rad",
+            m.energy, m.max_velocity_jump, m.max_acceleration_jump, m.max_key_error
+        )?;
+    }
+    if let Some(f) = &ch.fit {
+        writeln!(
+            out,
+            "      fit: {:.2} ms, {} sweeps, covariant energy {:.4} → {:.4}",
+            f.seconds * 1e3,
+            f.sweeps,
+            f.initial_energy,
+            f.energy
+        )?;
+    }
+    Ok(())
+}
+
+/// `1, 3, 9, … (1000 levels: min 1, max 9)` for long lists.
+fn summarize_widths(widths: &[usize]) -> String {
+    if widths.len() <= 24 {
+        return widths
+            .iter()
+            .map(|w| w.to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+    }
+    let head: Vec<String> = widths[..12].iter().map(|w| w.to_string()).collect();
+    format!(
+        "{}, … ({} levels: min {}, max {}, last {})",
+        head.join(", "),
+        widths.len(),
+        widths.iter().min().unwrap(),
+        widths.iter().max().unwrap(),
+        widths.last().unwrap()
+    )
+}

@@ -1,0 +1,335 @@
+//! `orrery validate SCENE`: the f32 CPU and the GPU against the f64
+//! reference, per level, with a verdict; `--frames` checks every frame of a
+//! range and reports the worst frame and node.
+
+use std::{io::Write, process::ExitCode, time::Instant};
+
+use anyhow::Context as _;
+
+use super::{
+    Failure,
+    common::{AnimArgs, Setup, finish_gpu, frame_times, load, open_gpu, usage},
+};
+use crate::{
+    compare, cpu,
+    gpu::{self, ContextDesc, plan::Step},
+    scene::Scene,
+};
+
+/// GPU and f32 CPU against the f64 reference, per level.
+#[derive(clap::Args)]
+pub struct Args {
+    scene: String,
+    /// glTF scene index (default: the file's default scene).
+    #[arg(long = "scene", value_name = "N")]
+    scene_index: Option<usize>,
+    /// Multiplies every derived tolerance (see ARCHITECTURE.md).
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    tolerance_scale: f64,
+    /// Print the report as JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    anim: AnimArgs,
+    /// Check every frame of a range instead of one time: `A..B` (B
+    /// excluded) or `A..=B`, frame numbers at --fps.
+    #[arg(long, value_name = "A..B")]
+    frames: Option<String>,
+    /// Frames per second for --frames.
+    #[arg(long, default_value_t = 30.0, value_name = "F")]
+    fps: f64,
+}
+
+pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
+    let tolerance_scale = args.tolerance_scale;
+    if !(tolerance_scale.is_finite() && tolerance_scale > 0.0) {
+        return Err(usage(format!(
+            "--tolerance-scale must be a positive number, not {tolerance_scale}"
+        )));
+    }
+    let times = frame_times(args.frames.as_deref(), args.fps, args.anim.time)?;
+    let scene = load(&args.scene, args.scene_index)?;
+    validate(desc, &scene, tolerance_scale, args.json, &args.anim, &times)
+}
+
+fn validate(
+    desc: &ContextDesc,
+    scene: &Scene,
+    tolerance_scale: f64,
+    json: bool,
+    args: &AnimArgs,
+    times: &[f64],
+) -> Result<ExitCode, Failure> {
+    let setup = Setup::new(scene, args)?;
+    let flat = &setup.flat;
+    let ctx = open_gpu(desc)?;
+    let mut cpu_report = compare::Report::empty("cpu-f32");
+    let mut gpu_report = compare::Report::empty("gpu");
+    let mut timing = Timing::default();
+    let progress = (times.len() > 1).then(|| {
+        let bar = indicatif::ProgressBar::new(times.len() as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{bar:40}] {pos}/{len} frames, {eta} left",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        bar.set_prefix("validating");
+        bar
+    });
+    let result = (|| -> Result<(), Failure> {
+        let p = gpu::Propagator::new(&ctx, &flat.parent, &flat.level_offsets, &setup.rest32)?;
+        let animator = setup
+            .anim
+            .as_ref()
+            .map(|(b, _)| gpu::animate::Animator::new(&ctx, b, p.locals_buffer()))
+            .transpose();
+        let animator = match animator {
+            Ok(a) => a,
+            Err(e) => {
+                p.destroy(&ctx);
+                return Err(e.into());
+            }
+        };
+        let mut frame = |t: f64| -> Result<(), Failure> {
+            let clock = Instant::now();
+            let locals64 = setup.locals_f64(t);
+            let reference = cpu::propagate_f64(&flat.parent, &locals64);
+            timing.f64_ms += clock.elapsed().as_secs_f64() * 1e3;
+            let clock = Instant::now();
+            let locals32 = setup.locals_f32(t);
+            let cpu_worlds = cpu::propagate_f32(&flat.parent, &locals32);
+            timing.f32_ms += clock.elapsed().as_secs_f64() * 1e3;
+            let gt = p.run_frame(&ctx, animator.as_ref().map(|a| (a, t as f32)))?;
+            timing.add_gpu(gt, setup.anim.is_some());
+            let gpu_worlds = p.read_worlds(&ctx)?;
+            let sampled = match &setup.anim {
+                Some((b, clip)) => b.local_errors(clip, flat, t),
+                None => Vec::new(),
+            };
+            let bounds = compare::error_bounds(&flat.parent, &locals64, &reference, &sampled);
+            let c = compare::compare(
+                "cpu-f32",
+                &flat.level_offsets,
+                &reference,
+                &bounds,
+                &cpu_worlds,
+                tolerance_scale,
+            );
+            let g = compare::compare(
+                "gpu",
+                &flat.level_offsets,
+                &reference,
+                &bounds,
+                &gpu_worlds,
+                tolerance_scale,
+            );
+            cpu_report.merge(c, t);
+            gpu_report.merge(g, t);
+            if let Some(bar) = &progress {
+                bar.inc(1);
+            }
+            Ok(())
+        };
+        let mut outcome = Ok(());
+        for &t in times {
+            outcome = frame(t);
+            if outcome.is_err() {
+                break;
+            }
+        }
+        timing.steps = p.steps().to_vec();
+        if let Some(a) = animator {
+            a.destroy(&ctx);
+        }
+        p.destroy(&ctx);
+        outcome
+    })();
+    if let Some(bar) = &progress {
+        bar.finish_and_clear();
+    }
+    finish_gpu(ctx)?;
+    result?;
+    timing.frames = times.len();
+    let pass = cpu_report.pass && gpu_report.pass;
+
+    if json {
+        let doc = serde_json::json!({
+            "scene": scene.file.display().to_string(),
+            "nodes": flat.len(),
+            "levels": flat.levels(),
+            "animation": setup.describe(),
+            "frames": times.len(),
+            "gpu_sample_ms_per_frame": timing.sample_ms.map(|ms| ms / times.len() as f64),
+            "gpu_propagate_ms_per_frame": timing.propagate_ms.map(|ms| ms / times.len() as f64),
+            "gpu_steps": timing.steps.len(),
+            "reports": [cpu_report, gpu_report],
+            "pass": pass,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&doc).context("serialising the report")?
+        );
+    } else {
+        print_reports(&setup, &[&cpu_report, &gpu_report], &timing, times)?;
+    }
+    Ok(if pass {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// Times summed over the validated frames.
+#[derive(Default)]
+struct Timing {
+    frames: usize,
+    f64_ms: f64,
+    f32_ms: f64,
+    sample_ms: Option<f64>,
+    propagate_ms: Option<f64>,
+    steps: Vec<Step>,
+}
+
+impl Timing {
+    fn add_gpu(&mut self, t: gpu::propagate::FrameTiming, animated: bool) {
+        if let Some(ns) = t.propagate_ns {
+            *self.propagate_ms.get_or_insert(0.0) += ns / 1e6;
+        }
+        if let (Some(ns), true) = (t.sample_ns, animated) {
+            *self.sample_ms.get_or_insert(0.0) += ns / 1e6;
+        }
+    }
+}
+
+fn print_reports(
+    setup: &Setup,
+    reports: &[&compare::Report],
+    timing: &Timing,
+    times: &[f64],
+) -> anyhow::Result<()> {
+    let (scene, flat) = (setup.scene, &setup.flat);
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "scene: {} — {} nodes in {} levels, extent {:.4}; {}",
+        scene.file.display(),
+        flat.len(),
+        flat.levels(),
+        reports[0].extent,
+        setup.describe()
+    )?;
+    if times.len() == 1 {
+        writeln!(out, "time: {} s", times[0])?;
+    } else {
+        writeln!(
+            out,
+            "frames: {} from {:.4} s to {:.4} s (per level: the worst over all frames)",
+            times.len(),
+            times[0],
+            times[times.len() - 1]
+        )?;
+    }
+    let per = |ms: f64| ms / timing.frames.max(1) as f64;
+    let gpu = match timing.propagate_ms {
+        Some(ms) => {
+            let sample = timing
+                .sample_ms
+                .map(|s| format!("sample {:.3} ms + ", per(s)))
+                .unwrap_or_default();
+            format!("{sample}propagate {:.3} ms", per(ms))
+        }
+        None => "no timestamps".into(),
+    };
+    writeln!(
+        out,
+        "times per frame: CPU f64 {:.3} ms, CPU f32 {:.3} ms, GPU {gpu} ({})",
+        per(timing.f64_ms),
+        per(timing.f32_ms),
+        describe_steps(&timing.steps)
+    )?;
+    writeln!(
+        out,
+        "tolerance: derived f32 error bound × {} (see ARCHITECTURE.md, \"Tolerances\")",
+        reports[0].tolerance_scale
+    )?;
+    writeln!(
+        out,
+        "{:<13} {:>9} {:<8} {:>12} {:>12} {:>12} {:>12} {:>9}",
+        "levels",
+        "nodes",
+        "backend",
+        "pos err",
+        "pos/extent",
+        "rot err rad",
+        "scale err",
+        "err/tol"
+    )?;
+    // Long hierarchies are shown in at most 32 bands of levels (max over each band).
+    let levels = flat.levels();
+    let band = levels.div_ceil(32).max(1);
+    for start in (0..levels).step_by(band) {
+        let end = (start + band).min(levels);
+        for r in reports {
+            let ls = &r.levels[start..end];
+            let max = |f: fn(&compare::LevelReport) -> f64| ls.iter().map(f).fold(0.0, f64::max);
+            let name = if band == 1 {
+                format!("{start}")
+            } else {
+                format!("{start}–{}", end - 1)
+            };
+            writeln!(
+                out,
+                "{:<13} {:>9} {:<8} {:>12.3e} {:>12.3e} {:>12.3e} {:>12.3e} {:>9.3}",
+                name,
+                ls.iter().map(|l| l.nodes).sum::<usize>(),
+                r.backend,
+                max(|l| l.max_position_error),
+                max(|l| l.max_position_error_relative),
+                max(|l| l.max_rotation_error_rad),
+                max(|l| l.max_scale_error),
+                max(|l| l.worst_ratio),
+            )?;
+        }
+    }
+    for r in reports {
+        let verdict = if r.pass { "PASS" } else { "FAIL" };
+        match r.worst_slot {
+            Some(s) => {
+                let when = match (times.len() > 1, r.worst_time) {
+                    (true, Some(t)) => format!(", frame at {t:.4} s"),
+                    _ => String::new(),
+                };
+                writeln!(
+                    out,
+                    "{}: {verdict} — worst error is {:.3} of its tolerance, at slot {s} ({}){when}",
+                    r.backend,
+                    r.worst_ratio,
+                    flat.path(scene, s)
+                )?
+            }
+            None => writeln!(out, "{}: {verdict} — no nodes", r.backend)?,
+        }
+    }
+    Ok(())
+}
+
+fn describe_steps(steps: &[Step]) -> String {
+    let (mut levels, mut runs, mut columns, mut column_levels) = (0, 0, 0, 0);
+    for s in steps {
+        match s {
+            Step::Level { .. } => levels += 1,
+            Step::Run { .. } => runs += 1,
+            Step::Columns { depth, .. } => {
+                columns += 1;
+                column_levels += depth;
+            }
+        }
+    }
+    format!(
+        "{} dispatches: {levels} per-level, {runs} narrow-level runs, \
+         {columns} of columns ({column_levels} levels, parent carried in registers)",
+        steps.len()
+    )
+}

@@ -1,0 +1,127 @@
+//! `orrery view [SCENE]`: the interactive window, and its closing summary.
+
+use std::process::ExitCode;
+
+use super::{
+    Failure,
+    common::{Drawing, choose_clip, edit_scene, load, parse_size},
+};
+use crate::{
+    anim::Wrap,
+    flat,
+    gpu::ContextDesc,
+    scene::{Scene, builtin},
+};
+
+/// Open a window and play the scene, with a trackball camera
+/// (default scene: builtin:crowd).
+#[derive(clap::Args)]
+pub struct Args {
+    scene: Option<String>,
+    /// glTF scene index (default: the file's default scene).
+    #[arg(long = "scene", value_name = "N")]
+    scene_index: Option<usize>,
+    /// Animation to play: index, name, or `none`.
+    #[arg(long, value_name = "N|NAME|none")]
+    animation: Option<String>,
+    #[arg(long, value_enum)]
+    wrap: Option<Wrap>,
+    #[arg(long, value_enum, default_value = "fifo")]
+    present_mode: crate::gpu::present::PresentMode,
+    #[arg(long, value_enum, default_value = "seed")]
+    trackball: crate::camera::TrackballMode,
+    /// Window size.
+    #[arg(long, default_value = "1280x720", value_name = "WxH")]
+    size: String,
+    /// Close the window after this many seconds.
+    #[arg(long, value_name = "SECONDS")]
+    quit_after: Option<f64>,
+}
+
+pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
+    let size = parse_size(&args.size)?;
+    let scene = match &args.scene {
+        Some(s) => load(s, args.scene_index)?,
+        None => edit_scene(builtin::load(builtin::default_name())?)?,
+    };
+    view(
+        desc,
+        &scene,
+        args.animation.as_deref(),
+        args.wrap,
+        args.present_mode,
+        args.trackball,
+        size,
+        args.quit_after,
+        drawing,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn view(
+    desc: &ContextDesc,
+    scene: &Scene,
+    animation: Option<&str>,
+    wrap: Option<Wrap>,
+    present_mode: crate::gpu::present::PresentMode,
+    trackball: crate::camera::TrackballMode,
+    size: (u32, u32),
+    quit_after: Option<f64>,
+    drawing: Drawing,
+) -> Result<ExitCode, Failure> {
+    let clip = choose_clip(scene, animation)?;
+    let flat = flat::flatten(scene);
+    let options = crate::view::ViewOptions {
+        present_mode,
+        trackball,
+        size,
+        animation: clip,
+        wrap,
+        quit_after,
+        samples: drawing.msaa,
+        impostors_below: drawing.impostors_below,
+    };
+    let summary = crate::view::run(scene, &flat, desc.clone(), options)?;
+    println!(
+        "closed after {} frames in {:.1} s ({:.1} fps) on {}",
+        summary.frames,
+        summary.seconds,
+        summary.frames as f64 / summary.seconds.max(1e-9),
+        summary.device
+    );
+    if let Some(t) = summary.last_times {
+        println!(
+            "GPU per frame: animate {:.3} ms, propagate {:.3} ms, draw {:.3} ms",
+            t.sample_ms, t.propagate_ms, t.draw_ms
+        );
+    }
+    let b = summary.backdrop;
+    if b.frames() > 0 {
+        let times = |n: u64| match n {
+            1 => "once".to_string(),
+            n => format!("{n} times"),
+        };
+        let frames = |n: u64| match n {
+            1 => "1 frame".to_string(),
+            n => format!("{n} frames"),
+        };
+        println!(
+            "backdrop (clear colour and ground grid): copied into {} of {}, rendered {} when the view came to rest; grid drawn in the pass in {} (the view moving)",
+            b.started,
+            frames(b.frames()),
+            times(b.rendered),
+            frames(b.bypassed)
+        );
+    }
+    if summary.validation_loaded {
+        eprintln!("validation: {} errors", summary.validation_errors);
+        if summary.validation_errors > 0 {
+            return Err(anyhow::anyhow!(
+                "the validation layer reported {} errors",
+                summary.validation_errors
+            )
+            .into());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
