@@ -16,7 +16,7 @@ use crate::{
     cpu,
     flat::{self, Flat},
     gpu::{
-        Context, GpuError, Propagator, animate::Animator, render::Offscreen, roofline::CopyKernel,
+        Context, GpuError, Propagator, animate::Animator, draw::Offscreen, roofline::CopyKernel,
         stage::Stage,
     },
     math::Affine32,
@@ -346,7 +346,7 @@ fn measure_draw(
     draw_size: (u32, u32),
 ) -> Result<Option<f64>, GpuError> {
     let worlds = cpu::propagate_f64(&flat.parent, &flat.local);
-    let bounds = crate::render::scene_bounds(scene, flat, &worlds);
+    let bounds = crate::headless::scene_bounds(scene, flat, &worlds);
     let mut camera = Camera::new();
     if let Some((lo, hi)) = bounds {
         camera.fit(lo, hi);
@@ -356,7 +356,7 @@ fn measure_draw(
         scene,
         flat,
         binding,
-        crate::gpu::render::OFFSCREEN_FORMAT,
+        crate::gpu::draw::OFFSCREEN_FORMAT,
         ctx.info.samples(4),
         bounds,
     )?;

@@ -29,7 +29,7 @@ pub enum PlotError {
     #[error("cannot draw the plot: {0}")]
     Draw(String),
     #[error(transparent)]
-    Write(#[from] crate::render::RenderError),
+    Write(#[from] crate::headless::RenderError),
 }
 
 fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
@@ -79,7 +79,7 @@ pub fn plot(report: &BenchReport, path: &Path) -> Result<(), PlotError> {
         .chunks_exact(3)
         .flat_map(|p| [p[0], p[1], p[2], 255])
         .collect();
-    crate::render::write_png_atomically(path, w, h, &rgba)?;
+    crate::headless::write_png_atomically(path, w, h, &rgba)?;
     Ok(())
 }
 

@@ -28,11 +28,11 @@ use crate::{
     flat::Flat,
     gpu::{
         Context, ContextDesc, GpuError,
+        draw::BackdropCounts,
         present::{PassTimes, PresentMode, Presenter, surface_extensions},
-        render::BackdropCounts,
         stage::Stage,
     },
-    render::scene_bounds,
+    headless::scene_bounds,
     scene::Scene,
 };
 
@@ -61,7 +61,7 @@ pub struct ViewOptions {
     /// MSAA samples (default: [`crate::gpu::DeviceInfo::default_samples`]).
     pub samples: Option<u32>,
     /// Impostors below this radius in pixels (see
-    /// [`crate::gpu::render::IMPOSTOR_BELOW_PIXELS`]).
+    /// [`crate::gpu::draw::IMPOSTOR_BELOW_PIXELS`]).
     pub impostors_below: f32,
 }
 
@@ -96,7 +96,7 @@ struct App<'a> {
     desc: ContextDesc,
     options: ViewOptions,
     running: Option<Running>,
-    error: Option<anyhow::Error>,
+    error: Option<ViewError>,
     // Playback.
     clip: Option<usize>,
     time: f64,
@@ -118,13 +118,26 @@ struct App<'a> {
     summary: ViewSummary,
 }
 
+/// Why the window could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    #[error("cannot run a window event loop (is there a display?): {0}")]
+    EventLoop(#[from] winit::error::EventLoopError),
+    #[error("cannot create the window: {0}")]
+    Window(#[from] winit::error::OsError),
+    #[error("the window system gave no usable handle: {0}")]
+    Handle(#[from] winit::raw_window_handle::HandleError),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+}
+
 /// Opens the window and runs until it is closed (or `quit_after`).
 pub fn run(
     scene: &Scene,
     flat: &Flat,
     desc: ContextDesc,
     options: ViewOptions,
-) -> anyhow::Result<ViewSummary> {
+) -> Result<ViewSummary, ViewError> {
     let event_loop = EventLoop::new()?;
     let clip = options.animation;
     let mut app = App {
@@ -162,7 +175,7 @@ pub fn run(
 }
 
 impl App<'_> {
-    fn start(&mut self, el: &ActiveEventLoop) -> anyhow::Result<Running> {
+    fn start(&mut self, el: &ActiveEventLoop) -> Result<Running, ViewError> {
         let attrs = Window::default_attributes()
             .with_title(format!("orrery — {}", self.scene.file.display()))
             .with_inner_size(winit::dpi::PhysicalSize::new(
@@ -265,7 +278,7 @@ impl App<'_> {
         }
     }
 
-    fn fail(&mut self, el: &ActiveEventLoop, e: anyhow::Error) {
+    fn fail(&mut self, el: &ActiveEventLoop, e: ViewError) {
         self.error = Some(e);
         el.exit();
     }
@@ -292,7 +305,7 @@ impl App<'_> {
         };
         let camera = r.camera;
         let below = self.options.impostors_below;
-        let view_of = |aspect: f64| crate::gpu::render::View {
+        let view_of = |aspect: f64| crate::gpu::draw::View {
             impostors_below: below,
             ..stage.view(&camera, aspect)
         };

@@ -15,7 +15,7 @@ use orrery::{
     camera::Camera,
     cpu, flat,
     gpu::Context,
-    render,
+    headless,
     scene::{self, LoadOptions, Scene},
 };
 
@@ -37,7 +37,7 @@ fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
         None => f.local.clone(),
     };
     let worlds = cpu::propagate_f64(&f.parent, &locals);
-    let bounds = render::scene_bounds(s, &f, &worlds);
+    let bounds = headless::scene_bounds(s, &f, &worlds);
     let camera = camera.unwrap_or_else(|| {
         let mut c = Camera::new();
         if let Some((lo, hi)) = bounds {
@@ -45,15 +45,15 @@ fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
         }
         c
     });
-    let shot = render::Shot {
+    let shot = headless::Shot {
         camera: &camera,
         bounds,
         size: SIZE,
         time: t,
         samples: 4,
-        impostors_below: orrery::gpu::render::IMPOSTOR_BELOW_PIXELS,
+        impostors_below: orrery::gpu::draw::IMPOSTOR_BELOW_PIXELS,
     };
-    let (pixels, _) = render::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
+    let (pixels, _) = headless::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     pixels
 }
 
@@ -90,7 +90,7 @@ fn golden(ctx: &Context, name: &str, scene: &str, t: f64) -> Vec<u8> {
     let pixels = render(ctx, &s, t, None);
     let reference = repo(&format!("tests/golden/{name}.png"));
     if std::env::var("ORRERY_BLESS").is_ok_and(|v| v == "1") {
-        render::write_png_atomically(&reference, SIZE.0, SIZE.1, &pixels).unwrap();
+        headless::write_png_atomically(&reference, SIZE.0, SIZE.1, &pixels).unwrap();
         return pixels;
     }
     let (w, h, want) = read_png(&reference).unwrap_or_else(|| {
@@ -105,8 +105,8 @@ fn golden(ctx: &Context, name: &str, scene: &str, t: f64) -> Vec<u8> {
     if share > 0.01 || mean > 2.0 {
         let actual = repo(&format!("tests/golden/{name}-actual.png"));
         let difference = repo(&format!("tests/golden/{name}-difference.png"));
-        render::write_png_atomically(&actual, w, h, &pixels).unwrap();
-        render::write_png_atomically(&difference, w, h, &diff).unwrap();
+        headless::write_png_atomically(&actual, w, h, &pixels).unwrap();
+        headless::write_png_atomically(&difference, w, h, &diff).unwrap();
         panic!(
             "{name}: {:.2} % of pixels differ by more than 24/255 (mean difference {mean:.2}/255) from {}; wrote {} and {}",
             share * 100.0,
@@ -178,7 +178,7 @@ fn png_output_is_atomic_and_names_the_file_on_error() {
     let dir = std::env::temp_dir().join(format!("orrery-png-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("x.png");
-    render::write_png_atomically(&p, 2, 1, &[255, 0, 0, 255, 0, 255, 0, 255]).unwrap();
+    headless::write_png_atomically(&p, 2, 1, &[255, 0, 0, 255, 0, 255, 0, 255]).unwrap();
     let (w, h, px) = read_png(&p).unwrap();
     assert_eq!((w, h, &px[..4]), (2, 1, &[255u8, 0, 0, 255][..]));
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
@@ -187,21 +187,15 @@ fn png_output_is_atomic_and_names_the_file_on_error() {
         .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
         .collect();
     assert!(leftovers.is_empty(), "no temporary file is left behind");
-    let e = render::write_png_atomically(&dir.join("no/such/dir/y.png"), 1, 1, &[0, 0, 0, 255])
+    let e = headless::write_png_atomically(&dir.join("no/such/dir/y.png"), 1, 1, &[0, 0, 0, 255])
         .unwrap_err()
         .to_string();
     assert!(e.contains("y.png"), "{e}");
 }
 
 /// What culling left of `s` for `camera` (default: the fitted camera).
-fn drawn(ctx: &Context, s: &Scene, camera: Option<Camera>) -> (render::Rendered, Vec<u8>) {
-    drawn_with(
-        ctx,
-        s,
-        camera,
-        orrery::gpu::render::IMPOSTOR_BELOW_PIXELS,
-        1,
-    )
+fn drawn(ctx: &Context, s: &Scene, camera: Option<Camera>) -> (headless::Rendered, Vec<u8>) {
+    drawn_with(ctx, s, camera, orrery::gpu::draw::IMPOSTOR_BELOW_PIXELS, 1)
 }
 
 /// As [`drawn`], with impostors below `impostors_below` pixels of radius,
@@ -212,18 +206,18 @@ fn drawn_with(
     camera: Option<Camera>,
     impostors_below: f32,
     samples: u32,
-) -> (render::Rendered, Vec<u8>) {
+) -> (headless::Rendered, Vec<u8>) {
     let f = flat::flatten(s);
     let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, s.clips[0].wrap).unwrap().0);
     let worlds = cpu::propagate_f64(&f.parent, &f.local);
-    let bounds = render::scene_bounds(s, &f, &worlds);
+    let bounds = headless::scene_bounds(s, &f, &worlds);
     let camera = camera.unwrap_or_else(|| {
         let mut c = Camera::new();
         let (lo, hi) = bounds.unwrap();
         c.fit_view(lo, hi, SIZE.0 as f64 / SIZE.1 as f64);
         c
     });
-    let shot = render::Shot {
+    let shot = headless::Shot {
         camera: &camera,
         bounds,
         size: SIZE,
@@ -231,7 +225,7 @@ fn drawn_with(
         samples,
         impostors_below,
     };
-    let (pixels, r) = render::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
+    let (pixels, r) = headless::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     (r, pixels)
 }
 
@@ -282,7 +276,7 @@ fn culling_and_level_of_detail_follow_the_camera() {
             c.impostors,
             all.instances
         );
-        let share = |d: &orrery::gpu::render::Drawn| d.full as f64 / (d.full + d.impostors) as f64;
+        let share = |d: &orrery::gpu::draw::Drawn| d.full as f64 / (d.full + d.impostors) as f64;
         assert!(
             share(&c) > share(&d),
             "share drawn in full: close up {:.2}, whole crowd {:.2}",
@@ -410,11 +404,11 @@ fn frames(
     cameras: &[Camera],
     samples: u32,
     backdrop: bool,
-) -> Vec<(Vec<u8>, Option<orrery::gpu::render::BackdropUse>)> {
-    use orrery::gpu::{render::*, stage::Stage};
+) -> Vec<(Vec<u8>, Option<orrery::gpu::draw::BackdropUse>)> {
+    use orrery::gpu::{draw::*, stage::Stage};
     let f = flat::flatten(s);
     let worlds = cpu::propagate_f64(&f.parent, &f.local);
-    let bounds = render::scene_bounds(s, &f, &worlds);
+    let bounds = headless::scene_bounds(s, &f, &worlds);
     let samples = ctx.info.samples(samples);
     let stage = Stage::new(ctx, s, &f, None, OFFSCREEN_FORMAT, samples, bounds).unwrap();
     let off = Offscreen::new(ctx, SIZE.0, SIZE.1, stage.renderer.samples).unwrap();
@@ -460,7 +454,7 @@ fn frames_started_from_the_backdrop_equal_frames_that_draw_the_grid() {
         // The first frame draws its grid, the backdrop is rendered when the
         // view holds still and copied while it does; `b` moves the view, and
         // the backdrop must be rendered again when it rests there.
-        use orrery::gpu::render::BackdropUse::*;
+        use orrery::gpu::draw::BackdropUse::*;
         // Back at `a` (the backdrop holds `b`) a frame draws its grid; back
         // at `b` the backdrop is copied; and `a` once more is a move, not a
         // rest, however recently `a` was seen.

@@ -39,22 +39,27 @@ pub struct Failure {
 impl<E: Into<anyhow::Error>> From<E> for Failure {
     fn from(e: E) -> Failure {
         let error = e.into();
+        // A scene too large for the device is bad input; any other GPU
+        // failure is the machine's.
+        let gpu = |g: &GpuError| {
+            if matches!(g, GpuError::TooLarge { .. }) {
+                2
+            } else {
+                3
+            }
+        };
         let status = if error.downcast_ref::<SceneError>().is_some() {
             2
-        } else if let Some(crate::render::RenderError::Gpu(g)) =
-            error.downcast_ref::<crate::render::RenderError>()
+        } else if let Some(crate::headless::RenderError::Gpu(g)) =
+            error.downcast_ref::<crate::headless::RenderError>()
         {
-            if matches!(g, GpuError::TooLarge { .. }) {
-                2
-            } else {
-                3
-            }
+            gpu(g)
+        } else if let Some(crate::view::ViewError::Gpu(g)) =
+            error.downcast_ref::<crate::view::ViewError>()
+        {
+            gpu(g)
         } else if let Some(g) = error.downcast_ref::<GpuError>() {
-            if matches!(g, GpuError::TooLarge { .. }) {
-                2
-            } else {
-                3
-            }
+            gpu(g)
         } else {
             3
         };
@@ -276,7 +281,7 @@ pub(crate) fn edit_scene(mut scene: Scene) -> Result<Scene, SceneError> {
         // Space the copies by the scene's rest-pose size.
         let f = flat::flatten(&scene);
         let w = cpu::propagate_f64(&f.parent, &f.local);
-        let spacing = crate::render::scene_bounds(&scene, &f, &w)
+        let spacing = crate::headless::scene_bounds(&scene, &f, &w)
             .map(|(lo, hi)| {
                 let d = hi - lo;
                 d.x.max(d.z).max(1e-3) * 1.25

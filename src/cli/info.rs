@@ -62,7 +62,7 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
         ),
         None => (0, 0),
     };
-    let (instances, mesh_bytes) = crate::gpu::render::device_bytes(scene, &flat);
+    let (instances, mesh_bytes) = crate::gpu::draw::device_bytes(scene, &flat);
     let total = hierarchy + anim_slots + key_bytes + instances + mesh_bytes;
     writeln!(
         out,

@@ -58,7 +58,7 @@ pub struct Cli {
     /// Draw a built-in shape as a ray-cast impostor (one quad, exact
     /// surface) where it covers fewer than PX pixels of radius; 0 draws
     /// every placement's triangles.
-    #[arg(long, global = true, value_name = "PX", default_value_t = crate::gpu::render::IMPOSTOR_BELOW_PIXELS, value_parser = parse_pixels)]
+    #[arg(long, global = true, value_name = "PX", default_value_t = crate::gpu::draw::IMPOSTOR_BELOW_PIXELS, value_parser = parse_pixels)]
     impostors_below: f32,
     #[command(subcommand)]
     command: Option<Command>,

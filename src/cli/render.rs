@@ -63,7 +63,7 @@ pub(crate) fn render(
     drawing: Drawing,
 ) -> Result<(), Failure> {
     let worlds = cpu::propagate_f64(&setup.flat.parent, &setup.locals_f64(time));
-    let bounds = crate::render::scene_bounds(setup.scene, &setup.flat, &worlds);
+    let bounds = crate::headless::scene_bounds(setup.scene, &setup.flat, &worlds);
     let camera = camera.unwrap_or_else(|| {
         let mut c = Camera::new();
         if let Some((lo, hi)) = bounds {
@@ -74,7 +74,7 @@ pub(crate) fn render(
     let ctx = open_gpu(desc)?;
     let binding = setup.anim.as_ref().map(|(b, _)| b);
     let clock = Instant::now();
-    let shot = crate::render::Shot {
+    let shot = crate::headless::Shot {
         camera: &camera,
         bounds,
         size,
@@ -84,7 +84,8 @@ pub(crate) fn render(
             .unwrap_or_else(|| ctx.info.default_samples(false)),
         impostors_below: drawing.impostors_below,
     };
-    let result = crate::render::render_png(&ctx, setup.scene, &setup.flat, binding, &shot, output);
+    let result =
+        crate::headless::render_png(&ctx, setup.scene, &setup.flat, binding, &shot, output);
     let wall = clock.elapsed().as_secs_f64();
     finish_gpu(ctx)?;
     let r = result?;
@@ -109,7 +110,7 @@ pub(crate) fn render(
         r.drawn.impostors,
         drawing.impostors_below,
         r.instances - r.drawn.full - r.drawn.impostors,
-        crate::gpu::render::HIDDEN_BELOW_PIXELS,
+        crate::gpu::draw::HIDDEN_BELOW_PIXELS,
         r.drawn.triangles
     );
     let e = camera.eye();

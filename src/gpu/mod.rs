@@ -14,12 +14,12 @@
 pub mod animate;
 pub mod buffer;
 pub mod context;
+pub mod draw;
 pub mod image;
 pub mod pipeline;
 pub mod plan;
 pub mod present;
 pub mod propagate;
-pub mod render;
 pub mod roofline;
 pub mod stage;
 

@@ -8,8 +8,8 @@ use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 
 use super::{
     Context, GpuError, VkCall,
+    draw::{Backdrop, BackdropCounts, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
     image::{Image, ImageDesc},
-    render::{Backdrop, BackdropCounts, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
     stage::Stage,
 };
 

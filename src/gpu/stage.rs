@@ -7,7 +7,7 @@ use glam::DVec3;
 use super::{
     Context, GpuError, Propagator,
     animate::Animator,
-    render::{Renderer, View},
+    draw::{Renderer, View},
 };
 use crate::{bind::Binding, camera::Camera, cpu, flat::Flat, scene::Scene};
 
@@ -87,7 +87,7 @@ impl Stage {
             ground_y: self.ground_y,
             grid_cell: cell,
             grid_radius: (self.extent * 3.0).max(camera.distance as f32 * 4.0),
-            impostors_below: crate::gpu::render::IMPOSTOR_BELOW_PIXELS,
+            impostors_below: crate::gpu::draw::IMPOSTOR_BELOW_PIXELS,
         }
     }
 

@@ -12,7 +12,7 @@ use crate::{
     flat::{Flat, NOT_A_CELL},
     gpu::{
         Context, GpuError,
-        render::{Offscreen, View},
+        draw::{Offscreen, View},
         stage::Stage,
     },
     mesh::Mesh,
@@ -88,7 +88,7 @@ pub struct Rendered {
     pub gpu_draw_ms: Option<f64>,
     pub samples: u32,
     /// What survived culling: in full and as impostors.
-    pub drawn: crate::gpu::render::Drawn,
+    pub drawn: crate::gpu::draw::Drawn,
 }
 
 /// One offscreen frame: what the camera sees of the scene (whose box is
@@ -102,7 +102,7 @@ pub struct Shot<'a> {
     /// MSAA samples (the device's largest supported count not above this).
     pub samples: u32,
     /// Impostors below this radius in pixels
-    /// ([`crate::gpu::render::IMPOSTOR_BELOW_PIXELS`]; 0: never).
+    /// ([`crate::gpu::draw::IMPOSTOR_BELOW_PIXELS`]; 0: never).
     pub impostors_below: f32,
 }
 
@@ -145,7 +145,7 @@ pub fn render_pixels(
         scene,
         flat,
         binding,
-        crate::gpu::render::OFFSCREEN_FORMAT,
+        crate::gpu::draw::OFFSCREEN_FORMAT,
         samples,
         bounds,
     )?;

@@ -1,0 +1,167 @@
+//! The cull pass (`shaders/cull.wgsl`): per mesh, one invocation per
+//! placement reads its world matrix, drops it outside the frustum or under
+//! [`HIDDEN_BELOW_PIXELS`], and appends it to the mesh's full or impostor
+//! list; then one invocation per draw writes its `instanceCount`.
+
+use ash::vk;
+
+use super::{COUNTERS, Drawn, Renderer, View};
+use crate::gpu::{Context, GpuError, pipeline::dispatch_grid};
+
+/// A placement whose sphere projects to less than this radius in pixels is
+/// not drawn: it would cover a sample in about 3 % of cases. (Half a pixel
+/// was tried: a 100,000-walker crowd seen whole, every limb ~0.2 px, then
+/// drew nothing at all; at a tenth it draws as the speckled field it is.)
+pub const HIDDEN_BELOW_PIXELS: f32 = 0.1;
+
+/// Push constants of `cull.wgsl`, in field order.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(super) struct CullPush {
+    view_proj: [f32; 16],
+    sphere: [f32; 4],
+    lod: [f32; 4],
+    range: [u32; 4],
+    solid: [f32; 4],
+}
+
+impl Renderer {
+    /// Records the culling and level-of-detail passes for `view` at
+    /// `extent`; outside a rendering pass, after propagation and before
+    /// [`record_draws`](Self::record_draws).
+    pub fn record_cull(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        view: &View,
+        extent: vk::Extent2D,
+    ) {
+        let d = &ctx.device;
+        let mut push = CullPush {
+            view_proj: view.view_proj.to_cols_array(),
+            sphere: [0.0; 4],
+            lod: [extent.height as f32 * 0.5, 0.0, HIDDEN_BELOW_PIXELS, 0.0],
+            range: [0; 4],
+            solid: [0.0; 4],
+        };
+        let barrier = |src_stage, src_access, dst_stage, dst_access| {
+            let b = [vk::MemoryBarrier::default()
+                .src_access_mask(src_access)
+                .dst_access_mask(dst_access)];
+            // SAFETY: a plain dependency in a recording command buffer.
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    src_stage,
+                    dst_stage,
+                    vk::DependencyFlags::empty(),
+                    &b,
+                    &[],
+                    &[],
+                )
+            };
+        };
+        // The previous frame's draws have read the lists and records.
+        barrier(
+            vk::PipelineStageFlags::DRAW_INDIRECT | vk::PipelineStageFlags::VERTEX_SHADER,
+            vk::AccessFlags::empty(),
+            vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::empty(),
+        );
+        let counters = &self.buffers[COUNTERS];
+        // SAFETY: the buffer is alive and TRANSFER_DST.
+        unsafe { d.cmd_fill_buffer(cmd, counters.raw, 0, vk::WHOLE_SIZE, 0) };
+        barrier(
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_WRITE,
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+        );
+        let layout = self.cull_layout.layout;
+        // SAFETY: pipelines, layout and set are owned by `self`; push
+        // constants match the layout's range.
+        unsafe {
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                layout,
+                0,
+                &[self.cull_set.set],
+                &[],
+            );
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.cull_pipeline);
+            for m in &self.meshes {
+                push.sphere = m.sphere;
+                push.lod[1] = if m.solid.is_some() {
+                    view.impostors_below
+                } else {
+                    0.0
+                };
+                let centre = m.solid.unwrap_or_default();
+                push.solid = [centre[0], centre[1], centre[2], 0.0];
+                push.range = [m.first, m.count, 0, m.counter];
+                d.cmd_push_constants(
+                    cmd,
+                    layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    bytemuck::bytes_of(&push),
+                );
+                let g = dispatch_grid(ctx, m.count);
+                d.cmd_dispatch(cmd, g[0], g[1], g[2]);
+            }
+        }
+        barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ,
+        );
+        push.range = [self.draws.len() as u32, 0, 0, 0];
+        // SAFETY: as above.
+        unsafe {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.finish_pipeline);
+            d.cmd_push_constants(
+                cmd,
+                layout,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            let g = dispatch_grid(ctx, self.draws.len() as u32);
+            d.cmd_dispatch(cmd, g[0], g[1], g[2]);
+        }
+        barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+            vk::PipelineStageFlags::DRAW_INDIRECT
+                | vk::PipelineStageFlags::VERTEX_SHADER
+                | vk::PipelineStageFlags::TRANSFER
+                | vk::PipelineStageFlags::HOST,
+            vk::AccessFlags::INDIRECT_COMMAND_READ
+                | vk::AccessFlags::SHADER_READ
+                | vk::AccessFlags::TRANSFER_READ
+                | vk::AccessFlags::HOST_READ,
+        );
+    }
+
+    /// What the last culled frame drew; read after it finished.
+    pub fn read_drawn(&self, ctx: &Context) -> Result<Drawn, GpuError> {
+        // Copied out: the bytes read back need not be aligned for u32.
+        let bytes = ctx.read_buffer(&self.buffers[COUNTERS], self.meshes.len() as u64 * 8)?;
+        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+        let mut drawn = Drawn::default();
+        for pair in counts.chunks_exact(2) {
+            drawn.full += pair[0] as u64;
+            drawn.impostors += pair[1] as u64;
+        }
+        // Triangles of the placements drawn (two per impostor), not of the
+        // batch copies past a list's end (those are clipped away).
+        drawn.triangles = self
+            .draws
+            .iter()
+            .map(|d| (d.index_count / d.copies / 3) as u64 * counts[d.counter as usize] as u64)
+            .sum();
+        Ok(drawn)
+    }
+}

@@ -1,0 +1,352 @@
+//! The graphics pass: a compute pass culls the placements of each mesh from
+//! the propagation pass's world buffer and sorts them into a full list and,
+//! for built-in shapes a few pixels across, an impostor list
+//! (`shaders/cull.wgsl`); one indirect instanced draw per primitive and one
+//! per impostor list then pull their entries in the vertex shader
+//! (`shaders/draw.wgsl`), with a depth buffer, MSAA where supported, a
+//! directional light and a ground grid. Draws into any colour target: an
+//! offscreen image ([`Offscreen`]) or a swapchain image.
+//!
+//! One file per concern: [`batch`] (placement lists and batched geometry,
+//! built on the CPU), [`cull`] (the cull + indirect-count compute pass),
+//! [`impostor`] (ray-cast quads for small built-in shapes), [`pipelines`]
+//! (shader modules and graphics pipelines), [`pass`] (recording a draw
+//! pass: begin, draws, grid, end) and [`target`] (offscreen targets and the
+//! window's backdrop).
+
+mod batch;
+mod cull;
+mod impostor;
+mod pass;
+mod pipelines;
+mod target;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+use super::{
+    Buffer, BufferDesc, Context, GpuError,
+    pipeline::{ComputeLayout, StorageSet},
+};
+use crate::{flat::Flat, flat::NOT_A_CELL, scene::Scene};
+pub use batch::{BATCH_VERTICES, batch_copies};
+use batch::{Batches, Draw, MeshCull, Vertex};
+pub use cull::HIDDEN_BELOW_PIXELS;
+pub use impostor::IMPOSTOR_BELOW_PIXELS;
+pub use pass::{begin_rendering, end_rendering_then};
+use pipelines::Pass;
+pub use target::{Backdrop, BackdropCounts, BackdropUse, Offscreen};
+
+pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+
+/// Offscreen renders are sRGB RGBA8: the PNG stores exactly these bytes.
+pub const OFFSCREEN_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+
+pub const CLEAR: [f32; 4] = [0.055, 0.063, 0.085, 1.0];
+
+/// Push constants of `draw.wgsl`, in field order.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Push {
+    pub view_proj: [f32; 16],
+    pub color: [f32; 4],
+    /// Impostor draws: the solid's size and kind.
+    pub solid: [f32; 4],
+    pub eye: [f32; 4],
+    /// Mesh draws: first entry of the mesh's list, copies per instance,
+    /// counter of the list, 0. Impostor draws: 0, copies per instance,
+    /// counter of the list, end of the mesh's range.
+    pub batch: [u32; 4],
+}
+
+/// What a frame looks at.
+#[derive(Debug, Clone, Copy)]
+pub struct View {
+    pub view_proj: glam::Mat4,
+    pub eye: glam::Vec3,
+    /// Ground height, grid cell size, grid radius.
+    pub ground_y: f32,
+    pub grid_cell: f32,
+    pub grid_radius: f32,
+    /// Placements of built-in shapes under this radius in pixels are drawn
+    /// as impostors ([`IMPOSTOR_BELOW_PIXELS`] by default; 0: never).
+    pub impostors_below: f32,
+}
+
+impl Push {
+    /// The view's part, the rest zero (colour white).
+    fn for_view(view: &View) -> Push {
+        Push {
+            view_proj: view.view_proj.to_cols_array(),
+            color: [1.0; 4],
+            solid: [0.0; 4],
+            eye: view.eye.extend(1.0).to_array(),
+            batch: [0; 4],
+        }
+    }
+}
+
+impl View {
+    /// Everything the backdrop (clear colour and ground grid) depends on
+    /// besides the target's size, as bits.
+    fn backdrop_key(&self) -> [u32; 22] {
+        let mut key = [0u32; 22];
+        let values = self.view_proj.to_cols_array().into_iter().chain(
+            self.eye.to_array().into_iter().chain([
+                self.ground_y,
+                self.grid_cell,
+                self.grid_radius,
+            ]),
+        );
+        for (k, v) in key.iter_mut().zip(values) {
+            *k = v.to_bits();
+        }
+        key
+    }
+}
+
+/// How many placements the last culled frame drew (see
+/// [`Renderer::read_drawn`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Drawn {
+    /// Placements drawn with their full mesh and as ray-cast impostors.
+    pub full: u64,
+    pub impostors: u64,
+    /// Triangles drawn.
+    pub triangles: u64,
+}
+
+/// Device bytes a [`Renderer`] allocates for `scene`: the placement lists
+/// (the source list and the full and impostor visible lists) and the meshes
+/// (vertices and indices with their batch copies, impostor quads and
+/// indirect records).
+pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
+    let mut placements = vec![0usize; scene.meshes.len()];
+    for_each_placement(scene, flat, |m, _| placements[m] += 1);
+    let total: usize = placements.iter().sum();
+    let lists = total * (8 + ENTRY_BYTES);
+    let meshes = scene
+        .meshes
+        .iter()
+        .zip(&placements)
+        .filter(|&(_, &n)| n > 0)
+        .map(|(m, &n)| {
+            let triangles: usize = m
+                .primitives
+                .iter()
+                .map(|p| {
+                    let copies = batch_copies(p.positions.len(), n);
+                    copies
+                        * (p.positions.len() * std::mem::size_of::<Vertex>() + p.indices.len() * 4)
+                        + 28
+                })
+                .sum();
+            let quads = m.solid.map_or(0, |_| batch_copies(4, n) * 6 * 4 + 28);
+            triangles + quads
+        })
+        .sum();
+    (lists, meshes)
+}
+
+/// Calls `f(mesh, slot)` for every slot that places a mesh (generated grid
+/// cells carry none), in slot order.
+fn for_each_placement(scene: &Scene, flat: &Flat, mut f: impl FnMut(usize, usize)) {
+    for (slot, src) in flat.source.iter().enumerate() {
+        if src.cell == NOT_A_CELL
+            && let Some(m) = scene.nodes[src.node as usize].mesh
+        {
+            f(m as usize, slot);
+        }
+    }
+}
+
+pub struct Renderer {
+    set_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+    /// The visible entries and the counters, for the vertex shader.
+    set: StorageSet,
+    mesh_pipeline: vk::Pipeline,
+    solid_pipeline: vk::Pipeline,
+    grid_pipeline: vk::Pipeline,
+    cull_layout: ComputeLayout,
+    cull_pipeline: vk::Pipeline,
+    finish_pipeline: vk::Pipeline,
+    cull_set: StorageSet,
+    vertices: Buffer,
+    indices: Buffer,
+    /// instances, the two visible lists, counters, draw_counter, indirect.
+    buffers: Vec<Buffer>,
+    meshes: Vec<MeshCull>,
+    draws: Vec<Draw>,
+    pub samples: u32,
+    pub color_format: vk::Format,
+    /// Placements of meshes in the scene and their triangles (before culling).
+    pub instance_count: u64,
+    pub triangle_count: u64,
+}
+
+const INSTANCES: usize = 0;
+const VISIBLE: usize = 1;
+const COUNTERS: usize = 2;
+const DRAW_COUNTER: usize = 3;
+const INDIRECT: usize = 4;
+
+/// Bytes of one visible-list entry: world rows (three vec4) and a vec4
+/// whose first word is the tint.
+const ENTRY_BYTES: usize = 64;
+
+impl Renderer {
+    /// Uploads the scene's meshes and the per-mesh placement lists
+    /// ([`Batches`]); `worlds` is the propagation pass's world-transform
+    /// buffer.
+    pub fn new(
+        ctx: &Context,
+        scene: &Scene,
+        flat: &Flat,
+        worlds: &Buffer,
+        color_format: vk::Format,
+        samples: u32,
+    ) -> Result<Renderer, GpuError> {
+        if !ctx.info.rendering {
+            return Err(GpuError::NoRendering);
+        }
+        let Batches {
+            vertices,
+            indices,
+            instance_slots,
+            draws,
+            culls,
+            triangle_count,
+            indirect,
+            draw_counter,
+        } = Batches::build(scene, flat);
+        let total = instance_slots.len();
+        // Each visible list is one storage binding.
+        let limit = ctx.info.max_storage_buffer_range;
+        let bytes = (total * ENTRY_BYTES) as u64;
+        if bytes > limit {
+            return Err(GpuError::TooLarge {
+                buffer: "visible placements",
+                nodes: total,
+                per_node: ENTRY_BYTES as u64,
+                bytes,
+                limit,
+                max_nodes: limit / ENTRY_BYTES as u64,
+            });
+        }
+        let storage = |name, size: usize, extra: vk::BufferUsageFlags| {
+            let mut desc = BufferDesc::storage(name, size.max(16) as u64);
+            desc.usage |= extra;
+            desc
+        };
+        let none = vk::BufferUsageFlags::empty();
+        let mut geometry = ctx.create_buffers(&[
+            (
+                BufferDesc {
+                    name: "vertices",
+                    size: std::mem::size_of_val(vertices.as_slice()).max(16) as u64,
+                    usage: vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                    location: MemoryLocation::GpuOnly,
+                },
+                Some(bytemuck::cast_slice(&vertices)),
+            ),
+            (
+                BufferDesc {
+                    name: "indices",
+                    size: std::mem::size_of_val(indices.as_slice()).max(16) as u64,
+                    usage: vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                    location: MemoryLocation::GpuOnly,
+                },
+                Some(bytemuck::cast_slice(&indices)),
+            ),
+        ])?;
+        let buffers = ctx.create_buffers(&[
+            (
+                storage("instance_slots", total * 8, none),
+                Some(bytemuck::cast_slice(&instance_slots)),
+            ),
+            (
+                storage("visible placements", total * ENTRY_BYTES, none),
+                None,
+            ),
+            (storage("cull counters", culls.len() * 8, none), None),
+            (
+                storage("draw counters", draws.len() * 8, none),
+                Some(bytemuck::cast_slice(&draw_counter)),
+            ),
+            (
+                storage(
+                    "indirect draws",
+                    draws.len() * 20,
+                    vk::BufferUsageFlags::INDIRECT_BUFFER,
+                ),
+                Some(bytemuck::cast_slice(&indirect)),
+            ),
+        ]);
+        let buffers = match buffers {
+            Ok(b) => b,
+            Err(e) => {
+                for b in geometry {
+                    ctx.destroy_buffer(b);
+                }
+                return Err(e);
+            }
+        };
+        let indices_buf = geometry.pop().expect("two geometry buffers");
+        let vertices_buf = geometry.pop().expect("two geometry buffers");
+        let mut renderer = Renderer {
+            set_layout: vk::DescriptorSetLayout::null(),
+            layout: vk::PipelineLayout::null(),
+            set: StorageSet::null(),
+            mesh_pipeline: vk::Pipeline::null(),
+            solid_pipeline: vk::Pipeline::null(),
+            grid_pipeline: vk::Pipeline::null(),
+            cull_layout: ComputeLayout::null(),
+            cull_pipeline: vk::Pipeline::null(),
+            finish_pipeline: vk::Pipeline::null(),
+            cull_set: StorageSet::null(),
+            vertices: vertices_buf,
+            indices: indices_buf,
+            buffers,
+            meshes: culls,
+            draws,
+            samples,
+            color_format,
+            instance_count: total as u64,
+            triangle_count,
+        };
+        // Every object made below is recorded in `renderer` as soon as it
+        // exists, so one `destroy` cleans up after a failure at any point
+        // (destroying a null handle is a no-op).
+        match renderer.create_pipelines(ctx, worlds) {
+            Ok(()) => Ok(renderer),
+            Err(e) => {
+                renderer.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_storage_set(self.cull_set);
+        ctx.destroy_pipeline(self.finish_pipeline);
+        ctx.destroy_pipeline(self.cull_pipeline);
+        ctx.destroy_compute_layout(self.cull_layout);
+        ctx.destroy_storage_set(self.set);
+        // SAFETY: no pending submission uses these objects (null handles are
+        // ignored).
+        unsafe {
+            ctx.device.destroy_pipeline(self.grid_pipeline, None);
+            ctx.device.destroy_pipeline(self.solid_pipeline, None);
+            ctx.device.destroy_pipeline(self.mesh_pipeline, None);
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
+        }
+        for b in self.buffers {
+            ctx.destroy_buffer(b);
+        }
+        ctx.destroy_buffer(self.indices);
+        ctx.destroy_buffer(self.vertices);
+    }
+}

@@ -1,0 +1,246 @@
+//! Shader modules and pipelines of the draw pass: the mesh, impostor and
+//! grid graphics pipelines (dynamic rendering, dynamic cull mode) and the
+//! cull pass's two compute pipelines, with their layouts and sets.
+
+use std::ffi::CString;
+
+use ash::vk;
+
+use super::{
+    COUNTERS, DEPTH_FORMAT, DRAW_COUNTER, INDIRECT, INSTANCES, Push, Renderer, VISIBLE,
+    batch::Vertex, cull::CullPush,
+};
+use crate::gpu::{Buffer, Context, GpuError, VkCall, image::sample_flags, pipeline::spirv};
+
+pub(super) fn shader(ctx: &Context, spirv: &[u8]) -> Result<vk::ShaderModule, GpuError> {
+    let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).expect("whole SPIR-V words");
+    // SAFETY: SPIR-V produced and validated by naga at build time.
+    unsafe {
+        ctx.device
+            .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
+    }
+    .call("vkCreateShaderModule")
+}
+
+/// The three graphics pipelines of `draw.wgsl`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Pass {
+    Mesh,
+    Solid,
+    Grid,
+}
+
+pub(super) fn create_pipeline(
+    ctx: &Context,
+    layout: vk::PipelineLayout,
+    color_format: vk::Format,
+    samples: u32,
+    pass: Pass,
+) -> Result<vk::Pipeline, GpuError> {
+    let ((vs_name, vs), (fs_name, fs)) = match pass {
+        Pass::Mesh => (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh")),
+        // Under MSAA one ray per sample, where the device can shade per sample.
+        Pass::Solid if samples > 1 && ctx.info.sample_shading => (
+            spirv!("draw", "vs_solid"),
+            spirv!("draw", "fs_solid_per_sample"),
+        ),
+        Pass::Solid => (spirv!("draw", "vs_solid"), spirv!("draw", "fs_solid")),
+        Pass::Grid => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
+    };
+    let mesh = pass == Pass::Mesh;
+    let opaque = pass != Pass::Grid;
+    let vs_module = shader(ctx, vs)?;
+    let fs_module = match shader(ctx, fs) {
+        Ok(m) => m,
+        Err(e) => {
+            // SAFETY: unused module.
+            unsafe { ctx.device.destroy_shader_module(vs_module, None) };
+            return Err(e);
+        }
+    };
+    let (vs_c, fs_c) = (
+        CString::new(vs_name).unwrap(),
+        CString::new(fs_name).unwrap(),
+    );
+    let stages = [
+        vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::VERTEX)
+            .module(vs_module)
+            .name(&vs_c),
+        vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::FRAGMENT)
+            .module(fs_module)
+            .name(&fs_c),
+    ];
+    let bindings = [vk::VertexInputBindingDescription::default()
+        .binding(0)
+        .stride(std::mem::size_of::<Vertex>() as u32)
+        .input_rate(vk::VertexInputRate::VERTEX)];
+    let attributes = [
+        vk::VertexInputAttributeDescription::default()
+            .location(0)
+            .format(vk::Format::R32G32B32_SFLOAT)
+            .offset(0),
+        vk::VertexInputAttributeDescription::default()
+            .location(1)
+            .format(vk::Format::R32G32B32_SFLOAT)
+            .offset(12),
+        vk::VertexInputAttributeDescription::default()
+            .location(2)
+            .format(vk::Format::R32G32B32A32_SFLOAT)
+            .offset(24),
+        vk::VertexInputAttributeDescription::default()
+            .location(3)
+            .format(vk::Format::R32_UINT)
+            .offset(40),
+    ];
+    let vertex_input = if mesh {
+        vk::PipelineVertexInputStateCreateInfo::default()
+            .vertex_binding_descriptions(&bindings)
+            .vertex_attribute_descriptions(&attributes)
+    } else {
+        vk::PipelineVertexInputStateCreateInfo::default()
+    };
+    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewport = vk::PipelineViewportStateCreateInfo::default()
+        .viewport_count(1)
+        .scissor_count(1);
+    // The cull mode is set per draw (dynamic state); where nothing is culled
+    // the fragment shader flips back-facing normals (see draw.wgsl).
+    let raster = vk::PipelineRasterizationStateCreateInfo::default()
+        .polygon_mode(vk::PolygonMode::FILL)
+        .cull_mode(vk::CullModeFlags::NONE)
+        .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
+        .line_width(1.0);
+    let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+        .rasterization_samples(sample_flags(samples));
+    // The grid is drawn first, on a cleared depth target, so testing its
+    // depth would only read the buffer for nothing.
+    let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+        .depth_test_enable(opaque)
+        .depth_write_enable(opaque)
+        .depth_compare_op(vk::CompareOp::LESS_OR_EQUAL);
+    let blend = [if opaque {
+        vk::PipelineColorBlendAttachmentState::default()
+            .color_write_mask(vk::ColorComponentFlags::RGBA)
+    } else {
+        vk::PipelineColorBlendAttachmentState::default()
+            .blend_enable(true)
+            .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
+            .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+            .color_blend_op(vk::BlendOp::ADD)
+            .src_alpha_blend_factor(vk::BlendFactor::ZERO)
+            .dst_alpha_blend_factor(vk::BlendFactor::ONE)
+            .alpha_blend_op(vk::BlendOp::ADD)
+            .color_write_mask(vk::ColorComponentFlags::RGBA)
+    }];
+    let blend_state = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend);
+    let dynamic = [
+        vk::DynamicState::VIEWPORT,
+        vk::DynamicState::SCISSOR,
+        vk::DynamicState::CULL_MODE,
+    ];
+    let dynamic_state = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic);
+    let formats = [color_format];
+    let mut rendering = vk::PipelineRenderingCreateInfo::default()
+        .color_attachment_formats(&formats)
+        .depth_attachment_format(DEPTH_FORMAT);
+    let info = [vk::GraphicsPipelineCreateInfo::default()
+        .stages(&stages)
+        .vertex_input_state(&vertex_input)
+        .input_assembly_state(&assembly)
+        .viewport_state(&viewport)
+        .rasterization_state(&raster)
+        .multisample_state(&multisample)
+        .depth_stencil_state(&depth)
+        .color_blend_state(&blend_state)
+        .dynamic_state(&dynamic_state)
+        .layout(layout)
+        .push_next(&mut rendering)];
+    // SAFETY: every pointer in `info` lives for the call.
+    let result = unsafe {
+        ctx.device
+            .create_graphics_pipelines(vk::PipelineCache::null(), &info, None)
+    };
+    // SAFETY: modules are not needed once the pipeline exists (or failed).
+    unsafe {
+        ctx.device.destroy_shader_module(vs_module, None);
+        ctx.device.destroy_shader_module(fs_module, None);
+    }
+    Ok(result
+        .map_err(|(_, r)| r)
+        .call("vkCreateGraphicsPipelines")?[0])
+}
+
+impl Renderer {
+    pub(super) fn create_pipelines(
+        &mut self,
+        ctx: &Context,
+        worlds: &Buffer,
+    ) -> Result<(), GpuError> {
+        let d = &ctx.device;
+        let bindings: Vec<_> = (0..2)
+            .map(|b| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::VERTEX)
+            })
+            .collect();
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT)
+            .size(std::mem::size_of::<Push>() as u32)];
+        // SAFETY: valid device and create infos; the handles are stored in
+        // `self` and destroyed by `destroy`.
+        unsafe {
+            self.set_layout = d
+                .create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                    None,
+                )
+                .call("vkCreateDescriptorSetLayout")?;
+            let set_layouts = [self.set_layout];
+            self.layout = d
+                .create_pipeline_layout(
+                    &vk::PipelineLayoutCreateInfo::default()
+                        .set_layouts(&set_layouts)
+                        .push_constant_ranges(&ranges),
+                    None,
+                )
+                .call("vkCreatePipelineLayout")?;
+        }
+        self.set = ctx.create_storage_set(
+            self.set_layout,
+            &[&self.buffers[VISIBLE], &self.buffers[COUNTERS]],
+        )?;
+        let pipeline =
+            |kind| create_pipeline(ctx, self.layout, self.color_format, self.samples, kind);
+        self.mesh_pipeline = pipeline(Pass::Mesh)?;
+        self.solid_pipeline = pipeline(Pass::Solid)?;
+        self.grid_pipeline = pipeline(Pass::Grid)?;
+        ctx.set_name(self.mesh_pipeline, "draw meshes");
+        ctx.set_name(self.solid_pipeline, "draw impostors");
+        ctx.set_name(self.grid_pipeline, "draw grid");
+        self.cull_layout =
+            ctx.create_compute_layout("cull", 6, std::mem::size_of::<CullPush>() as u32)?;
+        self.cull_pipeline =
+            ctx.create_compute_pipeline(&self.cull_layout, spirv!("cull", "cull"))?;
+        self.finish_pipeline =
+            ctx.create_compute_pipeline(&self.cull_layout, spirv!("cull", "finish"))?;
+        let b = &self.buffers;
+        self.cull_set = ctx.create_storage_set(
+            self.cull_layout.set_layout,
+            &[
+                worlds,
+                &b[INSTANCES],
+                &b[VISIBLE],
+                &b[COUNTERS],
+                &b[DRAW_COUNTER],
+                &b[INDIRECT],
+            ],
+        )?;
+        Ok(())
+    }
+}
