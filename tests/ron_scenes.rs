@@ -507,3 +507,32 @@ fn built_in_shapes_carry_the_solid_they_tessellate() {
         }
     }
 }
+
+#[test]
+fn info_reports_the_crowds_shape_as_numbers() {
+    let scene = orrery::scene::builtin::load("crowd").expect("the built-in crowd");
+    let s = orrery::cli::info::Shape::of(&scene);
+    assert_eq!(
+        (s.source_nodes, s.roots, s.placements, s.nodes),
+        (21, 1, 1024, 21_505),
+        "(source nodes, roots, placements, flattened nodes)"
+    );
+    assert_eq!(
+        s.widths,
+        [
+            1, 1024, 1024, 1024, 1024, 1024, 3072, 3072, 5120, 3072, 2048
+        ]
+    );
+    assert_eq!(s.widths.iter().sum::<usize>(), s.nodes);
+    assert_eq!(s.bytes_per_node, 100, "parent 4 + local 48 + world 48");
+    assert_eq!(
+        s.total_bytes(),
+        100 * s.nodes
+            + s.animation_record_bytes
+            + s.key_bytes
+            + s.placement_list_bytes
+            + s.mesh_bytes
+    );
+    // 16,384 mesh placements, each a source entry (8 bytes) and a visible one (64).
+    assert_eq!(s.placement_list_bytes, 16_384 * 72);
+}

@@ -24,56 +24,84 @@ pub fn exec(args: Args) -> Result<ExitCode, Failure> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The shape of a scene and what it needs on the GPU: the numbers `info`
+/// prints before the meshes and clips.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shape {
+    pub source_nodes: usize,
+    pub roots: usize,
+    /// Instances and grid cells.
+    pub placements: usize,
+    /// Flattened slots.
+    pub nodes: usize,
+    /// Slots per level.
+    pub widths: Vec<usize>,
+    /// Parent, local and world per slot.
+    pub bytes_per_node: usize,
+    /// The first clip's animated-slot records.
+    pub animation_record_bytes: usize,
+    /// The first clip's keys, rest poses and placement clocks.
+    pub key_bytes: usize,
+    /// Mesh placement lists, source and visible.
+    pub placement_list_bytes: usize,
+    /// Meshes with their batch copies.
+    pub mesh_bytes: usize,
+}
+
+impl Shape {
+    pub fn of(scene: &Scene) -> Shape {
+        let flat = flat::flatten(scene);
+        let widths = (0..flat.levels())
+            .map(|l| flat.level_range(l).len())
+            .collect();
+        let (animation_record_bytes, key_bytes) = match (!scene.clips.is_empty())
+            .then(|| Binding::new(scene, &flat, 0, scene.clips[0].wrap))
+            .and_then(Result::ok)
+        {
+            Some((b, _)) => (
+                b.slots.len() * std::mem::size_of::<crate::bind::AnimSlot>(),
+                b.channels.len() * 16
+                    + b.times.len() * 4
+                    + b.values.len() * 16
+                    + b.rest.len() * 48
+                    + b.placements.len() * 8,
+            ),
+            None => (0, 0),
+        };
+        let (placement_list_bytes, mesh_bytes) = crate::gpu::draw::device_bytes(scene, &flat);
+        Shape {
+            source_nodes: scene.nodes.len(),
+            roots: scene.roots.len(),
+            placements: flat.placements as usize,
+            nodes: flat.len(),
+            widths,
+            bytes_per_node: 4 + 2 * std::mem::size_of::<crate::math::Affine32>(),
+            animation_record_bytes,
+            key_bytes,
+            placement_list_bytes,
+            mesh_bytes,
+        }
+    }
+
+    /// Device memory in all: per-slot arrays, the first clip's packed keys
+    /// and records, the placement lists and the shared meshes.
+    pub fn total_bytes(&self) -> usize {
+        self.bytes_per_node * self.nodes
+            + self.animation_record_bytes
+            + self.key_bytes
+            + self.placement_list_bytes
+            + self.mesh_bytes
+    }
+}
+
 /// Writes the report of `scene` to `out`.
 pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
-    let flat = flat::flatten(scene);
+    let shape = Shape::of(scene);
     writeln!(out, "scene: {}", scene.file.display())?;
     if let Some((i, n)) = scene.scene_index {
         writeln!(out, "glTF scene: {i} of {n} (0-based)")?;
     }
-    writeln!(out, "source nodes: {}", scene.nodes.len())?;
-    writeln!(out, "roots: {}", scene.roots.len())?;
-    writeln!(
-        out,
-        "placements (instances + grid cells): {}",
-        flat.placements
-    )?;
-    writeln!(out, "flattened nodes: {}", flat.len())?;
-    writeln!(out, "depth (levels): {}", flat.levels())?;
-    let widths: Vec<usize> = (0..flat.levels())
-        .map(|l| flat.level_range(l).len())
-        .collect();
-    writeln!(out, "nodes per level: {}", summarize_widths(&widths))?;
-    let bytes_per_node = 4 + 2 * std::mem::size_of::<crate::math::Affine32>();
-    // Device memory: per-slot arrays, the first clip's packed keys and
-    // animated-slot records, the instance lists and the shared meshes.
-    let hierarchy = bytes_per_node * flat.len();
-    let (anim_slots, key_bytes) = match (!scene.clips.is_empty())
-        .then(|| Binding::new(scene, &flat, 0, scene.clips[0].wrap))
-        .and_then(Result::ok)
-    {
-        Some((b, _)) => (
-            b.slots.len() * std::mem::size_of::<crate::bind::AnimSlot>(),
-            b.channels.len() * 16
-                + b.times.len() * 4
-                + b.values.len() * 16
-                + b.rest.len() * 48
-                + b.placements.len() * 8,
-        ),
-        None => (0, 0),
-    };
-    let (instances, mesh_bytes) = crate::gpu::draw::device_bytes(scene, &flat);
-    let total = hierarchy + anim_slots + key_bytes + instances + mesh_bytes;
-    writeln!(
-        out,
-        "GPU memory: {:.1} bytes/node in all ({bytes_per_node} for parent 4 + local 48 + world 48, \
-         {:.1} for animation records, {:.1} for mesh placement lists: source and visible); \
-         {total} bytes in total, of which {key_bytes} of clip keys, rest poses and placement \
-         clocks, {mesh_bytes} of meshes (with batch copies)",
-        total as f64 / flat.len().max(1) as f64,
-        anim_slots as f64 / flat.len().max(1) as f64,
-        instances as f64 / flat.len().max(1) as f64,
-    )?;
+    write_shape(out, &shape)?;
     let mesh_refs = scene.nodes.iter().filter(|n| n.mesh.is_some()).count();
     writeln!(
         out,
@@ -118,6 +146,31 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The shape and memory lines of the report.
+pub fn write_shape(out: &mut dyn Write, s: &Shape) -> std::io::Result<()> {
+    writeln!(out, "source nodes: {}", s.source_nodes)?;
+    writeln!(out, "roots: {}", s.roots)?;
+    writeln!(out, "placements (instances + grid cells): {}", s.placements)?;
+    writeln!(out, "flattened nodes: {}", s.nodes)?;
+    writeln!(out, "depth (levels): {}", s.widths.len())?;
+    writeln!(out, "nodes per level: {}", summarize_widths(&s.widths))?;
+    let per = |b: usize| b as f64 / s.nodes.max(1) as f64;
+    writeln!(
+        out,
+        "GPU memory: {:.1} bytes/node in all ({} for parent 4 + local 48 + world 48, \
+         {:.1} for animation records, {:.1} for mesh placement lists: source and visible); \
+         {} bytes in total, of which {} of clip keys, rest poses and placement \
+         clocks, {} of meshes (with batch copies)",
+        per(s.total_bytes()),
+        s.bytes_per_node,
+        per(s.animation_record_bytes),
+        per(s.placement_list_bytes),
+        s.total_bytes(),
+        s.key_bytes,
+        s.mesh_bytes,
+    )
 }
 
 /// For a SQUAD or FITTED rotation channel: on the same keys, the
