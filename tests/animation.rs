@@ -355,8 +355,7 @@ fn animated_dag_crowd_of_10000_placements_over_100_frames() {
         let mut worst = (0.0f64, 0usize, 0.0f64);
         for frame in 0..100 {
             let t = frame as f64 / 30.0;
-            p.run_frame(ctx, Some((&anim, t as f32))).unwrap();
-            let gpu = p.read_worlds(ctx).unwrap();
+            let (_, gpu) = p.run_checked_frame(ctx, Some((&anim, t as f32))).unwrap();
             let (locals, reference) = a.reference(t);
             let bounds = a.bounds(t, &locals, &reference);
             // Entry-wise against the derived bound (cheap enough for every frame).

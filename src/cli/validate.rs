@@ -101,9 +101,9 @@ fn validate(
             let locals32 = setup.locals_f32(t);
             let cpu_worlds = cpu::propagate_f32(&flat.parent, &locals32);
             timing.f32_ms += clock.elapsed().as_secs_f64() * 1e3;
-            let gt = p.run_frame(&ctx, animator.as_ref().map(|a| (a, t as f32)))?;
+            let (gt, gpu_worlds) =
+                p.run_checked_frame(&ctx, animator.as_ref().map(|a| (a, t as f32)))?;
             timing.add_gpu(gt, setup.anim.is_some());
-            let gpu_worlds = p.read_worlds(&ctx)?;
             let sampled = match &setup.anim {
                 Some((b, clip)) => b.local_errors(clip, flat, t),
                 None => Vec::new(),

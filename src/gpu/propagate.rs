@@ -303,21 +303,12 @@ impl Propagator {
     }
 
     /// Runs one frame and waits; returns GPU times when the device has timestamps.
-    ///
-    /// This is the frame whose worlds are read back (`validate`, `dump`, the
-    /// tests), so it first fills the worlds buffer with NaN: a slot the
-    /// steps fail to write reads back as NaN, which every comparison fails,
-    /// instead of a stale or zero world that a loose tolerance deep in a
-    /// tree could let pass.
     pub fn run_frame(
         &self,
         ctx: &Context,
         animator: Option<(&Animator, f32)>,
     ) -> Result<FrameTiming, GpuError> {
-        ctx.submit_and_wait("frame", |cmd| {
-            self.record_poison(ctx, cmd);
-            self.record_frame(ctx, cmd, animator)
-        })?;
+        ctx.submit_and_wait("frame", |cmd| self.record_frame(ctx, cmd, animator))?;
         let (Some(q), Some(period)) = (self.queries, ctx.info.timestamp_period_ns) else {
             return Ok(FrameTiming::default());
         };
@@ -339,8 +330,24 @@ impl Propagator {
         })
     }
 
+    /// Runs one frame whose worlds are checked (`validate`, `dump`, the
+    /// tests) and reads them back. The worlds are first filled with NaN, in
+    /// a submission of its own so the frame's timings exclude it: a slot the
+    /// steps fail to write reads back as NaN, which every comparison fails,
+    /// instead of a stale or zero world that a loose tolerance deep in a
+    /// tree could let pass.
+    pub fn run_checked_frame(
+        &self,
+        ctx: &Context,
+        animator: Option<(&Animator, f32)>,
+    ) -> Result<(FrameTiming, Vec<Affine32>), GpuError> {
+        ctx.submit_and_wait("poison worlds", |cmd| self.record_poison(ctx, cmd))?;
+        let timing = self.run_frame(ctx, animator)?;
+        Ok((timing, self.read_worlds(ctx)?))
+    }
+
     /// Fills the worlds with a quiet NaN (`0x7fc00000`), made visible to
-    /// the compute stage.
+    /// the compute stage of the commands submitted after it.
     fn record_poison(&self, ctx: &Context, cmd: vk::CommandBuffer) {
         let d = &ctx.device;
         let barrier = [vk::MemoryBarrier::default()
@@ -463,9 +470,7 @@ pub fn propagate_once(
         None => None,
     };
     let frame = animator.as_ref().zip(anim.map(|a| a.1));
-    let result = p
-        .run_frame(ctx, frame)
-        .and_then(|timing| Ok((timing, p.read_worlds(ctx)?)));
+    let result = p.run_checked_frame(ctx, frame);
     let steps = p.steps().to_vec();
     if let Some(a) = animator {
         a.destroy(ctx);

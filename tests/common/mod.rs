@@ -353,8 +353,7 @@ pub fn check_animated(ctx: &Context, a: &Animated, times: &[f64]) -> f64 {
     let mut worst: f64 = 0.0;
     let mut failure = None;
     for &t in times {
-        p.run_frame(ctx, Some((&anim, t as f32))).unwrap();
-        let gpu = p.read_worlds(ctx).unwrap();
+        let (_, gpu) = p.run_checked_frame(ctx, Some((&anim, t as f32))).unwrap();
         let (locals, reference) = a.reference(t);
         let bounds = a.bounds(t, &locals, &reference);
         let cpu32 = a.cpu_f32(t);

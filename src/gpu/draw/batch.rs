@@ -74,10 +74,6 @@ pub(super) struct Batches {
     pub draws: Vec<Draw>,
     pub culls: Vec<MeshCull>,
     pub triangle_count: u64,
-    /// `[index_count, 0, first_index, vertex_offset, 0]` per draw.
-    pub indirect: Vec<[u32; 5]>,
-    /// `[cull counter, copies]` per draw.
-    pub draw_counter: Vec<[u32; 2]>,
 }
 
 impl Batches {
@@ -177,11 +173,6 @@ impl Batches {
                 ));
             }
         }
-        let indirect: Vec<[u32; 5]> = draws
-            .iter()
-            .map(|d| [d.index_count, 0, d.first_index, d.vertex_offset as u32, 0])
-            .collect();
-        let draw_counter: Vec<[u32; 2]> = draws.iter().map(|d| [d.counter, d.copies]).collect();
         Batches {
             vertices,
             indices,
@@ -189,8 +180,21 @@ impl Batches {
             draws,
             culls,
             triangle_count,
-            indirect,
-            draw_counter,
         }
+    }
+
+    /// The initial `VkDrawIndexedIndirectCommand` of each draw
+    /// (`[index_count, 0, first_index, vertex_offset, 0]`; the cull pass
+    /// writes the instance count).
+    pub fn indirect(&self) -> Vec<[u32; 5]> {
+        self.draws
+            .iter()
+            .map(|d| [d.index_count, 0, d.first_index, d.vertex_offset as u32, 0])
+            .collect()
+    }
+
+    /// `[cull counter, copies]` of each draw, for the instance-count pass.
+    pub fn draw_counter(&self) -> Vec<[u32; 2]> {
+        self.draws.iter().map(|d| [d.counter, d.copies]).collect()
     }
 }

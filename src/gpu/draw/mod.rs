@@ -210,6 +210,8 @@ impl Renderer {
         if !ctx.info.rendering {
             return Err(GpuError::NoRendering);
         }
+        let batches = Batches::build(scene, flat);
+        let (indirect, draw_counter) = (batches.indirect(), batches.draw_counter());
         let Batches {
             vertices,
             indices,
@@ -217,9 +219,7 @@ impl Renderer {
             draws,
             culls,
             triangle_count,
-            indirect,
-            draw_counter,
-        } = Batches::build(scene, flat);
+        } = batches;
         let total = instance_slots.len();
         // Each visible list is one storage binding.
         let limit = ctx.info.max_storage_buffer_range;
