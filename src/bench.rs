@@ -95,6 +95,7 @@ pub fn shape_scene(shape: Shape, nodes: usize) -> Result<Scene, SceneError> {
         meshes: vec![],
         clips: vec![],
         scene_index: None,
+        skins: vec![],
         warnings: vec![],
     };
     let s = match shape {

@@ -22,4 +22,5 @@ pub mod mesh;
 pub mod output;
 pub mod plot;
 pub mod scene;
+pub mod skin;
 pub mod view;

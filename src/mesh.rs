@@ -3,7 +3,9 @@
 
 use std::f32::consts::{PI, TAU};
 
-/// One triangle list with per-vertex normals and colours.
+/// One triangle list, as loaded: normals and colours may be missing (empty)
+/// until [`complete`](Primitive::complete) fills them for drawing, so the
+/// vertices keep the file's order.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Primitive {
     pub positions: Vec<[f32; 3]>,
@@ -11,6 +13,11 @@ pub struct Primitive {
     /// Per-vertex colour (linear RGBA), multiplied by `base_color`.
     pub colors: Vec<[f32; 4]>,
     pub indices: Vec<u32>,
+    /// Skinned primitives (glTF `JOINTS_0/1`, `WEIGHTS_0/1`): per vertex up
+    /// to eight joint indices into the node's skin and their weights (zero
+    /// weights for unused influences); empty for rigid primitives.
+    pub joints: Vec<[u32; 8]>,
+    pub weights: Vec<[f32; 8]>,
     pub base_color: [f32; 4],
     /// glTF `doubleSided`: both faces drawn. Otherwise back faces are culled
     /// (glTF's rule, and what closed built-in shapes need).
@@ -85,13 +92,20 @@ impl Mesh {
 }
 
 impl Primitive {
+    /// Whether every vertex has a normal and a colour.
+    pub fn is_complete(&self) -> bool {
+        self.normals.len() == self.positions.len() && self.colors.len() == self.positions.len()
+    }
+
     /// Fills missing normals with flat ones (one normal per triangle, the
-    /// vertices split) and missing colours with white.
+    /// vertices split, as glTF asks) and missing colours with white.
     pub fn complete(mut self) -> Primitive {
         if self.normals.len() != self.positions.len() {
             let mut p = Vec::with_capacity(self.indices.len());
             let mut n = Vec::with_capacity(self.indices.len());
             let mut c = Vec::with_capacity(self.indices.len());
+            let skinned = !self.joints.is_empty();
+            let (mut j, mut w) = (Vec::new(), Vec::new());
             for tri in self.indices.chunks_exact(3) {
                 let v = |i: u32| glam::Vec3::from_array(self.positions[i as usize]);
                 let normal = (v(tri[1]) - v(tri[0]))
@@ -101,12 +115,19 @@ impl Primitive {
                     p.push(self.positions[i as usize]);
                     n.push(normal.to_array());
                     c.push(self.colors.get(i as usize).copied().unwrap_or([1.0; 4]));
+                    if skinned {
+                        j.push(self.joints[i as usize]);
+                        w.push(self.weights[i as usize]);
+                    }
                 }
             }
             self.indices = (0..p.len() as u32).collect();
             self.positions = p;
             self.normals = n;
             self.colors = c;
+            if skinned {
+                (self.joints, self.weights) = (j, w);
+            }
         }
         if self.colors.len() != self.positions.len() {
             self.colors = vec![[1.0; 4]; self.positions.len()];
@@ -142,6 +163,8 @@ fn solid(
         indices,
         base_color: color,
         double_sided: false,
+        joints: vec![],
+        weights: vec![],
     }
 }
 

@@ -1,4 +1,5 @@
-//! `dump` output: the world transform of every slot as JSON or CSV.
+//! `dump` output: the world transform of every slot, or (`--vertices`) the
+//! world position of every drawn vertex, as JSON or CSV.
 //!
 //! JSON: `{"backend": "...", "nodes": [{"index", "path", "name", "world": [16
 //! numbers, column-major]}]}`. `index` is the glTF node index (each glTF node
@@ -124,6 +125,110 @@ pub fn write_dump(
                     Matrix::F32(m) => rec.extend(m.iter().map(|v| v.to_string())),
                 }
                 w.write_record(&rec)?;
+            }
+            w.flush()?;
+        }
+    }
+    Ok(())
+}
+
+/// World positions of every drawn primitive's vertices (`dump --vertices`),
+/// each primitive in its own vertex order.
+pub struct Vertices {
+    pub primitive: crate::skin::DrawnPrimitive,
+    /// `x0, y0, z0, x1, …`
+    pub positions: PositionList,
+}
+
+#[derive(Serialize)]
+#[serde(untagged)]
+pub enum PositionList {
+    F64(Vec<f64>),
+    F32(Vec<f32>),
+}
+
+impl PositionList {
+    fn len(&self) -> usize {
+        match self {
+            PositionList::F64(v) => v.len(),
+            PositionList::F32(v) => v.len(),
+        }
+    }
+
+    fn text(&self, i: usize) -> String {
+        match self {
+            PositionList::F64(v) => v[i].to_string(),
+            PositionList::F32(v) => v[i].to_string(),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct MeshRow<'a> {
+    node: u32,
+    placement: Option<u32>,
+    primitive: usize,
+    skinned: bool,
+    positions: &'a PositionList,
+}
+
+/// JSON: `{"backend": "...", "meshes": [{"node", "placement", "primitive",
+/// "skinned", "positions": [x0, y0, z0, …]}]}`; CSV: one row per vertex,
+/// `node,placement,primitive,skinned,vertex,x,y,z`.
+pub fn write_vertices(
+    out: &mut dyn Write,
+    format: DumpFormat,
+    backend: &str,
+    meshes: &[Vertices],
+) -> std::io::Result<()> {
+    match format {
+        DumpFormat::Json => {
+            write!(
+                out,
+                "{{\"backend\":{},\"meshes\":[",
+                serde_json::to_string(backend)?
+            )?;
+            for (k, m) in meshes.iter().enumerate() {
+                out.write_all(if k > 0 { b",\n" } else { b"\n" })?;
+                let d = &m.primitive;
+                let row = MeshRow {
+                    node: d.node,
+                    placement: d.placement,
+                    primitive: d.primitive,
+                    skinned: d.skin.is_some(),
+                    positions: &m.positions,
+                };
+                serde_json::to_writer(&mut *out, &row)?;
+            }
+            out.write_all(b"\n]}\n")?;
+        }
+        DumpFormat::Csv => {
+            let mut w = csv::Writer::from_writer(out);
+            w.write_record([
+                "node",
+                "placement",
+                "primitive",
+                "skinned",
+                "vertex",
+                "x",
+                "y",
+                "z",
+            ])?;
+            for m in meshes {
+                let d = &m.primitive;
+                let placement = d.placement.map(|p| p.to_string()).unwrap_or_default();
+                for v in 0..m.positions.len() / 3 {
+                    w.write_record([
+                        d.node.to_string(),
+                        placement.clone(),
+                        d.primitive.to_string(),
+                        d.skin.is_some().to_string(),
+                        v.to_string(),
+                        m.positions.text(3 * v),
+                        m.positions.text(3 * v + 1),
+                        m.positions.text(3 * v + 2),
+                    ])?;
+                }
             }
             w.flush()?;
         }

@@ -18,6 +18,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("flat", 3),
     ("bind", 4),
     ("cpu", 4),
+    ("skin", 4),
     ("compare", 5),
     ("output", 5),
     ("gpu", 6),

@@ -11,13 +11,14 @@ use clap::ValueEnum;
 
 use super::{
     Failure,
-    common::{AnimArgs, Setup, finish_gpu, load, open_gpu},
+    common::{AnimArgs, Setup, finish_gpu, load, open_gpu, usage},
 };
 use crate::{
     cpu,
     gpu::{self, ContextDesc},
-    output::{self, DumpFormat, Worlds},
+    output::{self, DumpFormat, PositionList, Vertices, Worlds},
     scene::Scene,
+    skin::{self, Skinning},
 };
 
 /// World transform of every flattened node.
@@ -33,6 +34,13 @@ pub struct Args {
     format: DumpFormat,
     #[command(flatten)]
     anim: AnimArgs,
+    /// Write every drawn primitive's vertex positions in world space, after
+    /// skinning, instead of the node transforms (backends cpu and f64).
+    #[arg(long)]
+    vertices: bool,
+    /// How skinned vertices blend their joints (with --vertices).
+    #[arg(long, value_enum, default_value = "linear")]
+    skinning: Skinning,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -46,9 +54,67 @@ pub enum Backend {
 }
 
 pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
+    if args.vertices && args.backend == Backend::Gpu {
+        return Err(usage(
+            "dump --vertices: the gpu backend is not available yet (orrery does not skin on \
+             the GPU yet, so there is no vertex stage output to read back); use --backend cpu \
+             or --backend f64"
+                .into(),
+        ));
+    }
     let scene = load(&args.scene, args.scene_index)?;
-    dump(desc, &scene, args.backend, args.format, &args.anim)?;
+    if args.vertices {
+        vertices(&scene, args.backend, args.format, &args.anim, args.skinning)?;
+    } else {
+        dump(desc, &scene, args.backend, args.format, &args.anim)?;
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `dump --vertices` on the CPU: f64 (the truth) or f32.
+fn vertices(
+    scene: &Scene,
+    backend: Backend,
+    format: DumpFormat,
+    args: &AnimArgs,
+    mode: Skinning,
+) -> Result<(), Failure> {
+    let setup = Setup::new(scene, args)?;
+    let flat = &setup.flat;
+    let t = args.time;
+    let drawn = skin::drawn_primitives(scene, flat)?;
+    let (name, meshes) = if backend == Backend::F64 {
+        let worlds = cpu::propagate_f64(&flat.parent, &setup.locals_f64(t));
+        let meshes = drawn
+            .into_iter()
+            .map(|d| {
+                let p = skin::positions_f64(scene, &d, &worlds, mode);
+                Vertices {
+                    primitive: d,
+                    positions: PositionList::F64(p.iter().flat_map(|v| v.to_array()).collect()),
+                }
+            })
+            .collect::<Vec<_>>();
+        ("f64", meshes)
+    } else {
+        let worlds = cpu::propagate_f32(&flat.parent, &setup.locals_f32(t));
+        let meshes = drawn
+            .into_iter()
+            .map(|d| {
+                let p = skin::positions_f32(scene, &d, &worlds, mode);
+                Vertices {
+                    primitive: d,
+                    positions: PositionList::F32(p.iter().flat_map(|v| v.to_array()).collect()),
+                }
+            })
+            .collect::<Vec<_>>();
+        ("cpu", meshes)
+    };
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    output::write_vertices(&mut out, format, name, &meshes)
+        .and_then(|_| out.flush())
+        .context("writing the vertices to standard output")?;
+    Ok(())
 }
 
 fn dump(

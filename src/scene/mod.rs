@@ -141,6 +141,10 @@ pub struct Node {
     pub local: Local,
     pub children: Vec<NodeId>,
     pub mesh: Option<u32>,
+    /// The skin (index into [`Scene::skins`]) that deforms this node's mesh.
+    /// A skinned mesh is placed by its joints alone: the node's own world
+    /// transform does not move it (glTF 2.0 §3.7.3).
+    pub skin: Option<u32>,
     /// This node is a placement of the subtree rooted at that node.
     pub instance: Option<NodeId>,
     /// The placement's clip-time map (used when `instance` is set).
@@ -155,6 +159,7 @@ impl Node {
             local,
             children: Vec::new(),
             mesh: None,
+            skin: None,
             instance: None,
             time: crate::anim::TimeMap::IDENTITY,
             grid: None,
@@ -179,6 +184,8 @@ pub struct Scene {
     pub meshes: Vec<crate::mesh::Mesh>,
     /// Animation clips; channels target nodes of this scene.
     pub clips: Vec<crate::anim::Clip>,
+    /// Skins, indexed by `Node::skin`.
+    pub skins: Vec<Skin>,
     /// Which of the file's scenes this is, and how many it has (glTF).
     pub scene_index: Option<(usize, usize)>,
     /// Problems that were repaired (e.g. non-unit quaternions normalised).
@@ -247,6 +254,19 @@ impl fmt::Display for NodeLabel {
             None => write!(f, "node {} (unnamed)", self.index),
         }
     }
+}
+
+/// A glTF skin: the joints whose worlds deform a mesh, each with its
+/// inverse bind matrix. A vertex of a mesh it skins is
+/// `Σ wᵢ · world(joints[jᵢ]) · inverse_bind[jᵢ] · v`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skin {
+    pub name: Option<String>,
+    pub joints: Vec<NodeId>,
+    /// One per joint (identity when the file gives none).
+    pub inverse_bind: Vec<DAffine3>,
+    /// The file's `skeleton` root; informative only.
+    pub skeleton: Option<NodeId>,
 }
 
 /// Bad input. Every variant names the file; node problems name the node.

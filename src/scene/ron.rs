@@ -738,6 +738,7 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
             .collect(),
         clips,
         scene_index: None,
+        skins: vec![],
         warnings,
     };
     graph::validate(&scene)?;

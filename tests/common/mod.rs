@@ -103,6 +103,7 @@ pub fn scene(nodes: Vec<Node>, roots: Vec<u32>) -> Scene {
         meshes: vec![],
         clips: vec![],
         scene_index: None,
+        skins: vec![],
         warnings: vec![],
     }
 }

@@ -129,6 +129,11 @@ impl Batches {
                 _ => vk::CullModeFlags::NONE,
             };
             for p in &mesh.primitives {
+                let p = if p.is_complete() {
+                    std::borrow::Cow::Borrowed(p)
+                } else {
+                    std::borrow::Cow::Owned(p.clone().complete())
+                };
                 let vertex_offset = vertices.len() as i32;
                 let first_index = indices.len() as u32;
                 let copies = batch_copies(p.positions.len(), slots.len());
