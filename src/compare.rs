@@ -439,3 +439,152 @@ pub fn compare(
         pass: worst.0 <= 1.0,
     }
 }
+
+const GAMMA8: f64 = 8.0 * U / (1.0 - 8.0 * U);
+
+/// First-order bounds on the position error of every vertex of a linearly
+/// skinned primitive, from the entrywise bounds `bounds` of the f32 worlds
+/// (see [`error_bounds`]) carried through the palette product
+/// `P = W·IBM` (as a child's world is), the weighted sum of the eight
+/// palettes (`γ₈`) and the product with the vertex (`γ₄`). Rigid
+/// primitives get the bound of their world applied to each vertex.
+pub fn skinned_vertex_bounds(
+    scene: &crate::scene::Scene,
+    d: &crate::skin::DrawnPrimitive,
+    worlds: &[DAffine3],
+    bounds: &[Rows],
+) -> Vec<f64> {
+    let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
+    let apply = |m: &Rows, e: &Rows, v: &[f32; 3]| {
+        let v = [v[0].abs() as f64, v[1].abs() as f64, v[2].abs() as f64];
+        let row = |r: usize| {
+            let lin: f64 = (0..3).map(|c| e[r][c] * v[c]).sum::<f64>() + e[r][3];
+            let mag: f64 = (0..3).map(|c| m[r][c].abs() * v[c]).sum::<f64>() + m[r][3].abs();
+            lin + GAMMA4 * mag
+        };
+        DVec3::new(row(0), row(1), row(2)).length()
+    };
+    let own = (rows(&worlds[d.slot]), bounds[d.slot]);
+    let Some((skin, joints)) = &d.skin else {
+        return p
+            .positions
+            .iter()
+            .map(|v| apply(&own.0, &own.1, v))
+            .collect();
+    };
+    let ibm = &scene.skins[*skin as usize].inverse_bind;
+    // Each palette entry and its entrywise error bound.
+    let palette: Vec<(Rows, Rows)> = joints
+        .iter()
+        .zip(ibm)
+        .map(|(&s, b)| {
+            let (w, e) = (rows(&worlds[s]), &bounds[s]);
+            let b = rows(b);
+            let (wa, ba) = (abs_rows(&w), abs_rows(&b));
+            let db: Rows = ba.map(|r| r.map(|x| U * x));
+            let e = add_rows(
+                &add_rows(&mul_rows(e, &ba, true), &mul_rows(&wa, &db, false), 1.0),
+                &mul_rows(&wa, &ba, true),
+                GAMMA4,
+            );
+            (rows(&(worlds[s] * ibm_affine(b))), e)
+        })
+        .collect();
+    p.positions
+        .iter()
+        .zip(&p.joints)
+        .zip(&p.weights)
+        .map(|((v, j), w)| {
+            if w.iter().all(|&x| x == 0.0) {
+                return apply(&own.0, &own.1, v);
+            }
+            let (mut m, mut e, mut mag) = ([[0.0; 4]; 3], [[0.0; 4]; 3], [[0.0; 4]; 3]);
+            for k in (0..8).filter(|&k| w[k] > 0.0) {
+                let (pk, ek) = &palette[j[k] as usize];
+                let wk = w[k] as f64;
+                m = add_rows(&m, pk, wk);
+                e = add_rows(&e, ek, wk);
+                mag = add_rows(&mag, &abs_rows(pk), wk);
+            }
+            apply(&m, &add_rows(&e, &mag, GAMMA8), v)
+        })
+        .collect()
+}
+
+fn ibm_affine(r: Rows) -> DAffine3 {
+    let col = |c: usize| DVec3::new(r[0][c], r[1][c], r[2][c]);
+    DAffine3 {
+        matrix3: DMat3::from_cols(col(0), col(1), col(2)),
+        translation: col(3),
+    }
+}
+
+/// Skinned (and rigid) vertex positions of one backend against the f64
+/// truth: per drawn primitive the largest distance, the extent of its f64
+/// positions and the worst error/tolerance, merged over frames.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct VertexReport {
+    pub backend: String,
+    pub primitives: usize,
+    pub skinned_primitives: usize,
+    pub vertices: usize,
+    pub max_error: f64,
+    /// `max_error` relative to the extent of the primitive it is on.
+    pub max_error_relative: f64,
+    pub worst_ratio: f64,
+    /// Drawn primitive (node, placement, primitive) of the worst ratio.
+    pub worst: Option<(u32, Option<u32>, usize)>,
+    pub worst_time: Option<f64>,
+    pub pass: bool,
+}
+
+impl VertexReport {
+    pub fn new(backend: &str) -> VertexReport {
+        VertexReport {
+            backend: backend.into(),
+            pass: true,
+            ..Default::default()
+        }
+    }
+
+    /// Folds one primitive of one frame in.
+    pub fn add(
+        &mut self,
+        d: &crate::skin::DrawnPrimitive,
+        truth: &[DVec3],
+        got: &[glam::Vec3],
+        tolerance: &[f64],
+        tolerance_scale: f64,
+        time: f64,
+    ) {
+        let (lo, hi) = truth
+            .iter()
+            .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(*v), hi.max(*v))
+            });
+        let extent = (hi - lo).length().max(1e-30);
+        for ((t, g), tol) in truth.iter().zip(got).zip(tolerance) {
+            let e = t.distance(g.as_dvec3());
+            let ratio = if !e.is_finite() {
+                f64::INFINITY
+            } else if e == 0.0 {
+                0.0
+            } else if !(tol.is_finite() && *tol > 0.0) {
+                f64::INFINITY
+            } else {
+                e / (tol * tolerance_scale)
+            };
+            self.max_error = self.max_error.max(e);
+            self.max_error_relative = self.max_error_relative.max(e / extent);
+            if ratio > self.worst_ratio || self.worst.is_none() {
+                self.worst_ratio = ratio.max(self.worst_ratio);
+                self.worst = Some((d.node, d.placement, d.primitive));
+                self.worst_time = Some(time);
+            }
+        }
+        if got.len() != truth.len() {
+            self.worst_ratio = f64::INFINITY;
+        }
+        self.pass = self.worst_ratio <= 1.0;
+    }
+}

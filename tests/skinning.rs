@@ -317,10 +317,6 @@ fn dump_vertices_writes_every_primitive_in_its_vertex_order() {
         Some("node,placement,primitive,skinned,vertex,x,y,z")
     );
     assert_eq!(lines.count(), 3 * 10, "3 placements × 10 vertices");
-    // The GPU backend says what is missing instead of pretending.
-    let o = orrery(&["dump", SIMPLE_SKIN, "--vertices"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--backend cpu"));
 }
 
 #[test]
@@ -358,4 +354,122 @@ fn bad_skins_exit_2_naming_the_file_and_the_problem() {
             assert!(o.stdout.is_empty(), "{cmd} {file}: nothing on stdout");
         }
     }
+}
+
+/// `orrery --validation [--instances N] validate FILE --json …` passes,
+/// with its skinned vertices checked on the GPU and the CPU.
+fn validate_skinned(file: &str, extra: &[&str], instances: Option<&str>) -> serde_json::Value {
+    let mut args = vec!["--validation"];
+    if let Some(n) = instances {
+        args.extend(["--instances", n]);
+    }
+    args.extend(["validate", file, "--json"]);
+    args.extend(extra);
+    let o = orrery(&args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{args:?}: {err}\n{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(err.contains("validation: 0 errors"), "{args:?}: {err}");
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let v = doc["vertices"]
+        .as_array()
+        .expect("a vertex report for a skinned scene");
+    assert_eq!(
+        (&v[0]["backend"], &v[1]["backend"]),
+        (&"cpu-f32".into(), &"gpu".into())
+    );
+    for r in v {
+        assert_eq!(r["pass"], true, "{args:?}: {r}");
+        let ratio = r["worst_ratio"].as_f64().expect("finite");
+        assert!(
+            ratio <= 1.0,
+            "{args:?}: {} vertices at {ratio} of tolerance",
+            r["backend"]
+        );
+        assert!(r["skinned_primitives"].as_u64().unwrap() >= 1);
+    }
+    doc
+}
+
+#[test]
+fn gpu_skinning_matches_f64_on_the_skinned_samples() {
+    if common::gpu_skipped("gpu skinning") {
+        return;
+    }
+    for file in [
+        SIMPLE_SKIN,
+        "scenes/gltf/khronos/RiggedSimple/glTF/RiggedSimple.gltf",
+        "scenes/gltf/khronos/RiggedFigure/glTF/RiggedFigure.gltf",
+    ] {
+        validate_skinned(file, &["--frames", "0..20", "--fps", "7"], None);
+    }
+    for clip in ["Survey", "Walk", "Run"] {
+        validate_skinned(
+            FOX,
+            &["--animation", clip, "--frames", "0..6", "--fps", "5"],
+            None,
+        );
+    }
+    // 100 foxes, each at its own clock: 100 palettes, one vertex record.
+    let doc = validate_skinned(FOX, &["--time", "1.7"], Some("100"));
+    assert_eq!(doc["vertices"][1]["vertices"], 100 * 1728);
+}
+
+#[test]
+fn dump_vertices_from_the_gpu_follows_the_cpu() {
+    if common::gpu_skipped("gpu dump --vertices") {
+        return;
+    }
+    let read = |backend: &str| -> Vec<f64> {
+        let o = orrery(&[
+            "--instances",
+            "2",
+            "dump",
+            FOX,
+            "--vertices",
+            "--backend",
+            backend,
+            "--time",
+            "1.3",
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let doc: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(doc["backend"], backend);
+        doc["meshes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|m| {
+                m["positions"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+            })
+            .collect()
+    };
+    let (gpu, cpu) = (read("gpu"), read("cpu"));
+    assert_eq!(gpu.len(), 2 * 3 * 1728);
+    let worst = gpu
+        .iter()
+        .zip(&cpu)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    // The Fox is ~170 units tall: a few f32 ulps of that.
+    assert!(worst < 1e-3, "GPU and CPU f32 vertices differ by {worst}");
+    let o = orrery(&["dump", FOX, "--vertices", "--skinning", "dual-quaternion"]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "dual quaternions on the GPU are not there yet"
+    );
 }

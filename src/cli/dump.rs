@@ -35,7 +35,7 @@ pub struct Args {
     #[command(flatten)]
     anim: AnimArgs,
     /// Write every drawn primitive's vertex positions in world space, after
-    /// skinning, instead of the node transforms (backends cpu and f64).
+    /// skinning, instead of the node transforms.
     #[arg(long)]
     vertices: bool,
     /// How skinned vertices blend their joints (with --vertices).
@@ -54,25 +54,33 @@ pub enum Backend {
 }
 
 pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
-    if args.vertices && args.backend == Backend::Gpu {
+    if args.vertices && args.backend == Backend::Gpu && args.skinning != Skinning::Linear {
         return Err(usage(
-            "dump --vertices: the gpu backend is not available yet (orrery does not skin on \
-             the GPU yet, so there is no vertex stage output to read back); use --backend cpu \
-             or --backend f64"
+            "dump --vertices --skinning dual-quaternion: the GPU skins linearly only so far; \
+             use --backend cpu or --backend f64 for dual quaternions"
                 .into(),
         ));
     }
     let scene = load(&args.scene, args.scene_index)?;
     if args.vertices {
-        vertices(&scene, args.backend, args.format, &args.anim, args.skinning)?;
+        vertices(
+            desc,
+            &scene,
+            args.backend,
+            args.format,
+            &args.anim,
+            args.skinning,
+        )?;
     } else {
         dump(desc, &scene, args.backend, args.format, &args.anim)?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// `dump --vertices` on the CPU: f64 (the truth) or f32.
+/// `dump --vertices`: f64 (the truth), the CPU's f32, or the GPU's skinning
+/// pass read back.
 fn vertices(
+    desc: &ContextDesc,
     scene: &Scene,
     backend: Backend,
     format: DumpFormat,
@@ -83,7 +91,23 @@ fn vertices(
     let flat = &setup.flat;
     let t = args.time;
     let drawn = skin::drawn_primitives(scene, flat)?;
-    let (name, meshes) = if backend == Backend::F64 {
+    let f32s = |d: skin::DrawnPrimitive, p: Vec<glam::Vec3>| Vertices {
+        primitive: d,
+        positions: PositionList::F32(p.iter().flat_map(|v| v.to_array()).collect()),
+    };
+    let (name, meshes) = if backend == Backend::Gpu {
+        let ctx = open_gpu(desc)?;
+        let anim = setup.anim.as_ref().map(|(b, _)| (b, t as f32));
+        let result = gpu::skin::vertices_once(&ctx, scene, flat, &setup.rest32, anim, &drawn);
+        finish_gpu(ctx)?;
+        let positions = result?;
+        let meshes = drawn
+            .into_iter()
+            .zip(positions)
+            .map(|(d, p)| f32s(d, p))
+            .collect();
+        ("gpu", meshes)
+    } else if backend == Backend::F64 {
         let worlds = cpu::propagate_f64(&flat.parent, &setup.locals_f64(t));
         let meshes = drawn
             .into_iter()
@@ -102,10 +126,7 @@ fn vertices(
             .into_iter()
             .map(|d| {
                 let p = skin::positions_f32(scene, &d, &worlds, mode);
-                Vertices {
-                    primitive: d,
-                    positions: PositionList::F32(p.iter().flat_map(|v| v.to_array()).collect()),
-                }
+                f32s(d, p)
             })
             .collect::<Vec<_>>();
         ("cpu", meshes)

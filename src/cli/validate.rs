@@ -14,6 +14,7 @@ use crate::{
     compare, cpu,
     gpu::{self, ContextDesc, plan::Step},
     scene::Scene,
+    skin::{self, Skinning},
 };
 
 /// GPU and f32 CPU against the f64 reference, per level.
@@ -65,6 +66,28 @@ fn validate(
     let ctx = open_gpu(desc)?;
     let mut cpu_report = compare::Report::empty("cpu-f32");
     let mut gpu_report = compare::Report::empty("gpu");
+    // Skinned scenes also check every drawn vertex (linear blending).
+    let drawn = skin::drawn_primitives(scene, flat)?;
+    let skinned = drawn.iter().any(|d| d.skin.is_some());
+    let mut vertex_reports = skinned.then(|| {
+        let mut r = [
+            compare::VertexReport::new("cpu-f32"),
+            compare::VertexReport::new("gpu"),
+        ];
+        for v in &mut r {
+            v.primitives = drawn.len();
+            v.skinned_primitives = drawn.iter().filter(|d| d.skin.is_some()).count();
+            v.vertices = drawn
+                .iter()
+                .map(|d| {
+                    scene.meshes[d.mesh as usize].primitives[d.primitive]
+                        .positions
+                        .len()
+                })
+                .sum();
+        }
+        r
+    });
     let mut timing = Timing::default();
     let progress = (times.len() > 1).then(|| {
         let bar = indicatif::ProgressBar::new(times.len() as u64);
@@ -92,6 +115,20 @@ fn validate(
                 return Err(e.into());
             }
         };
+        let skinner = if skinned {
+            match gpu::skin::Skinner::new(&ctx, scene, &drawn, p.worlds_buffer()) {
+                Ok(s) => s,
+                Err(e) => {
+                    if let Some(a) = animator {
+                        a.destroy(&ctx);
+                    }
+                    p.destroy(&ctx);
+                    return Err(e.into());
+                }
+            }
+        } else {
+            None
+        };
         let mut frame = |t: f64| -> Result<(), Failure> {
             let clock = Instant::now();
             let locals64 = setup.locals_f64(t);
@@ -102,7 +139,11 @@ fn validate(
             let cpu_worlds = cpu::propagate_f32(&flat.parent, &locals32);
             timing.f32_ms += clock.elapsed().as_secs_f64() * 1e3;
             let (gt, gpu_worlds) =
-                p.run_checked_frame(&ctx, animator.as_ref().map(|a| (a, t as f32)))?;
+                p.run_checked_frame_then(&ctx, animator.as_ref().map(|a| (a, t as f32)), |cmd| {
+                    if let Some(s) = &skinner {
+                        s.record(&ctx, cmd);
+                    }
+                })?;
             timing.add_gpu(gt, setup.anim.is_some());
             let sampled = match &setup.anim {
                 Some((b, clip)) => b.local_errors(clip, flat, t),
@@ -127,6 +168,23 @@ fn validate(
             );
             cpu_report.merge(c, t);
             gpu_report.merge(g, t);
+            if let (Some([cpu_v, gpu_v]), Some(s)) = (&mut vertex_reports, &skinner) {
+                let read = s.read(&ctx)?;
+                for (i, d) in drawn.iter().enumerate() {
+                    let truth = skin::positions_f64(scene, d, &reference, Skinning::Linear);
+                    let tol = compare::skinned_vertex_bounds(scene, d, &reference, &bounds);
+                    let cpu = skin::positions_f32(scene, d, &cpu_worlds, Skinning::Linear);
+                    cpu_v.add(d, &truth, &cpu, &tol, tolerance_scale, t);
+                    let gpu: Vec<glam::Vec3> = match s.output(&read, i) {
+                        Some(v) => v
+                            .iter()
+                            .map(|v| glam::Vec3::new(v[0], v[1], v[2]))
+                            .collect(),
+                        None => skin::positions_f32(scene, d, &gpu_worlds, Skinning::Linear),
+                    };
+                    gpu_v.add(d, &truth, &gpu, &tol, tolerance_scale, t);
+                }
+            }
             if let Some(bar) = &progress {
                 bar.inc(1);
             }
@@ -140,6 +198,9 @@ fn validate(
             }
         }
         timing.steps = p.steps().to_vec();
+        if let Some(s) = skinner {
+            s.destroy(&ctx);
+        }
         if let Some(a) = animator {
             a.destroy(&ctx);
         }
@@ -152,7 +213,11 @@ fn validate(
     finish_gpu(ctx)?;
     result?;
     timing.frames = times.len();
-    let pass = cpu_report.pass && gpu_report.pass;
+    let pass = cpu_report.pass
+        && gpu_report.pass
+        && vertex_reports
+            .as_ref()
+            .is_none_or(|r| r.iter().all(|v| v.pass));
 
     if json {
         let doc = serde_json::json!({
@@ -165,6 +230,7 @@ fn validate(
             "gpu_propagate_ms_per_frame": timing.propagate_ms.map(|ms| ms / times.len() as f64),
             "gpu_steps": timing.steps.len(),
             "reports": [cpu_report, gpu_report],
+            "vertices": vertex_reports,
             "pass": pass,
         });
         println!(
@@ -173,6 +239,9 @@ fn validate(
         );
     } else {
         print_reports(&setup, &[&cpu_report, &gpu_report], &timing, times)?;
+        if let Some(r) = &vertex_reports {
+            print_vertex_reports(r, times.len() > 1)?;
+        }
     }
     Ok(if pass {
         ExitCode::SUCCESS
@@ -332,4 +401,38 @@ fn describe_steps(steps: &[Step]) -> String {
          {columns} of columns ({column_levels} levels, parent carried in registers)",
         steps.len()
     )
+}
+
+/// The skinned-vertex lines: per backend, the largest distance from the
+/// f64 truth and the worst error against its derived tolerance.
+fn print_vertex_reports(reports: &[compare::VertexReport; 2], frames: bool) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    let r0 = &reports[0];
+    writeln!(
+        out,
+        "vertices (linear blend skinning): {} drawn primitives, {} skinned, {} vertices a frame",
+        r0.primitives, r0.skinned_primitives, r0.vertices
+    )?;
+    for r in reports {
+        let verdict = if r.pass { "PASS" } else { "FAIL" };
+        let at = match r.worst {
+            Some((node, placement, primitive)) => format!(
+                ", at node {node}{} primitive {primitive}{}",
+                placement
+                    .map(|p| format!(" placement {p}"))
+                    .unwrap_or_default(),
+                match (frames, r.worst_time) {
+                    (true, Some(t)) => format!(", frame at {t:.4} s"),
+                    _ => String::new(),
+                }
+            ),
+            None => String::new(),
+        };
+        writeln!(
+            out,
+            "{} vertices: {verdict} — max error {:.3e} ({:.3e} of its primitive's extent), worst error is {:.3} of its tolerance{at}",
+            r.backend, r.max_error, r.max_error_relative, r.worst_ratio
+        )?;
+    }
+    Ok(())
 }

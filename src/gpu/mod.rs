@@ -21,6 +21,7 @@ pub mod plan;
 pub mod present;
 pub mod propagate;
 pub mod roofline;
+pub mod skin;
 pub mod stage;
 
 pub use buffer::{Buffer, BufferDesc};

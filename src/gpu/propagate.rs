@@ -308,7 +308,20 @@ impl Propagator {
         ctx: &Context,
         animator: Option<(&Animator, f32)>,
     ) -> Result<FrameTiming, GpuError> {
-        ctx.submit_and_wait("frame", |cmd| self.record_frame(ctx, cmd, animator))?;
+        self.submit_frame(ctx, animator, |_| {})
+    }
+
+    /// One frame with `then` recorded after it in the same command buffer.
+    fn submit_frame(
+        &self,
+        ctx: &Context,
+        animator: Option<(&Animator, f32)>,
+        then: impl FnOnce(vk::CommandBuffer),
+    ) -> Result<FrameTiming, GpuError> {
+        ctx.submit_and_wait("frame", |cmd| {
+            self.record_frame(ctx, cmd, animator);
+            then(cmd);
+        })?;
         let (Some(q), Some(period)) = (self.queries, ctx.info.timestamp_period_ns) else {
             return Ok(FrameTiming::default());
         };
@@ -341,8 +354,20 @@ impl Propagator {
         ctx: &Context,
         animator: Option<(&Animator, f32)>,
     ) -> Result<(FrameTiming, Vec<Affine32>), GpuError> {
+        self.run_checked_frame_then(ctx, animator, |_| {})
+    }
+
+    /// [`run_checked_frame`](Self::run_checked_frame) with `then` (e.g. the
+    /// skinning pass) recorded after the propagation in the same command
+    /// buffer.
+    pub fn run_checked_frame_then(
+        &self,
+        ctx: &Context,
+        animator: Option<(&Animator, f32)>,
+        then: impl FnOnce(vk::CommandBuffer),
+    ) -> Result<(FrameTiming, Vec<Affine32>), GpuError> {
         ctx.submit_and_wait("poison worlds", |cmd| self.record_poison(ctx, cmd))?;
-        let timing = self.run_frame(ctx, animator)?;
+        let timing = self.submit_frame(ctx, animator, then)?;
         Ok((timing, self.read_worlds(ctx)?))
     }
 

@@ -1,0 +1,346 @@
+//! The GPU skinning pass (`shaders/skin.wgsl`), recorded after propagation
+//! in the same command buffer: each skinned placement's joint palette
+//! (`world(joint) × inverse bind`, plus the node's own world for vertices
+//! with no weight), then every skinned vertex of every placement blended
+//! linearly into a world-space buffer that is read back for `dump
+//! --vertices` and `validate`.
+//!
+//! Buffers: `palette_src` (joint slot, inverse-bind index per palette
+//! entry), `inverse_bind` (an identity, then every skin's matrices),
+//! `palette` (one `Affine32` per entry), `skin_vertices` (20 words per
+//! vertex of each skinned primitive, stored once however often it is
+//! placed: position, eight joints, eight weights), `skin_placements` (the
+//! first palette entry of each placement of a primitive) and `skinned` (one
+//! vec4 per output vertex).
+
+use std::collections::HashMap;
+
+use ash::vk;
+
+use super::{
+    Buffer, Context, GpuError,
+    pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
+};
+use crate::{math::Affine32, scene::Scene, skin::DrawnPrimitive};
+
+/// Push constants of both entry points, in WGSL field order.
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct Params {
+    a: u32,
+    b: u32,
+    c: u32,
+    d: u32,
+    e: u32,
+    f: u32,
+}
+
+const VERTEX_WORDS: usize = 20;
+
+pub struct Skinner {
+    layout: ComputeLayout,
+    palette_pipeline: vk::Pipeline,
+    vertex_pipeline: vk::Pipeline,
+    set: StorageSet,
+    /// palette_src, inverse_bind, palette, vertices, placements, skinned.
+    buffers: Vec<Buffer>,
+    entries: u32,
+    /// One `skin_vertices` dispatch per skinned (mesh, primitive).
+    steps: Vec<Params>,
+    /// Per drawn primitive: its first output vertex and vertex count, for
+    /// skinned ones.
+    outputs: Vec<Option<(u32, u32)>>,
+    skinned_vertices: u32,
+}
+
+const SKINNED: usize = 5;
+
+impl Skinner {
+    /// Uploads what the skinned primitives of `drawn` need; `worlds` is the
+    /// propagation pass's world buffer. `None` when nothing is skinned.
+    pub fn new(
+        ctx: &Context,
+        scene: &Scene,
+        drawn: &[DrawnPrimitive],
+        worlds: &Buffer,
+    ) -> Result<Option<Skinner>, GpuError> {
+        // Inverse binds: an identity (for the node's own world), then each skin's.
+        let mut inverse_bind = vec![Affine32::IDENTITY];
+        let mut skin_base = Vec::new();
+        for s in &scene.skins {
+            skin_base.push(inverse_bind.len() as u32);
+            inverse_bind.extend(s.inverse_bind.iter().map(Affine32::from_daffine));
+        }
+        // One palette per skinned slot, shared by its primitives.
+        let mut palette_src: Vec<[u32; 2]> = Vec::new();
+        let mut palette_of: HashMap<usize, u32> = HashMap::new();
+        // Placements grouped by (mesh, primitive), in drawn order.
+        let mut groups: Vec<((u32, usize), Vec<usize>)> = Vec::new();
+        let mut group_of: HashMap<(u32, usize), usize> = HashMap::new();
+        for (i, d) in drawn.iter().enumerate() {
+            let Some((skin, joints)) = &d.skin else {
+                continue;
+            };
+            palette_of.entry(d.slot).or_insert_with(|| {
+                let base = palette_src.len() as u32;
+                let b = skin_base[*skin as usize];
+                palette_src.extend(
+                    joints
+                        .iter()
+                        .enumerate()
+                        .map(|(j, &slot)| [slot as u32, b + j as u32]),
+                );
+                palette_src.push([d.slot as u32, 0]);
+                base
+            });
+            let key = (d.mesh, d.primitive);
+            let g = *group_of.entry(key).or_insert_with(|| {
+                groups.push((key, Vec::new()));
+                groups.len() - 1
+            });
+            groups[g].1.push(i);
+        }
+        if groups.is_empty() {
+            return Ok(None);
+        }
+        let (mut vertices, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
+        let mut outputs = vec![None; drawn.len()];
+        let mut out_base = 0u32;
+        for ((mesh, primitive), members) in &groups {
+            let p = &scene.meshes[*mesh as usize].primitives[*primitive];
+            let first_vertex = (vertices.len() / VERTEX_WORDS) as u32;
+            for ((pos, j), w) in p.positions.iter().zip(&p.joints).zip(&p.weights) {
+                vertices.extend(pos.map(f32::to_bits));
+                vertices.extend(j);
+                vertices.extend(w.map(f32::to_bits));
+                vertices.push(0);
+            }
+            let n = p.positions.len() as u32;
+            let first_placement = placements.len() as u32;
+            for (q, &i) in members.iter().enumerate() {
+                placements.push(palette_of[&drawn[i].slot]);
+                outputs[i] = Some((out_base + q as u32 * n, n));
+            }
+            let joints = drawn[members[0]].skin.as_ref().map_or(0, |s| s.1.len()) as u32;
+            steps.push(Params {
+                a: first_vertex,
+                b: n,
+                c: first_placement,
+                d: members.len() as u32,
+                e: out_base,
+                f: joints,
+            });
+            out_base += n * members.len() as u32;
+        }
+        let bytes = |b: &[u8]| (b.len().max(16) as u64, b.to_vec());
+        let specs: Vec<(&str, (u64, Vec<u8>))> = vec![
+            ("palette_src", bytes(bytemuck::cast_slice(&palette_src))),
+            ("inverse_bind", bytes(bytemuck::cast_slice(&inverse_bind))),
+            ("palette", bytes(&vec![0u8; palette_src.len() * 48])),
+            ("skin_vertices", bytes(bytemuck::cast_slice(&vertices))),
+            ("skin_placements", bytes(bytemuck::cast_slice(&placements))),
+            ("skinned", bytes(&vec![0u8; out_base as usize * 16])),
+        ];
+        let upload: Vec<(&str, u64, Option<&[u8]>)> = specs
+            .iter()
+            .map(|(name, (size, data))| (*name, *size, Some(data.as_slice())))
+            .collect();
+        let buffers = ctx.create_storage_buffers(&upload)?;
+        let mut s = Skinner {
+            layout: ComputeLayout::null(),
+            palette_pipeline: vk::Pipeline::null(),
+            vertex_pipeline: vk::Pipeline::null(),
+            set: StorageSet::null(),
+            buffers,
+            entries: palette_src.len() as u32,
+            steps,
+            outputs,
+            skinned_vertices: out_base,
+        };
+        // Each object is stored in `s` as soon as it exists, so one
+        // `destroy` cleans up after a failure (null handles are ignored).
+        let made = (|| {
+            s.layout =
+                ctx.create_compute_layout("skin", 7, std::mem::size_of::<Params>() as u32)?;
+            s.palette_pipeline =
+                ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_palette"))?;
+            s.vertex_pipeline =
+                ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_vertices"))?;
+            let b = &s.buffers;
+            s.set = ctx.create_storage_set(
+                s.layout.set_layout,
+                &[worlds, &b[0], &b[1], &b[2], &b[3], &b[4], &b[5]],
+            )?;
+            Ok(())
+        })();
+        match made {
+            Ok(()) => Ok(Some(s)),
+            Err(e) => {
+                s.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    /// Records the palette pass and the vertex passes, each after a barrier
+    /// on the writes before it, and a final barrier to host and transfer
+    /// reads. Record it after the propagation pass.
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer) {
+        let d = &ctx.device;
+        let barrier = |dst_stage: vk::PipelineStageFlags, dst: vk::AccessFlags| {
+            let b = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                .dst_access_mask(dst)];
+            // SAFETY: a plain memory dependency in a recording command buffer.
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    dst_stage,
+                    vk::DependencyFlags::empty(),
+                    &b,
+                    &[],
+                    &[],
+                )
+            };
+        };
+        let dispatch = |pipeline: vk::Pipeline, params: &Params, items: u32| {
+            let [x, y, z] = dispatch_grid(ctx, items);
+            // SAFETY: handles owned by `self`; push constants match the layout.
+            unsafe {
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+                d.cmd_push_constants(
+                    cmd,
+                    self.layout.layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    bytemuck::bytes_of(params),
+                );
+                d.cmd_dispatch(cmd, x, y, z);
+            }
+        };
+        barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ,
+        );
+        // SAFETY: the set is alive and matches the layout.
+        unsafe {
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.layout.layout,
+                0,
+                &[self.set.set],
+                &[],
+            )
+        };
+        let palette = Params {
+            a: self.entries,
+            ..Default::default()
+        };
+        dispatch(self.palette_pipeline, &palette, self.entries);
+        barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ,
+        );
+        for step in &self.steps {
+            dispatch(self.vertex_pipeline, step, step.b * step.d);
+        }
+        barrier(
+            vk::PipelineStageFlags::HOST | vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::HOST_READ | vk::AccessFlags::TRANSFER_READ,
+        );
+    }
+
+    /// The skinned world positions of drawn primitive `i` (as indexed in
+    /// the list given to [`new`](Self::new)) within a readback of
+    /// [`read`](Self::read); `None` for a rigid one.
+    pub fn output<'a>(&self, read: &'a [[f32; 4]], i: usize) -> Option<&'a [[f32; 4]]> {
+        self.outputs[i].map(|(first, n)| &read[first as usize..(first + n) as usize])
+    }
+
+    /// Reads every skinned vertex back (x, y, z, 1 each).
+    pub fn read(&self, ctx: &Context) -> Result<Vec<[f32; 4]>, GpuError> {
+        let bytes = ctx.read_buffer(&self.buffers[SKINNED], self.skinned_vertices as u64 * 16)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_storage_set(self.set);
+        ctx.destroy_pipeline(self.vertex_pipeline);
+        ctx.destroy_pipeline(self.palette_pipeline);
+        ctx.destroy_compute_layout(self.layout);
+        for b in self.buffers.into_iter().rev() {
+            ctx.destroy_buffer(b);
+        }
+    }
+}
+
+/// The world positions of every drawn primitive from one GPU frame at
+/// `anim.1` (skinned ones by the skinning pass; rigid ones the GPU's world
+/// applied on the host, as `skin::positions_f32` does), for `dump
+/// --vertices`.
+pub fn vertices_once(
+    ctx: &Context,
+    scene: &Scene,
+    flat: &crate::flat::Flat,
+    rest: &[Affine32],
+    anim: Option<(&crate::bind::Binding, f32)>,
+    drawn: &[DrawnPrimitive],
+) -> Result<Vec<Vec<glam::Vec3>>, GpuError> {
+    use super::{Propagator, animate::Animator};
+    let p = Propagator::new(ctx, &flat.parent, &flat.level_offsets, rest)?;
+    let animator = match anim
+        .map(|(b, _)| Animator::new(ctx, b, p.locals_buffer()))
+        .transpose()
+    {
+        Ok(a) => a,
+        Err(e) => {
+            p.destroy(ctx);
+            return Err(e);
+        }
+    };
+    let skinner = match Skinner::new(ctx, scene, drawn, p.worlds_buffer()) {
+        Ok(s) => s,
+        Err(e) => {
+            if let Some(a) = animator {
+                a.destroy(ctx);
+            }
+            p.destroy(ctx);
+            return Err(e);
+        }
+    };
+    let frame = animator.as_ref().zip(anim.map(|a| a.1));
+    let result = p
+        .run_checked_frame_then(ctx, frame, |cmd| {
+            if let Some(s) = &skinner {
+                s.record(ctx, cmd);
+            }
+        })
+        .and_then(|(_, worlds)| {
+            let read = skinner.as_ref().map(|s| s.read(ctx)).transpose()?;
+            Ok(drawn
+                .iter()
+                .enumerate()
+                .map(|(i, d)| match (&skinner, &read) {
+                    (Some(s), Some(r)) if d.skin.is_some() => s
+                        .output(r, i)
+                        .unwrap_or_default()
+                        .iter()
+                        .map(|v| glam::Vec3::new(v[0], v[1], v[2]))
+                        .collect(),
+                    _ => {
+                        crate::skin::positions_f32(scene, d, &worlds, crate::skin::Skinning::Linear)
+                    }
+                })
+                .collect())
+        });
+    if let Some(s) = skinner {
+        s.destroy(ctx);
+    }
+    if let Some(a) = animator {
+        a.destroy(ctx);
+    }
+    p.destroy(ctx);
+    result
+}
