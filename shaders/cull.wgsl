@@ -46,7 +46,8 @@ var<immediate> pc: Push;
 // Per placement: (slot, RGBA8 tint), meshes one after another.
 @group(0) @binding(1) var<storage, read> instances: array<vec2<u32>>;
 // The visible entries, four vec4 each (rows 0-2 of [L | t], then the tint's
-// bits in x). A mesh owns entries first .. first + count: its full list
+// bits in x and the placement's index within the mesh in y, for skinned
+// meshes). A mesh owns entries first .. first + count: its full list
 // fills them from the start, its impostor list from the end, so one entry
 // per placement suffices for both.
 @group(0) @binding(2) var<storage, read_write> visible: array<vec4<f32>>;
@@ -129,7 +130,7 @@ fn cull(
     visible[e] = r0;
     visible[e + 1u] = r1;
     visible[e + 2u] = r2;
-    visible[e + 3u] = vec4<f32>(bitcast<f32>(src.y), 0.0, 0.0, 0.0);
+    visible[e + 3u] = vec4<f32>(bitcast<f32>(src.y), bitcast<f32>(i), 0.0, 0.0);
 }
 
 @compute @workgroup_size(64)

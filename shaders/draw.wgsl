@@ -48,6 +48,9 @@ const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 // bits in x), and the list lengths.
 @group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read> counts: array<u32>;
+// Skinned draws: the blended matrix of each skinned vertex of each placement
+// (three vec4 rows; skin.wgsl), in place of the placement's world.
+@group(0) @binding(2) var<storage, read> skinned: array<vec4<f32>>;
 
 var<immediate> pc: Push;
 
@@ -59,6 +62,19 @@ struct MeshOut {
     @location(2) world: vec3<f32>,
 }
 
+// The first vec4 of the visible entry that copy `copy` of `instance` draws,
+// and whether that copy is past the list's end.
+fn mesh_entry(instance: u32, copy: u32) -> vec2<u32> {
+    let k = instance * pc.batch.y + copy;
+    let count = counts[pc.batch.z];
+    let kk = min(k, max(count, 1u) - 1u);
+    var entry = pc.batch.x + kk;
+    if pc.batch.w != 0u {
+        entry = pc.batch.w - 1u - kk;
+    }
+    return vec2<u32>(entry * 4u, u32(k >= count));
+}
+
 @vertex
 fn vs_mesh(
     @location(0) p: vec3<f32>,
@@ -67,16 +83,37 @@ fn vs_mesh(
     @location(3) copy: u32,
     @builtin(instance_index) instance: u32,
 ) -> MeshOut {
-    let k = instance * pc.batch.y + copy;
-    let count = counts[pc.batch.z];
-    let kk = min(k, max(count, 1u) - 1u);
-    var entry = pc.batch.x + kk;
-    if pc.batch.w != 0u {
-        entry = pc.batch.w - 1u - kk;
-    }
-    let e = entry * 4u;
+    let entry = mesh_entry(instance, copy);
+    let e = entry.x;
     let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
     let tint = bitcast<u32>(entries[e + 3u].x);
+    return place(w, p, n, c, tint, entry.y != 0u);
+}
+
+// vs_skinned: as vs_mesh, with the vertex's own blended matrix (skin.wgsl)
+// instead of the placement's world: `source` is the vertex's index in the
+// file's primitive, the entry's y the placement's index within the mesh,
+// and pc.solid's bits (first output vertex, vertices per placement).
+@vertex
+fn vs_skinned(
+    @location(0) p: vec3<f32>,
+    @location(1) n: vec3<f32>,
+    @location(2) c: vec4<f32>,
+    @location(3) copy: u32,
+    @location(4) source: u32,
+    @builtin(instance_index) instance: u32,
+) -> MeshOut {
+    let entry = mesh_entry(instance, copy);
+    let e = entry.x;
+    let tint = bitcast<u32>(entries[e + 3u].x);
+    let q = bitcast<u32>(entries[e + 3u].y);
+    let m = (bitcast<u32>(pc.solid.x) + q * bitcast<u32>(pc.solid.y) + source) * 3u;
+    let w = Affine(skinned[m], skinned[m + 1u], skinned[m + 2u]);
+    return place(w, p, n, c, tint, entry.y != 0u);
+}
+
+// A vertex placed by `w`: position, the normal by the cofactor of L, colour.
+fn place(w: Affine, p: vec3<f32>, n: vec3<f32>, c: vec4<f32>, tint: u32, past_end: bool) -> MeshOut {
     let wp = vec3<f32>(dot(w.r0.xyz, p) + w.r0.w, dot(w.r1.xyz, p) + w.r1.w, dot(w.r2.xyz, p) + w.r2.w);
     let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
     let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
@@ -87,7 +124,7 @@ fn vs_mesh(
     out.normal = cross(c1, c2) * n.x + cross(c2, c0) * n.y + cross(c0, c1) * n.z;
     out.color = c * pc.color * unpack4x8unorm(tint);
     out.world = wp;
-    if k >= count {
+    if past_end {
         // A copy past the list's end: beyond the far plane, clipped away.
         out.position = vec4<f32>(0.0, 0.0, 2.0, 1.0);
     }

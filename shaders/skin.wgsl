@@ -8,8 +8,9 @@
 //   zero.
 // skin_vertices: one invocation per (placement, vertex) of one skinned
 //   primitive: blends the placement's palette entries by the vertex's eight
-//   weights (skipping zero weights, in order) and writes the world position.
-//   The same order as skin::positions_f32 on the CPU.
+//   weights (skipping zero weights, in order) and writes the world position
+//   (the same order as skin::positions_f32 on the CPU) and the blended
+//   matrix, which the draw pass applies (draw.wgsl vs_skinned).
 
 struct Affine {
     r0: vec4<f32>,
@@ -45,6 +46,9 @@ var<immediate> params: Params;
 // Per skinned placement of a primitive: its first palette entry.
 @group(0) @binding(5) var<storage, read> placements: array<u32>;
 @group(0) @binding(6) var<storage, read_write> skinned: array<vec4<f32>>;
+// The blended matrix of every output vertex (three rows), which the draw
+// pass's vs_skinned applies to the vertex and, by its cofactor, the normal.
+@group(0) @binding(7) var<storage, read_write> matrices: array<vec4<f32>>;
 
 fn compose_row(a: vec4<f32>, l: Affine) -> vec4<f32> {
     return l.r0 * a.x + l.r1 * a.y + l.r2 * a.z + vec4<f32>(0.0, 0.0, 0.0, a.w);
@@ -109,5 +113,9 @@ fn skin_vertices(
         m1 = e.r1;
         m2 = e.r2;
     }
-    skinned[params.e + k] = vec4<f32>(dot(m0, p), dot(m1, p), dot(m2, p), 1.0);
+    let out = params.e + k;
+    skinned[out] = vec4<f32>(dot(m0, p), dot(m1, p), dot(m2, p), 1.0);
+    matrices[out * 3u] = m0;
+    matrices[out * 3u + 1u] = m1;
+    matrices[out * 3u + 2u] = m2;
 }

@@ -372,9 +372,8 @@ fn measure_draw(
     let mut draws = Vec::new();
     let mut result = Ok(());
     for f in 0..frames + 1 {
-        let anim = stage.animator.as_ref().map(|a| (a, f as f32 / 30.0));
         result = ctx.submit_and_wait("bench draw", |cmd| {
-            stage.propagator.record_frame(ctx, cmd, anim);
+            stage.record_compute_own(ctx, cmd, f as f32 / 30.0);
             off.record(ctx, cmd, &stage.renderer, &view, None);
             stage.propagator.record_end_timestamp(ctx, cmd);
         });

@@ -160,10 +160,9 @@ pub fn render_pixels(
         impostors_below,
         ..stage.view(camera, width as f64 / height as f64)
     };
-    let anim = stage.animator.as_ref().map(|a| (a, time as f32));
     let result = ctx
         .submit_and_wait("render", |cmd| {
-            stage.propagator.record_frame(ctx, cmd, anim);
+            stage.record_compute_own(ctx, cmd, time as f32);
             offscreen.record(ctx, cmd, &stage.renderer, &view, None);
             stage.propagator.record_end_timestamp(ctx, cmd);
         })

@@ -86,8 +86,12 @@ fn difference(a: &[u8], b: &[u8]) -> (f64, f64, Vec<u8>) {
 }
 
 fn golden(ctx: &Context, name: &str, scene: &str, t: f64) -> Vec<u8> {
-    let s = scene_from(scene);
-    let pixels = render(ctx, &s, t, None);
+    golden_scene(ctx, name, &scene_from(scene), t)
+}
+
+/// [`golden`] of a scene already loaded (its clip 0 plays).
+fn golden_scene(ctx: &Context, name: &str, s: &Scene, t: f64) -> Vec<u8> {
+    let pixels = render(ctx, s, t, None);
     let reference = repo(&format!("tests/golden/{name}.png"));
     if std::env::var("ORRERY_BLESS").is_ok_and(|v| v == "1") {
         headless::write_png_atomically(&reference, SIZE.0, SIZE.1, &pixels).unwrap();
@@ -136,6 +140,43 @@ fn golden_images() {
         );
         golden(ctx, "robot_arm_t0.7", "builtin:robot_arm", 0.7);
         golden(ctx, "dag_demo_t1", "builtin:dag_demo", 1.0);
+    });
+}
+
+#[test]
+fn skinned_meshes_follow_their_skeletons() {
+    with_gpu("skinned golden images", |ctx| {
+        // The Fox's Walk clip at two times: two poses, both drawn from the
+        // GPU skinning pass's matrices.
+        let mut fox = scene_from("scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb");
+        let walk = fox
+            .clips
+            .iter()
+            .position(|c| c.name.as_deref() == Some("Walk"))
+            .expect("a Walk clip");
+        fox.clips.swap(0, walk);
+        let a = golden_scene(ctx, "fox_walk_t0.3", &fox, 0.3);
+        let b = golden_scene(ctx, "fox_walk_t1.1", &fox, 1.1);
+        let (share, _, _) = difference(&a, &b);
+        assert!(
+            share > 0.01,
+            "the two Walk frames differ in {:.2} % of pixels",
+            share * 100.0
+        );
+        // Normals from the file (RiggedFigure) and flat ones made at draw
+        // time (SimpleSkin, no NORMAL: its vertices are split per triangle).
+        golden(
+            ctx,
+            "rigged_figure_t0.5",
+            "scenes/gltf/khronos/RiggedFigure/glTF/RiggedFigure.gltf",
+            0.5,
+        );
+        golden(
+            ctx,
+            "simple_skin_t1",
+            "scenes/gltf/khronos/SimpleSkin/glTF/SimpleSkin.gltf",
+            1.0,
+        );
     });
 }
 

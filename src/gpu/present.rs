@@ -491,12 +491,7 @@ impl Presenter {
         }
         let cmd = frame.cmd;
         let queries = ctx.info.timestamp_period_ns.map(|_| frame.queries);
-        stage.propagator.record_frame_with(
-            ctx,
-            cmd,
-            stage.animator.as_ref().map(|a| (a, time)),
-            queries,
-        );
+        stage.record_compute(ctx, cmd, time, queries);
         stage.renderer.record_cull(ctx, cmd, &view, extent);
         let depth = targets.depth.as_ref().expect("stored targets are complete");
         let backdrop = targets.backdrop.as_mut().and_then(|b| {

@@ -147,6 +147,11 @@ impl Propagator {
         Ok(())
     }
 
+    /// The propagator's own timestamp pool, if the device has timestamps.
+    pub fn query_pool(&self) -> Option<vk::QueryPool> {
+        self.queries
+    }
+
     pub fn steps(&self) -> &[Step] {
         &self.steps
     }

@@ -10,8 +10,9 @@
 //! `palette` (one `Affine32` per entry), `skin_vertices` (20 words per
 //! vertex of each skinned primitive, stored once however often it is
 //! placed: position, eight joints, eight weights), `skin_placements` (the
-//! first palette entry of each placement of a primitive) and `skinned` (one
-//! vec4 per output vertex).
+//! first palette entry of each placement of a primitive), `skinned` (one
+//! vec4 per output vertex) and `skinned matrices` (the blended matrix of each
+//! output vertex, which the draw pass applies).
 
 use std::collections::HashMap;
 
@@ -47,6 +48,8 @@ pub struct Skinner {
     entries: u32,
     /// One `skin_vertices` dispatch per skinned (mesh, primitive).
     steps: Vec<Params>,
+    /// Per skinned (mesh, primitive): first output vertex and vertices per placement.
+    groups: HashMap<(u32, usize), (u32, u32)>,
     /// Per drawn primitive: its first output vertex and vertex count, for
     /// skinned ones.
     outputs: Vec<Option<(u32, u32)>>,
@@ -54,6 +57,7 @@ pub struct Skinner {
 }
 
 const SKINNED: usize = 5;
+const MATRICES: usize = 6;
 
 impl Skinner {
     /// Uploads what the skinned primitives of `drawn` need; `worlds` is the
@@ -106,6 +110,7 @@ impl Skinner {
         let (mut vertices, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
         let mut outputs = vec![None; drawn.len()];
         let mut out_base = 0u32;
+        let mut placed = HashMap::new();
         for ((mesh, primitive), members) in &groups {
             let p = &scene.meshes[*mesh as usize].primitives[*primitive];
             let first_vertex = (vertices.len() / VERTEX_WORDS) as u32;
@@ -130,6 +135,7 @@ impl Skinner {
                 e: out_base,
                 f: joints,
             });
+            placed.insert((*mesh, *primitive), (out_base, n));
             out_base += n * members.len() as u32;
         }
         let bytes = |b: &[u8]| (b.len().max(16) as u64, b.to_vec());
@@ -140,6 +146,10 @@ impl Skinner {
             ("skin_vertices", bytes(bytemuck::cast_slice(&vertices))),
             ("skin_placements", bytes(bytemuck::cast_slice(&placements))),
             ("skinned", bytes(&vec![0u8; out_base as usize * 16])),
+            (
+                "skinned matrices",
+                bytes(&vec![0u8; out_base as usize * 48]),
+            ),
         ];
         let upload: Vec<(&str, u64, Option<&[u8]>)> = specs
             .iter()
@@ -154,6 +164,7 @@ impl Skinner {
             buffers,
             entries: palette_src.len() as u32,
             steps,
+            groups: placed,
             outputs,
             skinned_vertices: out_base,
         };
@@ -161,7 +172,7 @@ impl Skinner {
         // `destroy` cleans up after a failure (null handles are ignored).
         let made = (|| {
             s.layout =
-                ctx.create_compute_layout("skin", 7, std::mem::size_of::<Params>() as u32)?;
+                ctx.create_compute_layout("skin", 8, std::mem::size_of::<Params>() as u32)?;
             s.palette_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_palette"))?;
             s.vertex_pipeline =
@@ -169,7 +180,7 @@ impl Skinner {
             let b = &s.buffers;
             s.set = ctx.create_storage_set(
                 s.layout.set_layout,
-                &[worlds, &b[0], &b[1], &b[2], &b[3], &b[4], &b[5]],
+                &[worlds, &b[0], &b[1], &b[2], &b[3], &b[4], &b[5], &b[6]],
             )?;
             Ok(())
         })();
@@ -247,9 +258,26 @@ impl Skinner {
             dispatch(self.vertex_pipeline, step, step.b * step.d);
         }
         barrier(
-            vk::PipelineStageFlags::HOST | vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::HOST_READ | vk::AccessFlags::TRANSFER_READ,
+            vk::PipelineStageFlags::HOST
+                | vk::PipelineStageFlags::TRANSFER
+                | vk::PipelineStageFlags::VERTEX_SHADER,
+            vk::AccessFlags::HOST_READ
+                | vk::AccessFlags::TRANSFER_READ
+                | vk::AccessFlags::SHADER_READ,
         );
+    }
+
+    /// Where the placements of a skinned (mesh, primitive) are in the
+    /// output: (first output vertex, vertices per placement). Placement `q`
+    /// is the `q`-th skinned placement of the mesh in slot order.
+    pub fn group(&self, mesh: u32, primitive: usize) -> Option<(u32, u32)> {
+        self.groups.get(&(mesh, primitive)).copied()
+    }
+
+    /// The blended matrices (three vec4 rows per output vertex) for the
+    /// draw pass.
+    pub fn matrices_buffer(&self) -> &Buffer {
+        &self.buffers[MATRICES]
     }
 
     /// The skinned world positions of drawn primitive `i` (as indexed in

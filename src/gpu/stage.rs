@@ -8,13 +8,16 @@ use super::{
     Context, GpuError, Propagator,
     animate::Animator,
     draw::{Renderer, View},
+    skin::Skinner,
 };
-use crate::{bind::Binding, camera::Camera, cpu, flat::Flat, scene::Scene};
+use crate::{bind::Binding, camera::Camera, cpu, flat::Flat, scene::Scene, skin};
 
 /// The GPU objects of one scene: propagation, animation, drawing.
 pub struct Stage {
     pub propagator: Propagator,
     pub animator: Option<Animator>,
+    /// The skinning pass, where the scene has skinned meshes.
+    pub skinner: Option<Skinner>,
     pub renderer: Renderer,
     /// Ground height and size for the grid.
     pub ground_y: f32,
@@ -43,16 +46,39 @@ impl Stage {
                 return Err(e);
             }
         };
+        let drawn = match skin::drawn_primitives(scene, flat) {
+            Ok(d) => d,
+            Err(e) => {
+                // Not reachable for a loaded scene (every joint has a slot);
+                // drawing in the bind pose is the safe fallback.
+                log::warn!("skinned meshes are drawn in their bind pose: {e}");
+                Vec::new()
+            }
+        };
+        let skinner = match Skinner::new(ctx, scene, &drawn, propagator.worlds_buffer()) {
+            Ok(s) => s,
+            Err(e) => {
+                if let Some(a) = animator {
+                    a.destroy(ctx);
+                }
+                propagator.destroy(ctx);
+                return Err(e);
+            }
+        };
         let renderer = match Renderer::new(
             ctx,
             scene,
             flat,
             propagator.worlds_buffer(),
+            skinner.as_ref(),
             color_format,
             samples,
         ) {
             Ok(r) => r,
             Err(e) => {
+                if let Some(s) = skinner {
+                    s.destroy(ctx);
+                }
                 if let Some(a) = animator {
                     a.destroy(ctx);
                 }
@@ -64,6 +90,7 @@ impl Stage {
         Ok(Stage {
             propagator,
             animator,
+            skinner,
             renderer,
             ground_y: lo.y as f32,
             extent: ((hi - lo).length() as f32).max(1e-3),
@@ -91,8 +118,34 @@ impl Stage {
         }
     }
 
+    /// Records the frame's compute work: animation, propagation
+    /// ([`Propagator::record_frame_with`], timestamps into `queries`), then
+    /// skinning.
+    pub fn record_compute(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        time: f32,
+        queries: Option<vk::QueryPool>,
+    ) {
+        let anim = self.animator.as_ref().map(|a| (a, time));
+        self.propagator.record_frame_with(ctx, cmd, anim, queries);
+        if let Some(s) = &self.skinner {
+            s.record(ctx, cmd);
+        }
+    }
+
+    /// [`record_compute`](Self::record_compute) with the propagator's own
+    /// timestamp pool (headless frames).
+    pub fn record_compute_own(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
+        self.record_compute(ctx, cmd, time, self.propagator.query_pool());
+    }
+
     pub fn destroy(self, ctx: &Context) {
         self.renderer.destroy(ctx);
+        if let Some(s) = self.skinner {
+            s.destroy(ctx);
+        }
         if let Some(a) = self.animator {
             a.destroy(ctx);
         }

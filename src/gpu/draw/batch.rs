@@ -28,11 +28,15 @@ pub(super) struct Vertex {
     pub(super) color: [f32; 4],
     /// Which copy of the primitive in its batch.
     pub(super) copy: u32,
+    /// The vertex's index in the file's primitive (skinned draws find its
+    /// blended matrix by it; flat-shaded primitives split their vertices).
+    pub(super) source: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Draw {
-    /// `Pass::Mesh` (triangles of a primitive) or `Pass::Solid` (one
+    /// `Pass::Mesh` (triangles of a primitive), `Pass::Skinned` (the same,
+    /// placed by the skinning pass's matrices) or `Pass::Solid` (one
     /// ray-cast quad per placement).
     pub(super) pipeline: Pass,
     pub(super) first_index: u32,
@@ -48,7 +52,9 @@ pub(super) struct Draw {
     pub(super) copies: u32,
     pub(super) cull: vk::CullModeFlags,
     pub(super) color: [f32; 4],
-    /// Impostor draws: the solid's size and kind (`Push::solid`).
+    /// Impostor draws: the solid's size and kind (`Push::solid`). Skinned
+    /// draws: the bits of (first output vertex, vertices per placement) of
+    /// the skinning pass.
     pub(super) solid: [f32; 4],
 }
 
@@ -79,14 +85,23 @@ pub(super) struct Batches {
 impl Batches {
     /// The sign of each placement's world determinant, where the scene
     /// fixes it ([`crate::flat::world_det_signs`]), picks the face each
-    /// mesh culls.
-    pub fn build(scene: &Scene, flat: &Flat) -> Batches {
+    /// mesh culls. `skinned` says where the skinning pass put a skinned
+    /// (mesh, primitive) ([`crate::gpu::skin::Skinner::group`]); a mesh all
+    /// of whose placements are skinned draws from there, is not culled (its
+    /// node's world does not bound it) and culls no faces.
+    pub fn build(
+        scene: &Scene,
+        flat: &Flat,
+        skinned: &dyn Fn(u32, usize) -> Option<(u32, u32)>,
+    ) -> Batches {
         let meshes: &[Mesh] = &scene.meshes;
         let det_sign = crate::flat::world_det_signs(scene, flat);
         // Per placement: (slot, RGBA8 tint), grouped by mesh.
         let mut per_mesh: Vec<Vec<[u32; 2]>> = vec![Vec::new(); meshes.len()];
         let mut sign: Vec<Option<i8>> = vec![None; meshes.len()];
+        let mut all_skinned = vec![true; meshes.len()];
         for_each_placement(scene, flat, |m, slot| {
+            all_skinned[m] &= scene.nodes[flat.source[slot].node as usize].skin.is_some();
             let tint = flat
                 .placement_tint
                 .get(flat.source[slot].placement as usize)
@@ -114,6 +129,12 @@ impl Batches {
             let first = instance_slots.len() as u32;
             instance_slots.extend_from_slice(slots);
             let counter = 2 * culls.len() as u32;
+            let skinned_at = |k: usize| skinned(m as u32, k).filter(|_| all_skinned[m]);
+            let radius = if skinned_at(0).is_some() {
+                1e18
+            } else {
+                radius
+            };
             culls.push(MeshCull {
                 first,
                 count: slots.len() as u32,
@@ -128,30 +149,49 @@ impl Batches {
                 Some(-1) => vk::CullModeFlags::FRONT,
                 _ => vk::CullModeFlags::NONE,
             };
-            for p in &mesh.primitives {
+            for (k, p) in mesh.primitives.iter().enumerate() {
+                // Completing splits a primitive without normals into flat-
+                // shaded triangles, one vertex per index in order
+                // (`Primitive::complete`).
+                let sources: Vec<u32> = if p.normals.len() == p.positions.len() {
+                    (0..p.positions.len() as u32).collect()
+                } else {
+                    p.indices.clone()
+                };
                 let p = if p.is_complete() {
                     std::borrow::Cow::Borrowed(p)
                 } else {
                     std::borrow::Cow::Owned(p.clone().complete())
                 };
+                let skin = skinned_at(k);
                 let vertex_offset = vertices.len() as i32;
                 let first_index = indices.len() as u32;
                 let copies = batch_copies(p.positions.len(), slots.len());
                 for copy in 0..copies as u32 {
-                    vertices.extend(p.positions.iter().zip(&p.normals).zip(&p.colors).map(
-                        |((&position, &normal), &color)| Vertex {
-                            position,
-                            normal,
-                            color,
-                            copy,
-                        },
-                    ));
+                    vertices.extend(
+                        p.positions
+                            .iter()
+                            .zip(&p.normals)
+                            .zip(&p.colors)
+                            .zip(&sources)
+                            .map(|(((&position, &normal), &color), &source)| Vertex {
+                                position,
+                                normal,
+                                color,
+                                copy,
+                                source,
+                            }),
+                    );
                     let base = copy * p.positions.len() as u32;
                     indices.extend(p.indices.iter().map(|&i| i + base));
                 }
                 triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
                 draws.push(Draw {
-                    pipeline: Pass::Mesh,
+                    pipeline: if skin.is_some() {
+                        Pass::Skinned
+                    } else {
+                        Pass::Mesh
+                    },
                     first_index,
                     index_count: (p.indices.len() * copies) as u32,
                     copies: copies as u32,
@@ -159,13 +199,16 @@ impl Batches {
                     first,
                     end: 0,
                     counter,
-                    cull: if p.double_sided {
+                    cull: if p.double_sided || skin.is_some() {
                         vk::CullModeFlags::NONE
                     } else {
                         facing
                     },
                     color: p.base_color,
-                    solid: [0.0; 4],
+                    solid: match skin {
+                        Some((first, n)) => [f32::from_bits(first), f32::from_bits(n), 0.0, 0.0],
+                        None => [0.0; 4],
+                    },
                 });
             }
             if let Some(solid) = &mesh.solid {

@@ -27,6 +27,7 @@ use gpu_allocator::MemoryLocation;
 use super::{
     Buffer, BufferDesc, Context, GpuError,
     pipeline::{ComputeLayout, StorageSet},
+    skin::Skinner,
 };
 use crate::{flat::Flat, flat::NOT_A_CELL, scene::Scene};
 pub use batch::{BATCH_VERTICES, batch_copies};
@@ -166,6 +167,7 @@ pub struct Renderer {
     /// The visible entries and the counters, for the vertex shader.
     set: StorageSet,
     mesh_pipeline: vk::Pipeline,
+    skinned_pipeline: vk::Pipeline,
     solid_pipeline: vk::Pipeline,
     grid_pipeline: vk::Pipeline,
     cull_layout: ComputeLayout,
@@ -198,19 +200,21 @@ const ENTRY_BYTES: usize = 64;
 impl Renderer {
     /// Uploads the scene's meshes and the per-mesh placement lists
     /// ([`Batches`]); `worlds` is the propagation pass's world-transform
-    /// buffer.
+    /// buffer, `skinner` the skinning pass whose matrices skinned meshes
+    /// draw from.
     pub fn new(
         ctx: &Context,
         scene: &Scene,
         flat: &Flat,
         worlds: &Buffer,
+        skinner: Option<&Skinner>,
         color_format: vk::Format,
         samples: u32,
     ) -> Result<Renderer, GpuError> {
         if !ctx.info.rendering {
             return Err(GpuError::NoRendering);
         }
-        let batches = Batches::build(scene, flat);
+        let batches = Batches::build(scene, flat, &|m, k| skinner.and_then(|s| s.group(m, k)));
         let (indirect, draw_counter) = (batches.indirect(), batches.draw_counter());
         let Batches {
             vertices,
@@ -299,6 +303,7 @@ impl Renderer {
             layout: vk::PipelineLayout::null(),
             set: StorageSet::null(),
             mesh_pipeline: vk::Pipeline::null(),
+            skinned_pipeline: vk::Pipeline::null(),
             solid_pipeline: vk::Pipeline::null(),
             grid_pipeline: vk::Pipeline::null(),
             cull_layout: ComputeLayout::null(),
@@ -318,7 +323,7 @@ impl Renderer {
         // Every object made below is recorded in `renderer` as soon as it
         // exists, so one `destroy` cleans up after a failure at any point
         // (destroying a null handle is a no-op).
-        match renderer.create_pipelines(ctx, worlds) {
+        match renderer.create_pipelines(ctx, worlds, skinner.map(Skinner::matrices_buffer)) {
             Ok(()) => Ok(renderer),
             Err(e) => {
                 renderer.destroy(ctx);
@@ -338,6 +343,7 @@ impl Renderer {
         unsafe {
             ctx.device.destroy_pipeline(self.grid_pipeline, None);
             ctx.device.destroy_pipeline(self.solid_pipeline, None);
+            ctx.device.destroy_pipeline(self.skinned_pipeline, None);
             ctx.device.destroy_pipeline(self.mesh_pipeline, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device

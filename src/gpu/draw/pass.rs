@@ -47,6 +47,7 @@ impl Renderer {
             // All triangle draws, then all impostor draws: one pipeline bind each.
             for (pipeline, handle) in [
                 (Pass::Mesh, self.mesh_pipeline),
+                (Pass::Skinned, self.skinned_pipeline),
                 (Pass::Solid, self.solid_pipeline),
             ] {
                 let mut bound = false;

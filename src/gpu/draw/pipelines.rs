@@ -22,10 +22,11 @@ pub(super) fn shader(ctx: &Context, spirv: &[u8]) -> Result<vk::ShaderModule, Gp
     .call("vkCreateShaderModule")
 }
 
-/// The three graphics pipelines of `draw.wgsl`.
+/// The graphics pipelines of `draw.wgsl`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Pass {
     Mesh,
+    Skinned,
     Solid,
     Grid,
 }
@@ -39,6 +40,7 @@ pub(super) fn create_pipeline(
 ) -> Result<vk::Pipeline, GpuError> {
     let ((vs_name, vs), (fs_name, fs)) = match pass {
         Pass::Mesh => (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh")),
+        Pass::Skinned => (spirv!("draw", "vs_skinned"), spirv!("draw", "fs_mesh")),
         // Under MSAA one ray per sample, where the device can shade per sample.
         Pass::Solid if samples > 1 && ctx.info.sample_shading => (
             spirv!("draw", "vs_solid"),
@@ -47,7 +49,7 @@ pub(super) fn create_pipeline(
         Pass::Solid => (spirv!("draw", "vs_solid"), spirv!("draw", "fs_solid")),
         Pass::Grid => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
     };
-    let mesh = pass == Pass::Mesh;
+    let mesh = matches!(pass, Pass::Mesh | Pass::Skinned);
     let opaque = pass != Pass::Grid;
     let vs_module = shader(ctx, vs)?;
     let fs_module = match shader(ctx, fs) {
@@ -93,11 +95,17 @@ pub(super) fn create_pipeline(
             .location(3)
             .format(vk::Format::R32_UINT)
             .offset(40),
+        vk::VertexInputAttributeDescription::default()
+            .location(4)
+            .format(vk::Format::R32_UINT)
+            .offset(44),
     ];
+    // Only skinned draws read the vertex's source index.
+    let used = if pass == Pass::Skinned { 5 } else { 4 };
     let vertex_input = if mesh {
         vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)
-            .vertex_attribute_descriptions(&attributes)
+            .vertex_attribute_descriptions(&attributes[..used])
     } else {
         vk::PipelineVertexInputStateCreateInfo::default()
     };
@@ -178,9 +186,10 @@ impl Renderer {
         &mut self,
         ctx: &Context,
         worlds: &Buffer,
+        skinned: Option<&Buffer>,
     ) -> Result<(), GpuError> {
         let d = &ctx.device;
-        let bindings: Vec<_> = (0..2)
+        let bindings: Vec<_> = (0..3)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
@@ -211,13 +220,20 @@ impl Renderer {
                 )
                 .call("vkCreatePipelineLayout")?;
         }
+        // Without skinning, binding 2 is never read: any buffer will do.
         self.set = ctx.create_storage_set(
             self.set_layout,
-            &[&self.buffers[VISIBLE], &self.buffers[COUNTERS]],
+            &[
+                &self.buffers[VISIBLE],
+                &self.buffers[COUNTERS],
+                skinned.unwrap_or(&self.buffers[VISIBLE]),
+            ],
         )?;
         let pipeline =
             |kind| create_pipeline(ctx, self.layout, self.color_format, self.samples, kind);
         self.mesh_pipeline = pipeline(Pass::Mesh)?;
+        self.skinned_pipeline = pipeline(Pass::Skinned)?;
+        ctx.set_name(self.skinned_pipeline, "draw skinned meshes");
         self.solid_pipeline = pipeline(Pass::Solid)?;
         self.grid_pipeline = pipeline(Pass::Grid)?;
         ctx.set_name(self.mesh_pipeline, "draw meshes");
