@@ -51,6 +51,10 @@ const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 // Skinned draws: the blended matrix of each skinned vertex of each placement
 // (three vec4 rows; skin.wgsl), in place of the placement's world.
 @group(0) @binding(2) var<storage, read> skinned: array<vec4<f32>>;
+// Mesh draws: the primitive's base-colour texture (sRGB; a white texel for
+// untextured primitives) and its sampler.
+@group(1) @binding(0) var base_texture: texture_2d<f32>;
+@group(1) @binding(1) var base_sampler: sampler;
 
 var<immediate> pc: Push;
 
@@ -60,6 +64,7 @@ struct MeshOut {
     @location(0) normal: vec3<f32>,
     @location(1) color: vec4<f32>,
     @location(2) world: vec3<f32>,
+    @location(3) uv: vec2<f32>,
 }
 
 // The first vec4 of the visible entry that copy `copy` of `instance` draws,
@@ -81,13 +86,14 @@ fn vs_mesh(
     @location(1) n: vec3<f32>,
     @location(2) c: vec4<f32>,
     @location(3) copy: u32,
+    @location(5) uv: vec2<f32>,
     @builtin(instance_index) instance: u32,
 ) -> MeshOut {
     let entry = mesh_entry(instance, copy);
     let e = entry.x;
     let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
     let tint = bitcast<u32>(entries[e + 3u].x);
-    return place(w, p, n, c, tint, entry.y != 0u);
+    return place(w, p, n, c, uv, tint, entry.y != 0u);
 }
 
 // vs_skinned: as vs_mesh, with the vertex's own blended matrix (skin.wgsl)
@@ -101,6 +107,7 @@ fn vs_skinned(
     @location(2) c: vec4<f32>,
     @location(3) copy: u32,
     @location(4) source: u32,
+    @location(5) uv: vec2<f32>,
     @builtin(instance_index) instance: u32,
 ) -> MeshOut {
     let entry = mesh_entry(instance, copy);
@@ -109,11 +116,19 @@ fn vs_skinned(
     let q = bitcast<u32>(entries[e + 3u].y);
     let m = (bitcast<u32>(pc.solid.x) + q * bitcast<u32>(pc.solid.y) + source) * 3u;
     let w = Affine(skinned[m], skinned[m + 1u], skinned[m + 2u]);
-    return place(w, p, n, c, tint, entry.y != 0u);
+    return place(w, p, n, c, uv, tint, entry.y != 0u);
 }
 
 // A vertex placed by `w`: position, the normal by the cofactor of L, colour.
-fn place(w: Affine, p: vec3<f32>, n: vec3<f32>, c: vec4<f32>, tint: u32, past_end: bool) -> MeshOut {
+fn place(
+    w: Affine,
+    p: vec3<f32>,
+    n: vec3<f32>,
+    c: vec4<f32>,
+    uv: vec2<f32>,
+    tint: u32,
+    past_end: bool,
+) -> MeshOut {
     let wp = vec3<f32>(dot(w.r0.xyz, p) + w.r0.w, dot(w.r1.xyz, p) + w.r1.w, dot(w.r2.xyz, p) + w.r2.w);
     let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
     let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
@@ -124,6 +139,7 @@ fn place(w: Affine, p: vec3<f32>, n: vec3<f32>, c: vec4<f32>, tint: u32, past_en
     out.normal = cross(c1, c2) * n.x + cross(c2, c0) * n.y + cross(c0, c1) * n.z;
     out.color = c * pc.color * unpack4x8unorm(tint);
     out.world = wp;
+    out.uv = uv;
     if past_end {
         // A copy past the list's end: beyond the far plane, clipped away.
         out.position = vec4<f32>(0.0, 0.0, 2.0, 1.0);
@@ -151,7 +167,7 @@ fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4
     if !front {
         n = -n;
     }
-    return shade(n, in.world, in.color);
+    return shade(n, in.world, in.color * textureSample(base_texture, base_sampler, in.uv));
 }
 
 struct SolidOut {

@@ -96,6 +96,7 @@ pub fn shape_scene(shape: Shape, nodes: usize) -> Result<Scene, SceneError> {
         clips: vec![],
         scene_index: None,
         skins: vec![],
+        textures: vec![],
         warnings: vec![],
     };
     let s = match shape {

@@ -18,6 +18,12 @@ pub struct Primitive {
     /// weights for unused influences); empty for rigid primitives.
     pub joints: Vec<[u32; 8]>,
     pub weights: Vec<[f32; 8]>,
+    /// Texture coordinates of the base-colour texture (`TEXCOORD_n`), with
+    /// its `KHR_texture_transform` already applied; empty when untextured.
+    pub uvs: Vec<[f32; 2]>,
+    /// The base-colour texture (index into the scene's textures), multiplied
+    /// with `base_color` and the vertex colour.
+    pub texture: Option<u32>,
     pub base_color: [f32; 4],
     /// glTF `doubleSided`: both faces drawn. Otherwise back faces are culled
     /// (glTF's rule, and what closed built-in shapes need).
@@ -105,7 +111,8 @@ impl Primitive {
             let mut n = Vec::with_capacity(self.indices.len());
             let mut c = Vec::with_capacity(self.indices.len());
             let skinned = !self.joints.is_empty();
-            let (mut j, mut w) = (Vec::new(), Vec::new());
+            let textured = self.uvs.len() == self.positions.len();
+            let (mut j, mut w, mut uv) = (Vec::new(), Vec::new(), Vec::new());
             for tri in self.indices.chunks_exact(3) {
                 let v = |i: u32| glam::Vec3::from_array(self.positions[i as usize]);
                 let normal = (v(tri[1]) - v(tri[0]))
@@ -119,6 +126,9 @@ impl Primitive {
                         j.push(self.joints[i as usize]);
                         w.push(self.weights[i as usize]);
                     }
+                    if textured {
+                        uv.push(self.uvs[i as usize]);
+                    }
                 }
             }
             self.indices = (0..p.len() as u32).collect();
@@ -127,6 +137,9 @@ impl Primitive {
             self.colors = c;
             if skinned {
                 (self.joints, self.weights) = (j, w);
+            }
+            if textured {
+                self.uvs = uv;
             }
         }
         if self.colors.len() != self.positions.len() {
@@ -165,6 +178,8 @@ fn solid(
         double_sided: false,
         joints: vec![],
         weights: vec![],
+        uvs: vec![],
+        texture: None,
     }
 }
 
@@ -327,4 +342,47 @@ pub fn palette(k: usize) -> [f32; 4] {
     ];
     let c = P[k % P.len()];
     [c[0], c[1], c[2], 1.0]
+}
+
+/// A base-colour texture: sRGB-encoded RGBA8 pixels, row by row from the
+/// top, and how it is sampled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Texture {
+    pub name: Option<String>,
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+    pub sampler: Sampler,
+}
+
+/// glTF sampler state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sampler {
+    /// Along u, then v.
+    pub wrap: [TexWrap; 2],
+    pub mag_linear: bool,
+    pub min_linear: bool,
+    /// Whether minification reads mipmaps, and blends between them.
+    pub mipmaps: bool,
+    pub mip_linear: bool,
+}
+
+impl Default for Sampler {
+    /// Trilinear and repeating, as glTF viewers default to.
+    fn default() -> Sampler {
+        Sampler {
+            wrap: [TexWrap::Repeat; 2],
+            mag_linear: true,
+            min_linear: true,
+            mipmaps: true,
+            mip_linear: true,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TexWrap {
+    Repeat,
+    MirroredRepeat,
+    ClampToEdge,
 }

@@ -16,6 +16,8 @@ pub struct ImageDesc<'a> {
     pub format: vk::Format,
     pub usage: vk::ImageUsageFlags,
     pub samples: u32,
+    /// Mip levels (1 for render targets).
+    pub mip_levels: u32,
 }
 
 /// An image, its memory and a whole-image view. Destroy with
@@ -54,7 +56,7 @@ impl Context {
                 height: desc.height.max(1),
                 depth: 1,
             })
-            .mip_levels(1)
+            .mip_levels(desc.mip_levels.max(1))
             .array_layers(1)
             .samples(sample_flags(desc.samples))
             .tiling(vk::ImageTiling::OPTIMAL)
@@ -96,7 +98,9 @@ impl Context {
                 .image(raw)
                 .view_type(vk::ImageViewType::TYPE_2D)
                 .format(desc.format)
-                .subresource_range(range(aspect_of(desc.format)));
+                .subresource_range(
+                    range(aspect_of(desc.format)).level_count(desc.mip_levels.max(1)),
+                );
             self.device
                 .create_image_view(&view_info, None)
                 .call("vkCreateImageView")?

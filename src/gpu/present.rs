@@ -373,6 +373,7 @@ impl Presenter {
             usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
                 | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
             samples: self.samples,
+            mip_levels: 1,
         })?);
         if self.samples > 1 {
             t.msaa = Some(ctx.create_image(&ImageDesc {
@@ -383,6 +384,7 @@ impl Presenter {
                 // Not transient: the backdrop is copied in.
                 usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_DST,
                 samples: self.samples,
+                mip_levels: 1,
             })?);
         }
         if copyable {

@@ -199,8 +199,12 @@ pub(crate) fn load_gltf(
             .map_err(|e| parse_err(format!("cannot read the buffers the animations need: {e}")))?;
         read_clips(file, &document, buffers, &nodes, &mut warnings)?
     };
+    let (textures, texture_of) = match &buffers {
+        Ok(buffers) => read_textures(file, &document, buffers, &mut warnings)?,
+        Err(_) => (Vec::new(), Vec::new()),
+    };
     let meshes = match &buffers {
-        Ok(buffers) => read_meshes(file, &document, buffers, &mut warnings)?,
+        Ok(buffers) => read_meshes(file, &document, buffers, &texture_of, &mut warnings)?,
         Err(e) => {
             warnings.push(format!(
                 "{}: meshes will not be drawn: cannot read buffers: {e}",
@@ -233,6 +237,7 @@ pub(crate) fn load_gltf(
         meshes,
         clips,
         skins,
+        textures,
         scene_index,
         warnings,
     };
@@ -549,11 +554,11 @@ fn read_meshes(
     file: &Path,
     document: &gltf::Document,
     buffers: &[gltf::buffer::Data],
+    textures: &[Option<u32>],
     warnings: &mut Vec<String>,
 ) -> Result<Vec<crate::mesh::Mesh>, SceneError> {
     use crate::mesh::{Mesh, Primitive};
     let mut meshes = Vec::new();
-    let mut textured = false;
     for mesh in document.meshes() {
         let mut out = Mesh {
             name: mesh.name().map(str::to_string),
@@ -591,6 +596,21 @@ fn read_meshes(
                 let has_skin_attributes = prim.attributes().any(|(s, _)| {
                     matches!(s, gltf::Semantic::Joints(_) | gltf::Semantic::Weights(_))
                 });
+                let info = prim
+                    .material()
+                    .pbr_metallic_roughness()
+                    .base_color_texture();
+                let uvs: Vec<[f32; 2]> = info
+                    .as_ref()
+                    .and_then(|i| {
+                        let set = i
+                            .texture_transform()
+                            .and_then(|t| t.tex_coord())
+                            .unwrap_or(i.tex_coord());
+                        r.read_tex_coords(set)
+                    })
+                    .map(|t| t.into_f32().collect())
+                    .unwrap_or_default();
                 (
                     positions,
                     normals,
@@ -598,9 +618,10 @@ fn read_meshes(
                     indices,
                     sets,
                     has_skin_attributes,
+                    uvs,
                 )
             })?;
-            let (Some(positions), normals, colors, indices, sets, has_skin_attributes) = read
+            let (Some(positions), normals, colors, indices, sets, has_skin_attributes, uvs) = read
             else {
                 warnings.push(format!(
                     "{}: {shown}: no readable POSITION data; not drawn",
@@ -626,7 +647,25 @@ fn read_meshes(
             }
             let material = prim.material();
             let pbr = material.pbr_metallic_roughness();
-            textured |= pbr.base_color_texture().is_some() || material.normal_texture().is_some();
+            // The base-colour texture, where its image decoded and every
+            // vertex has coordinates; KHR_texture_transform applied here.
+            let (uvs, texture) = match pbr.base_color_texture() {
+                Some(info) if uvs.len() == positions.len() => {
+                    let t = info.texture().index();
+                    match textures.get(t).copied().flatten() {
+                        Some(index) => (texture_transform(&info, uvs), Some(index)),
+                        None => (vec![], None),
+                    }
+                }
+                Some(_) => {
+                    warnings.push(format!(
+                        "{}: {shown}: has a base-colour texture but no texture coordinates for every vertex; drawn with its factor",
+                        file.display()
+                    ));
+                    (vec![], None)
+                }
+                None => (vec![], None),
+            };
             let normals = if normals.len() == positions.len() {
                 normals
             } else {
@@ -647,17 +686,13 @@ fn read_meshes(
                 indices,
                 joints,
                 weights,
+                uvs,
+                texture,
                 base_color: pbr.base_color_factor(),
                 double_sided: material.double_sided(),
             });
         }
         meshes.push(out);
-    }
-    if textured {
-        warnings.push(format!(
-            "{}: textures are not supported yet; materials are drawn with their base-colour factor",
-            file.display()
-        ));
     }
     Ok(meshes)
 }
@@ -860,4 +895,131 @@ fn check_skins(scene: &mut Scene) -> Result<(), SceneError> {
         ));
     }
     Ok(())
+}
+
+/// `KHR_texture_transform` of a texture reference, applied to its
+/// coordinates: `uv' = T(offset) · R(rotation) · S(scale) · uv`, with the
+/// extension's rotation (counter-clockwise in uv space, whose v runs down).
+fn texture_transform(info: &gltf::texture::Info, uvs: Vec<[f32; 2]>) -> Vec<[f32; 2]> {
+    let Some(t) = info.texture_transform() else {
+        return uvs;
+    };
+    let ([ox, oy], r, [sx, sy]) = (t.offset(), t.rotation(), t.scale());
+    let (s, c) = r.sin_cos();
+    uvs.into_iter()
+        .map(|[u, v]| {
+            let (u, v) = (u * sx, v * sy);
+            [c * u + s * v + ox, -s * u + c * v + oy]
+        })
+        .collect()
+}
+
+/// Every texture whose image decodes (PNG or JPEG, from the GLB, a data URI
+/// or a file beside the scene), as RGBA8 with its sampler; per glTF
+/// texture, its index among them. An image that cannot be read gets one
+/// warning, and primitives using it are drawn with their factor alone.
+#[allow(clippy::type_complexity)]
+fn read_textures(
+    file: &Path,
+    document: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<crate::mesh::Texture>, Vec<Option<u32>>), SceneError> {
+    use crate::mesh::{Sampler, TexWrap, Texture};
+    use gltf::texture::{MagFilter, MinFilter, WrappingMode};
+    let base = file.parent().filter(|p| !p.as_os_str().is_empty());
+    let base = base.unwrap_or(Path::new("."));
+    // Decoded images by glTF image index (None: not readable).
+    let mut images: Vec<Option<(u32, u32, Vec<u8>)>> = Vec::new();
+    for image in document.images() {
+        let decoded = no_panic(file, "decoding an image", || {
+            gltf::image::Data::from_source(image.source(), Some(base), buffers)
+        })?;
+        images.push(match decoded {
+            Ok(d) => match to_rgba8(&d) {
+                Some(rgba) => Some((d.width, d.height, rgba)),
+                None => {
+                    warnings.push(format!(
+                        "{}: image {}: its pixel format {:?} is not supported; textures using it are drawn with their factor",
+                        file.display(),
+                        image.index(),
+                        d.format
+                    ));
+                    None
+                }
+            },
+            Err(e) => {
+                warnings.push(format!(
+                    "{}: image {}: cannot be read ({e}); textures using it are drawn with their factor",
+                    file.display(),
+                    image.index()
+                ));
+                None
+            }
+        });
+    }
+    let wrap = |w: WrappingMode| match w {
+        WrappingMode::Repeat => TexWrap::Repeat,
+        WrappingMode::MirroredRepeat => TexWrap::MirroredRepeat,
+        WrappingMode::ClampToEdge => TexWrap::ClampToEdge,
+    };
+    let (mut textures, mut index_of) = (Vec::new(), Vec::new());
+    for texture in document.textures() {
+        let Some((width, height, rgba)) =
+            images.get(texture.source().index()).and_then(|i| i.clone())
+        else {
+            index_of.push(None);
+            continue;
+        };
+        let s = texture.sampler();
+        let (min_linear, mipmaps, mip_linear) = match s.min_filter() {
+            None | Some(MinFilter::LinearMipmapLinear) => (true, true, true),
+            Some(MinFilter::Nearest) => (false, false, false),
+            Some(MinFilter::Linear) => (true, false, false),
+            Some(MinFilter::NearestMipmapNearest) => (false, true, false),
+            Some(MinFilter::LinearMipmapNearest) => (true, true, false),
+            Some(MinFilter::NearestMipmapLinear) => (false, true, true),
+        };
+        index_of.push(Some(textures.len() as u32));
+        textures.push(Texture {
+            name: texture.name().map(str::to_string),
+            width,
+            height,
+            rgba,
+            sampler: Sampler {
+                wrap: [wrap(s.wrap_s()), wrap(s.wrap_t())],
+                mag_linear: s.mag_filter() != Some(MagFilter::Nearest),
+                min_linear,
+                mipmaps,
+                mip_linear,
+            },
+        });
+    }
+    Ok((textures, index_of))
+}
+
+/// Decoded pixels as RGBA8 (16-bit channels keep their high byte).
+fn to_rgba8(d: &gltf::image::Data) -> Option<Vec<u8>> {
+    use gltf::image::Format;
+    let p = &d.pixels;
+    let px = (d.width as usize) * (d.height as usize);
+    let out: Vec<u8> = match d.format {
+        Format::R8G8B8A8 => p.clone(),
+        Format::R8G8B8 => p
+            .chunks_exact(3)
+            .flat_map(|c| [c[0], c[1], c[2], 255])
+            .collect(),
+        Format::R8G8 => p
+            .chunks_exact(2)
+            .flat_map(|c| [c[0], c[0], c[0], c[1]])
+            .collect(),
+        Format::R8 => p.iter().flat_map(|&c| [c, c, c, 255]).collect(),
+        Format::R16G16B16A16 => p.chunks_exact(2).map(|c| c[1]).collect(),
+        Format::R16G16B16 => p
+            .chunks_exact(6)
+            .flat_map(|c| [c[1], c[3], c[5], 255])
+            .collect(),
+        _ => return None,
+    };
+    (out.len() == 4 * px && px > 0).then_some(out)
 }

@@ -186,6 +186,8 @@ pub struct Scene {
     pub clips: Vec<crate::anim::Clip>,
     /// Skins, indexed by `Node::skin`.
     pub skins: Vec<Skin>,
+    /// Base-colour textures, indexed by `mesh::Primitive::texture`.
+    pub textures: Vec<crate::mesh::Texture>,
     /// Which of the file's scenes this is, and how many it has (glTF).
     pub scene_index: Option<(usize, usize)>,
     /// Problems that were repaired (e.g. non-unit quaternions normalised).

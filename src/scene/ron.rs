@@ -739,6 +739,7 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
         clips,
         scene_index: None,
         skins: vec![],
+        textures: vec![],
         warnings,
     };
     graph::validate(&scene)?;

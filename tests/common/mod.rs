@@ -104,6 +104,7 @@ pub fn scene(nodes: Vec<Node>, roots: Vec<u32>) -> Scene {
         clips: vec![],
         scene_index: None,
         skins: vec![],
+        textures: vec![],
         warnings: vec![],
     }
 }

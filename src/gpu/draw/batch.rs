@@ -31,6 +31,8 @@ pub(super) struct Vertex {
     /// The vertex's index in the file's primitive (skinned draws find its
     /// blended matrix by it; flat-shaded primitives split their vertices).
     pub(super) source: u32,
+    /// Base-colour texture coordinates (0, 0 when untextured).
+    pub(super) uv: [f32; 2],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -52,6 +54,8 @@ pub(super) struct Draw {
     pub(super) copies: u32,
     pub(super) cull: vk::CullModeFlags,
     pub(super) color: [f32; 4],
+    /// The base-colour texture (mesh and skinned draws).
+    pub(super) texture: Option<u32>,
     /// Impostor draws: the solid's size and kind (`Push::solid`). Skinned
     /// draws: the bits of (first output vertex, vertices per placement) of
     /// the skinning pass.
@@ -164,6 +168,11 @@ impl Batches {
                     std::borrow::Cow::Owned(p.clone().complete())
                 };
                 let skin = skinned_at(k);
+                let uvs = if p.texture.is_some() && p.uvs.len() == p.positions.len() {
+                    p.uvs.clone()
+                } else {
+                    vec![[0.0; 2]; p.positions.len()]
+                };
                 let vertex_offset = vertices.len() as i32;
                 let first_index = indices.len() as u32;
                 let copies = batch_copies(p.positions.len(), slots.len());
@@ -174,12 +183,14 @@ impl Batches {
                             .zip(&p.normals)
                             .zip(&p.colors)
                             .zip(&sources)
-                            .map(|(((&position, &normal), &color), &source)| Vertex {
+                            .zip(&uvs)
+                            .map(|((((&position, &normal), &color), &source), &uv)| Vertex {
                                 position,
                                 normal,
                                 color,
                                 copy,
                                 source,
+                                uv,
                             }),
                     );
                     let base = copy * p.positions.len() as u32;
@@ -205,6 +216,7 @@ impl Batches {
                         facing
                     },
                     color: p.base_color,
+                    texture: p.texture.filter(|_| uvs.len() == p.positions.len()),
                     solid: match skin {
                         Some((first, n)) => [f32::from_bits(first), f32::from_bits(n), 0.0, 0.0],
                         None => [0.0; 4],

@@ -46,6 +46,7 @@ pub(super) fn quad_draw(
         counter,
         cull: vk::CullModeFlags::NONE,
         color: solid.color,
+        texture: None,
         solid: [
             solid.size[0],
             solid.size[1],

@@ -20,6 +20,7 @@ mod impostor;
 mod pass;
 mod pipelines;
 mod target;
+mod texture;
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -168,6 +169,8 @@ pub struct Renderer {
     set: StorageSet,
     mesh_pipeline: vk::Pipeline,
     skinned_pipeline: vk::Pipeline,
+    /// Base-colour textures (descriptor set 1 of the mesh pipelines).
+    textures: texture::Textures,
     solid_pipeline: vk::Pipeline,
     grid_pipeline: vk::Pipeline,
     cull_layout: ComputeLayout,
@@ -304,6 +307,7 @@ impl Renderer {
             set: StorageSet::null(),
             mesh_pipeline: vk::Pipeline::null(),
             skinned_pipeline: vk::Pipeline::null(),
+            textures: texture::Textures::null(),
             solid_pipeline: vk::Pipeline::null(),
             grid_pipeline: vk::Pipeline::null(),
             cull_layout: ComputeLayout::null(),
@@ -323,7 +327,13 @@ impl Renderer {
         // Every object made below is recorded in `renderer` as soon as it
         // exists, so one `destroy` cleans up after a failure at any point
         // (destroying a null handle is a no-op).
-        match renderer.create_pipelines(ctx, worlds, skinner.map(Skinner::matrices_buffer)) {
+        let made = renderer
+            .textures
+            .create(ctx, &scene.textures)
+            .and_then(|_| {
+                renderer.create_pipelines(ctx, worlds, skinner.map(Skinner::matrices_buffer))
+            });
+        match made {
             Ok(()) => Ok(renderer),
             Err(e) => {
                 renderer.destroy(ctx);
@@ -349,6 +359,7 @@ impl Renderer {
             ctx.device
                 .destroy_descriptor_set_layout(self.set_layout, None);
         }
+        self.textures.destroy(ctx);
         for b in self.buffers {
             ctx.destroy_buffer(b);
         }

@@ -59,6 +59,16 @@ impl Renderer {
                         d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, handle);
                         bound = true;
                     }
+                    if pipeline != Pass::Solid {
+                        d.cmd_bind_descriptor_sets(
+                            cmd,
+                            vk::PipelineBindPoint::GRAPHICS,
+                            self.layout,
+                            1,
+                            &[self.textures.set(draw.texture)],
+                            &[],
+                        );
+                    }
                     push.color = draw.color;
                     push.batch = [draw.first, draw.copies, draw.counter, draw.end];
                     push.solid = draw.solid;

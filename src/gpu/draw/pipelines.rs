@@ -96,12 +96,16 @@ pub(super) fn create_pipeline(
             .format(vk::Format::R32_UINT)
             .offset(40),
         vk::VertexInputAttributeDescription::default()
+            .location(5)
+            .format(vk::Format::R32G32_SFLOAT)
+            .offset(48),
+        // Only skinned draws read the vertex's source index.
+        vk::VertexInputAttributeDescription::default()
             .location(4)
             .format(vk::Format::R32_UINT)
             .offset(44),
     ];
-    // Only skinned draws read the vertex's source index.
-    let used = if pass == Pass::Skinned { 5 } else { 4 };
+    let used = if pass == Pass::Skinned { 6 } else { 5 };
     let vertex_input = if mesh {
         vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)
@@ -210,7 +214,7 @@ impl Renderer {
                     None,
                 )
                 .call("vkCreateDescriptorSetLayout")?;
-            let set_layouts = [self.set_layout];
+            let set_layouts = [self.set_layout, self.textures.set_layout];
             self.layout = d
                 .create_pipeline_layout(
                     &vk::PipelineLayoutCreateInfo::default()

@@ -94,6 +94,7 @@ impl Backdrop {
             format,
             usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
             samples,
+            mip_levels: 1,
         })?;
         Ok(Backdrop {
             image,
@@ -131,6 +132,7 @@ impl Offscreen {
                 | vk::ImageUsageFlags::TRANSFER_SRC
                 | vk::ImageUsageFlags::TRANSFER_DST,
             samples: 1,
+            mip_levels: 1,
         })?;
         // Each failure below destroys what was made before it.
         let msaa = (samples > 1)
@@ -144,6 +146,7 @@ impl Offscreen {
                     usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
                         | vk::ImageUsageFlags::TRANSFER_DST,
                     samples,
+                    mip_levels: 1,
                 })
             })
             .transpose();
@@ -168,6 +171,7 @@ impl Offscreen {
             usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
                 | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
             samples,
+            mip_levels: 1,
         }) {
             Ok(d) => d,
             Err(e) => {
