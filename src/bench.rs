@@ -358,9 +358,12 @@ fn measure_draw(
         scene,
         flat,
         binding,
-        crate::gpu::draw::OFFSCREEN_FORMAT,
-        ctx.info.samples(4),
-        bounds,
+        &crate::gpu::stage::StageDesc {
+            color_format: crate::gpu::draw::OFFSCREEN_FORMAT,
+            samples: ctx.info.samples(4),
+            bounds,
+            skinning: crate::skin::Skinning::Linear,
+        },
     )?;
     let off = match Offscreen::new(ctx, draw_size.0, draw_size.1, stage.renderer.samples) {
         Ok(o) => o,

@@ -104,6 +104,8 @@ pub struct Shot<'a> {
     /// Impostors below this radius in pixels
     /// ([`crate::gpu::draw::IMPOSTOR_BELOW_PIXELS`]; 0: never).
     pub impostors_below: f32,
+    /// How skinned meshes blend their joints.
+    pub skinning: crate::skin::Skinning,
 }
 
 /// Renders one frame and writes it to `path` as PNG.
@@ -138,6 +140,7 @@ pub fn render_pixels(
         time,
         samples,
         impostors_below,
+        skinning: _,
     } = shot;
     let samples = ctx.info.samples(samples);
     let stage = Stage::new(
@@ -145,9 +148,12 @@ pub fn render_pixels(
         scene,
         flat,
         binding,
-        crate::gpu::draw::OFFSCREEN_FORMAT,
-        samples,
-        bounds,
+        &crate::gpu::stage::StageDesc {
+            color_format: crate::gpu::draw::OFFSCREEN_FORMAT,
+            samples,
+            bounds,
+            skinning: shot.skinning,
+        },
     )?;
     let offscreen = match Offscreen::new(ctx, width, height, stage.renderer.samples) {
         Ok(o) => o,

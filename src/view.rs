@@ -63,6 +63,8 @@ pub struct ViewOptions {
     /// Impostors below this radius in pixels (see
     /// [`crate::gpu::draw::IMPOSTOR_BELOW_PIXELS`]).
     pub impostors_below: f32,
+    /// How skinned meshes blend their joints.
+    pub skinning: crate::skin::Skinning,
 }
 
 /// What the window session did, printed when it closes.
@@ -246,9 +248,12 @@ impl App<'_> {
             self.scene,
             self.flat,
             r.binding.as_ref(),
-            format,
-            r.presenter.as_ref().map_or(1, |p| p.samples),
-            r.bounds,
+            &crate::gpu::stage::StageDesc {
+                color_format: format,
+                samples: r.presenter.as_ref().map_or(1, |p| p.samples),
+                bounds: r.bounds,
+                skinning: self.options.skinning,
+            },
         )?);
         Ok(())
     }

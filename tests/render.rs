@@ -52,6 +52,7 @@ fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
         time: t,
         samples: 4,
         impostors_below: orrery::gpu::draw::IMPOSTOR_BELOW_PIXELS,
+        skinning: Default::default(),
     };
     let (pixels, _) = headless::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     pixels
@@ -265,6 +266,7 @@ fn drawn_with(
         time: 0.0,
         samples,
         impostors_below,
+        skinning: Default::default(),
     };
     let (pixels, r) = headless::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     (r, pixels)
@@ -451,7 +453,13 @@ fn frames(
     let worlds = cpu::propagate_f64(&f.parent, &f.local);
     let bounds = headless::scene_bounds(s, &f, &worlds);
     let samples = ctx.info.samples(samples);
-    let stage = Stage::new(ctx, s, &f, None, OFFSCREEN_FORMAT, samples, bounds).unwrap();
+    let desc = orrery::gpu::stage::StageDesc {
+        color_format: OFFSCREEN_FORMAT,
+        samples,
+        bounds,
+        skinning: Default::default(),
+    };
+    let stage = Stage::new(ctx, s, &f, None, &desc).unwrap();
     let off = Offscreen::new(ctx, SIZE.0, SIZE.1, stage.renderer.samples).unwrap();
     let mut back = backdrop.then(|| {
         Backdrop::new(

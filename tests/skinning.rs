@@ -424,10 +424,12 @@ fn dump_vertices_from_the_gpu_follows_the_cpu() {
     if common::gpu_skipped("gpu dump --vertices") {
         return;
     }
-    let read = |backend: &str| -> Vec<f64> {
+    let read = |backend: &str, mode: &str| -> Vec<f64> {
         let o = orrery(&[
             "--instances",
             "2",
+            "--skinning",
+            mode,
             "dump",
             FOX,
             "--vertices",
@@ -457,19 +459,61 @@ fn dump_vertices_from_the_gpu_follows_the_cpu() {
             })
             .collect()
     };
-    let (gpu, cpu) = (read("gpu"), read("cpu"));
-    assert_eq!(gpu.len(), 2 * 3 * 1728);
-    let worst = gpu
-        .iter()
-        .zip(&cpu)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    // The Fox is ~170 units tall: a few f32 ulps of that.
-    assert!(worst < 1e-3, "GPU and CPU f32 vertices differ by {worst}");
-    let o = orrery(&["dump", FOX, "--vertices", "--skinning", "dual-quaternion"]);
+    for mode in ["linear", "dual-quaternion"] {
+        let (gpu, cpu) = (read("gpu", mode), read("cpu", mode));
+        assert_eq!(gpu.len(), 2 * 3 * 1728);
+        let worst = gpu
+            .iter()
+            .zip(&cpu)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        // The Fox is ~170 units tall: a few f32 ulps of that.
+        assert!(
+            worst < 1e-3,
+            "{mode}: GPU and CPU f32 vertices differ by {worst}"
+        );
+    }
+    let o = orrery(&["validate", FOX, "--skinning", "dual-quaternion"]);
     assert_eq!(
         o.status.code(),
         Some(2),
-        "dual quaternions on the GPU are not there yet"
+        "validate has no dual-quaternion tolerance"
     );
+}
+
+#[test]
+fn gpu_dual_quaternions_keep_the_twisted_cylinders_radius() {
+    common::with_gpu("gpu dual quaternions", |ctx| {
+        for (twist, same) in [(PI * 0.9, false), (0.0, true)] {
+            let s = twisted_cylinder(twist);
+            let f = flat::flatten(&s);
+            let drawn = skin::drawn_primitives(&s, &f).unwrap();
+            let rest = cpu::locals_f32(&f.local);
+            let worlds = cpu::propagate_f64(&f.parent, &f.local);
+            for mode in [Skinning::Linear, Skinning::DualQuaternion] {
+                let gpu = orrery::gpu::skin::vertices_once(ctx, &s, &f, &rest, None, &drawn, mode)
+                    .unwrap();
+                let truth = skin::positions_f64(&s, &drawn[0], &worlds, mode);
+                for (v, (g, t)) in gpu[0].iter().zip(&truth).enumerate() {
+                    assert!(
+                        g.as_dvec3().distance(*t) < 1e-5,
+                        "twist {twist} {mode:?} vertex {v}: expected {t}, GPU {g}"
+                    );
+                }
+                let ring = &gpu[0][4 * 16..5 * 16];
+                let r = ring
+                    .iter()
+                    .map(|v| v.x.hypot(v.z))
+                    .fold(f32::INFINITY, f32::min);
+                let want = match (mode, same) {
+                    (Skinning::DualQuaternion, _) | (_, true) => 1.0,
+                    (Skinning::Linear, false) => (0.45 * PI).cos() as f32,
+                };
+                assert!(
+                    (r - want).abs() < 1e-5,
+                    "twist {twist} {mode:?}: radius {r}, expected {want}"
+                );
+            }
+        }
+    });
 }

@@ -97,6 +97,7 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
 pub struct Drawing {
     pub msaa: Option<u32>,
     pub impostors_below: f32,
+    pub skinning: crate::skin::Skinning,
 }
 
 pub(crate) fn parse_pixels(s: &str) -> Result<f32, String> {

@@ -11,7 +11,7 @@ use clap::ValueEnum;
 
 use super::{
     Failure,
-    common::{AnimArgs, Setup, finish_gpu, load, open_gpu, usage},
+    common::{AnimArgs, Drawing, Setup, finish_gpu, load, open_gpu},
 };
 use crate::{
     cpu,
@@ -38,9 +38,6 @@ pub struct Args {
     /// skinning, instead of the node transforms.
     #[arg(long)]
     vertices: bool,
-    /// How skinned vertices blend their joints (with --vertices).
-    #[arg(long, value_enum, default_value = "linear")]
-    skinning: Skinning,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -53,14 +50,7 @@ pub enum Backend {
     F64,
 }
 
-pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
-    if args.vertices && args.backend == Backend::Gpu && args.skinning != Skinning::Linear {
-        return Err(usage(
-            "dump --vertices --skinning dual-quaternion: the GPU skins linearly only so far; \
-             use --backend cpu or --backend f64 for dual quaternions"
-                .into(),
-        ));
-    }
+pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
     let scene = load(&args.scene, args.scene_index)?;
     if args.vertices {
         vertices(
@@ -69,7 +59,7 @@ pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
             args.backend,
             args.format,
             &args.anim,
-            args.skinning,
+            drawing.skinning,
         )?;
     } else {
         dump(desc, &scene, args.backend, args.format, &args.anim)?;
@@ -98,7 +88,7 @@ fn vertices(
     let (name, meshes) = if backend == Backend::Gpu {
         let ctx = open_gpu(desc)?;
         let anim = setup.anim.as_ref().map(|(b, _)| (b, t as f32));
-        let result = gpu::skin::vertices_once(&ctx, scene, flat, &setup.rest32, anim, &drawn);
+        let result = gpu::skin::vertices_once(&ctx, scene, flat, &setup.rest32, anim, &drawn, mode);
         finish_gpu(ctx)?;
         let positions = result?;
         let meshes = drawn

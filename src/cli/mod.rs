@@ -60,6 +60,12 @@ pub struct Cli {
     /// every placement's triangles.
     #[arg(long, global = true, value_name = "PX", default_value_t = crate::gpu::draw::IMPOSTOR_BELOW_PIXELS, value_parser = parse_pixels)]
     impostors_below: f32,
+    /// How skinned meshes blend their joints: linear (as glTF viewers do)
+    /// or dual-quaternion (Kavan et al. 2008: twists keep their volume;
+    /// scale and shear blended linearly first). `validate` checks linear
+    /// blending only.
+    #[arg(long, global = true, value_enum, default_value = "linear")]
+    skinning: crate::skin::Skinning,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -88,6 +94,7 @@ impl Cli {
         Drawing {
             msaa: self.msaa,
             impostors_below: self.impostors_below,
+            skinning: self.skinning,
         }
     }
 }
@@ -106,9 +113,9 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
         None => default::exec(&desc, drawing),
         Some(Command::View(a)) => view::exec(&desc, drawing, a),
         Some(Command::Info(a)) => info::exec(a),
-        Some(Command::Dump(a)) => dump::exec(&desc, a),
+        Some(Command::Dump(a)) => dump::exec(&desc, drawing, a),
         Some(Command::Bench(a)) => bench::exec(&desc, a),
         Some(Command::Render(a)) => render::exec(&desc, drawing, a),
-        Some(Command::Validate(a)) => validate::exec(&desc, a),
+        Some(Command::Validate(a)) => validate::exec(&desc, drawing, a),
     }
 }

@@ -83,6 +83,7 @@ pub(crate) fn render(
             .msaa
             .unwrap_or_else(|| ctx.info.default_samples(false)),
         impostors_below: drawing.impostors_below,
+        skinning: drawing.skinning,
     };
     let result =
         crate::headless::render_png(&ctx, setup.scene, &setup.flat, binding, &shot, output);

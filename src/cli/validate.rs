@@ -8,7 +8,7 @@ use anyhow::Context as _;
 
 use super::{
     Failure,
-    common::{AnimArgs, Setup, finish_gpu, frame_times, load, open_gpu, usage},
+    common::{AnimArgs, Drawing, Setup, finish_gpu, frame_times, load, open_gpu, usage},
 };
 use crate::{
     compare, cpu,
@@ -41,7 +41,15 @@ pub struct Args {
     fps: f64,
 }
 
-pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
+pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
+    if drawing.skinning != Skinning::Linear {
+        return Err(usage(
+            "validate --skinning dual-quaternion: validate checks linear blend skinning only \
+             (its tolerance is derived for it); compare dual quaternions with \
+             `dump --vertices --skinning dual-quaternion` across backends"
+                .into(),
+        ));
+    }
     let tolerance_scale = args.tolerance_scale;
     if !(tolerance_scale.is_finite() && tolerance_scale > 0.0) {
         return Err(usage(format!(
@@ -116,7 +124,8 @@ fn validate(
             }
         };
         let skinner = if skinned {
-            match gpu::skin::Skinner::new(&ctx, scene, &drawn, p.worlds_buffer()) {
+            match gpu::skin::Skinner::new(&ctx, scene, &drawn, p.worlds_buffer(), Skinning::Linear)
+            {
                 Ok(s) => s,
                 Err(e) => {
                     if let Some(a) = animator {

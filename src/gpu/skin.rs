@@ -7,7 +7,9 @@
 //!
 //! Buffers: `palette_src` (joint slot, inverse-bind index per palette
 //! entry), `inverse_bind` (an identity, then every skin's matrices),
-//! `palette` (one `Affine32` per entry), `skin_vertices` (20 words per
+//! `palette` (one `Affine32` per entry), `palette rigid parts` (dual-
+//! quaternion mode: each entry's polar stretch and unit dual quaternion),
+//! `skin_vertices` (20 words per
 //! vertex of each skinned primitive, stored once however often it is
 //! placed: position, eight joints, eight weights), `skin_placements` (the
 //! first palette entry of each placement of a primitive), `skinned` (one
@@ -22,7 +24,11 @@ use super::{
     Buffer, Context, GpuError,
     pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
 };
-use crate::{math::Affine32, scene::Scene, skin::DrawnPrimitive};
+use crate::{
+    math::Affine32,
+    scene::Scene,
+    skin::{DrawnPrimitive, Skinning},
+};
 
 /// Push constants of both entry points, in WGSL field order.
 #[repr(C)]
@@ -34,6 +40,7 @@ struct Params {
     d: u32,
     e: u32,
     f: u32,
+    mode: u32,
 }
 
 const VERTEX_WORDS: usize = 20;
@@ -46,6 +53,8 @@ pub struct Skinner {
     /// palette_src, inverse_bind, palette, vertices, placements, skinned.
     buffers: Vec<Buffer>,
     entries: u32,
+    /// 0 linear, 1 dual quaternions (`Params::mode`).
+    mode: u32,
     /// One `skin_vertices` dispatch per skinned (mesh, primitive).
     steps: Vec<Params>,
     /// Per skinned (mesh, primitive): first output vertex and vertices per placement.
@@ -67,7 +76,12 @@ impl Skinner {
         scene: &Scene,
         drawn: &[DrawnPrimitive],
         worlds: &Buffer,
+        mode: Skinning,
     ) -> Result<Option<Skinner>, GpuError> {
+        let mode = match mode {
+            Skinning::Linear => 0,
+            Skinning::DualQuaternion => 1,
+        };
         // Inverse binds: an identity (for the node's own world), then each skin's.
         let mut inverse_bind = vec![Affine32::IDENTITY];
         let mut skin_base = Vec::new();
@@ -134,6 +148,7 @@ impl Skinner {
                 d: members.len() as u32,
                 e: out_base,
                 f: joints,
+                mode,
             });
             placed.insert((*mesh, *primitive), (out_base, n));
             out_base += n * members.len() as u32;
@@ -150,6 +165,10 @@ impl Skinner {
                 "skinned matrices",
                 bytes(&vec![0u8; out_base as usize * 48]),
             ),
+            (
+                "palette rigid parts",
+                bytes(&vec![0u8; palette_src.len() * 80 * mode as usize]),
+            ),
         ];
         let upload: Vec<(&str, u64, Option<&[u8]>)> = specs
             .iter()
@@ -163,6 +182,7 @@ impl Skinner {
             set: StorageSet::null(),
             buffers,
             entries: palette_src.len() as u32,
+            mode,
             steps,
             groups: placed,
             outputs,
@@ -172,7 +192,7 @@ impl Skinner {
         // `destroy` cleans up after a failure (null handles are ignored).
         let made = (|| {
             s.layout =
-                ctx.create_compute_layout("skin", 8, std::mem::size_of::<Params>() as u32)?;
+                ctx.create_compute_layout("skin", 9, std::mem::size_of::<Params>() as u32)?;
             s.palette_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_palette"))?;
             s.vertex_pipeline =
@@ -180,7 +200,9 @@ impl Skinner {
             let b = &s.buffers;
             s.set = ctx.create_storage_set(
                 s.layout.set_layout,
-                &[worlds, &b[0], &b[1], &b[2], &b[3], &b[4], &b[5], &b[6]],
+                &[
+                    worlds, &b[0], &b[1], &b[2], &b[3], &b[4], &b[5], &b[6], &b[7],
+                ],
             )?;
             Ok(())
         })();
@@ -247,6 +269,7 @@ impl Skinner {
         };
         let palette = Params {
             a: self.entries,
+            mode: self.mode,
             ..Default::default()
         };
         dispatch(self.palette_pipeline, &palette, self.entries);
@@ -315,6 +338,7 @@ pub fn vertices_once(
     rest: &[Affine32],
     anim: Option<(&crate::bind::Binding, f32)>,
     drawn: &[DrawnPrimitive],
+    mode: Skinning,
 ) -> Result<Vec<Vec<glam::Vec3>>, GpuError> {
     use super::{Propagator, animate::Animator};
     let p = Propagator::new(ctx, &flat.parent, &flat.level_offsets, rest)?;
@@ -328,7 +352,7 @@ pub fn vertices_once(
             return Err(e);
         }
     };
-    let skinner = match Skinner::new(ctx, scene, drawn, p.worlds_buffer()) {
+    let skinner = match Skinner::new(ctx, scene, drawn, p.worlds_buffer(), mode) {
         Ok(s) => s,
         Err(e) => {
             if let Some(a) = animator {

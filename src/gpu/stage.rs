@@ -24,16 +24,30 @@ pub struct Stage {
     pub extent: f32,
 }
 
+/// How a [`Stage`] draws: its colour target, the scene's box (for the
+/// ground grid) and how skinned meshes blend.
+#[derive(Debug, Clone, Copy)]
+pub struct StageDesc {
+    pub color_format: vk::Format,
+    pub samples: u32,
+    pub bounds: Option<(DVec3, DVec3)>,
+    pub skinning: skin::Skinning,
+}
+
 impl Stage {
     pub fn new(
         ctx: &Context,
         scene: &Scene,
         flat: &Flat,
         binding: Option<&Binding>,
-        color_format: vk::Format,
-        samples: u32,
-        bounds: Option<(DVec3, DVec3)>,
+        desc: &StageDesc,
     ) -> Result<Stage, GpuError> {
+        let StageDesc {
+            color_format,
+            samples,
+            bounds,
+            skinning,
+        } = *desc;
         let rest = cpu::locals_f32(&flat.local);
         let propagator = Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?;
         let animator = match binding
@@ -55,7 +69,7 @@ impl Stage {
                 Vec::new()
             }
         };
-        let skinner = match Skinner::new(ctx, scene, &drawn, propagator.worlds_buffer()) {
+        let skinner = match Skinner::new(ctx, scene, &drawn, propagator.worlds_buffer(), skinning) {
             Ok(s) => s,
             Err(e) => {
                 if let Some(a) = animator {
