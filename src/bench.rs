@@ -34,7 +34,13 @@ pub enum Shape {
     Wide,
     /// A random recursive tree (each node's parent uniform among earlier nodes).
     Random,
+    /// Fox.glb placements (skinned, textured, each at its own clock), as
+    /// many as fit the node count.
+    Skinned,
 }
+
+/// The Fox sample (CC0), embedded for the skinned shape.
+const FOX_GLB: &[u8] = include_bytes!("../scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb");
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Measurement {
@@ -43,6 +49,10 @@ pub struct Measurement {
     pub stage: &'static str,
     pub ms_per_frame: f64,
     pub ns_per_node: f64,
+    /// Skinning stages: the time per palette entry ("joint") or per skinned
+    /// vertex ("vertex").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub per_item: Option<(&'static str, f64)>,
 }
 
 /// Every stage `bench` measures, in table and legend order.
@@ -54,6 +64,17 @@ pub const STAGES: [&str; 7] = [
     "cpu_propagate_1t",
     "cpu_propagate_mt",
     "cpu_copy_1t",
+];
+
+/// The skinned shape's own stages: GPU palette (per joint) and vertex pass
+/// (per vertex) beside a GPU copy of the vertex pass's bytes, CPU f32 linear
+/// skinning on one thread beside a CPU copy of its input bytes.
+pub const SKIN_STAGES: [&str; 5] = [
+    "gpu_skin_palette",
+    "gpu_skin_vertices",
+    "gpu_skin_copy",
+    "cpu_skin_1t",
+    "cpu_skin_copy_1t",
 ];
 
 #[derive(Debug, Clone, Serialize)]
@@ -101,6 +122,16 @@ pub fn shape_scene(shape: Shape, nodes: usize) -> Result<Scene, SceneError> {
     };
     let s = match shape {
         Shape::Crowd => builtin::load("crowd")?.with_crowd((n / 21).max(1) as u64)?,
+        Shape::Skinned => {
+            let fox = crate::scene::gltf::load_gltf(
+                std::path::Path::new("builtin-fox.glb"),
+                FOX_GLB,
+                &Default::default(),
+            )?;
+            let per_fox = flat::flatten(&fox).len() + 1;
+            let duration = fox.clips.iter().map(|c| c.duration).fold(0.0, f64::max);
+            fox.instanced((n / per_fox).max(1) as u64, 250.0, duration)?
+        }
         Shape::Chain | Shape::Wide | Shape::Random => {
             let mut nodes: Vec<Node> = (0..n as u64)
                 .map(|k| Node::new(None, small_local(k)))
@@ -177,13 +208,14 @@ pub fn measure(
         .transpose()?
         .map(|b| b.0);
     let mut out = Vec::new();
-    let mut push = |stage: &'static str, ms: f64| {
+    let mut push = |stage: &'static str, ms: f64, per_item: Option<(&'static str, f64)>| {
         out.push(Measurement {
             shape,
             nodes: n,
             stage,
             ms_per_frame: ms,
             ns_per_node: ms * 1e6 / n as f64,
+            per_item,
         })
     };
 
@@ -211,9 +243,9 @@ pub fn measure(
             },
         ],
     );
-    push("cpu_propagate_1t", one);
-    push("cpu_propagate_mt", all);
-    push("cpu_copy_1t", copy);
+    push("cpu_propagate_1t", one, None);
+    push("cpu_propagate_mt", all, None);
+    push("cpu_copy_1t", copy, None);
 
     // GPU: sampling and propagation from timestamps, and the copy kernel.
     let p = Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?;
@@ -259,6 +291,20 @@ pub fn measure(
             }
         }
     }
+    // Skinning: the GPU passes from timestamps beside a copy kernel of the
+    // vertex pass's bytes, and the CPU's f32 linear skinning.
+    let skin = if shape == Shape::Skinned && failure.is_none() {
+        Some(measure_skinning(
+            ctx,
+            &scene,
+            &flat,
+            &p,
+            animator.as_ref(),
+            frames,
+        ))
+    } else {
+        None
+    };
     copy.destroy(ctx);
     if let Some(a) = animator {
         a.destroy(ctx);
@@ -267,14 +313,18 @@ pub fn measure(
     if let Some(e) = failure {
         return Err(e.into());
     }
+    let skin_stages = skin.transpose()?.unwrap_or_default();
     if binding.is_some() && !sample.is_empty() {
-        push("gpu_sample", median(sample));
+        push("gpu_sample", median(sample), None);
     }
     if !prop.is_empty() {
-        push("gpu_propagate", median(prop));
+        push("gpu_propagate", median(prop), None);
     }
     if !copies.is_empty() {
-        push("gpu_copy", median(copies));
+        push("gpu_copy", median(copies), None);
+    }
+    for (stage, ms, per) in skin_stages {
+        push(stage, ms, Some(per));
     }
 
     // Drawing, for scenes with meshes, at a fixed resolution, in its own context.
@@ -298,7 +348,7 @@ pub fn measure(
             return Err(GpuError::ValidationErrors(errors).into());
         }
         if let Some(ms) = draws? {
-            push("gpu_draw", ms);
+            push("gpu_draw", ms, None);
         }
     }
     Ok(out)
@@ -394,4 +444,121 @@ fn measure_draw(
     stage.destroy(ctx);
     result?;
     Ok((!draws.is_empty()).then(|| median(draws)))
+}
+
+/// One skinning stage: its name, ms per frame, and (item, ns per item).
+type SkinStage = (&'static str, f64, (&'static str, f64));
+
+/// The skinning stages of [`SKIN_STAGES`].
+fn measure_skinning(
+    ctx: &Context,
+    scene: &Scene,
+    flat: &Flat,
+    p: &Propagator,
+    animator: Option<&Animator>,
+    frames: usize,
+) -> Result<Vec<SkinStage>, BenchError> {
+    use crate::{gpu::skin::Skinner, skin};
+    let drawn = skin::drawn_primitives(scene, flat)?;
+    let Some(skinner) = Skinner::new(
+        ctx,
+        scene,
+        &drawn,
+        p.worlds_buffer(),
+        skin::Skinning::Linear,
+    )?
+    else {
+        return Ok(Vec::new());
+    };
+    let (entries, vertices) = skinner.counts();
+    // The vertex pass reads an 80-byte record and writes 64 bytes (position
+    // and matrix) per vertex: a copy kernel of 96-byte items, 1.5 per vertex.
+    let copy = match CopyKernel::new(ctx, (vertices as usize * 3).div_ceil(2)) {
+        Ok(c) => c,
+        Err(e) => {
+            skinner.destroy(ctx);
+            return Err(e.into());
+        }
+    };
+    let (mut palette, mut verts, mut copies) = (Vec::new(), Vec::new(), Vec::new());
+    let mut failure = None;
+    for f in 0..frames + 1 {
+        let times = skinner
+            .run_timed(ctx, p, animator.map(|a| (a, f as f32 / 30.0)))
+            .and_then(|t| Ok((t, copy.run(ctx)?)));
+        match times {
+            Ok((Some([a, b]), c)) if f > 0 => {
+                palette.push(a);
+                verts.push(b);
+                copies.extend(c);
+            }
+            Ok(_) => {}
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        }
+    }
+    copy.destroy(ctx);
+    skinner.destroy(ctx);
+    if let Some(e) = failure {
+        return Err(e.into());
+    }
+    let mut out = Vec::new();
+    let per = |ms: f64, n: u32| ms * 1e6 / n.max(1) as f64;
+    if !palette.is_empty() {
+        let (a, b) = (median(palette), median(verts));
+        out.push(("gpu_skin_palette", a, ("joint", per(a, entries))));
+        out.push(("gpu_skin_vertices", b, ("vertex", per(b, vertices))));
+    }
+    if !copies.is_empty() {
+        let c = median(copies);
+        out.push(("gpu_skin_copy", c, ("vertex", per(c, vertices))));
+    }
+    // CPU: f32 linear skinning of every placement from the rest pose's
+    // worlds, beside a copy of the vertex data it reads.
+    let worlds = cpu::propagate_f32(&flat.parent, &cpu::locals_f32(&flat.local));
+    let mut sink = Vec::with_capacity(vertices as usize);
+    let src: Vec<u8> = drawn
+        .iter()
+        .filter(|d| d.skin.is_some())
+        .flat_map(|d| {
+            let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
+            bytemuck::cast_slice::<[f32; 3], u8>(&p.positions)
+                .iter()
+                .chain(bytemuck::cast_slice::<[u32; 8], u8>(&p.joints))
+                .chain(bytemuck::cast_slice::<[f32; 8], u8>(&p.weights))
+                .copied()
+                .collect::<Vec<u8>>()
+        })
+        .collect();
+    let mut dst = vec![0u8; src.len()];
+    let [cpu_skin, cpu_copy] = time_interleaved(
+        frames,
+        [
+            &mut || {
+                sink.clear();
+                for d in drawn.iter().filter(|d| d.skin.is_some()) {
+                    sink.extend(skin::positions_f32(
+                        scene,
+                        d,
+                        &worlds,
+                        skin::Skinning::Linear,
+                    ));
+                }
+                std::hint::black_box(&sink);
+            },
+            &mut || {
+                dst.copy_from_slice(std::hint::black_box(&src));
+                std::hint::black_box(&dst);
+            },
+        ],
+    );
+    out.push(("cpu_skin_1t", cpu_skin, ("vertex", per(cpu_skin, vertices))));
+    out.push((
+        "cpu_skin_copy_1t",
+        cpu_copy,
+        ("vertex", per(cpu_copy, vertices)),
+    ));
+    Ok(out)
 }

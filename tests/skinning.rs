@@ -517,3 +517,30 @@ fn gpu_dual_quaternions_keep_the_twisted_cylinders_radius() {
         }
     });
 }
+
+#[test]
+fn bench_measures_the_skinning_stages() {
+    common::with_gpu("bench skinned", |ctx| {
+        let m = orrery::bench::measure(ctx, None, orrery::bench::Shape::Skinned, 300, 2, (64, 64))
+            .expect("bench the skinned shape");
+        for stage in orrery::bench::SKIN_STAGES {
+            let s = m
+                .iter()
+                .find(|x| x.stage == stage)
+                .unwrap_or_else(|| panic!("{stage} measured"));
+            let (item, ns) = s.per_item.expect("a per-item figure");
+            assert!(ns > 0.0 && ns.is_finite(), "{stage}: {ns} ns/{item}");
+            assert_eq!(
+                item,
+                if stage == "gpu_skin_palette" {
+                    "joint"
+                } else {
+                    "vertex"
+                }
+            );
+        }
+        // ~300 nodes: eleven foxes, each 26 nodes under a holder and a grid
+        // cell, and the grid's root.
+        assert_eq!(m[0].nodes, 11 * 28 + 1, "nodes of eleven placed foxes");
+    });
+}

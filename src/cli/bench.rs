@@ -25,6 +25,7 @@ pub struct Args {
         value_delimiter = ',',
         default_value = "crowd,chain,wide,random"
     )]
+    /// (`skinned`: Fox placements, with the skinning stages.)
     shapes: Vec<crate::bench::Shape>,
     /// Measured frames per figure (the median is reported; on a noisy
     /// machine fewer than ~25 let the CPU figures stray).
@@ -158,5 +159,25 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
             ratio("cpu_propagate_1t", "cpu_copy_1t"),
             ratio("gpu_propagate", "cpu_propagate_1t")
         );
+        // The skinned shape's stages, per joint or per vertex.
+        let skin: Vec<String> = crate::bench::SKIN_STAGES
+            .iter()
+            .filter_map(|s| get(s))
+            .filter_map(|m| {
+                m.per_item.map(|(item, ns)| {
+                    format!("{} {ns:.1} ns/{item} ({:.2} ms)", m.stage, m.ms_per_frame)
+                })
+            })
+            .collect();
+        if !skin.is_empty() {
+            println!(
+                "{:<7} {:>9}  {}; vertices/copy {}, cpu/copy {}",
+                "",
+                "",
+                skin.join(", "),
+                ratio("gpu_skin_vertices", "gpu_skin_copy"),
+                ratio("cpu_skin_1t", "cpu_skin_copy_1t")
+            );
+        }
     }
 }

@@ -21,7 +21,7 @@ use std::collections::HashMap;
 use ash::vk;
 
 use super::{
-    Buffer, Context, GpuError,
+    Buffer, Context, GpuError, VkCall,
     pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
 };
 use crate::{
@@ -219,6 +219,73 @@ impl Skinner {
     /// on the writes before it, and a final barrier to host and transfer
     /// reads. Record it after the propagation pass.
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer) {
+        self.record_with(ctx, cmd, None);
+    }
+
+    /// Palette entries and output vertices, for per-item figures.
+    pub fn counts(&self) -> (u32, u32) {
+        (self.entries, self.skinned_vertices)
+    }
+
+    /// One frame of `propagator` (and `animator` at `time`) then the
+    /// skinning pass, timed (`bench`): GPU milliseconds of the palette pass
+    /// and of the vertex passes, `None` without timestamps.
+    pub fn run_timed(
+        &self,
+        ctx: &Context,
+        propagator: &super::Propagator,
+        animator: Option<(&super::animate::Animator, f32)>,
+    ) -> Result<Option<[f64; 2]>, GpuError> {
+        let Some(period) = ctx.info.timestamp_period_ns else {
+            return Ok(None);
+        };
+        let info = vk::QueryPoolCreateInfo::default()
+            .query_type(vk::QueryType::TIMESTAMP)
+            .query_count(3);
+        // SAFETY: valid device and create info; destroyed below.
+        let pool =
+            unsafe { ctx.device.create_query_pool(&info, None) }.call("vkCreateQueryPool")?;
+        let result = ctx
+            .submit_and_wait("timed skinning", |cmd| {
+                // SAFETY: the pool is alive; reset before its writes.
+                unsafe { ctx.device.cmd_reset_query_pool(cmd, pool, 0, 3) };
+                propagator.record_frame(ctx, cmd, animator);
+                self.record_with(ctx, cmd, Some(pool));
+            })
+            .and_then(|_| {
+                let mut stamps = [0u64; 3];
+                // SAFETY: the submission that wrote all three has completed.
+                unsafe {
+                    ctx.device.get_query_pool_results(
+                        pool,
+                        0,
+                        &mut stamps,
+                        vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                    )
+                }
+                .call("vkGetQueryPoolResults")?;
+                let ms = |a: u64, b: u64| b.wrapping_sub(a) as f64 * period / 1e6;
+                Ok(Some([ms(stamps[0], stamps[1]), ms(stamps[1], stamps[2])]))
+            });
+        // SAFETY: the submission has completed.
+        unsafe { ctx.device.destroy_query_pool(pool, None) };
+        result
+    }
+
+    fn record_with(&self, ctx: &Context, cmd: vk::CommandBuffer, stamps: Option<vk::QueryPool>) {
+        let stamp = |i: u32| {
+            if let Some(q) = stamps {
+                // SAFETY: the pool was reset in this command buffer.
+                unsafe {
+                    ctx.device.cmd_write_timestamp(
+                        cmd,
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        q,
+                        i,
+                    )
+                };
+            }
+        };
         let d = &ctx.device;
         let barrier = |dst_stage: vk::PipelineStageFlags, dst: vk::AccessFlags| {
             let b = [vk::MemoryBarrier::default()
@@ -272,14 +339,21 @@ impl Skinner {
             mode: self.mode,
             ..Default::default()
         };
+        stamp(0);
         dispatch(self.palette_pipeline, &palette, self.entries);
         barrier(
             vk::PipelineStageFlags::COMPUTE_SHADER,
             vk::AccessFlags::SHADER_READ,
         );
+        stamp(1);
         for step in &self.steps {
             dispatch(self.vertex_pipeline, step, step.b * step.d);
         }
+        barrier(
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ,
+        );
+        stamp(2);
         barrier(
             vk::PipelineStageFlags::HOST
                 | vk::PipelineStageFlags::TRANSFER
