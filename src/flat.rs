@@ -18,6 +18,10 @@ use crate::{
 pub const ROOT: u32 = u32::MAX;
 /// `cell` of a slot that is not a generated grid cell.
 pub const NOT_A_CELL: u32 = u32::MAX;
+/// Paths of at most this many names are printed whole by
+/// [`Flat::short_path`]; longer ones as `…/` and the last [`PATH_TAIL`].
+pub const SHORT_PATH: usize = 8;
+pub const PATH_TAIL: usize = 4;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SlotSource {
@@ -89,7 +93,26 @@ impl Flat {
         }
     }
 
-    /// `/`-separated names from the root down to `slot`.
+    /// [`path`](Self::path), or, past [`SHORT_PATH`] names, `…/` and the
+    /// last [`PATH_TAIL`]: constant time per slot, so printing a path for
+    /// every node of a deep chain stays linear in the scene.
+    pub fn short_path(&self, scene: &Scene, slot: usize) -> String {
+        let mut parts = Vec::new();
+        let mut s = slot as u32;
+        while s != ROOT && parts.len() <= SHORT_PATH {
+            parts.push(self.slot_name(scene, s as usize));
+            s = self.parent[s as usize];
+        }
+        if s != ROOT || parts.len() > SHORT_PATH {
+            parts.truncate(PATH_TAIL);
+            parts.push("…".into());
+        }
+        parts.reverse();
+        parts.join("/")
+    }
+
+    /// `/`-separated names from the root down to `slot` (its length is the
+    /// slot's depth: see [`short_path`](Self::short_path)).
     pub fn path(&self, scene: &Scene, slot: usize) -> String {
         let mut parts = Vec::new();
         let mut s = slot as u32;

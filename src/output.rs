@@ -1,8 +1,8 @@
 //! `dump` output: the world transform of every slot, or (`--vertices`) the
 //! world position of every drawn vertex, as JSON or CSV.
 //!
-//! JSON: `{"backend": "...", "nodes": [{"index", "path", "name", "world": [16
-//! numbers, column-major]}]}`. `index` is the glTF node index (each glTF node
+//! JSON: `{"backend": "...", "nodes": [{"index", "parent", "path", "name",
+//! "world": [16 numbers, column-major]}]}`. `index` is the glTF node index (each glTF node
 //! appears once) or, for RON scenes, the slot index; rows are ordered by it.
 
 use std::io::Write;
@@ -47,6 +47,8 @@ impl Worlds {
 #[derive(Serialize)]
 struct Row<'a> {
     index: u32,
+    /// The parent's `index` (`null` for a root).
+    parent: Option<u32>,
     path: String,
     name: Option<&'a str>,
     world: Matrix,
@@ -76,6 +78,9 @@ fn slot_display_name<'a>(scene: &'a Scene, flat: &Flat, slot: usize) -> Option<&
     scene.nodes[src.node as usize].name.as_deref()
 }
 
+/// Writes every slot's world. Paths are elided past
+/// [`crate::flat::SHORT_PATH`] names unless `full_paths` (whose output grows
+/// with depth × nodes).
 pub fn write_dump(
     out: &mut dyn Write,
     format: DumpFormat,
@@ -83,8 +88,24 @@ pub fn write_dump(
     scene: &Scene,
     flat: &Flat,
     worlds: &Worlds,
+    full_paths: bool,
 ) -> std::io::Result<()> {
     let rows = ordered(scene, flat);
+    let path = |slot: usize| {
+        if full_paths {
+            flat.path(scene, slot)
+        } else {
+            flat.short_path(scene, slot)
+        }
+    };
+    // The output index of each slot's parent.
+    let parent = |slot: usize| {
+        let p = flat.parent[slot];
+        (p != crate::flat::ROOT).then(|| match scene.format {
+            Format::Gltf => flat.source[p as usize].node,
+            Format::Ron => p,
+        })
+    };
     match format {
         DumpFormat::Json => {
             write!(
@@ -99,7 +120,8 @@ pub fn write_dump(
                 out.write_all(b"\n")?;
                 let row = Row {
                     index,
-                    path: flat.path(scene, slot),
+                    parent: parent(slot),
+                    path: path(slot),
                     name: slot_display_name(scene, flat, slot),
                     world: worlds.matrix(slot),
                 };
@@ -111,11 +133,12 @@ pub fn write_dump(
             let mut w = csv::Writer::from_writer(out);
             let mut header = vec!["index".to_string(), "path".into(), "name".into()];
             header.extend((0..16).map(|i| format!("m{i}")));
+            header.push("parent".into());
             w.write_record(&header)?;
             for &(index, slot) in &rows {
                 let mut rec = vec![
                     index.to_string(),
-                    flat.path(scene, slot),
+                    path(slot),
                     slot_display_name(scene, flat, slot)
                         .unwrap_or("")
                         .to_string(),
@@ -124,6 +147,7 @@ pub fn write_dump(
                     Matrix::F64(m) => rec.extend(m.iter().map(|v| v.to_string())),
                     Matrix::F32(m) => rec.extend(m.iter().map(|v| v.to_string())),
                 }
+                rec.push(parent(slot).map(|p| p.to_string()).unwrap_or_default());
                 w.write_record(&rec)?;
             }
             w.flush()?;

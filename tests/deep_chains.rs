@@ -158,3 +158,39 @@ fn chain_of_131072() {
 fn chain_of_1_000_000() {
     both_formats(1_000_000);
 }
+
+#[test]
+fn a_200000_deep_chain_dumps_in_linear_size() {
+    if common::gpu_skipped("dump of a 200,000-deep chain") {
+        return;
+    }
+    let n = 200_000;
+    let file = write_ron(n);
+    for format in ["json", "csv"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_orrery"))
+            .args(["dump", "--format", format])
+            .arg(&file)
+            .output()
+            .expect("run orrery");
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        // Whole paths would take ~1.3 MB per row at this depth (~250 GB);
+        // elided, a row is a few hundred bytes.
+        let bytes = o.stdout.len();
+        assert!(bytes < 100_000_000, "{format}: {bytes} bytes for {n} nodes");
+        assert!(
+            bytes > n * 100,
+            "{format}: {bytes} bytes: every node is there"
+        );
+        let text = String::from_utf8_lossy(&o.stdout);
+        let last = text.lines().rev().find(|l| l.contains("199999")).unwrap();
+        assert!(
+            last.contains("…/#199996/#199997/#199998/#199999"),
+            "{format}: {last}"
+        );
+    }
+}

@@ -38,6 +38,11 @@ pub struct Args {
     /// skinning, instead of the node transforms.
     #[arg(long)]
     vertices: bool,
+    /// Print every node's whole path; by default paths longer than eight
+    /// names are shortened to `…/` and their last four, so the output stays
+    /// linear in the scene (a deep chain's whole paths grow as depth²).
+    #[arg(long)]
+    paths: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -62,7 +67,14 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
             drawing.skinning,
         )?;
     } else {
-        dump(desc, &scene, args.backend, args.format, &args.anim)?;
+        dump(
+            desc,
+            &scene,
+            args.backend,
+            args.format,
+            &args.anim,
+            args.paths,
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -134,6 +146,7 @@ fn dump(
     backend: Backend,
     format: DumpFormat,
     args: &AnimArgs,
+    full_paths: bool,
 ) -> Result<(), Failure> {
     let setup = Setup::new(scene, args)?;
     let flat = &setup.flat;
@@ -164,7 +177,7 @@ fn dump(
     };
     let stdout = std::io::stdout().lock();
     let mut out = BufWriter::new(stdout);
-    output::write_dump(&mut out, format, name, scene, flat, &worlds)
+    output::write_dump(&mut out, format, name, scene, flat, &worlds, full_paths)
         .and_then(|_| out.flush())
         .context("writing the dump to standard output")?;
     if let Some(ctx) = ctx {

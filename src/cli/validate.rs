@@ -384,7 +384,7 @@ fn print_reports(
                     "{}: {verdict} — worst error is {:.3} of its tolerance, at slot {s} ({}){when}",
                     r.backend,
                     r.worst_ratio,
-                    flat.path(scene, s)
+                    flat.short_path(scene, s)
                 )?
             }
             None => writeln!(out, "{}: {verdict} — no nodes", r.backend)?,

@@ -271,7 +271,7 @@ pub fn check_against_reference(ctx: &Context, scene: &Scene, flat: &Flat) -> com
             panic!(
                 "{}: {name} exceeds tolerance at slot {s} ({}), level {:?}: {e:#?}\nexpected {:?}\nactual   {:?}",
                 scene.file.display(),
-                flat.path(scene, s),
+                flat.short_path(scene, s),
                 flat.slot_levels()[s],
                 reference[s],
                 worlds[s].to_daffine()
@@ -374,7 +374,7 @@ pub fn check_animated(ctx: &Context, a: &Animated, times: &[f64]) -> f64 {
                 failure = Some(format!(
                     "{}: {name} at t = {t} s exceeds tolerance at slot {s} ({}): {:#?}\nexpected {:?}\nactual   {:?}",
                     a.scene.file.display(),
-                    a.flat.path(a.scene, s),
+                    a.flat.short_path(a.scene, s),
                     compare::slot_errors(&reference[s], &bounds[s], &worlds[s]),
                     reference[s],
                     worlds[s].to_daffine()
