@@ -70,11 +70,13 @@ pub enum GpuError {
     },
     #[error(
         "the scene is too large for this device: buffer {buffer} needs {bytes} bytes \
-         ({nodes} nodes × {per_node} bytes) but the device's maxStorageBufferRange is {limit} bytes \
-         (at most {max_nodes} nodes)"
+         ({nodes} {unit} × {per_node} bytes) but the device's maxStorageBufferRange is {limit} bytes \
+         (at most {max_nodes} {unit})"
     )]
     TooLarge {
         buffer: &'static str,
+        /// What `nodes` counts: "nodes", "placements", "skinned vertices", ….
+        unit: &'static str,
         nodes: usize,
         per_node: u64,
         bytes: u64,

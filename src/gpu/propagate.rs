@@ -48,6 +48,7 @@ pub fn check_size(ctx: &Context, nodes: usize) -> Result<(), GpuError> {
     let bytes = nodes as u64 * AFFINE_BYTES;
     if bytes > limit {
         return Err(GpuError::TooLarge {
+            unit: "nodes",
             buffer: "worlds",
             nodes,
             per_node: AFFINE_BYTES,

@@ -153,6 +153,40 @@ impl Skinner {
             placed.insert((*mesh, *primitive), (out_base, n));
             out_base += n * members.len() as u32;
         }
+        // Each buffer is one storage binding: refuse what does not fit one.
+        let limit = ctx.info.max_storage_buffer_range;
+        for (buffer, unit, items, per) in [
+            (
+                "skinned matrices",
+                "skinned vertices",
+                out_base as u64,
+                48u64,
+            ),
+            (
+                "palette rigid parts",
+                "palette entries",
+                palette_src.len() as u64,
+                80,
+            ),
+            (
+                "skin_vertices",
+                "vertices",
+                (vertices.len() / VERTEX_WORDS) as u64,
+                80,
+            ),
+        ] {
+            if items * per > limit {
+                return Err(GpuError::TooLarge {
+                    buffer,
+                    unit,
+                    nodes: items as usize,
+                    per_node: per,
+                    bytes: items * per,
+                    limit,
+                    max_nodes: limit / per,
+                });
+            }
+        }
         let bytes = |b: &[u8]| (b.len().max(16) as u64, b.to_vec());
         let specs: Vec<(&str, (u64, Vec<u8>))> = vec![
             ("palette_src", bytes(bytemuck::cast_slice(&palette_src))),

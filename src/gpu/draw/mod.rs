@@ -233,6 +233,7 @@ impl Renderer {
         let bytes = (total * ENTRY_BYTES) as u64;
         if bytes > limit {
             return Err(GpuError::TooLarge {
+                unit: "placements",
                 buffer: "visible placements",
                 nodes: total,
                 per_node: ENTRY_BYTES as u64,
