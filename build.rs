@@ -1,6 +1,8 @@
 //! Compiles every `shaders/*.wgsl` to SPIR-V with naga, one module per entry
-//! point, into `OUT_DIR/<file stem>.<entry>.spv`. A shader error fails the
-//! build with naga's own report (file, line, caret).
+//! point, into `OUT_DIR/<file stem>.<entry>.spv`. A line `//!include NAME`
+//! is replaced by the text of `shaders/NAME` (code two shaders share, such
+//! as the skinning blend of the draw pass and its compute mirror). A shader
+//! error fails the build with naga's own report (file, line, caret).
 
 use std::{fs, path::Path};
 
@@ -28,7 +30,20 @@ fn main() {
 
 fn compile(path: &Path, out_dir: &Path) -> Result<(), String> {
     let shown = path.display().to_string();
-    let source = fs::read_to_string(path).map_err(|e| format!("{shown}: {e}"))?;
+    let text = fs::read_to_string(path).map_err(|e| format!("{shown}: {e}"))?;
+    let mut source = String::with_capacity(text.len());
+    for line in text.lines() {
+        match line.trim().strip_prefix("//!include ") {
+            Some(name) => {
+                let inc = path.with_file_name(name.trim());
+                let body = fs::read_to_string(&inc)
+                    .map_err(|e| format!("{shown}: include {}: {e}", inc.display()))?;
+                source.push_str(&body);
+            }
+            None => source.push_str(line),
+        }
+        source.push('\n');
+    }
     let module = naga::front::wgsl::parse_str(&source)
         .map_err(|e| e.emit_to_string_with_path(&source, &shown))?;
     let info = naga::valid::Validator::new(

@@ -45,13 +45,13 @@ fn propagation(c: &mut Criterion) {
 fn sampling(c: &mut Criterion) {
     let s = shape_scene(Shape::Crowd, 100_000).unwrap();
     let f = flat::flatten(&s);
-    let (binding, _) = Binding::new(&s, &f, 0, s.clips[0].wrap).unwrap();
+    let (binding, _) = Binding::new(&s, &f, 0, None).unwrap();
     let rest = cpu::locals_f32(&f.local);
     let mut g = c.benchmark_group("sample");
     g.throughput(Throughput::Elements(binding.slots.len() as u64));
     g.bench_function("crowd/f32", |b| b.iter(|| binding.locals_f32(&rest, 3.7)));
     g.bench_function("crowd/f64", |b| {
-        b.iter(|| binding.locals_f64(&s.clips[0], &f, 3.7))
+        b.iter(|| binding.locals_f64(&s.clips, &f, 3.7))
     });
     g.finish();
 }

@@ -48,9 +48,11 @@ const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 // bits in x), and the list lengths.
 @group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read> counts: array<u32>;
-// Skinned draws: the blended matrix of each skinned vertex of each placement
-// (three vec4 rows; skin.wgsl), in place of the placement's world.
-@group(0) @binding(2) var<storage, read> skinned: array<vec4<f32>>;
+// Skinned draws (skin.wgsl, skin_blend.inc): the palettes, their rigid
+// parts (dual-quaternion mode) and the vertex records (joints, weights).
+@group(0) @binding(2) var<storage, read> palette: array<Affine>;
+@group(0) @binding(3) var<storage, read> rigid: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> skin_records: array<vec4<u32>>;
 // Mesh draws: the primitive's base-colour texture (sRGB; a white texel for
 // untextured primitives) and its sampler.
 @group(1) @binding(0) var base_texture: texture_2d<f32>;
@@ -96,10 +98,12 @@ fn vs_mesh(
     return place(w, p, n, c, uv, tint, entry.y != 0u);
 }
 
-// vs_skinned: as vs_mesh, with the vertex's own blended matrix (skin.wgsl)
-// instead of the placement's world: `source` is the vertex's index in the
-// file's primitive, the entry's y the placement's index within the mesh,
-// and pc.solid's bits (first output vertex, vertices per placement).
+// vs_skinned: as vs_mesh, placed by the vertex's blend of its placement's
+// palette (skin_matrix, shared with skin.wgsl's readback mirror) instead of
+// the placement's world: `source` is the vertex's index in the file's
+// primitive, the entry's y the first palette entry of the placement (the
+// cull pass copied it from the placement's bounds), and pc.solid's bits
+// (first vertex record of the primitive, joints of its skin, blend mode).
 @vertex
 fn vs_skinned(
     @location(0) p: vec3<f32>,
@@ -112,11 +116,11 @@ fn vs_skinned(
 ) -> MeshOut {
     let entry = mesh_entry(instance, copy);
     let e = entry.x;
-    let tint = bitcast<u32>(entries[e + 3u].x);
-    let q = bitcast<u32>(entries[e + 3u].y);
-    let m = (bitcast<u32>(pc.solid.x) + q * bitcast<u32>(pc.solid.y) + source) * 3u;
-    let w = Affine(skinned[m], skinned[m + 1u], skinned[m + 2u]);
-    return place(w, p, n, c, uv, tint, entry.y != 0u);
+    let tail = bitcast<vec4<u32>>(entries[e + 3u]);
+    let base = tail.y;
+    let rec = (bitcast<u32>(pc.solid.x) + source) * 4u;
+    let w = skin_matrix(base, rec, base + bitcast<u32>(pc.solid.y), bitcast<u32>(pc.solid.z));
+    return place(w, p, n, c, uv, tail.x, entry.y != 0u);
 }
 
 // A vertex placed by `w`: position, the normal by the cofactor of L, colour.
@@ -129,7 +133,7 @@ fn place(
     tint: u32,
     past_end: bool,
 ) -> MeshOut {
-    let wp = vec3<f32>(dot(w.r0.xyz, p) + w.r0.w, dot(w.r1.xyz, p) + w.r1.w, dot(w.r2.xyz, p) + w.r2.w);
+    let wp = skin_apply(w, p);
     let c0 = vec3<f32>(w.r0.x, w.r1.x, w.r2.x);
     let c1 = vec3<f32>(w.r0.y, w.r1.y, w.r2.y);
     let c2 = vec3<f32>(w.r0.z, w.r1.z, w.r2.z);
@@ -561,3 +565,5 @@ fn fs_grid(in: GridOut) -> @location(0) vec4<f32> {
     let a = max(line * 0.22, major * 0.55) * fade;
     return vec4<f32>(vec3<f32>(0.62, 0.66, 0.72), a);
 }
+
+//!include skin_blend.inc

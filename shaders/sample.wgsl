@@ -11,8 +11,9 @@
 //           at params.times_base, key values (4 words each) at
 //           params.values_base (a multiple of 4); bound twice, as words and
 //           as vec4, so a channel header or a key value is one load
-//   poses:  f32: rest poses (12 each: t.xyz_, q.xyzw, s.xyz_) at 0,
-//           placement (offset, speed) pairs at params.placements_base; bound
+//   poses:  f32: rest poses (12 each: t.xyz_, q.xyzw, s.xyz_) at 0, and
+//           per placement (clock offset, clock speed, its clip's duration,
+//           wrap code) at params.placements_base (a multiple of 4); bound
 //           twice, as floats and as vec4
 //   locals: the propagation pass's local transforms (written here)
 //
@@ -28,8 +29,6 @@ struct Affine {
 
 struct Params {
     time: f32,
-    duration: f32,
-    wrap: u32,
     count: u32,
     times_base: u32,
     values_base: u32,
@@ -57,15 +56,15 @@ fn value(i: u32) -> vec4<f32> {
     return bitcast<vec4<f32>>(clip4[params.values_base / 4u + i]);
 }
 
-fn wrap_time(t: f32) -> f32 {
-    let d = params.duration;
+// Wrap codes: 0 loop, 1 clamp, 2 ping-pong (src/anim/mod.rs Wrap::code).
+fn wrap_time(t: f32, d: f32, wrap: f32) -> f32 {
     if d <= 0.0 {
         return 0.0;
     }
-    if params.wrap == 0u {
+    if wrap == 0.0 {
         return t - floor(t / d) * d;
     }
-    if params.wrap == 1u {
+    if wrap == 1.0 {
         return clamp(t, 0.0, d);
     }
     let m = t - floor(t / (2.0 * d)) * (2.0 * d);
@@ -187,8 +186,8 @@ fn sample_locals(
     let a0 = slots[3u * i];
     let a1 = slots[3u * i + 1u];
     let a2 = slots[3u * i + 2u];
-    let pm = params.placements_base + 2u * a0.y;
-    let tc = wrap_time(poses[pm] + poses[pm + 1u] * params.time);
+    let pm = poses4[params.placements_base / 4u + a0.y];
+    let tc = wrap_time(pm.x + pm.y * params.time, pm.z, pm.w);
     let r = 3u * a1.x;
     var t: vec3<f32>;
     var q: vec4<f32>;

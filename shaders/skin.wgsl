@@ -1,18 +1,23 @@
-// Linear blend skinning on the GPU, after propagation (src/gpu/skin.rs).
+// GPU skinning, after propagation (src/gpu/skin.rs).
 //
 // skin_palette: one invocation per palette entry: palette[i] =
 //   worlds[joint slot] × inverse_bind[ibm index] (the same operation order
 //   as propagate.wgsl's compose and Affine32::compose). Each skinned
 //   placement has one entry per joint and a last one, its node's own world
 //   (with an identity "inverse bind"), for vertices whose weights are all
-//   zero.
-// skin_vertices: one invocation per (placement, vertex) of one skinned
-//   primitive: blends the placement's palette entries by the vertex's eight
-//   weights (skipping zero weights, in order; linearly, or in dual-
-//   quaternion mode the polar stretches linearly and the rigid parts as dual
-//   quaternions, as skin.rs does) and writes the world position
-//   (the same order as skin::positions_f32 on the CPU) and the blended
-//   matrix, which the draw pass applies (draw.wgsl vs_skinned).
+//   zero. In dual-quaternion mode the entry is also split into its polar
+//   stretch and unit dual quaternion.
+// skin_bounds: one invocation per skinned placement: a sphere holding every
+//   vertex it can draw. The vertices a joint influences lie, in the joint's
+//   frame, in a sphere (centre c, radius r, from the bind pose, computed on
+//   the CPU); world(joint) moves it to centre W·c, radius r·‖L‖_F. A
+//   linear blend with weights summing to one is a convex combination, so it
+//   stays in the sphere around all the joints' spheres (grown by the
+//   weights' distance from a sum of one). The cull pass tests that sphere
+//   and picks the level of detail by its size.
+// skin_vertices: the compute mirror of draw.wgsl's vs_skinned, for readback
+//   (`dump --vertices`, `validate`): one invocation per (placement, vertex)
+//   of one skinned primitive, the same skin_matrix() (skin_blend.inc).
 
 struct Affine {
     r0: vec4<f32>,
@@ -21,7 +26,7 @@ struct Affine {
 }
 
 struct Params {
-    // skin_palette: a = entries.
+    // skin_palette: a = entries. skin_bounds: a = skinned placements.
     // skin_vertices: a = first vertex record, b = vertices, c = first
     // placement record, d = placements, e = first output vertex, f = joints
     // of the skin (the index of the node's own world in a palette).
@@ -36,8 +41,6 @@ struct Params {
 }
 
 const WORKGROUP: u32 = 64u;
-// Words per vertex record: position (3 f32), 8 joints (u32), 8 weights (f32), pad.
-const VERTEX_WORDS: u32 = 20u;
 
 var<immediate> params: Params;
 
@@ -46,16 +49,23 @@ var<immediate> params: Params;
 @group(0) @binding(1) var<storage, read> palette_src: array<vec2<u32>>;
 @group(0) @binding(2) var<storage, read> inverse_bind: array<Affine>;
 @group(0) @binding(3) var<storage, read_write> palette: array<Affine>;
-@group(0) @binding(4) var<storage, read> vertices: array<u32>;
-// Per skinned placement of a primitive: its first palette entry.
+// Per vertex of each skinned primitive: four vec4 (skin_blend.inc).
+@group(0) @binding(4) var<storage, read> skin_records: array<vec4<u32>>;
+// Per skinned placement of a primitive (skin_vertices): its first palette
+// entry.
 @group(0) @binding(5) var<storage, read> placements: array<u32>;
+// skin_vertices' output: one vec4 (x, y, z, 1) per vertex per placement.
 @group(0) @binding(6) var<storage, read_write> skinned: array<vec4<f32>>;
-// The blended matrix of every output vertex (three rows), which the draw
-// pass's vs_skinned applies to the vertex and, by its cofactor, the normal.
-@group(0) @binding(7) var<storage, read_write> matrices: array<vec4<f32>>;
-// Dual-quaternion mode: per palette entry its polar stretch P (three rows),
-// then the unit dual quaternion (real, dual) of its rigid part.
+// Per palette entry: the sphere (centre xyz in the joint's frame, radius w;
+// w < 0 for a joint that moves no vertex) of the vertices it influences.
+@group(0) @binding(7) var<storage, read> joint_spheres: array<vec4<f32>>;
+// Dual-quaternion mode: per palette entry five vec4 (skin_blend.inc).
 @group(0) @binding(8) var<storage, read_write> rigid: array<vec4<f32>>;
+// Per skinned placement: (first palette entry, entries, weight-sum slack
+// bits, _) in, and two vec4 out: the world sphere (centre, radius), then
+// (first palette entry bits, _, _, _) for the cull pass to hand on.
+@group(0) @binding(9) var<storage, read> bound_src: array<vec4<u32>>;
+@group(0) @binding(10) var<storage, read_write> bounds: array<vec4<f32>>;
 
 fn compose_row(a: vec4<f32>, l: Affine) -> vec4<f32> {
     return l.r0 * a.x + l.r1 * a.y + l.r2 * a.z + vec4<f32>(0.0, 0.0, 0.0, a.w);
@@ -119,7 +129,7 @@ fn split(i: u32, m: Affine) {
     rigid[base + 1u] = vec4<f32>(dot(c1, a0), dot(c1, a1), dot(c1, a2), 0.0);
     rigid[base + 2u] = vec4<f32>(dot(c2, a0), dot(c2, a1), dot(c2, a2), 0.0);
     rigid[base + 3u] = q;
-    rigid[base + 4u] = quat_mul(vec4<f32>(t, 0.0), q) * 0.5;
+    rigid[base + 4u] = skin_quat_mul(vec4<f32>(t, 0.0), q) * 0.5;
 }
 
 // (x, y, z, w) of the rotation with columns c0, c1, c2 (Shepperd's method).
@@ -142,11 +152,51 @@ fn quat_from_rotation(c0: vec3<f32>, c1: vec3<f32>, c2: vec3<f32>) -> vec4<f32> 
     return normalize(q);
 }
 
-fn quat_mul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
-    return vec4<f32>(
-        a.w * b.xyz + b.w * a.xyz + cross(a.xyz, b.xyz),
-        a.w * b.w - dot(a.xyz, b.xyz),
-    );
+// The centre and radius of joint sphere `k` in the world.
+fn joint_sphere(k: u32) -> vec4<f32> {
+    let s = joint_spheres[k];
+    if s.w < 0.0 {
+        return s;
+    }
+    let w = worlds[palette_src[k].x];
+    let c = vec3<f32>(dot(w.r0.xyz, s.xyz) + w.r0.w, dot(w.r1.xyz, s.xyz) + w.r1.w, dot(w.r2.xyz, s.xyz) + w.r2.w);
+    let frobenius = sqrt(dot(w.r0.xyz, w.r0.xyz) + dot(w.r1.xyz, w.r1.xyz) + dot(w.r2.xyz, w.r2.xyz));
+    return vec4<f32>(c, s.w * frobenius);
+}
+
+@compute @workgroup_size(64)
+fn skin_bounds(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    let i = index(gid, groups);
+    if i >= params.a {
+        return;
+    }
+    let src = bound_src[i];
+    var lo = vec3<f32>(3.0e38);
+    var hi = vec3<f32>(-3.0e38);
+    for (var k = 0u; k < src.y; k++) {
+        let s = joint_sphere(src.x + k);
+        if s.w >= 0.0 {
+            lo = min(lo, s.xyz - vec3<f32>(s.w));
+            hi = max(hi, s.xyz + vec3<f32>(s.w));
+        }
+    }
+    let centre = (lo + hi) * 0.5;
+    var radius = 0.0;
+    for (var k = 0u; k < src.y; k++) {
+        let s = joint_sphere(src.x + k);
+        if s.w >= 0.0 {
+            radius = max(radius, length(s.xyz - centre) + s.w);
+        }
+    }
+    // Weights summing to 1 + ε scale the blend about the origin; then f32
+    // rounding of the sums above.
+    radius += bitcast<f32>(src.z) * (length(centre) + radius);
+    radius = radius * 1.001 + 1e-6 * length(centre);
+    bounds[2u * i] = vec4<f32>(centre, radius);
+    bounds[2u * i + 1u] = vec4<f32>(bitcast<f32>(src.x), 0.0, 0.0, 0.0);
 }
 
 @compute @workgroup_size(64)
@@ -162,84 +212,10 @@ fn skin_vertices(
     let placement = k / n;
     let v = k - placement * n;
     let base = placements[params.c + placement];
-    let rec = (params.a + v) * VERTEX_WORDS;
-    let p = vec4<f32>(
-        bitcast<f32>(vertices[rec]),
-        bitcast<f32>(vertices[rec + 1u]),
-        bitcast<f32>(vertices[rec + 2u]),
-        1.0,
-    );
-    var m0 = vec4<f32>(0.0);
-    var m1 = vec4<f32>(0.0);
-    var m2 = vec4<f32>(0.0);
-    var any = false;
-    if params.mode == 1u {
-        // Stretches blended linearly, rigid parts as dual quaternions
-        // flipped to the first influence's hemisphere.
-        var real = vec4<f32>(0.0);
-        var dual = vec4<f32>(0.0);
-        var pivot = vec4<f32>(0.0);
-        for (var j = 0u; j < 8u; j++) {
-            let w = bitcast<f32>(vertices[rec + 11u + j]);
-            if w > 0.0 {
-                let r = (base + vertices[rec + 3u + j]) * 5u;
-                m0 += rigid[r] * w;
-                m1 += rigid[r + 1u] * w;
-                m2 += rigid[r + 2u] * w;
-                let q = rigid[r + 3u];
-                if !any {
-                    pivot = q;
-                }
-                var s = w;
-                if dot(pivot, q) < 0.0 {
-                    s = -w;
-                }
-                real += q * s;
-                dual += rigid[r + 4u] * s;
-                any = true;
-            }
-        }
-        if any {
-            let n = length(real);
-            real = real / n;
-            dual = dual / n;
-            let t = quat_mul(dual, vec4<f32>(-real.xyz, real.w)) * 2.0;
-            // M = R(real)·S, with the translation in w.
-            let x = real.x;
-            let y = real.y;
-            let z = real.z;
-            let ww = real.w;
-            let r0 = vec3<f32>(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * ww), 2.0 * (x * z + y * ww));
-            let r1 = vec3<f32>(2.0 * (x * y + z * ww), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * ww));
-            let r2 = vec3<f32>(2.0 * (x * z - y * ww), 2.0 * (y * z + x * ww), 1.0 - 2.0 * (x * x + y * y));
-            let s0 = m0.xyz;
-            let s1 = m1.xyz;
-            let s2 = m2.xyz;
-            m0 = vec4<f32>(s0 * r0.x + s1 * r0.y + s2 * r0.z, t.x);
-            m1 = vec4<f32>(s0 * r1.x + s1 * r1.y + s2 * r1.z, t.y);
-            m2 = vec4<f32>(s0 * r2.x + s1 * r2.y + s2 * r2.z, t.z);
-        }
-    } else {
-        for (var j = 0u; j < 8u; j++) {
-            let w = bitcast<f32>(vertices[rec + 11u + j]);
-            if w > 0.0 {
-                let e = palette[base + vertices[rec + 3u + j]];
-                m0 += e.r0 * w;
-                m1 += e.r1 * w;
-                m2 += e.r2 * w;
-                any = true;
-            }
-        }
-    }
-    if !any {
-        let e = palette[base + params.f];
-        m0 = e.r0;
-        m1 = e.r1;
-        m2 = e.r2;
-    }
-    let out = params.e + k;
-    skinned[out] = vec4<f32>(dot(m0, p), dot(m1, p), dot(m2, p), 1.0);
-    matrices[out * 3u] = m0;
-    matrices[out * 3u + 1u] = m1;
-    matrices[out * 3u + 2u] = m2;
+    let rec = (params.a + v) * 4u;
+    let p = bitcast<vec4<f32>>(skin_records[rec]).xyz;
+    let m = skin_matrix(base, rec, base + params.f, params.mode);
+    skinned[params.e + k] = vec4<f32>(skin_apply(m, p), 1.0);
 }
+
+//!include skin_blend.inc

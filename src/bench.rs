@@ -204,7 +204,7 @@ pub fn measure(
     let n = flat.len();
     let rest: Vec<Affine32> = cpu::locals_f32(&flat.local);
     let binding = (!scene.clips.is_empty())
-        .then(|| Binding::new(&scene, &flat, 0, scene.clips[0].wrap))
+        .then(|| Binding::new(&scene, &flat, 0, None))
         .transpose()?
         .map(|b| b.0);
     let mut out = Vec::new();
@@ -466,6 +466,7 @@ fn measure_skinning(
         &drawn,
         p.worlds_buffer(),
         skin::Skinning::Linear,
+        true,
     )?
     else {
         return Ok(Vec::new());

@@ -73,12 +73,18 @@ fn interpolation_of(code: u32) -> Interpolation {
     }
 }
 
-/// A clip bound to a flattened scene.
+/// Clips bound to a flattened scene: the default clip, and every clip a
+/// placement chooses for itself (`Node::clip`, `Grid::clips`).
 #[derive(Debug, Clone)]
 pub struct Binding {
+    /// The default clip (index into `Scene::clips`): placements that choose
+    /// none play it.
     pub clip: usize,
+    /// The default clip's duration and wrap.
     pub duration: f64,
     pub wrap: Wrap,
+    /// Every clip bound (scene indices), the default first.
+    pub clips: Vec<usize>,
     /// Animated slots, in slot order.
     pub slots: Vec<AnimSlot>,
     pub channels: Vec<GpuChannel>,
@@ -87,52 +93,84 @@ pub struct Binding {
     pub rest: Vec<GpuTrs>,
     /// f64 rest pose per entry of `rest`.
     rest64: Vec<(DVec3, DQuat, DVec3)>,
-    /// `(offset, speed)` per placement, f32.
-    pub placements: Vec<[f32; 2]>,
+    /// Per entry of `channels`: (scene clip, channel within the clip).
+    sources: Vec<(u32, u32)>,
+    /// Per placement, f32: clock offset, clock speed, its clip's duration
+    /// and wrap code (as a float), as the GPU reads them.
+    pub placements: Vec<[f32; 4]>,
+    /// Per placement: the clip it plays, its duration and wrap (f64 side).
+    placement_clip: Vec<(u32, f64, Wrap)>,
 }
 
 impl Binding {
-    /// Binds `scene.clips[clip]` to `flat`. A channel that targets a node
-    /// given as a matrix is an error; two channels on the same node and path
-    /// keep the later one, with a warning.
+    /// Binds `scene.clips[clip]` as the default clip, and the clips that
+    /// placements choose, to `flat`. `wrap` overrides every clip's own wrap
+    /// mode. A channel that targets a node given as a matrix is an error;
+    /// two channels on the same node and path keep the later one, with a
+    /// warning.
     pub fn new(
         scene: &Scene,
         flat: &Flat,
         clip: usize,
-        wrap: Wrap,
+        wrap: Option<Wrap>,
     ) -> Result<(Binding, Vec<String>), SceneError> {
-        let c = &scene.clips[clip];
         let mut warnings = Vec::new();
-        let mut by_node: HashMap<u32, [u32; 3]> = HashMap::new();
-        let (mut channels, mut times, mut values) = (Vec::new(), Vec::new(), Vec::new());
-        for (ci, ch) in c.channels.iter().enumerate() {
-            if let Local::Matrix(_) = scene.nodes[ch.node as usize].local {
-                return Err(SceneError::Node {
+        let mut clips = vec![clip];
+        let mut placement_clip = Vec::with_capacity(flat.placement_clip.len());
+        for (p, c) in flat.placement_clip.iter().enumerate() {
+            let c = c.map_or(clip, |c| c as usize);
+            let Some(sc) = scene.clips.get(c) else {
+                return Err(SceneError::Scene {
                     file: scene.file.clone(),
-                    node: scene.label(ch.node),
                     problem: format!(
-                        "is animated by channel {ci} but is given as a matrix; only TRS nodes can be animated"
+                        "placement {p} plays clip {c}, but the scene has {} clips",
+                        scene.clips.len()
                     ),
                 });
+            };
+            if !clips.contains(&c) {
+                clips.push(c);
             }
-            let entry = by_node.entry(ch.node).or_insert([NO_CHANNEL; 3]);
-            if entry[ch.path.index()] != NO_CHANNEL {
-                warnings.push(format!(
-                    "{}: {}: two channels animate its {:?}; using channel {ci}",
-                    scene.file.display(),
-                    scene.label(ch.node),
-                    ch.path
-                ));
+            placement_clip.push((c as u32, sc.duration, wrap.unwrap_or(sc.wrap)));
+        }
+        // Per bound clip: its channels by node, as indices into `channels`.
+        let mut by_node: HashMap<(u32, u32), [u32; 3]> = HashMap::new();
+        let (mut channels, mut times, mut values) = (Vec::new(), Vec::new(), Vec::new());
+        let mut sources = Vec::new();
+        for &ci_clip in &clips {
+            let c = &scene.clips[ci_clip];
+            for (ci, ch) in c.channels.iter().enumerate() {
+                if let Local::Matrix(_) = scene.nodes[ch.node as usize].local {
+                    return Err(SceneError::Node {
+                        file: scene.file.clone(),
+                        node: scene.label(ch.node),
+                        problem: format!(
+                            "is animated by channel {ci} of clip {ci_clip} but is given as a matrix; only TRS nodes can be animated"
+                        ),
+                    });
+                }
+                let entry = by_node
+                    .entry((ci_clip as u32, ch.node))
+                    .or_insert([NO_CHANNEL; 3]);
+                if entry[ch.path.index()] != NO_CHANNEL {
+                    warnings.push(format!(
+                        "{}: {}: two channels of clip {ci_clip} animate its {:?}; using channel {ci}",
+                        scene.file.display(),
+                        scene.label(ch.node),
+                        ch.path
+                    ));
+                }
+                entry[ch.path.index()] = channels.len() as u32;
+                sources.push((ci_clip as u32, ci as u32));
+                channels.push(GpuChannel {
+                    time_start: times.len() as u32,
+                    key_count: ch.times.len() as u32,
+                    value_start: values.len() as u32,
+                    interpolation: interpolation_code(ch.interpolation),
+                });
+                times.extend(ch.times.iter().map(|&t| t as f32));
+                values.extend(ch.values.iter().map(|v| v.as_vec4().to_array()));
             }
-            entry[ch.path.index()] = ci as u32;
-            channels.push(GpuChannel {
-                time_start: times.len() as u32,
-                key_count: ch.times.len() as u32,
-                value_start: values.len() as u32,
-                interpolation: interpolation_code(ch.interpolation),
-            });
-            times.extend(ch.times.iter().map(|&t| t as f32));
-            values.extend(ch.values.iter().map(|v| v.as_vec4().to_array()));
         }
         let mut rest_index: HashMap<u32, u32> = HashMap::new();
         let (mut rest, mut rest64) = (Vec::new(), Vec::new());
@@ -141,7 +179,8 @@ impl Binding {
             if src.cell != NOT_A_CELL {
                 continue;
             }
-            let Some(&channel) = by_node.get(&src.node) else {
+            let c = placement_clip[src.placement as usize].0;
+            let Some(&channel) = by_node.get(&(c, src.node)) else {
                 continue;
             };
             let r = *rest_index.entry(src.node).or_insert_with(|| {
@@ -171,35 +210,46 @@ impl Binding {
         let placements = flat
             .placement_time
             .iter()
-            .map(|m| [m.offset as f32, m.speed as f32])
+            .zip(&placement_clip)
+            .map(|(m, &(_, d, w))| [m.offset as f32, m.speed as f32, d as f32, w.code() as f32])
             .collect();
+        let c = &scene.clips[clip];
         Ok((
             Binding {
                 clip,
                 duration: c.duration,
-                wrap,
+                wrap: wrap.unwrap_or(c.wrap),
+                clips,
                 slots,
                 channels,
                 times,
                 values,
                 rest,
                 rest64,
+                sources,
                 placements,
+                placement_clip,
             },
             warnings,
         ))
     }
 
+    /// The clip placement `p` plays (index into `Scene::clips`).
+    pub fn clip_of(&self, placement: u32) -> usize {
+        self.placement_clip[placement as usize].0 as usize
+    }
+
     /// Reference locals at global time `t`: the rest locals with every
     /// animated slot resampled in f64.
-    pub fn locals_f64(&self, clip: &Clip, flat: &Flat, t: f64) -> Vec<DAffine3> {
+    /// `clips` is the scene's clip list.
+    pub fn locals_f64(&self, clips: &[Clip], flat: &Flat, t: f64) -> Vec<DAffine3> {
         let mut local = flat.local.clone();
         let sampled: Vec<(usize, DAffine3)> = self
             .slots
             .par_iter()
             .with_min_len(1024)
             .map(|a| {
-                let (tr, q, s) = self.sample_f64(clip, &flat.placement_time, a, t);
+                let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
                 (
                     a.slot as usize,
                     DAffine3::from_scale_rotation_translation(s, q, tr),
@@ -213,16 +263,19 @@ impl Binding {
     }
 
     fn clip_time(&self, maps: &[TimeMap], a: &AnimSlot, t: f64) -> f64 {
-        wrap_time(
-            maps[a.placement as usize].apply(t),
-            self.duration,
-            self.wrap,
-        )
+        let (_, duration, wrap) = self.placement_clip[a.placement as usize];
+        wrap_time(maps[a.placement as usize].apply(t), duration, wrap)
+    }
+
+    /// The scene channel behind entry `ci` of [`channels`](Self::channels).
+    fn source<'c>(&self, clips: &'c [Clip], ci: u32) -> &'c crate::anim::Channel {
+        let (c, k) = self.sources[ci as usize];
+        &clips[c as usize].channels[k as usize]
     }
 
     fn sample_f64(
         &self,
-        clip: &Clip,
+        clips: &[Clip],
         maps: &[TimeMap],
         a: &AnimSlot,
         t: f64,
@@ -233,7 +286,7 @@ impl Binding {
             if ci == NO_CHANNEL {
                 continue;
             }
-            let v = sample::sample_f64(&clip.channels[ci as usize], tc);
+            let v = sample::sample_f64(self.source(clips, ci), tc);
             match p {
                 0 => tr = v.truncate(),
                 1 => q = DQuat::from_vec4(v),
@@ -260,8 +313,9 @@ impl Binding {
     }
 
     fn sample_f32(&self, a: &AnimSlot, t: f32) -> Affine32 {
-        let [offset, speed] = self.placements[a.placement as usize];
-        let tc = wrap_f32(offset + speed * t, self.duration as f32, self.wrap);
+        let [offset, speed, duration, _] = self.placements[a.placement as usize];
+        let wrap = self.placement_clip[a.placement as usize].2;
+        let tc = wrap_f32(offset + speed * t, duration, wrap);
         let rest = &self.rest[a.rest as usize];
         let mut tr = Vec4::from_array(rest.t);
         let mut q = Vec4::from_array(rest.q);
@@ -294,26 +348,27 @@ impl Binding {
     /// Per-slot bound on the error of the f32 sampled local (see
     /// [`crate::compare`]): the f32 evaluation of the interpolant, and the
     /// f32 rounding of the clip time times the channel's rate of change.
-    pub fn local_errors(&self, clip: &Clip, flat: &Flat, t: f64) -> Vec<(usize, LocalError)> {
+    pub fn local_errors(&self, clips: &[Clip], flat: &Flat, t: f64) -> Vec<(usize, LocalError)> {
         const U: f64 = 1.0 / (1u64 << 24) as f64;
         self.slots
             .par_iter()
             .with_min_len(1024)
             .map(|a| {
                 let m = flat.placement_time[a.placement as usize];
+                let (_, duration, wrap) = self.placement_clip[a.placement as usize];
                 let tp = m.apply(t);
-                let time_err = 4.0 * U * (m.offset.abs() + (m.speed * t).abs() + self.duration);
-                let tc = wrap_time(tp, self.duration, self.wrap);
-                let (_, _, s) = self.sample_f64(clip, &flat.placement_time, a, t);
+                let time_err = 4.0 * U * (m.offset.abs() + (m.speed * t).abs() + duration);
+                let tc = wrap_time(tp, duration, wrap);
+                let (_, _, s) = self.sample_f64(clips, &flat.placement_time, a, t);
                 let mut e = [0.0f64; 3];
                 for (p, &ci) in a.channel.iter().enumerate() {
                     if ci == NO_CHANNEL {
                         continue;
                     }
-                    let ch = &clip.channels[ci as usize];
+                    let ch = self.source(clips, ci);
                     let rot = ch.path == Path::Rotation;
                     let at = |x: f64| sample::sample_f64(ch, x);
-                    let d = (1e-4 * self.duration.max(1e-3)).min(1e-3);
+                    let d = (1e-4 * duration.max(1e-3)).min(1e-3);
                     let (v0, vm, vp) = (at(tc), at(tc - d), at(tc + d));
                     let dist = |x: DVec4, y: DVec4| {
                         if rot {
@@ -353,8 +408,8 @@ impl Binding {
                     {
                         jump = jump.max(dist(at(tk - 2.0 * near), at(tk + 2.0 * near)));
                     }
-                    if self.wrap != Wrap::Clamp && (tc <= near || self.duration - tc <= near) {
-                        jump = jump.max(dist(at(0.0), at(self.duration)));
+                    if wrap != Wrap::Clamp && (tc <= near || duration - tc <= near) {
+                        jump = jump.max(dist(at(0.0), at(duration)));
                     }
                     e[p] = eval + rate * time_err + jump;
                 }

@@ -48,6 +48,9 @@ pub struct Flat {
     pub placement_time: Vec<TimeMap>,
     /// Mesh tint (RGBA8, `u32::MAX` for none) of each placement.
     pub placement_tint: Vec<u32>,
+    /// The clip each placement plays, where it or a placement around it
+    /// chooses one (`Node::clip`, `Grid::clips`); `None`: the default clip.
+    pub placement_clip: Vec<Option<u32>>,
 }
 
 impl Flat {
@@ -137,6 +140,7 @@ pub fn flatten(scene: &Scene) -> Flat {
         placements: 0,
         placement_time: vec![TimeMap::IDENTITY],
         placement_tint: vec![u32::MAX],
+        placement_clip: vec![None],
     };
     let push = |flat: &mut Flat, parent: u32, local: DAffine3, source: SlotSource| {
         flat.parent.push(parent);
@@ -183,6 +187,8 @@ pub fn flatten(scene: &Scene) -> Flat {
                 flat.placement_time.push(node.time.after(&outer));
                 let tint = flat.placement_tint[src.placement as usize];
                 flat.placement_tint.push(tint);
+                let clip = node.clip.or(flat.placement_clip[src.placement as usize]);
+                flat.placement_clip.push(clip);
                 let child = SlotSource {
                     node: p,
                     cell: NOT_A_CELL,
@@ -193,7 +199,9 @@ pub fn flatten(scene: &Scene) -> Flat {
             if let Some(g) = &node.grid {
                 let outer = flat.placement_time[src.placement as usize];
                 let outer_tint = flat.placement_tint[src.placement as usize];
+                let outer_clip = flat.placement_clip[src.placement as usize];
                 for k in 0..g.cells() {
+                    flat.placement_clip.push(g.cell_clip(k).or(outer_clip));
                     flat.placements += 1;
                     flat.placement_time.push(g.cell_time(k).after(&outer));
                     let tint = g.cell_tint(k);

@@ -104,6 +104,8 @@ pub struct Shot<'a> {
     /// Impostors below this radius in pixels
     /// ([`crate::gpu::draw::IMPOSTOR_BELOW_PIXELS`]; 0: never).
     pub impostors_below: f32,
+    /// Level-of-detail error in pixels ([`crate::gpu::draw::LOD_PIXEL_ERROR`]).
+    pub lod_error: f32,
     /// How skinned meshes blend their joints.
     pub skinning: crate::skin::Skinning,
 }
@@ -140,6 +142,7 @@ pub fn render_pixels(
         time,
         samples,
         impostors_below,
+        lod_error,
         skinning: _,
     } = shot;
     let samples = ctx.info.samples(samples);
@@ -164,6 +167,7 @@ pub fn render_pixels(
     };
     let view = View {
         impostors_below,
+        lod_error,
         ..stage.view(camera, width as f64 / height as f64)
     };
     let result = ctx

@@ -28,7 +28,100 @@ pub struct Primitive {
     /// glTF `doubleSided`: both faces drawn. Otherwise back faces are culled
     /// (glTF's rule, and what closed built-in shapes need).
     pub double_sided: bool,
+    /// Simplified levels of detail, coarser and coarser ([`Primitive::build_lods`]).
+    pub lods: Vec<Lod>,
 }
+
+/// One simplified level of a primitive: a subset of its vertices in fewer
+/// triangles.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Lod {
+    pub indices: Vec<u32>,
+    /// The simplifier's geometric error (the largest distance the surface
+    /// moved, as meshoptimizer measures it), in mesh units.
+    pub error: f32,
+    /// Per file vertex, the normal this level draws it with (averaged over
+    /// the file's vertices at its position); empty: the file's normals.
+    pub normals: Vec<[f32; 3]>,
+    /// Drawn flat-shaded (normals of its own triangles), as the file is.
+    pub flat: bool,
+}
+
+/// The largest distance from any of `points` to the surface of the
+/// triangles `indices` (into `points`): the one-sided Hausdorff distance
+/// from the original surface's vertices to a simplified one.
+pub fn surface_distance(points: &[[f32; 3]], indices: &[u32]) -> f32 {
+    use glam::Vec3A;
+    use rayon::prelude::*;
+    let tris: Vec<[Vec3A; 3]> = indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]].map(|i| Vec3A::from_array(points[i as usize])))
+        .collect();
+    points
+        .par_iter()
+        .map(|p| {
+            let p = Vec3A::from_array(*p);
+            tris.iter()
+                .map(|t| point_triangle_distance(p, t))
+                .fold(f32::INFINITY, f32::min)
+        })
+        .reduce(|| 0.0, f32::max)
+}
+
+/// Distance from `p` to triangle `t` (Ericson, Real-Time Collision
+/// Detection, §5.1.5: the closest point by Voronoi regions).
+fn point_triangle_distance(p: glam::Vec3A, t: &[glam::Vec3A; 3]) -> f32 {
+    let [a, b, c] = *t;
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return p.distance(a);
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return p.distance(b);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return p.distance(a + ab * v);
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return p.distance(c);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return p.distance(a + ac * w);
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return p.distance(b + (c - b) * w);
+    }
+    let denom = 1.0 / (va + vb + vc);
+    if !denom.is_finite() {
+        // A degenerate triangle: its edges.
+        return p.distance(a).min(p.distance(b)).min(p.distance(c));
+    }
+    let (v, w) = (vb * denom, vc * denom);
+    p.distance(a + ab * v + ac * w)
+}
+
+/// Primitives with fewer triangles get no levels of detail.
+pub const LOD_MIN_TRIANGLES: usize = 128;
+/// Each level aims at this share of the triangles of the one before.
+pub const LOD_RATIO: f32 = 0.4;
+/// Primitives with more vertices get no levels of detail (measuring a
+/// level's error costs vertices × triangles at load).
+pub const LOD_MAX_VERTICES: usize = 65_536;
+/// No level has fewer triangles than this.
+pub const LOD_FLOOR_TRIANGLES: usize = 8;
+/// At most this many simplified levels.
+pub const LOD_LEVELS: usize = 4;
 
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Mesh {
@@ -98,6 +191,107 @@ impl Mesh {
 }
 
 impl Primitive {
+    /// Builds up to [`LOD_LEVELS`] simplified levels with meshoptimizer's
+    /// simplifier (edge collapses minimising a quadric error), each aiming
+    /// at [`LOD_RATIO`] of the triangles of the level before; stops when a
+    /// level would drop less than a quarter of them or fall under
+    /// [`LOD_FLOOR_TRIANGLES`]. Vertices are first welded by position
+    /// (flat-shaded and seamed files split them, which would leave every
+    /// edge a border): a level's vertex is one of the file's vertices at
+    /// that position, with its own attributes; its normal is averaged over
+    /// the file's vertices there, or, for a flat-shaded file (no vertex
+    /// shared by two triangles), each level is flat-shaded too. A level's
+    /// [`Lod::error`] is measured, not the simplifier's estimate (a quadric
+    /// error hides thin parts such as legs collapsing): the largest distance
+    /// from a vertex of the file to the level's surface. Primitives over
+    /// [`LOD_MAX_VERTICES`] get no levels. Skinned primitives are simplified
+    /// in their bind pose.
+    pub fn build_lods(&mut self) {
+        self.lods.clear();
+        if self.indices.len() / 3 < LOD_MIN_TRIANGLES
+            || self.positions.is_empty()
+            || self.positions.len() > LOD_MAX_VERTICES
+        {
+            return;
+        }
+        // Weld: one representative file vertex per distinct position.
+        let mut weld: std::collections::HashMap<[u32; 3], u32> = Default::default();
+        let mut first_of = Vec::new();
+        let welded_of: Vec<u32> = self
+            .positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                *weld.entry(p.map(f32::to_bits)).or_insert_with(|| {
+                    first_of.push(i as u32);
+                    (first_of.len() - 1) as u32
+                })
+            })
+            .collect();
+        let welded_positions: Vec<[f32; 3]> = first_of
+            .iter()
+            .map(|&i| self.positions[i as usize])
+            .collect();
+        let mut uses = vec![0u8; self.positions.len()];
+        for &i in &self.indices {
+            uses[i as usize] = uses[i as usize].saturating_add(1);
+        }
+        let flat = uses.iter().all(|&u| u <= 1);
+        let normals = (!flat && self.normals.len() == self.positions.len()).then(|| {
+            let mut sum = vec![glam::Vec3::ZERO; first_of.len()];
+            for (i, n) in self.normals.iter().enumerate() {
+                sum[welded_of[i] as usize] += glam::Vec3::from_array(*n);
+            }
+            (0..self.positions.len())
+                .map(|i| {
+                    let n = sum[welded_of[i] as usize].normalize_or_zero();
+                    if n == glam::Vec3::ZERO {
+                        self.normals[i]
+                    } else {
+                        n.to_array()
+                    }
+                })
+                .collect::<Vec<_>>()
+        });
+        let bytes: &[u8] = bytemuck::cast_slice(&welded_positions);
+        let Ok(adapter) = meshopt::VertexDataAdapter::new(bytes, 12, 0) else {
+            return;
+        };
+        let mut source: Vec<u32> = self
+            .indices
+            .iter()
+            .map(|&i| welded_of[i as usize])
+            .collect();
+        for _ in 0..LOD_LEVELS {
+            let target = ((source.len() / 3) as f32 * LOD_RATIO) as usize * 3;
+            let simplified = meshopt::simplify(
+                &source,
+                &adapter,
+                target.max(3),
+                f32::MAX,
+                meshopt::SimplifyOptions::ErrorAbsolute,
+                None,
+            );
+            if simplified.len() < 3 * LOD_FLOOR_TRIANGLES || simplified.len() * 4 > source.len() * 3
+            {
+                break;
+            }
+            // Errors are kept non-decreasing, so coarser levels are chosen
+            // at smaller sizes.
+            let error = surface_distance(&welded_positions, &simplified);
+            let error = self.lods.last().map_or(error, |l| l.error.max(error));
+            // Triangles reordered for the post-transform vertex cache.
+            let ordered = meshopt::optimize_vertex_cache(&simplified, first_of.len());
+            self.lods.push(Lod {
+                indices: ordered.iter().map(|&w| first_of[w as usize]).collect(),
+                error,
+                normals: normals.clone().unwrap_or_default(),
+                flat,
+            });
+            source = simplified;
+        }
+    }
+
     /// Whether every vertex has a normal and a colour.
     pub fn is_complete(&self) -> bool {
         self.normals.len() == self.positions.len() && self.colors.len() == self.positions.len()
@@ -180,6 +374,7 @@ fn solid(
         weights: vec![],
         uvs: vec![],
         texture: None,
+        lods: vec![],
     }
 }
 

@@ -63,6 +63,8 @@ pub struct ViewOptions {
     /// Impostors below this radius in pixels (see
     /// [`crate::gpu::draw::IMPOSTOR_BELOW_PIXELS`]).
     pub impostors_below: f32,
+    /// Level-of-detail error in pixels.
+    pub lod_error: f32,
     /// How skinned meshes blend their joints.
     pub skinning: crate::skin::Skinning,
 }
@@ -229,15 +231,14 @@ impl App<'_> {
         }
         r.binding = match self.clip {
             Some(c) if c < self.scene.clips.len() => {
-                let wrap = self.options.wrap.unwrap_or(self.scene.clips[c].wrap);
-                Binding::new(self.scene, self.flat, c, wrap)
+                Binding::new(self.scene, self.flat, c, self.options.wrap)
                     .ok()
                     .map(|b| b.0)
             }
             _ => None,
         };
         let locals = match (&r.binding, self.clip) {
-            (Some(b), Some(c)) => b.locals_f64(&self.scene.clips[c], self.flat, self.time),
+            (Some(b), Some(_)) => b.locals_f64(&self.scene.clips, self.flat, self.time),
             _ => self.flat.local.clone(),
         };
         let worlds = cpu::propagate_f64(&self.flat.parent, &locals);
@@ -310,8 +311,10 @@ impl App<'_> {
         };
         let camera = r.camera;
         let below = self.options.impostors_below;
+        let lod_error = self.options.lod_error;
         let view_of = |aspect: f64| crate::gpu::draw::View {
             impostors_below: below,
+            lod_error,
             ..stage.view(&camera, aspect)
         };
         match presenter.frame(

@@ -186,7 +186,7 @@ fn check_against_spec(ctx: &orrery::gpu::Context, path: &str, gpu_tol: f64) {
                 let expected = local_of(&scene, *node, cpath, want);
                 let what =
                     format!("{path} animation {ai} ({interp} {cpath}) node {node} at t = {t}");
-                let locals = a.binding.locals_f64(a.clip(), &a.flat, t);
+                let locals = a.binding.locals_f64(&a.scene.clips, &a.flat, t);
                 assert_affine_close(
                     &expected,
                     &locals[slot],
@@ -314,7 +314,7 @@ fn box_animated_and_fox_clips_on_the_gpu_within_tolerance() {
         let a = Animated::new(&fox, 1, Wrap::Clamp);
         let slot = a.flat.source.iter().position(|s| s.node == c.node).unwrap();
         for k in [0, c.times.len() / 2, c.times.len() - 1] {
-            let l = a.binding.locals_f64(a.clip(), &a.flat, c.times[k])[slot];
+            let l = a.binding.locals_f64(&a.scene.clips, &a.flat, c.times[k])[slot];
             let q = DQuat::from_mat3(&glam::DMat3::from_cols(
                 l.matrix3.col(0).normalize(),
                 l.matrix3.col(1).normalize(),
@@ -473,10 +473,10 @@ fn placements_play_a_shared_clip_at_their_own_times() {
     )
     .unwrap();
     let f = flat::flatten(&s);
-    let (b, _) = orrery::bind::Binding::new(&s, &f, 0, Wrap::Clamp).unwrap();
+    let (b, _) = orrery::bind::Binding::new(&s, &f, 0, Some(Wrap::Clamp)).unwrap();
     assert_eq!(b.slots.len(), 2, "two placements of one animated node");
     assert_eq!(b.times.len(), 2, "the clip's keys are stored once");
-    let locals = b.locals_f64(&s.clips[0], &f, 4.0);
+    let locals = b.locals_f64(&s.clips, &f, 4.0);
     let x = |path: &str| {
         let slot = (0..f.len()).find(|&i| f.path(&s, i) == path).unwrap();
         locals[slot].translation.x
@@ -702,7 +702,7 @@ fn normalised_short_rotation_outputs_are_converted() {
     );
     // Halfway, slerp gives 45° about Z.
     let a = Animated::new(&s, 0, Wrap::Clamp);
-    let l = a.binding.locals_f64(a.clip(), &a.flat, 0.5)[0];
+    let l = a.binding.locals_f64(&a.scene.clips, &a.flat, 0.5)[0];
     let angle = l.matrix3.col(0).y.atan2(l.matrix3.col(0).x);
     assert!(
         (angle - std::f64::consts::FRAC_PI_4).abs() < 1e-4,

@@ -31,9 +31,9 @@ fn scene_from(arg: &str) -> Scene {
 /// Renders `arg` at time `t` with the default fitted camera, or `camera`.
 fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
     let f = flat::flatten(s);
-    let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, s.clips[0].wrap).unwrap().0);
+    let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, None).unwrap().0);
     let locals = match &binding {
-        Some(b) => b.locals_f64(&s.clips[0], &f, t),
+        Some(b) => b.locals_f64(&s.clips, &f, t),
         None => f.local.clone(),
     };
     let worlds = cpu::propagate_f64(&f.parent, &locals);
@@ -52,6 +52,7 @@ fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
         time: t,
         samples: 4,
         impostors_below: orrery::gpu::draw::IMPOSTOR_BELOW_PIXELS,
+        lod_error: orrery::gpu::draw::LOD_PIXEL_ERROR,
         skinning: Default::default(),
     };
     let (pixels, _) = headless::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
@@ -250,7 +251,7 @@ fn drawn_with(
     samples: u32,
 ) -> (headless::Rendered, Vec<u8>) {
     let f = flat::flatten(s);
-    let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, s.clips[0].wrap).unwrap().0);
+    let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, None).unwrap().0);
     let worlds = cpu::propagate_f64(&f.parent, &f.local);
     let bounds = headless::scene_bounds(s, &f, &worlds);
     let camera = camera.unwrap_or_else(|| {
@@ -266,6 +267,7 @@ fn drawn_with(
         time: 0.0,
         samples,
         impostors_below,
+        lod_error: orrery::gpu::draw::LOD_PIXEL_ERROR,
         skinning: Default::default(),
     };
     let (pixels, r) = headless::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();

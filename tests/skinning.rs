@@ -29,8 +29,8 @@ fn positions(s: &Scene, t: Option<f64>, mode: Skinning) -> Vec<Vec<DVec3>> {
     let f = flat::flatten(s);
     let locals = match t {
         Some(t) => {
-            let (b, _) = orrery::bind::Binding::new(s, &f, 0, Wrap::Loop).expect("bind");
-            b.locals_f64(&s.clips[0], &f, t)
+            let (b, _) = orrery::bind::Binding::new(s, &f, 0, Some(Wrap::Loop)).expect("bind");
+            b.locals_f64(&s.clips, &f, t)
         }
         None => f.local.clone(),
     };
@@ -214,9 +214,9 @@ fn f32_skinning_follows_f64_on_every_fox_clip() {
     assert!(drawn.iter().all(|d| d.skin.is_some()));
     let rest = cpu::locals_f32(&f.local);
     for clip in 0..s.clips.len() {
-        let (b, _) = orrery::bind::Binding::new(&s, &f, clip, Wrap::Loop).unwrap();
+        let (b, _) = orrery::bind::Binding::new(&s, &f, clip, Some(Wrap::Loop)).unwrap();
         for t in [0.0, 0.37, 1.1, 2.9] {
-            let w64 = cpu::propagate_f64(&f.parent, &b.locals_f64(&s.clips[clip], &f, t));
+            let w64 = cpu::propagate_f64(&f.parent, &b.locals_f64(&s.clips, &f, t));
             let w32 = cpu::propagate_f32(&f.parent, &b.locals_f32(&rest, t as f32));
             for mode in [Skinning::Linear, Skinning::DualQuaternion] {
                 for d in &drawn {

@@ -97,6 +97,7 @@ fn texels_land_where_the_coordinates_put_them() {
             time: 0.0,
             samples: 1,
             impostors_below: 0.0,
+            lod_error: 0.0,
             skinning: Default::default(),
         };
         let (pixels, _) = headless::render_pixels(ctx, &s, &f, None, &shot).unwrap();

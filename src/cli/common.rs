@@ -97,6 +97,7 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), Failure> {
 pub struct Drawing {
     pub msaa: Option<u32>,
     pub impostors_below: f32,
+    pub lod_error: f32,
     pub skinning: crate::skin::Skinning,
 }
 
@@ -215,8 +216,7 @@ impl<'a> Setup<'a> {
         let anim = match choose_clip(scene, args.animation.as_deref())? {
             Some(i) => {
                 let clip = &scene.clips[i];
-                let (binding, warnings) =
-                    Binding::new(scene, &flat, i, args.wrap.unwrap_or(clip.wrap))?;
+                let (binding, warnings) = Binding::new(scene, &flat, i, args.wrap)?;
                 for w in warnings {
                     eprintln!("warning: {w}");
                 }
@@ -234,7 +234,7 @@ impl<'a> Setup<'a> {
 
     pub fn locals_f64(&self, t: f64) -> Vec<glam::DAffine3> {
         match &self.anim {
-            Some((b, clip)) => b.locals_f64(clip, &self.flat, t),
+            Some((b, _)) => b.locals_f64(&self.scene.clips, &self.flat, t),
             None => self.flat.local.clone(),
         }
     }

@@ -55,7 +55,7 @@ impl Shape {
             .map(|l| flat.level_range(l).len())
             .collect();
         let (animation_record_bytes, key_bytes) = match (!scene.clips.is_empty())
-            .then(|| Binding::new(scene, &flat, 0, scene.clips[0].wrap))
+            .then(|| Binding::new(scene, &flat, 0, None))
             .and_then(Result::ok)
         {
             Some((b, _)) => (
@@ -116,6 +116,24 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
             m.name.as_deref().unwrap_or("(unnamed)"),
             m.primitives.len()
         )?;
+        let levels = m.primitives.iter().map(|p| p.lods.len()).max().unwrap_or(0);
+        if levels > 0 && m.solid.is_none() {
+            let (radius, lods) = (
+                m.bounding_sphere().map_or(0.0, |s| s.1),
+                lod_chain(m, levels),
+            );
+            writeln!(
+                out,
+                "    levels of detail: {tris} triangles → {} (error in mesh units, and as a share of the radius {radius:.4})",
+                lods.iter()
+                    .map(|(t, e)| format!(
+                        "{t} triangles, error {e:.4} ({:.2} %)",
+                        100.0 * e / radius.max(1e-30)
+                    ))
+                    .collect::<Vec<_>>()
+                    .join(" → ")
+            )?;
+        }
     }
     writeln!(out, "animations: {}", scene.clips.len())?;
     for (i, c) in scene.clips.iter().enumerate() {
@@ -250,4 +268,29 @@ fn summarize_widths(widths: &[usize]) -> String {
         widths.iter().max().unwrap(),
         widths.last().unwrap()
     )
+}
+
+/// Triangles and simplification error of each level of detail of `m` (a
+/// primitive with fewer levels counts with its coarsest).
+fn lod_chain(m: &crate::mesh::Mesh, levels: usize) -> Vec<(usize, f32)> {
+    (0..levels)
+        .map(|l| {
+            let mut tris = 0;
+            let mut error = 0.0f32;
+            for p in &m.primitives {
+                match p
+                    .lods
+                    .get(l.min(p.lods.len().max(1) - 1))
+                    .filter(|_| !p.lods.is_empty())
+                {
+                    Some(lod) => {
+                        tris += lod.indices.len() / 3;
+                        error = error.max(lod.error);
+                    }
+                    None => tris += p.indices.len() / 3,
+                }
+            }
+            (tris, error)
+        })
+        .collect()
 }

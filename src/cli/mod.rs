@@ -60,6 +60,11 @@ pub struct Cli {
     /// every placement's triangles.
     #[arg(long, global = true, value_name = "PX", default_value_t = crate::gpu::draw::IMPOSTOR_BELOW_PIXELS, value_parser = parse_pixels)]
     impostors_below: f32,
+    /// Draw the coarsest level of detail (simplified at load with
+    /// meshoptimizer) whose measured error projects to at most PX pixels;
+    /// 0 draws every placement's full mesh.
+    #[arg(long, global = true, value_name = "PX", default_value_t = crate::gpu::draw::LOD_PIXEL_ERROR, value_parser = parse_pixels)]
+    lod_error: f32,
     /// How skinned meshes blend their joints: linear (as glTF viewers do)
     /// or dual-quaternion (Kavan et al. 2008: twists keep their volume;
     /// scale and shear blended linearly first). `validate` checks linear
@@ -94,6 +99,7 @@ impl Cli {
         Drawing {
             msaa: self.msaa,
             impostors_below: self.impostors_below,
+            lod_error: self.lod_error,
             skinning: self.skinning,
         }
     }

@@ -83,6 +83,7 @@ pub(crate) fn render(
             .msaa
             .unwrap_or_else(|| ctx.info.default_samples(false)),
         impostors_below: drawing.impostors_below,
+        lod_error: drawing.lod_error,
         skinning: drawing.skinning,
     };
     let result =
@@ -106,11 +107,12 @@ pub(crate) fn render(
         setup.describe()
     );
     println!(
-        "drawn: {} placements in full, {} as ray-cast impostors (under {} px in radius), {} culled (outside the view or under {} px); {} triangles",
+        "drawn: {} placements in full, {} simplified (levels of detail), {} as ray-cast impostors (under {} px in radius), {} culled (outside the view or under {} px); {} triangles",
         r.drawn.full,
+        r.drawn.simplified,
         r.drawn.impostors,
         drawing.impostors_below,
-        r.instances - r.drawn.full - r.drawn.impostors,
+        r.instances - r.drawn.full - r.drawn.simplified - r.drawn.impostors,
         crate::gpu::draw::HIDDEN_BELOW_PIXELS,
         r.drawn.triangles
     );

@@ -124,8 +124,14 @@ fn validate(
             }
         };
         let skinner = if skinned {
-            match gpu::skin::Skinner::new(&ctx, scene, &drawn, p.worlds_buffer(), Skinning::Linear)
-            {
+            match gpu::skin::Skinner::new(
+                &ctx,
+                scene,
+                &drawn,
+                p.worlds_buffer(),
+                Skinning::Linear,
+                true,
+            ) {
                 Ok(s) => s,
                 Err(e) => {
                     if let Some(a) = animator {
@@ -155,7 +161,7 @@ fn validate(
                 })?;
             timing.add_gpu(gt, setup.anim.is_some());
             let sampled = match &setup.anim {
-                Some((b, clip)) => b.local_errors(clip, flat, t),
+                Some((b, _)) => b.local_errors(&setup.scene.clips, flat, t),
                 None => Vec::new(),
             };
             let bounds = compare::error_bounds(&flat.parent, &locals64, &reference, &sampled);

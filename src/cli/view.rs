@@ -80,6 +80,7 @@ pub(crate) fn view(
         quit_after,
         samples: drawing.msaa,
         impostors_below: drawing.impostors_below,
+        lod_error: drawing.lod_error,
         skinning: drawing.skinning,
     };
     let summary = crate::view::run(scene, &flat, desc.clone(), options)?;

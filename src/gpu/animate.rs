@@ -16,8 +16,6 @@ use crate::bind::Binding;
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct Params {
     time: f32,
-    duration: f32,
-    wrap: u32,
     count: u32,
     times_base: u32,
     values_base: u32,
@@ -79,8 +77,6 @@ impl Animator {
             poses: poses_buf,
             params: Params {
                 time: 0.0,
-                duration: binding.duration as f32,
-                wrap: binding.wrap.code(),
                 count: binding.slots.len() as u32,
                 times_base,
                 values_base,

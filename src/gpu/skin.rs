@@ -1,24 +1,31 @@
 //! The GPU skinning pass (`shaders/skin.wgsl`), recorded after propagation
 //! in the same command buffer: each skinned placement's joint palette
 //! (`world(joint) × inverse bind`, plus the node's own world for vertices
-//! with no weight), then every skinned vertex of every placement blended
-//! linearly into a world-space buffer that is read back for `dump
-//! --vertices` and `validate`.
+//! with no weight) and, in dual-quaternion mode, its rigid parts; then each
+//! skinned placement's bounding sphere, which the cull pass tests and sizes
+//! for the level of detail. The draw pass blends each drawn vertex from the
+//! palette in its vertex shader (`draw.wgsl` `vs_skinned`), so culled
+//! placements cost no vertex work and distant ones skin only their
+//! simplified mesh. For readback (`dump --vertices`, `validate`, the bench)
+//! a compute mirror of that vertex shader, the same `skin_matrix` from
+//! `shaders/skin_blend.inc`, writes every vertex of every placement.
 //!
 //! Buffers: `palette_src` (joint slot, inverse-bind index per palette
 //! entry), `inverse_bind` (an identity, then every skin's matrices),
-//! `palette` (one `Affine32` per entry), `palette rigid parts` (dual-
-//! quaternion mode: each entry's polar stretch and unit dual quaternion),
-//! `skin_vertices` (20 words per
+//! `palette` (one `Affine32` per entry), `skin_records` (four vec4 per
 //! vertex of each skinned primitive, stored once however often it is
-//! placed: position, eight joints, eight weights), `skin_placements` (the
-//! first palette entry of each placement of a primitive), `skinned` (one
-//! vec4 per output vertex) and `skinned matrices` (the blended matrix of each
-//! output vertex, which the draw pass applies).
+//! placed: position, eight u16 joints, eight weights), `skin_placements`
+//! (readback: the first palette entry of each placement of a primitive),
+//! `skinned` (readback: one vec4 per output vertex), `joint_spheres` (per
+//! palette entry, the bind-pose sphere of the vertices it moves, in its
+//! joint's frame), `palette rigid parts` (dual-quaternion mode: each
+//! entry's polar stretch and unit dual quaternion), `bound_src` and
+//! `skin_bounds` (per skinned placement: its palette, and its world sphere).
 
 use std::collections::HashMap;
 
 use ash::vk;
+use glam::DVec3;
 
 use super::{
     Buffer, Context, GpuError, VkCall,
@@ -30,7 +37,7 @@ use crate::{
     skin::{DrawnPrimitive, Skinning},
 };
 
-/// Push constants of both entry points, in WGSL field order.
+/// Push constants of the entry points, in WGSL field order.
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 struct Params {
@@ -43,40 +50,114 @@ struct Params {
     mode: u32,
 }
 
-const VERTEX_WORDS: usize = 20;
+/// u32 words per vertex record (four vec4).
+const RECORD_WORDS: usize = 16;
+
+const PALETTE: usize = 2;
+const RECORDS: usize = 3;
+const SKINNED: usize = 5;
+const RIGID: usize = 7;
+const BOUNDS: usize = 9;
+
+/// Where the draw pass finds a skinned primitive's data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SkinDraw {
+    /// The primitive's first vertex record.
+    pub first_record: u32,
+    /// Joints of its skin: a palette's last entry (the node's own world).
+    pub joints: u32,
+    /// 0 linear, 1 dual quaternions.
+    pub mode: u32,
+}
 
 pub struct Skinner {
     layout: ComputeLayout,
     palette_pipeline: vk::Pipeline,
+    bounds_pipeline: vk::Pipeline,
     vertex_pipeline: vk::Pipeline,
     set: StorageSet,
-    /// palette_src, inverse_bind, palette, vertices, placements, skinned.
+    /// palette_src, inverse_bind, palette, records, placements, skinned,
+    /// joint_spheres, rigid, bound_src, bounds.
     buffers: Vec<Buffer>,
     entries: u32,
+    /// Skinned placements (one palette each).
+    palettes: u32,
     /// 0 linear, 1 dual quaternions (`Params::mode`).
     mode: u32,
-    /// One `skin_vertices` dispatch per skinned (mesh, primitive).
+    /// Readback only: one `skin_vertices` dispatch per skinned (mesh,
+    /// primitive).
     steps: Vec<Params>,
-    /// Per skinned (mesh, primitive): first output vertex and vertices per placement.
-    groups: HashMap<(u32, usize), (u32, u32)>,
-    /// Per drawn primitive: its first output vertex and vertex count, for
-    /// skinned ones.
+    /// Per skinned (mesh, primitive): its first vertex record and joints.
+    records: HashMap<(u32, usize), (u32, u32)>,
+    /// Per skinned slot: its palette's index (the order of `skin_bounds`).
+    palette_of: HashMap<usize, u32>,
+    /// Readback only: per drawn primitive, its first output vertex and
+    /// vertex count, for skinned ones.
     outputs: Vec<Option<(u32, u32)>>,
     skinned_vertices: u32,
+    /// Vertices per placement summed over every skinned placement (what a
+    /// full-detail frame blends).
+    vertices_placed: u64,
 }
 
-const SKINNED: usize = 5;
-const MATRICES: usize = 6;
+/// Per palette entry a sphere, and the weights' largest slack.
+type JointSpheres = (Vec<[f32; 4]>, f32);
+
+/// The bind-pose spheres of one (mesh, skin): per joint, then the node's own
+/// frame (zero-weight vertices), `(centre, radius)` with radius −1 where no
+/// vertex is moved; and the largest `|Σw − 1|` of a weighted vertex.
+fn joint_spheres(scene: &Scene, mesh: u32, skin: u32, joints: usize) -> JointSpheres {
+    let ibm = &scene.skins[skin as usize].inverse_bind;
+    let mut points: Vec<Vec<DVec3>> = vec![Vec::new(); joints + 1];
+    let mut slack = 0.0f64;
+    for p in &scene.meshes[mesh as usize].primitives {
+        for ((v, j), w) in p.positions.iter().zip(&p.joints).zip(&p.weights) {
+            let v = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+            let sum: f64 = w.iter().map(|&x| x as f64).sum();
+            if w.iter().all(|&x| x == 0.0) {
+                points[joints].push(v);
+                continue;
+            }
+            slack = slack.max((sum - 1.0).abs());
+            for k in 0..8 {
+                if w[k] > 0.0 && (j[k] as usize) < joints {
+                    points[j[k] as usize].push(ibm[j[k] as usize].transform_point3(v));
+                }
+            }
+        }
+    }
+    let spheres = points
+        .iter()
+        .map(|pts| {
+            if pts.is_empty() {
+                return [0.0, 0.0, 0.0, -1.0];
+            }
+            let (lo, hi) = pts.iter().fold(
+                (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+            );
+            let c = (lo + hi) * 0.5;
+            let r = pts.iter().map(|p| p.distance(c)).fold(0.0, f64::max);
+            // Rounded outwards for f32, and a little for its products.
+            let r = (r * (1.0 + 1e-5) + 1e-6 * c.length()) as f32;
+            [c.x as f32, c.y as f32, c.z as f32, r]
+        })
+        .collect();
+    (spheres, (slack * 1.01) as f32)
+}
 
 impl Skinner {
     /// Uploads what the skinned primitives of `drawn` need; `worlds` is the
-    /// propagation pass's world buffer. `None` when nothing is skinned.
+    /// propagation pass's world buffer. With `readback`, also the buffers
+    /// and dispatches of the compute mirror that writes every skinned vertex
+    /// ([`read`](Self::read)). `None` when nothing is skinned.
     pub fn new(
         ctx: &Context,
         scene: &Scene,
         drawn: &[DrawnPrimitive],
         worlds: &Buffer,
         mode: Skinning,
+        readback: bool,
     ) -> Result<Option<Skinner>, GpuError> {
         let mode = match mode {
             Skinning::Linear => 0,
@@ -91,7 +172,11 @@ impl Skinner {
         }
         // One palette per skinned slot, shared by its primitives.
         let mut palette_src: Vec<[u32; 2]> = Vec::new();
+        let mut spheres: Vec<[f32; 4]> = Vec::new();
+        let mut bound_src: Vec<[u32; 4]> = Vec::new();
+        let mut first_entry: HashMap<usize, u32> = HashMap::new();
         let mut palette_of: HashMap<usize, u32> = HashMap::new();
+        let mut sphere_cache: HashMap<(u32, u32), JointSpheres> = HashMap::new();
         // Placements grouped by (mesh, primitive), in drawn order.
         let mut groups: Vec<((u32, usize), Vec<usize>)> = Vec::new();
         let mut group_of: HashMap<(u32, usize), usize> = HashMap::new();
@@ -99,7 +184,8 @@ impl Skinner {
             let Some((skin, joints)) = &d.skin else {
                 continue;
             };
-            palette_of.entry(d.slot).or_insert_with(|| {
+            if let std::collections::hash_map::Entry::Vacant(slot_entry) = first_entry.entry(d.slot)
+            {
                 let base = palette_src.len() as u32;
                 let b = skin_base[*skin as usize];
                 palette_src.extend(
@@ -109,8 +195,14 @@ impl Skinner {
                         .map(|(j, &slot)| [slot as u32, b + j as u32]),
                 );
                 palette_src.push([d.slot as u32, 0]);
-                base
-            });
+                let (sph, slack) = sphere_cache
+                    .entry((d.mesh, *skin))
+                    .or_insert_with(|| joint_spheres(scene, d.mesh, *skin, joints.len()));
+                spheres.extend_from_slice(sph);
+                palette_of.insert(d.slot, bound_src.len() as u32);
+                bound_src.push([base, joints.len() as u32 + 1, slack.to_bits(), 0]);
+                slot_entry.insert(base);
+            }
             let key = (d.mesh, d.primitive);
             let g = *group_of.entry(key).or_insert_with(|| {
                 groups.push((key, Vec::new()));
@@ -121,28 +213,32 @@ impl Skinner {
         if groups.is_empty() {
             return Ok(None);
         }
-        let (mut vertices, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut records_data, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
         let mut outputs = vec![None; drawn.len()];
         let mut out_base = 0u32;
-        let mut placed = HashMap::new();
+        let mut records = HashMap::new();
+        let mut vertices_placed = 0u64;
         for ((mesh, primitive), members) in &groups {
             let p = &scene.meshes[*mesh as usize].primitives[*primitive];
-            let first_vertex = (vertices.len() / VERTEX_WORDS) as u32;
+            let first_record = (records_data.len() / RECORD_WORDS) as u32;
             for ((pos, j), w) in p.positions.iter().zip(&p.joints).zip(&p.weights) {
-                vertices.extend(pos.map(f32::to_bits));
-                vertices.extend(j);
-                vertices.extend(w.map(f32::to_bits));
-                vertices.push(0);
+                records_data.extend(pos.map(f32::to_bits));
+                records_data.push(0);
+                for k in 0..4 {
+                    records_data.push((j[2 * k] & 0xffff) | (j[2 * k + 1] << 16));
+                }
+                records_data.extend(w.map(f32::to_bits));
             }
             let n = p.positions.len() as u32;
+            vertices_placed += n as u64 * members.len() as u64;
             let first_placement = placements.len() as u32;
             for (q, &i) in members.iter().enumerate() {
-                placements.push(palette_of[&drawn[i].slot]);
+                placements.push(first_entry[&drawn[i].slot]);
                 outputs[i] = Some((out_base + q as u32 * n, n));
             }
             let joints = drawn[members[0]].skin.as_ref().map_or(0, |s| s.1.len()) as u32;
             steps.push(Params {
-                a: first_vertex,
+                a: first_record,
                 b: n,
                 c: first_placement,
                 d: members.len() as u32,
@@ -150,29 +246,30 @@ impl Skinner {
                 f: joints,
                 mode,
             });
-            placed.insert((*mesh, *primitive), (out_base, n));
+            records.insert((*mesh, *primitive), (first_record, joints));
             out_base += n * members.len() as u32;
+        }
+        if !readback {
+            steps.clear();
+            outputs.iter_mut().for_each(|o| *o = None);
+            out_base = 0;
         }
         // Each buffer is one storage binding: refuse what does not fit one.
         let limit = ctx.info.max_storage_buffer_range;
         for (buffer, unit, items, per) in [
-            (
-                "skinned matrices",
-                "skinned vertices",
-                out_base as u64,
-                48u64,
-            ),
+            ("skinned", "skinned vertices", out_base as u64, 16u64),
             (
                 "palette rigid parts",
                 "palette entries",
                 palette_src.len() as u64,
-                80,
+                80 * mode as u64,
             ),
+            ("palette", "palette entries", palette_src.len() as u64, 48),
             (
-                "skin_vertices",
+                "skin_records",
                 "vertices",
-                (vertices.len() / VERTEX_WORDS) as u64,
-                80,
+                (records_data.len() / RECORD_WORDS) as u64,
+                64,
             ),
         ] {
             if items * per > limit {
@@ -192,17 +289,16 @@ impl Skinner {
             ("palette_src", bytes(bytemuck::cast_slice(&palette_src))),
             ("inverse_bind", bytes(bytemuck::cast_slice(&inverse_bind))),
             ("palette", bytes(&vec![0u8; palette_src.len() * 48])),
-            ("skin_vertices", bytes(bytemuck::cast_slice(&vertices))),
+            ("skin_records", bytes(bytemuck::cast_slice(&records_data))),
             ("skin_placements", bytes(bytemuck::cast_slice(&placements))),
             ("skinned", bytes(&vec![0u8; out_base as usize * 16])),
-            (
-                "skinned matrices",
-                bytes(&vec![0u8; out_base as usize * 48]),
-            ),
+            ("joint_spheres", bytes(bytemuck::cast_slice(&spheres))),
             (
                 "palette rigid parts",
                 bytes(&vec![0u8; palette_src.len() * 80 * mode as usize]),
             ),
+            ("skin bound_src", bytes(bytemuck::cast_slice(&bound_src))),
+            ("skin_bounds", bytes(&vec![0u8; bound_src.len() * 32])),
         ];
         let upload: Vec<(&str, u64, Option<&[u8]>)> = specs
             .iter()
@@ -212,32 +308,35 @@ impl Skinner {
         let mut s = Skinner {
             layout: ComputeLayout::null(),
             palette_pipeline: vk::Pipeline::null(),
+            bounds_pipeline: vk::Pipeline::null(),
             vertex_pipeline: vk::Pipeline::null(),
             set: StorageSet::null(),
             buffers,
             entries: palette_src.len() as u32,
+            palettes: bound_src.len() as u32,
             mode,
             steps,
-            groups: placed,
+            records,
+            palette_of,
             outputs,
             skinned_vertices: out_base,
+            vertices_placed,
         };
         // Each object is stored in `s` as soon as it exists, so one
         // `destroy` cleans up after a failure (null handles are ignored).
         let made = (|| {
             s.layout =
-                ctx.create_compute_layout("skin", 9, std::mem::size_of::<Params>() as u32)?;
+                ctx.create_compute_layout("skin", 11, std::mem::size_of::<Params>() as u32)?;
             s.palette_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_palette"))?;
+            s.bounds_pipeline =
+                ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_bounds"))?;
             s.vertex_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_vertices"))?;
             let b = &s.buffers;
-            s.set = ctx.create_storage_set(
-                s.layout.set_layout,
-                &[
-                    worlds, &b[0], &b[1], &b[2], &b[3], &b[4], &b[5], &b[6], &b[7],
-                ],
-            )?;
+            let mut set: Vec<&Buffer> = vec![worlds];
+            set.extend(b.iter());
+            s.set = ctx.create_storage_set(s.layout.set_layout, &set)?;
             Ok(())
         })();
         match made {
@@ -249,21 +348,28 @@ impl Skinner {
         }
     }
 
-    /// Records the palette pass and the vertex passes, each after a barrier
-    /// on the writes before it, and a final barrier to host and transfer
-    /// reads. Record it after the propagation pass.
+    /// Records the palette and bounds passes (and, with readback, the
+    /// vertex mirror), each after a barrier on the writes before it, and a
+    /// final barrier to the cull pass, the vertex shader and host and
+    /// transfer reads. Record it after the propagation pass.
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer) {
         self.record_with(ctx, cmd, None);
     }
 
-    /// Palette entries and output vertices, for per-item figures.
+    /// Palette entries and readback output vertices, for per-item figures.
     pub fn counts(&self) -> (u32, u32) {
         (self.entries, self.skinned_vertices)
     }
 
+    /// Vertices a full-detail frame blends: each skinned primitive's vertex
+    /// count times its placements.
+    pub fn vertices_placed(&self) -> u64 {
+        self.vertices_placed
+    }
+
     /// One frame of `propagator` (and `animator` at `time`) then the
-    /// skinning pass, timed (`bench`): GPU milliseconds of the palette pass
-    /// and of the vertex passes, `None` without timestamps.
+    /// skinning pass, timed (`bench`): GPU milliseconds of the palette and
+    /// bounds passes and of the vertex mirror, `None` without timestamps.
     pub fn run_timed(
         &self,
         ctx: &Context,
@@ -375,6 +481,12 @@ impl Skinner {
         };
         stamp(0);
         dispatch(self.palette_pipeline, &palette, self.entries);
+        let bounds = Params {
+            a: self.palettes,
+            mode: self.mode,
+            ..Default::default()
+        };
+        dispatch(self.bounds_pipeline, &bounds, self.palettes);
         barrier(
             vk::PipelineStageFlags::COMPUTE_SHADER,
             vk::AccessFlags::SHADER_READ,
@@ -398,35 +510,59 @@ impl Skinner {
         );
     }
 
-    /// Where the placements of a skinned (mesh, primitive) are in the
-    /// output: (first output vertex, vertices per placement). Placement `q`
-    /// is the `q`-th skinned placement of the mesh in slot order.
-    pub fn group(&self, mesh: u32, primitive: usize) -> Option<(u32, u32)> {
-        self.groups.get(&(mesh, primitive)).copied()
+    /// Where the draw pass finds a skinned (mesh, primitive).
+    pub fn draw_info(&self, mesh: u32, primitive: usize) -> Option<SkinDraw> {
+        self.records
+            .get(&(mesh, primitive))
+            .map(|&(first_record, joints)| SkinDraw {
+                first_record,
+                joints,
+                mode: self.mode,
+            })
     }
 
-    /// The blended matrices (three vec4 rows per output vertex) for the
-    /// draw pass.
-    pub fn matrices_buffer(&self) -> &Buffer {
-        &self.buffers[MATRICES]
+    /// The index of the palette (and of the bounding sphere) of a skinned
+    /// slot.
+    pub fn palette_index(&self, slot: usize) -> Option<u32> {
+        self.palette_of.get(&slot).copied()
+    }
+
+    /// What the draw pass reads: palette, rigid parts, vertex records,
+    /// bounds.
+    pub fn draw_buffers(&self) -> [&Buffer; 4] {
+        let b = &self.buffers;
+        [&b[PALETTE], &b[RIGID], &b[RECORDS], &b[BOUNDS]]
     }
 
     /// The skinned world positions of drawn primitive `i` (as indexed in
     /// the list given to [`new`](Self::new)) within a readback of
-    /// [`read`](Self::read); `None` for a rigid one.
+    /// [`read`](Self::read); `None` for a rigid one or without readback.
     pub fn output<'a>(&self, read: &'a [[f32; 4]], i: usize) -> Option<&'a [[f32; 4]]> {
         self.outputs[i].map(|(first, n)| &read[first as usize..(first + n) as usize])
     }
 
-    /// Reads every skinned vertex back (x, y, z, 1 each).
+    /// Reads every skinned vertex back (x, y, z, 1 each); empty without
+    /// readback.
     pub fn read(&self, ctx: &Context) -> Result<Vec<[f32; 4]>, GpuError> {
+        if self.skinned_vertices == 0 {
+            return Ok(Vec::new());
+        }
         let bytes = ctx.read_buffer(&self.buffers[SKINNED], self.skinned_vertices as u64 * 16)?;
         Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+
+    /// The bounding spheres (centre, radius) of every skinned placement, in
+    /// [`palette_index`](Self::palette_index) order.
+    pub fn read_bounds(&self, ctx: &Context) -> Result<Vec<[f32; 4]>, GpuError> {
+        let bytes = ctx.read_buffer(&self.buffers[BOUNDS], self.palettes as u64 * 32)?;
+        let v: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&bytes);
+        Ok(v.into_iter().step_by(2).collect())
     }
 
     pub fn destroy(self, ctx: &Context) {
         ctx.destroy_storage_set(self.set);
         ctx.destroy_pipeline(self.vertex_pipeline);
+        ctx.destroy_pipeline(self.bounds_pipeline);
         ctx.destroy_pipeline(self.palette_pipeline);
         ctx.destroy_compute_layout(self.layout);
         for b in self.buffers.into_iter().rev() {
@@ -460,7 +596,7 @@ pub fn vertices_once(
             return Err(e);
         }
     };
-    let skinner = match Skinner::new(ctx, scene, drawn, p.worlds_buffer(), mode) {
+    let skinner = match Skinner::new(ctx, scene, drawn, p.worlds_buffer(), mode, true) {
         Ok(s) => s,
         Err(e) => {
             if let Some(a) = animator {

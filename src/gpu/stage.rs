@@ -69,7 +69,14 @@ impl Stage {
                 Vec::new()
             }
         };
-        let skinner = match Skinner::new(ctx, scene, &drawn, propagator.worlds_buffer(), skinning) {
+        let skinner = match Skinner::new(
+            ctx,
+            scene,
+            &drawn,
+            propagator.worlds_buffer(),
+            skinning,
+            false,
+        ) {
             Ok(s) => s,
             Err(e) => {
                 if let Some(a) = animator {
@@ -129,6 +136,7 @@ impl Stage {
             grid_cell: cell,
             grid_radius: (self.extent * 3.0).max(camera.distance as f32 * 4.0),
             impostors_below: crate::gpu::draw::IMPOSTOR_BELOW_PIXELS,
+            lod_error: crate::gpu::draw::LOD_PIXEL_ERROR,
         }
     }
 

@@ -70,8 +70,27 @@ pub struct Grid {
     pub speed: [f64; 2],
     /// Tint each placement's meshes with a pseudo-random colour.
     pub random_tint: bool,
-    /// Place only the first `limit` cells (row by row).
+    /// Place only the first `limit` cells (row by row, or ring by ring).
     pub limit: Option<u64>,
+    /// Where the cells go: rows and columns, or concentric rings.
+    pub layout: Layout,
+    /// Clips (indices into [`Scene::clips`]) the cells play, one per cell
+    /// picked by a hash of `(seed, cell)`; empty: the clip of the placement
+    /// around the grid, or the default one.
+    pub clips: Vec<u32>,
+}
+
+/// How a [`Grid`] lays out its cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+pub enum Layout {
+    /// `count.0 × count.1` cells `spacing` apart, centred on the node.
+    #[default]
+    Rectangle,
+    /// Concentric rings about the node, ring `r` at radius
+    /// `(r + 1)·spacing.1` holding `m·(r + 1)` cells, where `m` is the
+    /// number `spacing.0` apart that fit on the first ring. Each cell faces
+    /// along its ring (counter-clockwise on even rings, clockwise on odd).
+    Rings,
 }
 
 impl Grid {
@@ -100,18 +119,69 @@ impl Grid {
         c(r) | (c(g) << 8) | (c(b) << 16) | (255 << 24)
     }
 
-    /// Local transform of cell `k` (row-major over `count`).
+    /// Local transform of cell `k` (row-major over `count`, or ring by ring).
     pub fn cell_local(&self, k: u64) -> DAffine3 {
-        let (nx, nz) = (self.count[0] as u64, self.count[1] as u64);
-        let (i, j) = (k % nx, k / nx);
-        let x = (i as f64 - (nx as f64 - 1.0) * 0.5) * self.spacing[0];
-        let z = (j as f64 - (nz.max(1) as f64 - 1.0) * 0.5) * self.spacing[1];
+        let (x, z, facing) = match self.layout {
+            Layout::Rectangle => {
+                let (nx, nz) = (self.count[0] as u64, self.count[1] as u64);
+                let (i, j) = (k % nx, k / nx);
+                let x = (i as f64 - (nx as f64 - 1.0) * 0.5) * self.spacing[0];
+                let z = (j as f64 - (nz.max(1) as f64 - 1.0) * 0.5) * self.spacing[1];
+                (x, z, 0.0)
+            }
+            Layout::Rings => {
+                let (ring, i, n) = self.ring_of(k);
+                let half = if ring % 2 == 1 { 0.5 } else { 0.0 };
+                let angle = (i as f64 + half) / n as f64 * std::f64::consts::TAU;
+                let radius = (ring + 1) as f64 * self.spacing[1];
+                // +Z (a glTF model's forward) turned onto the ring's tangent.
+                let along = if ring % 2 == 0 {
+                    0.0
+                } else {
+                    std::f64::consts::PI
+                };
+                (radius * angle.cos(), radius * angle.sin(), along - angle)
+            }
+        };
         let yaw = if self.random_yaw {
             unit_hash(self.seed, k) * std::f64::consts::TAU
         } else {
             0.0
         };
-        DAffine3::from_rotation_translation(DQuat::from_rotation_y(yaw), DVec3::new(x, 0.0, z))
+        DAffine3::from_rotation_translation(
+            DQuat::from_rotation_y(facing + yaw),
+            DVec3::new(x, 0.0, z),
+        )
+    }
+
+    /// Cells on the first ring of [`Layout::Rings`].
+    pub fn ring_cells(&self) -> u64 {
+        let m = std::f64::consts::TAU * self.spacing[1].abs() / self.spacing[0].abs().max(1e-9);
+        (m.round() as u64).clamp(1, 1 << 20)
+    }
+
+    /// (ring, index on the ring, cells on the ring) of cell `k`: ring `r`
+    /// holds `m·(r+1)` cells, so the rings before it hold `m·r(r+1)/2`.
+    fn ring_of(&self, k: u64) -> (u64, u64, u64) {
+        let m = self.ring_cells();
+        let before = |r: u64| m * r * (r + 1) / 2;
+        let mut r = (((1.0 + 8.0 * k as f64 / m as f64).sqrt() - 1.0) / 2.0) as u64;
+        while r > 0 && before(r) > k {
+            r -= 1;
+        }
+        while before(r + 1) <= k {
+            r += 1;
+        }
+        (r, k - before(r), m * (r + 1))
+    }
+
+    /// The clip cell `k` plays, when the grid chooses one.
+    pub fn cell_clip(&self, k: u64) -> Option<u32> {
+        let n = self.clips.len() as u64;
+        (n > 0).then(|| {
+            let pick = (unit_hash(self.seed ^ 0xC11F, k) * n as f64) as u64;
+            self.clips[pick.min(n - 1) as usize]
+        })
     }
 
     /// Clip-time map of cell `k`.
@@ -149,6 +219,9 @@ pub struct Node {
     pub instance: Option<NodeId>,
     /// The placement's clip-time map (used when `instance` is set).
     pub time: crate::anim::TimeMap,
+    /// The clip this placement plays (with `instance`; an index into
+    /// [`Scene::clips`]); `None`: the clip of the placement around it.
+    pub clip: Option<u32>,
     pub grid: Option<Grid>,
 }
 
@@ -162,6 +235,7 @@ impl Node {
             skin: None,
             instance: None,
             time: crate::anim::TimeMap::IDENTITY,
+            clip: None,
             grid: None,
         }
     }
@@ -416,6 +490,8 @@ impl Scene {
             speed: [1.0, 1.0],
             random_tint: false,
             limit: Some(n),
+            layout: Layout::Rectangle,
+            clips: Vec::new(),
         });
         self.nodes.push(root);
         self.roots = vec![proto + 1];

@@ -26,7 +26,22 @@ struct File {
     clips: Vec<ClipSpec>,
     #[serde(default)]
     roots: Option<Vec<Ref>>,
+    /// glTF files used as prototypes: each is a node named `name` whose
+    /// children are the file's scene roots.
+    #[serde(default)]
+    prototypes: Vec<PrototypeSpec>,
     nodes: Vec<RonNode>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PrototypeSpec {
+    name: String,
+    /// Path of a `.gltf` or `.glb` file, relative to this scene's file.
+    gltf: String,
+    /// Which of the file's scenes (default: its default scene).
+    #[serde(default)]
+    scene: Option<usize>,
 }
 
 /// A reference to a node or mesh: its index in the list, or its name.
@@ -483,6 +498,11 @@ struct GridSpec {
     random_tint: bool,
     #[serde(default)]
     limit: Option<u64>,
+    #[serde(default)]
+    layout: super::Layout,
+    /// Clips the cells play, one per cell picked by a hash of `(seed, cell)`.
+    #[serde(default)]
+    clips: Vec<Ref>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -511,6 +531,9 @@ struct RonNode {
     /// Playback speed of this placement.
     #[serde(default)]
     speed: Option<f64>,
+    /// The clip this placement plays (name or index).
+    #[serde(default)]
+    clip: Option<Ref>,
     #[serde(default)]
     grid: Option<GridSpec>,
 }
@@ -535,6 +558,14 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
                 .and_modify(|slot| *slot = None)
                 .or_insert(Some(i as u32));
         }
+    }
+    // Prototype holders follow the file's nodes; the glTF nodes follow them.
+    let holders = parsed.nodes.len() as u32;
+    for (i, p) in parsed.prototypes.iter().enumerate() {
+        node_names
+            .entry(p.name.as_str())
+            .and_modify(|slot| *slot = None)
+            .or_insert(Some(holders + i as u32));
     }
     let mut mesh_names: HashMap<&str, Option<u32>> = HashMap::new();
     for (i, m) in parsed.meshes.iter().enumerate() {
@@ -623,9 +654,11 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
             .map(|p| resolve(p, &node_names, "node"))
             .transpose()
             .map_err(err)?;
-        if (rn.time_offset.is_some() || rn.speed.is_some()) && rn.instance.is_none() {
+        if (rn.time_offset.is_some() || rn.speed.is_some() || rn.clip.is_some())
+            && rn.instance.is_none()
+        {
             return Err(err(
-                "time_offset and speed apply to placements: give `instance` too".into(),
+                "time_offset, speed and clip apply to placements: give `instance` too".into(),
             ));
         }
         node.time = crate::anim::TimeMap {
@@ -659,9 +692,41 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
                 speed: g.speed.unwrap_or([1.0, 1.0]),
                 random_tint: g.random_tint,
                 limit: g.limit,
+                layout: g.layout,
+                clips: Vec::new(),
             });
+            if g.layout == super::Layout::Rings && !(g.spacing[0] > 0.0 && g.spacing[1] > 0.0) {
+                return Err(err(format!(
+                    "a ring layout needs positive spacing (along the ring, between rings); got {:?}",
+                    g.spacing
+                )));
+            }
         }
         nodes.push(node);
+    }
+    let mut meshes: Vec<crate::mesh::Mesh> = parsed
+        .meshes
+        .iter()
+        .enumerate()
+        .map(|(i, m)| m.build(i))
+        .collect();
+    let (mut skins, mut textures, mut merged_clips) = (Vec::new(), Vec::new(), Vec::new());
+    for p in &parsed.prototypes {
+        nodes.push(Node::new(Some(p.name.clone()), Local::IDENTITY));
+    }
+    for (i, p) in parsed.prototypes.iter().enumerate() {
+        let g = load_prototype(file, p)?;
+        let merged = merge(
+            g,
+            &p.name,
+            &mut nodes,
+            &mut meshes,
+            &mut skins,
+            &mut textures,
+            &mut merged_clips,
+            &mut warnings,
+        );
+        nodes[(holders as usize) + i].children = merged;
     }
 
     let roots = match &parsed.roots {
@@ -724,26 +789,160 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
             c.wrap.unwrap_or_default(),
         ));
     }
+    clips.extend(merged_clips);
+
+    // Clip choices, now that every clip (the prototypes' too) is known.
+    for (index, rn) in parsed.nodes.iter().enumerate() {
+        let err = |problem: String| SceneError::Node {
+            file: file.to_path_buf(),
+            node: NodeLabel {
+                index: index as u32,
+                name: rn.name.clone(),
+            },
+            problem,
+        };
+        if let Some(c) = &rn.clip {
+            nodes[index].clip = Some(resolve_clip(c, &clips).map_err(err)?);
+        }
+        if let (Some(g), Some(grid)) = (&rn.grid, nodes[index].grid.as_mut()) {
+            for c in &g.clips {
+                grid.clips.push(resolve_clip(c, &clips).map_err(err)?);
+            }
+        }
+    }
 
     let scene = Scene {
         file: file.to_path_buf(),
         format: Format::Ron,
         nodes,
         roots,
-        meshes: parsed
-            .meshes
-            .iter()
-            .enumerate()
-            .map(|(i, m)| m.build(i))
-            .collect(),
+        meshes,
         clips,
         scene_index: None,
-        skins: vec![],
-        textures: vec![],
+        skins,
+        textures,
         warnings,
     };
     graph::validate(&scene)?;
     Ok(scene)
+}
+
+/// A clip by index, by its name, or by the part of its name after a
+/// prototype's `name/` (unique among the scene's clips).
+fn resolve_clip(r: &Ref, clips: &[crate::anim::Clip]) -> Result<u32, String> {
+    let names = || {
+        let list: Vec<String> = clips
+            .iter()
+            .enumerate()
+            .map(|(i, c)| format!("{i}: {}", c.name.as_deref().unwrap_or("(unnamed)")))
+            .collect();
+        if list.is_empty() {
+            "the scene has no clips".to_string()
+        } else {
+            format!("clips: {}", list.join(", "))
+        }
+    };
+    match r {
+        Ref::Index(i) if (*i as usize) < clips.len() => Ok(*i),
+        Ref::Index(i) => Err(format!("clip index {i} is out of range ({})", names())),
+        Ref::Name(n) => {
+            let exact: Vec<usize> = (0..clips.len())
+                .filter(|&i| clips[i].name.as_deref() == Some(n.as_str()))
+                .collect();
+            let hits = if exact.is_empty() {
+                let tail = format!("/{n}");
+                (0..clips.len())
+                    .filter(|&i| clips[i].name.as_deref().is_some_and(|c| c.ends_with(&tail)))
+                    .collect()
+            } else {
+                exact
+            };
+            match hits.as_slice() {
+                [one] => Ok(*one as u32),
+                [] => Err(format!("no clip is named {n:?} ({})", names())),
+                _ => Err(format!(
+                    "clip name {n:?} is ambiguous ({}); write PROTOTYPE/{n}",
+                    names()
+                )),
+            }
+        }
+    }
+}
+
+/// Loads the glTF file of a prototype, relative to the scene's file.
+fn load_prototype(file: &Path, p: &PrototypeSpec) -> Result<Scene, SceneError> {
+    let path = file.parent().unwrap_or(Path::new("")).join(&p.gltf);
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    if !matches!(ext.as_deref(), Some("gltf" | "glb")) {
+        return Err(SceneError::Scene {
+            file: file.to_path_buf(),
+            problem: format!(
+                "prototype {:?}: {} is not a .gltf or .glb file",
+                p.name, p.gltf
+            ),
+        });
+    }
+    super::load(&path, &super::LoadOptions { scene: p.scene }).map_err(|e| SceneError::Scene {
+        file: file.to_path_buf(),
+        problem: format!("prototype {:?}: {e}", p.name),
+    })
+}
+
+/// Appends a loaded glTF scene's nodes, meshes, skins, textures and clips
+/// (named `prototype/clip`) to the RON scene's lists, renumbering every
+/// reference; returns its roots' new indices.
+#[allow(clippy::too_many_arguments)]
+fn merge(
+    g: Scene,
+    prototype: &str,
+    nodes: &mut Vec<Node>,
+    meshes: &mut Vec<crate::mesh::Mesh>,
+    skins: &mut Vec<super::Skin>,
+    textures: &mut Vec<crate::mesh::Texture>,
+    clips: &mut Vec<crate::anim::Clip>,
+    warnings: &mut Vec<String>,
+) -> Vec<u32> {
+    let (nb, mb, sb, tb) = (
+        nodes.len() as u32,
+        meshes.len() as u32,
+        skins.len() as u32,
+        textures.len() as u32,
+    );
+    for mut n in g.nodes {
+        for c in &mut n.children {
+            *c += nb;
+        }
+        n.instance = n.instance.map(|i| i + nb);
+        n.mesh = n.mesh.map(|m| m + mb);
+        n.skin = n.skin.map(|s| s + sb);
+        nodes.push(n);
+    }
+    for mut m in g.meshes {
+        for p in &mut m.primitives {
+            p.texture = p.texture.map(|t| t + tb);
+        }
+        meshes.push(m);
+    }
+    for mut s in g.skins {
+        for j in &mut s.joints {
+            *j += nb;
+        }
+        s.skeleton = s.skeleton.map(|k| k + nb);
+        skins.push(s);
+    }
+    textures.extend(g.textures);
+    for (i, mut c) in g.clips.into_iter().enumerate() {
+        for ch in &mut c.channels {
+            ch.node += nb;
+        }
+        let own = c.name.take().unwrap_or_else(|| format!("#{i}"));
+        c.name = Some(format!("{prototype}/{own}"));
+        clips.push(c);
+    }
+    warnings.extend(g.warnings);
+    g.roots.iter().map(|r| r + nb).collect()
 }
 
 /// Without `roots:`, every node that nothing refers to (no parent, not a

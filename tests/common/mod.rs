@@ -213,6 +213,8 @@ pub fn dag_crowd(nx: u32, nz: u32, seed: u64) -> Scene {
         speed: [0.8, 1.25],
         random_tint: false,
         limit: None,
+        layout: orrery::scene::Layout::Rectangle,
+        clips: Vec::new(),
     });
     // Prototype: pelvis (1) → spine chain of 4, two legs of 3, two arms of 4.
     let mut add = |nodes: &mut Vec<Node>, parent: usize, name: String| {
@@ -308,7 +310,7 @@ impl<'a> Animated<'a> {
     pub fn new(scene: &'a Scene, clip: usize, wrap: orrery::anim::Wrap) -> Animated<'a> {
         let flat = flatten(scene);
         let (binding, _) =
-            orrery::bind::Binding::new(scene, &flat, clip, wrap).expect("bind the clip");
+            orrery::bind::Binding::new(scene, &flat, clip, Some(wrap)).expect("bind the clip");
         Animated {
             scene,
             flat,
@@ -322,7 +324,7 @@ impl<'a> Animated<'a> {
 
     /// f64 reference worlds at `t`.
     pub fn reference(&self, t: f64) -> (Vec<glam::DAffine3>, Vec<glam::DAffine3>) {
-        let locals = self.binding.locals_f64(self.clip(), &self.flat, t);
+        let locals = self.binding.locals_f64(&self.scene.clips, &self.flat, t);
         let worlds = cpu::propagate_f64(&self.flat.parent, &locals);
         (locals, worlds)
     }
@@ -334,7 +336,7 @@ impl<'a> Animated<'a> {
         locals: &[glam::DAffine3],
         worlds: &[glam::DAffine3],
     ) -> Vec<[[f64; 4]; 3]> {
-        let sampled = self.binding.local_errors(self.clip(), &self.flat, t);
+        let sampled = self.binding.local_errors(&self.scene.clips, &self.flat, t);
         compare::error_bounds(&self.flat.parent, locals, worlds, &sampled)
     }
 

@@ -8,7 +8,12 @@
 use ash::vk;
 
 use super::{Pass, for_each_placement, impostor};
-use crate::{flat::Flat, mesh::Mesh, scene::Scene};
+use crate::{flat::Flat, gpu::skin::SkinDraw, mesh::Mesh, scene::Scene};
+
+/// By default a placement is drawn at the coarsest level of detail whose
+/// simplification error ([`crate::mesh::Lod::error`]) projects to at most
+/// this many pixels (`--lod-error`).
+pub const LOD_PIXEL_ERROR: f32 = 1.0;
 
 /// A primitive is copied into a batch until the batch has this many
 /// vertices (or holds every placement of the mesh).
@@ -57,8 +62,8 @@ pub(super) struct Draw {
     /// The base-colour texture (mesh and skinned draws).
     pub(super) texture: Option<u32>,
     /// Impostor draws: the solid's size and kind (`Push::solid`). Skinned
-    /// draws: the bits of (first output vertex, vertices per placement) of
-    /// the skinning pass.
+    /// draws: the bits of (first vertex record, joints, blend mode) of the
+    /// skinning pass.
     pub(super) solid: [f32; 4],
 }
 
@@ -70,7 +75,23 @@ pub(super) struct MeshCull {
     pub(super) sphere: [f32; 4],
     /// The centre of the mesh's solid, if it has one.
     pub(super) solid: Option<[f32; 3]>,
+    /// Its first counter: one per level, then the impostor list's.
     pub(super) counter: u32,
+    /// Levels of detail (≥ 1); the range holds `count × levels` entries.
+    pub(super) levels: u32,
+    /// Level `l ≥ 1`'s error as a share of the mesh's radius (0 past the
+    /// mesh's levels): it is drawn at or under `lod_error / lods[l - 1]`
+    /// pixels of radius.
+    pub(super) lods: [f32; 4],
+    /// 0 rigid; skinned: 1 linear blending, 2 dual quaternions.
+    pub(super) skinned: u32,
+}
+
+impl MeshCull {
+    /// Counters of the mesh (its levels and the impostor list).
+    pub(super) fn counters(&self) -> u32 {
+        self.levels + 1
+    }
 }
 
 /// The scene's meshes as the draw pass reads them: per mesh its placement
@@ -89,14 +110,16 @@ pub(super) struct Batches {
 impl Batches {
     /// The sign of each placement's world determinant, where the scene
     /// fixes it ([`crate::flat::world_det_signs`]), picks the face each
-    /// mesh culls. `skinned` says where the skinning pass put a skinned
-    /// (mesh, primitive) ([`crate::gpu::skin::Skinner::group`]); a mesh all
-    /// of whose placements are skinned draws from there, is not culled (its
-    /// node's world does not bound it) and culls no faces.
+    /// mesh culls. `skinned` says where the skinning pass keeps a skinned
+    /// (mesh, primitive) and `palette` the palette of a skinned slot
+    /// ([`crate::gpu::skin::Skinner`]); a mesh all of whose placements are
+    /// skinned draws their blends, is culled by its placements' skinned
+    /// bounds and culls no faces.
     pub fn build(
         scene: &Scene,
         flat: &Flat,
-        skinned: &dyn Fn(u32, usize) -> Option<(u32, u32)>,
+        skinned: &dyn Fn(u32, usize) -> Option<SkinDraw>,
+        palette: &dyn Fn(usize) -> Option<u32>,
     ) -> Batches {
         let meshes: &[Mesh] = &scene.meshes;
         let det_sign = crate::flat::world_det_signs(scene, flat);
@@ -105,7 +128,7 @@ impl Batches {
         let mut sign: Vec<Option<i8>> = vec![None; meshes.len()];
         let mut all_skinned = vec![true; meshes.len()];
         for_each_placement(scene, flat, |m, slot| {
-            all_skinned[m] &= scene.nodes[flat.source[slot].node as usize].skin.is_some();
+            all_skinned[m] &= palette(slot).is_some();
             let tint = flat
                 .placement_tint
                 .get(flat.source[slot].placement as usize)
@@ -122,6 +145,7 @@ impl Batches {
         let (mut vertices, mut indices, mut instance_slots, mut draws, mut culls) =
             (vec![], vec![], vec![], vec![], vec![]);
         let mut triangle_count = 0u64;
+        let mut next_counter = 0u32;
         for (m, mesh) in meshes.iter().enumerate() {
             let slots = &per_mesh[m];
             let Some((centre, radius)) = mesh.bounding_sphere() else {
@@ -130,22 +154,58 @@ impl Batches {
             if slots.is_empty() {
                 continue;
             }
+            let skin_at = |k: usize| skinned(m as u32, k).filter(|_| all_skinned[m]);
+            let is_skinned = skin_at(0).is_some();
             let first = instance_slots.len() as u32;
-            instance_slots.extend_from_slice(slots);
-            let counter = 2 * culls.len() as u32;
-            let skinned_at = |k: usize| skinned(m as u32, k).filter(|_| all_skinned[m]);
-            let radius = if skinned_at(0).is_some() {
-                1e18
+            if is_skinned {
+                // A skinned placement is found by its palette.
+                instance_slots.extend(
+                    slots
+                        .iter()
+                        .map(|&[slot, tint]| [palette(slot as usize).unwrap_or_default(), tint]),
+                );
             } else {
-                radius
-            };
-            culls.push(MeshCull {
+                instance_slots.extend_from_slice(slots);
+            }
+            // Levels of detail: the mesh's coarsest level is its primitives'
+            // coarsest (a primitive with fewer levels repeats its last).
+            let levels = 1 + mesh
+                .primitives
+                .iter()
+                .map(|p| p.lods.len())
+                .max()
+                .unwrap_or(0);
+            let levels = if mesh.solid.is_some() { 1 } else { levels };
+            let mut lods = [0.0f32; 4];
+            for (l, t) in lods.iter_mut().enumerate().take(levels - 1) {
+                let error = mesh
+                    .primitives
+                    .iter()
+                    .filter_map(|p| p.lods.get(l.min(p.lods.len().max(1) - 1)))
+                    .map(|lod| lod.error)
+                    .fold(0.0f32, f32::max);
+                // Exact levels (error 0) count as a tiny error: still
+                // ordered after the finer ones.
+                *t = (error / radius.max(f32::MIN_POSITIVE)).max(1e-12);
+            }
+            // Padding for the shared ranges: one block per level.
+            instance_slots.extend(std::iter::repeat_n([0u32; 2], slots.len() * (levels - 1)));
+            let counter = next_counter;
+            let cull = MeshCull {
                 first,
                 count: slots.len() as u32,
                 sphere: [centre[0], centre[1], centre[2], radius],
                 solid: mesh.solid.map(|s| s.centre),
                 counter,
-            });
+                levels: levels as u32,
+                lods,
+                skinned: match skin_at(0) {
+                    Some(d) => 1 + d.mode,
+                    None => 0,
+                },
+            };
+            next_counter += cull.counters();
+            culls.push(cull);
             // A closed mesh culls the faces that point away: back faces,
             // or front faces where every placement is mirrored (det < 0).
             let facing = match sign[m] {
@@ -154,81 +214,79 @@ impl Batches {
                 _ => vk::CullModeFlags::NONE,
             };
             for (k, p) in mesh.primitives.iter().enumerate() {
-                // Completing splits a primitive without normals into flat-
-                // shaded triangles, one vertex per index in order
-                // (`Primitive::complete`).
-                let sources: Vec<u32> = if p.normals.len() == p.positions.len() {
-                    (0..p.positions.len() as u32).collect()
-                } else {
-                    p.indices.clone()
-                };
-                let p = if p.is_complete() {
-                    std::borrow::Cow::Borrowed(p)
-                } else {
-                    std::borrow::Cow::Owned(p.clone().complete())
-                };
-                let skin = skinned_at(k);
-                let uvs = if p.texture.is_some() && p.uvs.len() == p.positions.len() {
-                    p.uvs.clone()
-                } else {
-                    vec![[0.0; 2]; p.positions.len()]
-                };
-                let vertex_offset = vertices.len() as i32;
-                let first_index = indices.len() as u32;
-                let copies = batch_copies(p.positions.len(), slots.len());
-                for copy in 0..copies as u32 {
-                    vertices.extend(
-                        p.positions
-                            .iter()
-                            .zip(&p.normals)
-                            .zip(&p.colors)
-                            .zip(&sources)
-                            .zip(&uvs)
-                            .map(|((((&position, &normal), &color), &source), &uv)| Vertex {
-                                position,
-                                normal,
-                                color,
-                                copy,
-                                source,
-                                uv,
-                            }),
-                    );
-                    let base = copy * p.positions.len() as u32;
-                    indices.extend(p.indices.iter().map(|&i| i + base));
+                let skin = skin_at(k);
+                for level in 0..levels {
+                    let geometry = level_geometry(p, level);
+                    let (p, sources) = (&geometry.0, &geometry.1);
+                    let uvs = if p.texture.is_some() && p.uvs.len() == p.positions.len() {
+                        p.uvs.clone()
+                    } else {
+                        vec![[0.0; 2]; p.positions.len()]
+                    };
+                    let vertex_offset = vertices.len() as i32;
+                    let first_index = indices.len() as u32;
+                    let copies = batch_copies(p.positions.len(), slots.len());
+                    for copy in 0..copies as u32 {
+                        vertices.extend(
+                            p.positions
+                                .iter()
+                                .zip(&p.normals)
+                                .zip(&p.colors)
+                                .zip(sources)
+                                .zip(&uvs)
+                                .map(|((((&position, &normal), &color), &source), &uv)| Vertex {
+                                    position,
+                                    normal,
+                                    color,
+                                    copy,
+                                    source,
+                                    uv,
+                                }),
+                        );
+                        let base = copy * p.positions.len() as u32;
+                        indices.extend(p.indices.iter().map(|&i| i + base));
+                    }
+                    if level == 0 {
+                        triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
+                    }
+                    draws.push(Draw {
+                        pipeline: if skin.is_some() {
+                            Pass::Skinned
+                        } else {
+                            Pass::Mesh
+                        },
+                        first_index,
+                        index_count: (p.indices.len() * copies) as u32,
+                        copies: copies as u32,
+                        vertex_offset,
+                        first: first + level as u32 * slots.len() as u32,
+                        end: 0,
+                        counter: counter + level as u32,
+                        cull: if p.double_sided || skin.is_some() {
+                            vk::CullModeFlags::NONE
+                        } else {
+                            facing
+                        },
+                        color: p.base_color,
+                        texture: p.texture.filter(|_| uvs.len() == p.positions.len()),
+                        solid: match skin {
+                            Some(d) => [
+                                f32::from_bits(d.first_record),
+                                f32::from_bits(d.joints),
+                                f32::from_bits(d.mode),
+                                0.0,
+                            ],
+                            None => [0.0; 4],
+                        },
+                    });
                 }
-                triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
-                draws.push(Draw {
-                    pipeline: if skin.is_some() {
-                        Pass::Skinned
-                    } else {
-                        Pass::Mesh
-                    },
-                    first_index,
-                    index_count: (p.indices.len() * copies) as u32,
-                    copies: copies as u32,
-                    vertex_offset,
-                    first,
-                    end: 0,
-                    counter,
-                    cull: if p.double_sided || skin.is_some() {
-                        vk::CullModeFlags::NONE
-                    } else {
-                        facing
-                    },
-                    color: p.base_color,
-                    texture: p.texture.filter(|_| uvs.len() == p.positions.len()),
-                    solid: match skin {
-                        Some((first, n)) => [f32::from_bits(first), f32::from_bits(n), 0.0, 0.0],
-                        None => [0.0; 4],
-                    },
-                });
             }
             if let Some(solid) = &mesh.solid {
                 draws.push(impostor::quad_draw(
                     solid,
                     slots.len(),
                     first,
-                    counter + 1,
+                    counter + levels as u32,
                     &mut indices,
                 ));
             }
@@ -257,4 +315,92 @@ impl Batches {
     pub fn draw_counter(&self) -> Vec<[u32; 2]> {
         self.draws.iter().map(|d| [d.counter, d.copies]).collect()
     }
+}
+
+/// Level `level` of `p` (0: `p` itself) as drawn: completed (flat-shaded
+/// primitives split, one vertex per index), simplified levels keeping only
+/// the vertices they use; with each vertex's index in the file's primitive.
+fn level_geometry(
+    p: &crate::mesh::Primitive,
+    level: usize,
+) -> (std::borrow::Cow<'_, crate::mesh::Primitive>, Vec<u32>) {
+    use std::borrow::Cow;
+    let lod = level
+        .checked_sub(1)
+        .and_then(|l| p.lods.get(l.min(p.lods.len().saturating_sub(1))));
+    let Some(lod) = lod else {
+        // Completing splits a primitive without normals into flat-shaded
+        // triangles, one vertex per index in order (`Primitive::complete`).
+        let sources: Vec<u32> = if p.normals.len() == p.positions.len() {
+            (0..p.positions.len() as u32).collect()
+        } else {
+            p.indices.clone()
+        };
+        let p = if p.is_complete() {
+            Cow::Borrowed(p)
+        } else {
+            Cow::Owned(p.clone().complete())
+        };
+        return (p, sources);
+    };
+    // The vertices the level uses, in first-use order.
+    let mut remap = vec![u32::MAX; p.positions.len()];
+    let mut used = Vec::new();
+    let indices: Vec<u32> = lod
+        .indices
+        .iter()
+        .map(|&i| {
+            if remap[i as usize] == u32::MAX {
+                remap[i as usize] = used.len() as u32;
+                used.push(i);
+            }
+            remap[i as usize]
+        })
+        .collect();
+    let pick = |v: &[[f32; 3]]| -> Vec<[f32; 3]> {
+        if v.len() == p.positions.len() {
+            used.iter().map(|&i| v[i as usize]).collect()
+        } else {
+            Vec::new()
+        }
+    };
+    let sub = crate::mesh::Primitive {
+        positions: pick(&p.positions),
+        normals: if lod.flat {
+            Vec::new()
+        } else if lod.normals.len() == p.positions.len() {
+            pick(&lod.normals)
+        } else {
+            pick(&p.normals)
+        },
+        colors: if p.colors.len() == p.positions.len() {
+            used.iter().map(|&i| p.colors[i as usize]).collect()
+        } else {
+            Vec::new()
+        },
+        indices,
+        joints: if p.joints.len() == p.positions.len() {
+            used.iter().map(|&i| p.joints[i as usize]).collect()
+        } else {
+            Vec::new()
+        },
+        weights: if p.weights.len() == p.positions.len() {
+            used.iter().map(|&i| p.weights[i as usize]).collect()
+        } else {
+            Vec::new()
+        },
+        uvs: if p.uvs.len() == p.positions.len() {
+            used.iter().map(|&i| p.uvs[i as usize]).collect()
+        } else {
+            Vec::new()
+        },
+        lods: Vec::new(),
+        ..p.clone()
+    };
+    let sources = if sub.normals.len() == sub.positions.len() {
+        used
+    } else {
+        sub.indices.iter().map(|&i| used[i as usize]).collect()
+    };
+    (Cow::Owned(sub.complete()), sources)
 }

@@ -22,7 +22,8 @@ pub(super) struct CullPush {
     sphere: [f32; 4],
     lod: [f32; 4],
     range: [u32; 4],
-    solid: [f32; 4],
+    /// The solid's centre, or the level-of-detail thresholds.
+    extra: [f32; 4],
 }
 
 impl Renderer {
@@ -42,7 +43,7 @@ impl Renderer {
             sphere: [0.0; 4],
             lod: [extent.height as f32 * 0.5, 0.0, HIDDEN_BELOW_PIXELS, 0.0],
             range: [0; 4],
-            solid: [0.0; 4],
+            extra: [0.0; 4],
         };
         let barrier = |src_stage, src_access, dst_stage, dst_access| {
             let b = [vk::MemoryBarrier::default()
@@ -97,9 +98,15 @@ impl Renderer {
                 } else {
                     0.0
                 };
-                let centre = m.solid.unwrap_or_default();
-                push.solid = [centre[0], centre[1], centre[2], 0.0];
-                push.range = [m.first, m.count, 0, m.counter];
+                push.extra = match m.solid {
+                    Some(c) => [c[0], c[1], c[2], 0.0],
+                    None => std::array::from_fn(|l| match m.lods[l] {
+                        rel if rel > 0.0 && view.lod_error > 0.0 => view.lod_error / rel,
+                        _ => -1.0,
+                    }),
+                };
+                push.lod[3] = m.levels as f32;
+                push.range = [m.first, m.count, m.skinned, m.counter];
                 d.cmd_push_constants(
                     cmd,
                     layout,
@@ -148,12 +155,18 @@ impl Renderer {
     /// What the last culled frame drew; read after it finished.
     pub fn read_drawn(&self, ctx: &Context) -> Result<Drawn, GpuError> {
         // Copied out: the bytes read back need not be aligned for u32.
-        let bytes = ctx.read_buffer(&self.buffers[COUNTERS], self.meshes.len() as u64 * 8)?;
+        let n: u32 = self.meshes.iter().map(|m| m.counters()).sum();
+        let bytes = ctx.read_buffer(&self.buffers[COUNTERS], n as u64 * 4)?;
         let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
         let mut drawn = Drawn::default();
-        for pair in counts.chunks_exact(2) {
-            drawn.full += pair[0] as u64;
-            drawn.impostors += pair[1] as u64;
+        for m in &self.meshes {
+            let c = &counts[m.counter as usize..(m.counter + m.counters()) as usize];
+            drawn.full += c[0] as u64;
+            drawn.simplified += c[1..m.levels as usize]
+                .iter()
+                .map(|&x| x as u64)
+                .sum::<u64>();
+            drawn.impostors += c[m.levels as usize] as u64;
         }
         // Triangles of the placements drawn (two per impostor), not of the
         // batch copies past a list's end (those are clipped away).

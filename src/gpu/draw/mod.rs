@@ -31,7 +31,7 @@ use super::{
     skin::Skinner,
 };
 use crate::{flat::Flat, flat::NOT_A_CELL, scene::Scene};
-pub use batch::{BATCH_VERTICES, batch_copies};
+pub use batch::{BATCH_VERTICES, LOD_PIXEL_ERROR, batch_copies};
 use batch::{Batches, Draw, MeshCull, Vertex};
 pub use cull::HIDDEN_BELOW_PIXELS;
 pub use impostor::IMPOSTOR_BELOW_PIXELS;
@@ -73,6 +73,10 @@ pub struct View {
     /// Placements of built-in shapes under this radius in pixels are drawn
     /// as impostors ([`IMPOSTOR_BELOW_PIXELS`] by default; 0: never).
     pub impostors_below: f32,
+    /// A placement draws the coarsest level of detail whose simplification
+    /// error projects to at most this many pixels ([`LOD_PIXEL_ERROR`] by
+    /// default; 0: always the full mesh).
+    pub lod_error: f32,
 }
 
 impl Push {
@@ -111,8 +115,10 @@ impl View {
 /// [`Renderer::read_drawn`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Drawn {
-    /// Placements drawn with their full mesh and as ray-cast impostors.
+    /// Placements drawn with their full mesh, with a simplified level of
+    /// detail, and as ray-cast impostors.
     pub full: u64,
+    pub simplified: u64,
     pub impostors: u64,
     /// Triangles drawn.
     pub triangles: u64,
@@ -217,7 +223,13 @@ impl Renderer {
         if !ctx.info.rendering {
             return Err(GpuError::NoRendering);
         }
-        let batches = Batches::build(scene, flat, &|m, k| skinner.and_then(|s| s.group(m, k)));
+        let batches = Batches::build(
+            scene,
+            flat,
+            &|m, k| skinner.and_then(|s| s.draw_info(m, k)),
+            &|slot| skinner.and_then(|s| s.palette_index(slot)),
+        );
+        let placements: u64 = batches.culls.iter().map(|c| c.count as u64).sum();
         let (indirect, draw_counter) = (batches.indirect(), batches.draw_counter());
         let Batches {
             vertices,
@@ -277,7 +289,14 @@ impl Renderer {
                 storage("visible placements", total * ENTRY_BYTES, none),
                 None,
             ),
-            (storage("cull counters", culls.len() * 8, none), None),
+            (
+                storage(
+                    "cull counters",
+                    culls.iter().map(|c| c.counters() as usize).sum::<usize>() * 4,
+                    none,
+                ),
+                None,
+            ),
             (
                 storage("draw counters", draws.len() * 8, none),
                 Some(bytemuck::cast_slice(&draw_counter)),
@@ -322,7 +341,7 @@ impl Renderer {
             draws,
             samples,
             color_format,
-            instance_count: total as u64,
+            instance_count: placements,
             triangle_count,
         };
         // Every object made below is recorded in `renderer` as soon as it
@@ -332,7 +351,7 @@ impl Renderer {
             .textures
             .create(ctx, &scene.textures)
             .and_then(|_| {
-                renderer.create_pipelines(ctx, worlds, skinner.map(Skinner::matrices_buffer))
+                renderer.create_pipelines(ctx, worlds, skinner.map(Skinner::draw_buffers))
             });
         match made {
             Ok(()) => Ok(renderer),

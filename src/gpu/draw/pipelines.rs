@@ -190,10 +190,10 @@ impl Renderer {
         &mut self,
         ctx: &Context,
         worlds: &Buffer,
-        skinned: Option<&Buffer>,
+        skinned: Option<[&Buffer; 4]>,
     ) -> Result<(), GpuError> {
         let d = &ctx.device;
-        let bindings: Vec<_> = (0..3)
+        let bindings: Vec<_> = (0..5)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
@@ -224,13 +224,18 @@ impl Renderer {
                 )
                 .call("vkCreatePipelineLayout")?;
         }
-        // Without skinning, binding 2 is never read: any buffer will do.
+        // Without skinning, bindings 2-4 (and the cull pass's 6) are never
+        // read: any buffer will do.
+        let any = &self.buffers[VISIBLE];
+        let [palette, rigid, records, bounds] = skinned.unwrap_or([any; 4]);
         self.set = ctx.create_storage_set(
             self.set_layout,
             &[
                 &self.buffers[VISIBLE],
                 &self.buffers[COUNTERS],
-                skinned.unwrap_or(&self.buffers[VISIBLE]),
+                palette,
+                rigid,
+                records,
             ],
         )?;
         let pipeline =
@@ -244,7 +249,7 @@ impl Renderer {
         ctx.set_name(self.solid_pipeline, "draw impostors");
         ctx.set_name(self.grid_pipeline, "draw grid");
         self.cull_layout =
-            ctx.create_compute_layout("cull", 6, std::mem::size_of::<CullPush>() as u32)?;
+            ctx.create_compute_layout("cull", 7, std::mem::size_of::<CullPush>() as u32)?;
         self.cull_pipeline =
             ctx.create_compute_pipeline(&self.cull_layout, spirv!("cull", "cull"))?;
         self.finish_pipeline =
@@ -259,6 +264,7 @@ impl Renderer {
                 &b[COUNTERS],
                 &b[DRAW_COUNTER],
                 &b[INDIRECT],
+                bounds,
             ],
         )?;
         Ok(())

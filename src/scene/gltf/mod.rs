@@ -685,7 +685,7 @@ fn read_meshes(
             let indices: Vec<u32> = indices[..indices.len() / 3 * 3].to_vec();
             let (joints, weights) =
                 skin_attributes(file, &shown, positions.len(), sets, has_skin_attributes)?;
-            out.primitives.push(Primitive {
+            let mut primitive = Primitive {
                 positions,
                 normals,
                 colors,
@@ -696,7 +696,10 @@ fn read_meshes(
                 texture,
                 base_color: pbr.base_color_factor(),
                 double_sided: material.double_sided(),
-            });
+                lods: vec![],
+            };
+            primitive.build_lods();
+            out.primitives.push(primitive);
         }
         meshes.push(out);
     }
