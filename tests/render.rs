@@ -93,7 +93,12 @@ fn golden(ctx: &Context, name: &str, scene: &str, t: f64) -> Vec<u8> {
 
 /// [`golden`] of a scene already loaded (its clip 0 plays).
 fn golden_scene(ctx: &Context, name: &str, s: &Scene, t: f64) -> Vec<u8> {
-    let pixels = render(ctx, s, t, None);
+    golden_view(ctx, name, s, t, None)
+}
+
+/// [`golden_scene`] from `camera` (default: fitted to the scene).
+fn golden_view(ctx: &Context, name: &str, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
+    let pixels = render(ctx, s, t, camera);
     let reference = repo(&format!("tests/golden/{name}.png"));
     if std::env::var("ORRERY_BLESS").is_ok_and(|v| v == "1") {
         headless::write_png_atomically(&reference, SIZE.0, SIZE.1, &pixels).unwrap();
@@ -148,8 +153,8 @@ fn golden_images() {
 #[test]
 fn skinned_meshes_follow_their_skeletons() {
     with_gpu("skinned golden images", |ctx| {
-        // The Fox's Walk clip at two times: two poses, both drawn from the
-        // GPU skinning pass's matrices.
+        // The Fox's Walk clip at two times: two poses, both blended in the
+        // draw pass's vertex shader from the GPU skinning pass's palettes.
         let mut fox = scene_from("scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb");
         let walk = fox
             .clips
@@ -178,6 +183,21 @@ fn skinned_meshes_follow_their_skeletons() {
             "simple_skin_t1",
             "scenes/gltf/khronos/SimpleSkin/glTF/SimpleSkin.gltf",
             1.0,
+        );
+        // 1,000 foxes on rings, each playing its own clip at its own clock,
+        // seen from inside the crowd: the near ones in full, the far ones
+        // simplified, the ones behind culled.
+        let mut inside = Camera::new();
+        inside.target = glam::DVec3::new(0.0, 40.0, 0.0);
+        inside.distance = 700.0;
+        inside.orientation =
+            glam::DQuat::from_rotation_y(0.4) * glam::DQuat::from_rotation_x(-0.25);
+        golden_view(
+            ctx,
+            "foxes_t1",
+            &scene_from("scenes/foxes.ron"),
+            1.0,
+            Some(inside),
         );
     });
 }

@@ -544,32 +544,3 @@ fn bench_measures_the_skinning_stages() {
         assert_eq!(m[0].nodes, 11 * 28 + 1, "nodes of eleven placed foxes");
     });
 }
-
-#[test]
-fn a_crowd_past_one_binding_of_skinned_vertices_is_refused_with_its_size() {
-    if common::gpu_skipped("too many skinned vertices") {
-        return;
-    }
-    // 2,000 foxes: 3,456,000 skinned vertices, 48-byte matrices each: past
-    // lavapipe's 128 MiB binding (devices with a larger range draw them).
-    let out = std::env::temp_dir().join("orrery-2000-foxes.png");
-    let o = orrery(&[
-        "--instances",
-        "2000",
-        "render",
-        FOX,
-        "-o",
-        out.to_str().unwrap(),
-        "--size",
-        "64x36",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    let range = err.contains("maxStorageBufferRange is 134217728");
-    if range {
-        assert_eq!(o.status.code(), Some(2), "{err}");
-        assert!(err.contains("3456000 skinned vertices"), "{err}");
-        assert!(!out.exists(), "no image written");
-    } else {
-        assert_eq!(o.status.code(), Some(0), "{err}");
-    }
-}
