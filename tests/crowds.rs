@@ -5,7 +5,7 @@
 
 mod common;
 
-use std::{f64::consts::TAU, path::PathBuf, process::Command};
+use std::{path::PathBuf, process::Command};
 
 use glam::DVec3;
 use orrery::{
@@ -98,10 +98,6 @@ fn the_foxes_scene_places_a_thousand_foxes_on_rings_with_mixed_clips() {
         m.translation.cross(m.matrix3 * DVec3::Z).y.signum()
     };
     assert_eq!(turn(0), -turn(4), "ring 0 and ring 1 turn the same way");
-    assert!(
-        TAU * 120.0 / 4.0 > 150.0,
-        "foxes on the first ring do not overlap"
-    );
 }
 
 #[test]
