@@ -442,17 +442,23 @@ pub fn compare(
 
 const GAMMA8: f64 = 8.0 * U / (1.0 - 8.0 * U);
 
-/// First-order bounds on the position error of every vertex of a linearly
-/// skinned primitive, from the entrywise bounds `bounds` of the f32 worlds
-/// (see [`error_bounds`]) carried through the palette product
-/// `P = W·IBM` (as a child's world is), the weighted sum of the eight
-/// palettes (`γ₈`) and the product with the vertex (`γ₄`). Rigid
-/// primitives get the bound of their world applied to each vertex.
+/// First-order bounds on the position error of every vertex of a skinned
+/// primitive, from the entrywise bounds `bounds` of the f32 worlds (see
+/// [`error_bounds`]) carried through the palette product `P = W·IBM` (as a
+/// child's world is), then through the blend `mode`:
+///
+/// - linear: the weighted sum of the eight palettes (`γ₈`) and the product
+///   with the vertex (`γ₄`);
+/// - dual quaternions: see [`dq_vertex_bound`].
+///
+/// Rigid primitives (and vertices whose weights are all zero) get the bound
+/// of their node's world applied to each vertex.
 pub fn skinned_vertex_bounds(
     scene: &crate::scene::Scene,
     d: &crate::skin::DrawnPrimitive,
     worlds: &[DAffine3],
     bounds: &[Rows],
+    mode: crate::skin::Skinning,
 ) -> Vec<f64> {
     let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
     let apply = |m: &Rows, e: &Rows, v: &[f32; 3]| {
@@ -490,6 +496,12 @@ pub fn skinned_vertex_bounds(
             (rows(&(worlds[s] * ibm_affine(b))), e)
         })
         .collect();
+    let rigid: Vec<DqEntry> = match mode {
+        crate::skin::Skinning::Linear => Vec::new(),
+        crate::skin::Skinning::DualQuaternion => {
+            palette.iter().map(|(m, e)| dq_entry(m, e)).collect()
+        }
+    };
     p.positions
         .iter()
         .zip(&p.joints)
@@ -497,6 +509,14 @@ pub fn skinned_vertex_bounds(
         .map(|((v, j), w)| {
             if w.iter().all(|&x| x == 0.0) {
                 return apply(&own.0, &own.1, v);
+            }
+            if mode == crate::skin::Skinning::DualQuaternion {
+                let used: Vec<(f64, &DqEntry)> = (0..8)
+                    .filter(|&k| w[k] > 0.0)
+                    .map(|k| (w[k] as f64, &rigid[j[k] as usize]))
+                    .collect();
+                let v = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+                return dq_vertex_bound(&used, v);
             }
             let (mut m, mut e, mut mag) = ([[0.0; 4]; 3], [[0.0; 4]; 3], [[0.0; 4]; 3]);
             for k in (0..8).filter(|&k| w[k] > 0.0) {
@@ -509,6 +529,107 @@ pub fn skinned_vertex_bounds(
             apply(&m, &add_rows(&e, &mag, GAMMA8), v)
         })
         .collect()
+}
+
+/// The f32 polar factor (eight Newton steps `X ← (X + X⁻ᵀ)/2`) is assumed
+/// within this many units of rounding times `κ_F(A) = ‖A‖_F·‖A⁻¹‖_F` of
+/// the exact one (Newton's iteration for the polar decomposition is
+/// backward stable to about `κ·u`), as the propagation bound assumes the
+/// device's `sin`/`atan2` within ~32 ulp.
+pub const POLAR_ULPS: f64 = 16.0;
+
+/// One palette entry split for dual-quaternion blending, in f64, with the
+/// first-order bounds of its parts' errors in f32.
+struct DqEntry {
+    /// Its rotation and translation (the unit dual quaternion's parts).
+    q: glam::DQuat,
+    t: DVec3,
+    /// The polar stretch `S = Qᵀ·A` and its Frobenius norm.
+    stretch: DMat3,
+    stretch_norm: f64,
+    /// Bounds on `|δq|`, `‖δS‖_F` and `|δd|` (`d = ½·t·q`).
+    dq: f64,
+    ds: f64,
+    dd: f64,
+}
+
+/// Splits palette entry `m` (error bound `e`) as `skin.rs` does, and bounds
+/// each part's error: the entry's own (`ε = ‖E_lin‖_F`, `τ = ‖E_t‖`) moves
+/// the polar factor by at most `ε·‖A⁻¹‖_F` in Frobenius norm (Li's bound, as
+/// in [`compare`]'s rotation test), so the quaternion by half that angle;
+/// `S = Qᵀ·A` moves by `‖δQ‖·‖A‖ + ε`; plus the f32 rounding of the split
+/// ([`POLAR_ULPS`]`·κ·u` for the polar factor, `8u` for Shepperd's
+/// quaternion and its normalisation, `γ₃·√3·‖A‖_F` for the product).
+fn dq_entry(m: &Rows, e: &Rows) -> DqEntry {
+    let a = ibm_affine(*m);
+    let (lin, t) = (a.matrix3, a.translation);
+    let eps = (0..3)
+        .flat_map(|r| (0..3).map(move |c| (r, c)))
+        .map(|(r, c)| e[r][c] * e[r][c])
+        .sum::<f64>()
+        .sqrt();
+    let tau = DVec3::new(e[0][3], e[1][3], e[2][3]).length();
+    let frob = |m: DMat3| {
+        (m.col(0).length_squared() + m.col(1).length_squared() + m.col(2).length_squared()).sqrt()
+    };
+    let (a_f, inv_f) = (frob(lin), frob(lin.inverse()));
+    let kappa = a_f * inv_f;
+    let mut rot = polar_rotation(lin);
+    if rot.determinant() < 0.0 {
+        rot = -rot;
+    }
+    let stretch = rot.transpose() * lin;
+    let gamma3 = 3.0 * U / (1.0 - 3.0 * U);
+    let d_rot = eps * inv_f + POLAR_ULPS * kappa * U;
+    let dq = d_rot / (2.0 * std::f64::consts::SQRT_2) + 8.0 * U;
+    DqEntry {
+        q: glam::DQuat::from_mat3(&rot),
+        t,
+        stretch,
+        stretch_norm: frob(stretch),
+        dq,
+        ds: d_rot * a_f + eps + gamma3 * 3f64.sqrt() * a_f,
+        dd: 0.5 * (tau + t.length() * dq) + GAMMA4 * t.length(),
+    }
+}
+
+/// First-order bound on the position error of one dual-quaternion-skinned
+/// vertex `v` from its influences `(weight, entry)`: the blended real part
+/// `b = Σ±wₖqₖ`, dual part `D = Σ±wₖdₖ` and stretch `S = Σwₖ·Sₖ` carry their
+/// entries' errors (`|δb| ≤ Σwₖ|δqₖ|`, likewise for `D` and `S`, plus `γ₈`
+/// of the sums' magnitudes); normalising divides by `|b|`; the translation
+/// `t = 2·vec(D·b*)/|b|²` moves by `2|δD|/|b| + 6|D||δb|/|b|²`; and the
+/// vertex `R(q̂)·S·v + t` by `2|δq̂|·|S·v| + ‖δS‖·|v| + |δt|`, plus `γ₈` of
+/// its magnitude for building and applying the matrix in f32.
+fn dq_vertex_bound(used: &[(f64, &DqEntry)], v: DVec3) -> f64 {
+    use glam::DQuat;
+    let zero = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+    let (mut b, mut dual, mut s) = (zero, zero, DMat3::ZERO);
+    let (mut db, mut dd, mut ds) = (0.0, 0.0, 0.0);
+    let (mut sum_w, mut mag_d, mut mag_s) = (0.0, 0.0, 0.0);
+    let pivot = used[0].1.q;
+    for &(w, k) in used {
+        let sign = if pivot.dot(k.q) < 0.0 { -w } else { w };
+        b += k.q * sign;
+        dual += DQuat::from_xyzw(k.t.x, k.t.y, k.t.z, 0.0) * k.q * (0.5 * sign);
+        s += k.stretch * w;
+        db += w * k.dq;
+        dd += w * k.dd;
+        ds += w * k.ds;
+        sum_w += w;
+        mag_d += w * 0.5 * k.t.length();
+        mag_s += w * k.stretch_norm;
+    }
+    db += GAMMA8 * sum_w;
+    dd += GAMMA8 * mag_d;
+    ds += GAMMA8 * mag_s;
+    let nb = b.length();
+    let nd = dual.length();
+    let dqh = db / nb + 4.0 * U;
+    let dt = 2.0 * dd / nb + 6.0 * nd * db / (nb * nb) + GAMMA8 * 2.0 * nd / nb;
+    let sv = (s * v).length();
+    let t = 2.0 * nd / nb;
+    2.0 * dqh * sv + ds * v.length() + dt + GAMMA8 * (sv + t)
 }
 
 fn ibm_affine(r: Rows) -> DAffine3 {
@@ -525,6 +646,8 @@ fn ibm_affine(r: Rows) -> DAffine3 {
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct VertexReport {
     pub backend: String,
+    /// The blend checked: `linear` or `dual-quaternion`.
+    pub skinning: String,
     pub primitives: usize,
     pub skinned_primitives: usize,
     pub vertices: usize,
@@ -539,9 +662,10 @@ pub struct VertexReport {
 }
 
 impl VertexReport {
-    pub fn new(backend: &str) -> VertexReport {
+    pub fn new(backend: &str, skinning: crate::skin::Skinning) -> VertexReport {
         VertexReport {
             backend: backend.into(),
+            skinning: skinning.name().into(),
             pass: true,
             ..Default::default()
         }

@@ -41,6 +41,16 @@ pub enum Skinning {
     DualQuaternion,
 }
 
+impl Skinning {
+    /// As the command line spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Skinning::Linear => "linear",
+            Skinning::DualQuaternion => "dual-quaternion",
+        }
+    }
+}
+
 /// One primitive of one placed mesh, as it is drawn.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DrawnPrimitive {

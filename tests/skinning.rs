@@ -417,6 +417,52 @@ fn gpu_skinning_matches_f64_on_the_skinned_samples() {
     // 100 foxes, each at its own clock: 100 palettes, one vertex record.
     let doc = validate_skinned(FOX, &["--time", "1.7"], Some("100"));
     assert_eq!(doc["vertices"][1]["vertices"], 100 * 1728);
+    assert_eq!(doc["vertices"][1]["skinning"], "linear");
+}
+
+#[test]
+fn gpu_dual_quaternion_skinning_matches_f64_within_its_derived_tolerance() {
+    if common::gpu_skipped("gpu dual-quaternion skinning") {
+        return;
+    }
+    let dq = ["--skinning", "dual-quaternion"];
+    for file in [
+        SIMPLE_SKIN,
+        "scenes/gltf/khronos/RiggedSimple/glTF/RiggedSimple.gltf",
+        "scenes/gltf/khronos/RiggedFigure/glTF/RiggedFigure.gltf",
+    ] {
+        let doc = validate_skinned(
+            file,
+            &[&dq[..], &["--frames", "0..20", "--fps", "7"]].concat(),
+            None,
+        );
+        assert_eq!(doc["vertices"][1]["skinning"], "dual-quaternion");
+    }
+    for clip in ["Survey", "Walk", "Run"] {
+        validate_skinned(
+            FOX,
+            &[
+                &dq[..],
+                &["--animation", clip, "--frames", "0..6", "--fps", "5"],
+            ]
+            .concat(),
+            None,
+        );
+    }
+    // The bound is finite and not vacuous: a ten-thousandth of it fails.
+    let o = orrery(&[
+        "--skinning",
+        "dual-quaternion",
+        "validate",
+        FOX,
+        "--time",
+        "0.4",
+        "--tolerance-scale",
+        "1e-4",
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(out.contains("gpu vertices: FAIL"), "{out}");
 }
 
 #[test]
@@ -473,12 +519,6 @@ fn dump_vertices_from_the_gpu_follows_the_cpu() {
             "{mode}: GPU and CPU f32 vertices differ by {worst}"
         );
     }
-    let o = orrery(&["validate", FOX, "--skinning", "dual-quaternion"]);
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "validate has no dual-quaternion tolerance"
-    );
 }
 
 #[test]

@@ -67,8 +67,8 @@ pub struct Cli {
     lod_error: f32,
     /// How skinned meshes blend their joints: linear (as glTF viewers do)
     /// or dual-quaternion (Kavan et al. 2008: twists keep their volume;
-    /// scale and shear blended linearly first). `validate` checks linear
-    /// blending only.
+    /// scale and shear blended linearly first). `validate` checks the
+    /// chosen blend against f64 with its own derived tolerance.
     #[arg(long, global = true, value_enum, default_value = "linear")]
     skinning: crate::skin::Skinning,
     #[command(subcommand)]

@@ -42,14 +42,7 @@ pub struct Args {
 }
 
 pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
-    if drawing.skinning != Skinning::Linear {
-        return Err(usage(
-            "validate --skinning dual-quaternion: validate checks linear blend skinning only \
-             (its tolerance is derived for it); compare dual quaternions with \
-             `dump --vertices --skinning dual-quaternion` across backends"
-                .into(),
-        ));
-    }
+    let mode = drawing.skinning;
     let tolerance_scale = args.tolerance_scale;
     if !(tolerance_scale.is_finite() && tolerance_scale > 0.0) {
         return Err(usage(format!(
@@ -58,7 +51,15 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
     }
     let times = frame_times(args.frames.as_deref(), args.fps, args.anim.time)?;
     let scene = load(&args.scene, args.scene_index)?;
-    validate(desc, &scene, tolerance_scale, args.json, &args.anim, &times)
+    validate(
+        desc,
+        &scene,
+        tolerance_scale,
+        args.json,
+        &args.anim,
+        &times,
+        mode,
+    )
 }
 
 fn validate(
@@ -68,19 +69,20 @@ fn validate(
     json: bool,
     args: &AnimArgs,
     times: &[f64],
+    mode: Skinning,
 ) -> Result<ExitCode, Failure> {
     let setup = Setup::new(scene, args)?;
     let flat = &setup.flat;
     let ctx = open_gpu(desc)?;
     let mut cpu_report = compare::Report::empty("cpu-f32");
     let mut gpu_report = compare::Report::empty("gpu");
-    // Skinned scenes also check every drawn vertex (linear blending).
+    // Skinned scenes also check every drawn vertex (in the --skinning mode).
     let drawn = skin::drawn_primitives(scene, flat)?;
     let skinned = drawn.iter().any(|d| d.skin.is_some());
     let mut vertex_reports = skinned.then(|| {
         let mut r = [
-            compare::VertexReport::new("cpu-f32"),
-            compare::VertexReport::new("gpu"),
+            compare::VertexReport::new("cpu-f32", mode),
+            compare::VertexReport::new("gpu", mode),
         ];
         for v in &mut r {
             v.primitives = drawn.len();
@@ -124,14 +126,7 @@ fn validate(
             }
         };
         let skinner = if skinned {
-            match gpu::skin::Skinner::new(
-                &ctx,
-                scene,
-                &drawn,
-                p.worlds_buffer(),
-                Skinning::Linear,
-                true,
-            ) {
+            match gpu::skin::Skinner::new(&ctx, scene, &drawn, p.worlds_buffer(), mode, true) {
                 Ok(s) => s,
                 Err(e) => {
                     if let Some(a) = animator {
@@ -186,16 +181,16 @@ fn validate(
             if let (Some([cpu_v, gpu_v]), Some(s)) = (&mut vertex_reports, &skinner) {
                 let read = s.read(&ctx)?;
                 for (i, d) in drawn.iter().enumerate() {
-                    let truth = skin::positions_f64(scene, d, &reference, Skinning::Linear);
-                    let tol = compare::skinned_vertex_bounds(scene, d, &reference, &bounds);
-                    let cpu = skin::positions_f32(scene, d, &cpu_worlds, Skinning::Linear);
+                    let truth = skin::positions_f64(scene, d, &reference, mode);
+                    let tol = compare::skinned_vertex_bounds(scene, d, &reference, &bounds, mode);
+                    let cpu = skin::positions_f32(scene, d, &cpu_worlds, mode);
                     cpu_v.add(d, &truth, &cpu, &tol, tolerance_scale, t);
                     let gpu: Vec<glam::Vec3> = match s.output(&read, i) {
                         Some(v) => v
                             .iter()
                             .map(|v| glam::Vec3::new(v[0], v[1], v[2]))
                             .collect(),
-                        None => skin::positions_f32(scene, d, &gpu_worlds, Skinning::Linear),
+                        None => skin::positions_f32(scene, d, &gpu_worlds, mode),
                     };
                     gpu_v.add(d, &truth, &gpu, &tol, tolerance_scale, t);
                 }
@@ -425,8 +420,8 @@ fn print_vertex_reports(reports: &[compare::VertexReport; 2], frames: bool) -> a
     let r0 = &reports[0];
     writeln!(
         out,
-        "vertices (linear blend skinning): {} drawn primitives, {} skinned, {} vertices a frame",
-        r0.primitives, r0.skinned_primitives, r0.vertices
+        "vertices ({} skinning): {} drawn primitives, {} skinned, {} vertices a frame",
+        r0.skinning, r0.primitives, r0.skinned_primitives, r0.vertices
     )?;
     for r in reports {
         let verdict = if r.pass { "PASS" } else { "FAIL" };
