@@ -103,7 +103,8 @@ fn vs_mesh(
 // the placement's world: `source` is the vertex's index in the file's
 // primitive, the entry's y the first palette entry of the placement (the
 // cull pass copied it from the placement's bounds), and pc.solid's bits
-// (first vertex record of the primitive, joints of its skin, blend mode).
+// (first vertex record of the primitive, joints of its skin, blend mode,
+// 1 where it has influences 5-8).
 @vertex
 fn vs_skinned(
     @location(0) p: vec3<f32>,
@@ -119,7 +120,13 @@ fn vs_skinned(
     let tail = bitcast<vec4<u32>>(entries[e + 3u]);
     let base = tail.y;
     let rec = (bitcast<u32>(pc.solid.x) + source) * 4u;
-    let w = skin_matrix(base, rec, base + bitcast<u32>(pc.solid.y), bitcast<u32>(pc.solid.z));
+    let w = skin_matrix(
+        base,
+        rec,
+        base + bitcast<u32>(pc.solid.y),
+        bitcast<u32>(pc.solid.z),
+        bitcast<u32>(pc.solid.w) != 0u,
+    );
     return place(w, p, n, c, uv, tail.x, entry.y != 0u);
 }
 

@@ -38,6 +38,8 @@ struct Params {
     f: u32,
     // 0: linear blending; 1: dual quaternions (two-phase).
     mode: u32,
+    // skin_vertices: 1 where the primitive has influences 5-8.
+    g: u32,
 }
 
 const WORKGROUP: u32 = 64u;
@@ -214,7 +216,7 @@ fn skin_vertices(
     let base = placements[params.c + placement];
     let rec = (params.a + v) * 4u;
     let p = bitcast<vec4<f32>>(skin_records[rec]).xyz;
-    let m = skin_matrix(base, rec, base + params.f, params.mode);
+    let m = skin_matrix(base, rec, base + params.f, params.mode, params.g != 0u);
     skinned[params.e + k] = vec4<f32>(skin_apply(m, p), 1.0);
 }
 

@@ -12,10 +12,11 @@
 //                                   vec4: (position bits, 0), the eight joints
 //                                   as u16 pairs, weights 0-3, weights 4-7
 //
-// skin_matrix(base, rec, own, mode): the blended matrix of the vertex whose
+// skin_matrix(base, rec, own, mode, eight): the blended matrix of the vertex whose
 // record starts at vec4 `rec`, for the placement whose palette starts at
 // `base`; `own` is the entry of the node's own world, used when every weight
-// is zero. Zero weights are skipped, in order. mode 0: linear blending;
+// is zero; influences 5-8 are read only where `eight` says the primitive has
+// any. Zero weights are skipped, in order. mode 0: linear blending;
 // mode 1: two-phase dual quaternions (Kavan et al. 2008): the stretches
 // blended linearly, the rigid parts as dual quaternions flipped to the first
 // influence's hemisphere, as src/skin.rs does on the CPU.
@@ -85,20 +86,22 @@ fn skin_add(a: SkinAcc, base: u32, w: f32, joint: u32, mode: u32) -> SkinAcc {
     return skin_add_linear(a, base, w, joint);
 }
 
-fn skin_matrix(base: u32, rec: u32, own: u32, mode: u32) -> Affine {
+fn skin_matrix(base: u32, rec: u32, own: u32, mode: u32, eight: bool) -> Affine {
     let j = skin_records[rec + 1u];
     let wa = bitcast<vec4<f32>>(skin_records[rec + 2u]);
-    let wb = bitcast<vec4<f32>>(skin_records[rec + 3u]);
     let zero = vec4<f32>(0.0);
     var a = SkinAcc(zero, zero, zero, zero, zero, zero, false);
     a = skin_add(a, base, wa.x, j.x & 0xffffu, mode);
     a = skin_add(a, base, wa.y, j.x >> 16u, mode);
     a = skin_add(a, base, wa.z, j.y & 0xffffu, mode);
     a = skin_add(a, base, wa.w, j.y >> 16u, mode);
-    a = skin_add(a, base, wb.x, j.z & 0xffffu, mode);
-    a = skin_add(a, base, wb.y, j.z >> 16u, mode);
-    a = skin_add(a, base, wb.z, j.w & 0xffffu, mode);
-    a = skin_add(a, base, wb.w, j.w >> 16u, mode);
+    if eight {
+        let wb = bitcast<vec4<f32>>(skin_records[rec + 3u]);
+        a = skin_add(a, base, wb.x, j.z & 0xffffu, mode);
+        a = skin_add(a, base, wb.y, j.z >> 16u, mode);
+        a = skin_add(a, base, wb.z, j.w & 0xffffu, mode);
+        a = skin_add(a, base, wb.w, j.w >> 16u, mode);
+    }
     if !a.any {
         let e = palette[own];
         return e;

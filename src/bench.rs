@@ -472,9 +472,10 @@ fn measure_skinning(
         return Ok(Vec::new());
     };
     let (entries, vertices) = skinner.counts();
-    // The vertex pass reads an 80-byte record and writes 64 bytes (position
-    // and matrix) per vertex: a copy kernel of 96-byte items, 1.5 per vertex.
-    let copy = match CopyKernel::new(ctx, (vertices as usize * 3).div_ceil(2)) {
+    // The vertex pass (the compute mirror of the draw's vertex shader) reads
+    // a 64-byte record and writes a 16-byte position per vertex: a copy
+    // kernel of 96-byte items (48 in, 48 out), 5/6 of one per vertex.
+    let copy = match CopyKernel::new(ctx, (vertices as usize * 5).div_ceil(6)) {
         Ok(c) => c,
         Err(e) => {
             skinner.destroy(ctx);

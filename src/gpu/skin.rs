@@ -48,6 +48,7 @@ struct Params {
     e: u32,
     f: u32,
     mode: u32,
+    g: u32,
 }
 
 /// u32 words per vertex record (four vec4).
@@ -68,6 +69,8 @@ pub struct SkinDraw {
     pub joints: u32,
     /// 0 linear, 1 dual quaternions.
     pub mode: u32,
+    /// Whether any vertex has influences 5-8 (the shader reads them only then).
+    pub eight: bool,
 }
 
 pub struct Skinner {
@@ -87,8 +90,9 @@ pub struct Skinner {
     /// Readback only: one `skin_vertices` dispatch per skinned (mesh,
     /// primitive).
     steps: Vec<Params>,
-    /// Per skinned (mesh, primitive): its first vertex record and joints.
-    records: HashMap<(u32, usize), (u32, u32)>,
+    /// Per skinned (mesh, primitive): its first vertex record, joints and
+    /// whether it has influences 5-8.
+    records: HashMap<(u32, usize), (u32, u32, bool)>,
     /// Per skinned slot: its palette's index (the order of `skin_bounds`).
     palette_of: HashMap<usize, u32>,
     /// Readback only: per drawn primitive, its first output vertex and
@@ -237,6 +241,7 @@ impl Skinner {
                 outputs[i] = Some((out_base + q as u32 * n, n));
             }
             let joints = drawn[members[0]].skin.as_ref().map_or(0, |s| s.1.len()) as u32;
+            let eight = p.weights.iter().any(|w| w[4..].iter().any(|&x| x > 0.0));
             steps.push(Params {
                 a: first_record,
                 b: n,
@@ -245,8 +250,9 @@ impl Skinner {
                 e: out_base,
                 f: joints,
                 mode,
+                g: eight as u32,
             });
-            records.insert((*mesh, *primitive), (first_record, joints));
+            records.insert((*mesh, *primitive), (first_record, joints, eight));
             out_base += n * members.len() as u32;
         }
         if !readback {
@@ -514,10 +520,11 @@ impl Skinner {
     pub fn draw_info(&self, mesh: u32, primitive: usize) -> Option<SkinDraw> {
         self.records
             .get(&(mesh, primitive))
-            .map(|&(first_record, joints)| SkinDraw {
+            .map(|&(first_record, joints, eight)| SkinDraw {
                 first_record,
                 joints,
                 mode: self.mode,
+                eight,
             })
     }
 

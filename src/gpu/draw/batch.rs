@@ -274,7 +274,7 @@ impl Batches {
                                 f32::from_bits(d.first_record),
                                 f32::from_bits(d.joints),
                                 f32::from_bits(d.mode),
-                                0.0,
+                                f32::from_bits(d.eight as u32),
                             ],
                             None => [0.0; 4],
                         },
