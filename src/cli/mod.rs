@@ -45,7 +45,8 @@ pub struct Cli {
     /// Number of walkers of the crowd scene (builtin:crowd, the default).
     #[arg(long, global = true, value_name = "N")]
     crowd: Option<u64>,
-    /// Place the loaded scene N times on a grid, each at its own clip time.
+    /// Place the loaded scene N times on a grid, each on its own clock (a
+    /// pseudo-random phase and a speed in [0.8, 1.25)).
     #[arg(long, global = true, value_name = "N")]
     instances: Option<u64>,
     /// MSAA samples for drawing: 1, 2, 4 or 8 (default 4; 1 in a window on

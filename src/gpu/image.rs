@@ -93,17 +93,34 @@ impl Context {
         let view = unsafe {
             self.device
                 .bind_image_memory(raw, allocation.memory(), allocation.offset())
-                .call("vkBindImageMemory")?;
-            let view_info = vk::ImageViewCreateInfo::default()
-                .image(raw)
-                .view_type(vk::ImageViewType::TYPE_2D)
-                .format(desc.format)
-                .subresource_range(
-                    range(aspect_of(desc.format)).level_count(desc.mip_levels.max(1)),
-                );
-            self.device
-                .create_image_view(&view_info, None)
-                .call("vkCreateImageView")?
+                .call("vkBindImageMemory")
+                .and_then(|()| {
+                    let view_info = vk::ImageViewCreateInfo::default()
+                        .image(raw)
+                        .view_type(vk::ImageViewType::TYPE_2D)
+                        .format(desc.format)
+                        .subresource_range(
+                            range(aspect_of(desc.format)).level_count(desc.mip_levels.max(1)),
+                        );
+                    self.device
+                        .create_image_view(&view_info, None)
+                        .call("vkCreateImageView")
+                })
+        };
+        let view = match view {
+            Ok(v) => v,
+            Err(e) => {
+                // A failed bind or view leaves the image and its memory
+                // unused: free both before returning the error.
+                // SAFETY: nothing refers to the image.
+                unsafe { self.device.destroy_image(raw, None) };
+                let _ = self
+                    .allocator
+                    .lock()
+                    .expect("allocator lock")
+                    .free(allocation);
+                return Err(e);
+            }
         };
         self.set_name(raw, desc.name);
         self.set_name(view, desc.name);

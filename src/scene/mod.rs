@@ -284,6 +284,26 @@ pub struct LoadOptions {
     pub scene: Option<usize>,
 }
 
+/// Loads a scene held in memory (the fuzz targets' entry): `file` names it
+/// in messages and anchors a glTF file's relative URIs.
+pub fn load_bytes(
+    file: &Path,
+    bytes: &[u8],
+    format: Format,
+    options: &LoadOptions,
+) -> Result<Scene, SceneError> {
+    match format {
+        Format::Gltf => gltf::load_gltf(file, bytes, options),
+        Format::Ron => {
+            let text = std::str::from_utf8(bytes).map_err(|e| SceneError::Parse {
+                file: file.to_path_buf(),
+                message: format!("not UTF-8 text: {e}"),
+            })?;
+            ron::load_ron(file, text)
+        }
+    }
+}
+
 /// Loads a scene, choosing the format by extension (`.gltf`, `.glb`, `.ron`).
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
     let ext = path
@@ -466,8 +486,9 @@ impl Scene {
     }
 
     /// Places the whole scene `n` times on a near-square grid `spacing` apart,
-    /// each copy at a pseudo-random clip time (a DAG: the scene becomes one
-    /// prototype). Slots are then numbered like a RON scene's.
+    /// each copy on its own clock: a pseudo-random clip-time offset in
+    /// `[0, phase_range)` and speed in `[0.8, 1.25)` (a DAG: the scene
+    /// becomes one prototype). Slots are then numbered like a RON scene's.
     pub fn instanced(
         mut self,
         n: u64,
@@ -487,7 +508,7 @@ impl Scene {
             random_yaw: false,
             seed: 0x1257,
             time_offset: [0.0, phase_range],
-            speed: [1.0, 1.0],
+            speed: [0.8, 1.25],
             random_tint: false,
             limit: Some(n),
             layout: Layout::Rectangle,
