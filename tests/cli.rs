@@ -529,3 +529,38 @@ fn bench_prints_the_table_and_writes_json_and_a_plot() {
     assert_eq!(leftovers, 0, "no temporary file left in {}", dir.display());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_small_file_that_expands_past_host_memory_is_refused_before_allocating() {
+    // 87 bytes that expand to 33,546,241 nodes (just under the 2²⁵ limit):
+    // ~40 GB for validate. With 1 GB "available" every command that
+    // flattens refuses at once, naming both numbers, and writes nothing.
+    let dir = std::env::temp_dir().join(format!("orrery-budget-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("big.ron");
+    std::fs::write(
+        &scene,
+        r#"(nodes: [(name: "a"), (grid: (prototype: "a", count: (4096, 4095), spacing: (1, 1)))])"#,
+    )
+    .unwrap();
+    let png = dir.join("big.png");
+    let (s, p) = (scene.to_str().unwrap(), png.to_str().unwrap());
+    for args in [
+        vec!["validate", s],
+        vec!["render", s, "-o", p],
+        vec!["dump", s],
+        vec!["info", s],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_orrery"))
+            .args(&args)
+            .env("ORRERY_HOST_MEMORY", "1000000000")
+            .output()
+            .expect("run orrery");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("33546241 nodes"), "{args:?}: {err}");
+        assert!(err.contains("1.0 GB available"), "{args:?}: {err}");
+        assert!(err.contains("big.ron"), "{args:?}: {err}");
+    }
+    assert!(!png.exists(), "no image written");
+}

@@ -209,8 +209,50 @@ pub struct Setup<'a> {
     pub anim: Option<(Binding, &'a Clip)>,
 }
 
+/// Host bytes a node costs the commands that flatten a scene and run it on
+/// the GPU and the CPU (measured peak RSS of `validate` on a 420,000-node
+/// crowd: 1,045 bytes a node, lavapipe's device memory included).
+pub const HOST_BYTES_PER_NODE: u64 = 1_200;
+/// What `info` alone needs a node (measured: 123 bytes a node at 33.5M).
+pub const INFO_BYTES_PER_NODE: u64 = 160;
+
+/// Refuses, before any allocation, a scene whose expansion needs more host
+/// memory (`per_node` bytes a node) than this machine has available
+/// (`MemAvailable` of /proc/meminfo; no check where that is unknown).
+pub fn check_host_memory(scene: &Scene, per_node: u64) -> Result<(), Failure> {
+    let nodes = scene::graph::validate(scene)?;
+    let need = nodes.saturating_mul(per_node);
+    if let Some(available) = host_memory_available()
+        && need > available
+    {
+        return Err(usage(format!(
+            "{}: the scene expands to {nodes} nodes, which need about {:.1} GB of host memory (~{per_node} bytes a node); this machine has {:.1} GB available",
+            scene.file.display(),
+            need as f64 / 1e9,
+            available as f64 / 1e9
+        )));
+    }
+    Ok(())
+}
+
+/// `MemAvailable` in bytes, where the OS reports it (`ORRERY_HOST_MEMORY`,
+/// in bytes, stands in for it: the tests' hook).
+fn host_memory_available() -> Option<u64> {
+    if let Some(v) = std::env::var("ORRERY_HOST_MEMORY")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        return Some(v);
+    }
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
 impl<'a> Setup<'a> {
     pub fn new(scene: &'a Scene, args: &AnimArgs) -> Result<Setup<'a>, Failure> {
+        check_host_memory(scene, HOST_BYTES_PER_NODE)?;
         let flat = flat::flatten(scene);
         let rest32 = cpu::locals_f32(&flat.local);
         let anim = match choose_clip(scene, args.animation.as_deref())? {

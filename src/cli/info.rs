@@ -19,6 +19,7 @@ pub struct Args {
 
 pub fn exec(args: Args) -> Result<ExitCode, Failure> {
     let scene = load(&args.scene, args.scene_index)?;
+    super::common::check_host_memory(&scene, super::common::INFO_BYTES_PER_NODE)?;
     let mut out = std::io::stdout().lock();
     write_info(&mut out, &scene)?;
     Ok(ExitCode::SUCCESS)

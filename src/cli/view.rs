@@ -70,6 +70,7 @@ pub(crate) fn view(
     drawing: Drawing,
 ) -> Result<ExitCode, Failure> {
     let clip = choose_clip(scene, animation)?;
+    super::common::check_host_memory(scene, super::common::HOST_BYTES_PER_NODE)?;
     let flat = flat::flatten(scene);
     let options = crate::view::ViewOptions {
         present_mode,
