@@ -47,6 +47,7 @@ controls:
   1 … 9                play animation 1 … 9
   R  F                 reset the camera / fit the scene
   T                    cycle the trackball mode
+  V                    cycle the present mode (FIFO / mailbox / immediate, where supported)
   H                    print these controls
   Esc                  quit";
 
@@ -373,6 +374,17 @@ impl App<'_> {
                 "[" => self.speed *= 0.5,
                 "]" => self.speed *= 2.0,
                 "h" | "H" => println!("{CONTROLS}"),
+                "v" | "V" => {
+                    if let Some(r) = self.running.as_mut() {
+                        let size = r.window.inner_size();
+                        if let Some(p) = r.presenter.as_mut() {
+                            match p.cycle_present_mode(&r.ctx, size.width, size.height) {
+                                Ok(m) => println!("present mode: {m:?}"),
+                                Err(e) => self.fail(el, e.into()),
+                            }
+                        }
+                    }
+                }
                 "t" | "T" => {
                     if let Some(r) = self.running.as_mut() {
                         r.trackball.mode = r.trackball.mode.next();

@@ -87,31 +87,29 @@ fn analyse(a: &[u8], b: &[u8], width: u32) -> (usize, usize, usize, usize, f64) 
     )
 }
 
-#[test]
-fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
-    if std::env::var("ORRERY_SKIP_WINDOW_TESTS").is_ok_and(|v| v == "1") {
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED window test: ORRERY_SKIP_WINDOW_TESTS=1 is set"
-        );
-        return;
-    }
-    if std::env::var("ORRERY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED window test: ORRERY_SKIP_GPU_TESTS=1 is set"
-        );
-        return;
+/// Whether the window tests run: `ORRERY_SKIP_WINDOW_TESTS=1` or
+/// `ORRERY_SKIP_GPU_TESTS=1` skip them (saying so); a missing tool fails.
+fn window_tests_run(test: &str) -> bool {
+    for var in ["ORRERY_SKIP_WINDOW_TESTS", "ORRERY_SKIP_GPU_TESTS"] {
+        if std::env::var(var).is_ok_and(|v| v == "1") {
+            let _ = writeln!(std::io::stderr(), "SKIPPED {test}: {var}=1 is set");
+            return false;
+        }
     }
     for tool in ["Xvfb", "xdotool", "import"] {
         assert!(
             have(tool),
-            "the window test needs {tool}: `apt-get install xvfb xdotool imagemagick` (or set ORRERY_SKIP_WINDOW_TESTS=1)"
+            "the window tests need {tool}: `apt-get install xvfb xdotool imagemagick` (or set ORRERY_SKIP_WINDOW_TESTS=1)"
         );
     }
-    // Xvfb picks a free display itself and writes its number once it
-    // accepts connections (a fixed number can collide with a stale lock or
-    // socket left by an earlier server).
+    true
+}
+
+/// An Xvfb server of `screen` (e.g. `800x600x24`) and its display name.
+/// Xvfb picks a free display itself and writes its number once it accepts
+/// connections (a fixed number can collide with a stale lock or socket
+/// left by an earlier server).
+fn xvfb(screen: &str) -> (Kill, String) {
     let mut xvfb = Kill(
         Command::new("Xvfb")
             .args([
@@ -119,7 +117,7 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
                 "1",
                 "-screen",
                 "0",
-                "800x600x24",
+                screen,
                 "-nolisten",
                 "tcp",
             ])
@@ -138,38 +136,35 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
         .trim()
         .parse()
         .unwrap_or_else(|_| panic!("Xvfb did not report a display: {line:?}"));
-    let display = format!(":{number}");
-    let _xvfb = xvfb;
-    let mut app = Kill(
+    (xvfb, format!(":{number}"))
+}
+
+/// `orrery ARGS` on `display`, with its output piped.
+fn spawn_orrery(display: &str, args: &[&str]) -> Kill {
+    Kill(
         Command::new(env!("CARGO_BIN_EXE_orrery"))
-            .args([
-                "--validation",
-                "view",
-                "builtin:robot_arm",
-                "--animation",
-                "none",
-                "--size",
-                "640x480",
-                "--quit-after",
-                "60",
-            ])
-            .env("DISPLAY", &display)
+            .args(args)
+            .env("DISPLAY", display)
             .env_remove("WAYLAND_DISPLAY")
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
             .unwrap(),
-    );
-    // Wait for the window and a few frames.
+    )
+}
+
+/// The id of orrery's window once it is mapped (fails if the app exits
+/// first or no window appears in 30 s).
+fn wait_for_window(display: &str, app: &mut Kill) -> String {
     let t0 = Instant::now();
-    let window_id = loop {
+    loop {
         let found = Command::new("xdotool")
             .args(["search", "--name", "orrery"])
-            .env("DISPLAY", &display)
+            .env("DISPLAY", display)
             .output()
             .unwrap();
         if found.status.success() && !found.stdout.is_empty() {
-            break String::from_utf8_lossy(&found.stdout)
+            return String::from_utf8_lossy(&found.stdout)
                 .lines()
                 .next()
                 .unwrap()
@@ -186,17 +181,69 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
             "no orrery window appeared on {display}"
         );
         std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// Runs `xdotool ARGS` on `display`, failing the test if it fails.
+fn xdo(display: &str, args: &[&str]) {
+    let s = Command::new("xdotool")
+        .args(args)
+        .env("DISPLAY", display)
+        .status()
+        .unwrap();
+    assert!(s.success(), "xdotool {args:?}");
+}
+
+/// Gives the window the keyboard focus (no window manager runs under
+/// Xvfb), presses Escape, and returns the exit status and the output.
+fn escape_and_wait(
+    display: &str,
+    window_id: &str,
+    app: &mut Kill,
+) -> (std::process::ExitStatus, String, String) {
+    xdo(display, &["windowfocus", "--sync", window_id]);
+    xdo(display, &["key", "Escape"]);
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = app.0.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(15),
+            "Esc did not close the window"
+        );
+        std::thread::sleep(Duration::from_millis(100));
     };
+    let (mut out, mut err) = (String::new(), String::new());
+    std::io::Read::read_to_string(app.0.stdout.as_mut().unwrap(), &mut out).unwrap();
+    std::io::Read::read_to_string(app.0.stderr.as_mut().unwrap(), &mut err).unwrap();
+    (status, out, err)
+}
+
+#[test]
+fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
+    if !window_tests_run("window test") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("800x600x24");
+    let mut app = spawn_orrery(
+        &display,
+        &[
+            "--validation",
+            "view",
+            "builtin:robot_arm",
+            "--animation",
+            "none",
+            "--size",
+            "640x480",
+            "--quit-after",
+            "60",
+        ],
+    );
+    let window_id = wait_for_window(&display, &mut app);
     std::thread::sleep(Duration::from_secs(2));
     let (w, _, before) = screenshot(&display);
-    let xdo = |args: &[&str]| {
-        let s = Command::new("xdotool")
-            .args(args)
-            .env("DISPLAY", &display)
-            .status()
-            .unwrap();
-        assert!(s.success(), "xdotool {args:?}");
-    };
+    let xdo = |args: &[&str]| xdo(&display, args);
     xdo(&["mousemove", "320", "240"]);
     xdo(&["mousedown", "1"]);
     for x in (330..=440).step_by(10) {
@@ -229,23 +276,7 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
             "{name} pixel count changed by ×{ratio:.2}: not a rotation"
         );
     }
-    // No window manager runs under Xvfb: give the window the keyboard focus first.
-    xdo(&["windowfocus", "--sync", &window_id]);
-    xdo(&["key", "Escape"]);
-    let t0 = Instant::now();
-    let status = loop {
-        if let Some(s) = app.0.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(15),
-            "Esc did not close the window"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let (mut out, mut err) = (String::new(), String::new());
-    std::io::Read::read_to_string(app.0.stdout.as_mut().unwrap(), &mut out).unwrap();
-    std::io::Read::read_to_string(app.0.stderr.as_mut().unwrap(), &mut err).unwrap();
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
     assert!(
         status.success(),
         "orrery view exited with {status}\nstdout:\n{out}\nstderr:\n{err}"
@@ -280,4 +311,72 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
             "validation errors or layer missing:\n{err}"
         );
     }
+}
+
+#[test]
+fn the_window_survives_fifty_resizes_minimising_and_present_mode_changes() {
+    if !window_tests_run("window abuse test") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("1024x768x24");
+    let mut app = spawn_orrery(
+        &display,
+        &[
+            "--validation",
+            "view",
+            "builtin:robot_arm",
+            "--size",
+            "640x480",
+            "--quit-after",
+            "90",
+        ],
+    );
+    let window_id = wait_for_window(&display, &mut app);
+    std::thread::sleep(Duration::from_secs(1));
+    let xdo = |args: &[&str]| xdo(&display, args);
+    // Fifty resizes in a row, from 1×1 to larger than the screen.
+    for k in 0..50u32 {
+        let (w, h) = match k % 5 {
+            0 => (1, 1),
+            1 => (1200, 900),
+            _ => (200 + 37 * k, 150 + 23 * k),
+        };
+        xdo(&["windowsize", &window_id, &w.to_string(), &h.to_string()]);
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    xdo(&["windowsize", "--sync", &window_id, "640", "480"]);
+    // Minimised (unmapped: a zero-size or lost surface) and restored.
+    xdo(&["windowminimize", "--sync", &window_id]);
+    std::thread::sleep(Duration::from_millis(500));
+    xdo(&["windowmap", "--sync", &window_id]);
+    std::thread::sleep(Duration::from_millis(500));
+    // Every present mode the surface has, twice round.
+    xdo(&["windowfocus", "--sync", &window_id]);
+    for _ in 0..6 {
+        xdo(&["key", "v"]);
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    // Frames are still presented: the playing animation moves the arm.
+    std::thread::sleep(Duration::from_secs(1));
+    let (w, _, a) = screenshot(&display);
+    std::thread::sleep(Duration::from_millis(800));
+    let (_, _, b) = screenshot(&display);
+    let (_, _, _, _, changed) = analyse(&a, &b, w);
+    assert!(
+        changed > 0.001,
+        "after the abuse two screenshots 0.8 s apart differ in {:.3} % of pixels: no frames presented",
+        changed * 100.0
+    );
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
+    assert!(
+        status.success(),
+        "orrery view exited with {status}\nstdout:\n{out}\nstderr:\n{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.contains("present mode:"), "V printed the mode: {out}");
+    assert!(out.contains("closed after"), "{out}");
+    assert!(
+        err.contains("validation: 0 errors"),
+        "validation errors or layer missing:\n{err}"
+    );
 }

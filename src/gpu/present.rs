@@ -73,6 +73,8 @@ pub struct Presenter {
     pub format: vk::Format,
     color_space: vk::ColorSpaceKHR,
     present_mode: vk::PresentModeKHR,
+    /// The surface's present modes (of FIFO, MAILBOX, IMMEDIATE).
+    modes: Vec<PresentMode>,
     pool: vk::CommandPool,
     frames: Vec<Frame>,
     current: usize,
@@ -160,6 +162,14 @@ impl Presenter {
             format: chosen.format,
             color_space: chosen.color_space,
             present_mode,
+            modes: [
+                PresentMode::Fifo,
+                PresentMode::Mailbox,
+                PresentMode::Immediate,
+            ]
+            .into_iter()
+            .filter(|m| modes.contains(&m.vk()))
+            .collect(),
             pool: vk::CommandPool::null(),
             frames: Vec::new(),
             current: 0,
@@ -256,6 +266,30 @@ impl Presenter {
         if let Some(b) = t.backdrop {
             b.destroy(ctx);
         }
+    }
+
+    /// Switches to the next present mode the surface supports (FIFO →
+    /// mailbox → immediate → FIFO) and recreates the swapchain for a
+    /// `width × height` window; returns the mode now used.
+    pub fn cycle_present_mode(
+        &mut self,
+        ctx: &Context,
+        width: u32,
+        height: u32,
+    ) -> Result<PresentMode, GpuError> {
+        let now = self
+            .modes
+            .iter()
+            .position(|m| m.vk() == self.present_mode)
+            .unwrap_or(0);
+        let next = self
+            .modes
+            .get((now + 1) % self.modes.len().max(1))
+            .copied()
+            .unwrap_or_default();
+        self.present_mode = next.vk();
+        self.resize(ctx, width, height)?;
+        Ok(next)
     }
 
     /// (Re)creates the swapchain for a `width × height` window; a zero size
