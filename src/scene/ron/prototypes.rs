@@ -64,9 +64,11 @@ pub(super) fn load_prototype(file: &Path, p: &PrototypeSpec) -> Result<Scene, Sc
             ),
         });
     }
-    crate::scene::load(&path, &crate::scene::LoadOptions { scene: p.scene }).map_err(|e| SceneError::Scene {
-        file: file.to_path_buf(),
-        problem: format!("prototype {:?}: {e}", p.name),
+    crate::scene::load(&path, &crate::scene::LoadOptions { scene: p.scene }).map_err(|e| {
+        SceneError::Scene {
+            file: file.to_path_buf(),
+            problem: format!("prototype {:?}: {e}", p.name),
+        }
     })
 }
 
@@ -124,4 +126,3 @@ pub(super) fn merge(
     warnings.extend(g.warnings);
     g.roots.iter().map(|r| r + nb).collect()
 }
-
