@@ -561,29 +561,17 @@ struct DqEntry {
 /// ([`POLAR_ULPS`]`·κ·u` for the polar factor, `8u` for Shepperd's
 /// quaternion and its normalisation, `γ₃·√3·‖A‖_F` for the product).
 fn dq_entry(m: &Rows, e: &Rows) -> DqEntry {
+    use crate::math::rotation::frob;
     let a = ibm_affine(*m);
-    let (lin, t) = (a.matrix3, a.translation);
-    let eps = (0..3)
-        .flat_map(|r| (0..3).map(move |c| (r, c)))
-        .map(|(r, c)| e[r][c] * e[r][c])
-        .sum::<f64>()
-        .sqrt();
-    let tau = DVec3::new(e[0][3], e[1][3], e[2][3]).length();
-    let frob = |m: DMat3| {
-        (m.col(0).length_squared() + m.col(1).length_squared() + m.col(2).length_squared()).sqrt()
-    };
-    let (a_f, inv_f) = (frob(lin), frob(lin.inverse()));
+    let (eps, tau) = (frobenius(e, 0..3), frobenius(e, 3..4));
+    let (a_f, inv_f) = (frobenius(m, 0..3), frob(a.matrix3.inverse()));
     let kappa = a_f * inv_f;
-    let mut rot = polar_rotation(lin);
-    if rot.determinant() < 0.0 {
-        rot = -rot;
-    }
-    let stretch = rot.transpose() * lin;
+    let (stretch, q, t) = crate::skin::split_f64(&a);
     let gamma3 = 3.0 * U / (1.0 - 3.0 * U);
     let d_rot = eps * inv_f + POLAR_ULPS * kappa * U;
     let dq = d_rot / (2.0 * std::f64::consts::SQRT_2) + 8.0 * U;
     DqEntry {
-        q: glam::DQuat::from_mat3(&rot),
+        q,
         t,
         stretch,
         stretch_norm: frob(stretch),

@@ -292,6 +292,13 @@ impl Primitive {
         }
     }
 
+    /// Simplified level `level` (≥ 1) as drawn: a primitive with fewer
+    /// levels repeats its coarsest; `None` for level 0 or without levels.
+    pub fn lod(&self, level: usize) -> Option<&Lod> {
+        let l = level.checked_sub(1)?;
+        self.lods.get(l.min(self.lods.len().saturating_sub(1)))
+    }
+
     /// Whether every vertex has a normal and a colour.
     pub fn is_complete(&self) -> bool {
         self.normals.len() == self.positions.len() && self.colors.len() == self.positions.len()

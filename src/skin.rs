@@ -217,7 +217,7 @@ pub fn positions_f64(
 /// A palette matrix as (stretch `P`, rotation `Q`, translation): `A = Q·P`.
 /// A mirrored palette (`det A < 0`) keeps a proper rotation, `A = (−Q)(−P)`,
 /// the reflection going into the stretch.
-fn split_f64(m: &DAffine3) -> (DMat3, DQuat, DVec3) {
+pub fn split_f64(m: &DAffine3) -> (DMat3, DQuat, DVec3) {
     let mut q = polar_rotation(m.matrix3);
     if q.determinant() < 0.0 {
         q = -q;

@@ -279,11 +279,7 @@ fn lod_chain(m: &crate::mesh::Mesh, levels: usize) -> Vec<(usize, f32)> {
             let mut tris = 0;
             let mut error = 0.0f32;
             for p in &m.primitives {
-                match p
-                    .lods
-                    .get(l.min(p.lods.len().max(1) - 1))
-                    .filter(|_| !p.lods.is_empty())
-                {
+                match p.lod(l + 1) {
                     Some(lod) => {
                         tris += lod.indices.len() / 3;
                         error = error.max(lod.error);

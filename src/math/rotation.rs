@@ -301,7 +301,8 @@ pub fn polar_rotation(m: DMat3) -> DMat3 {
     x
 }
 
-fn frob(m: DMat3) -> f64 {
+/// The Frobenius norm of `m`.
+pub fn frob(m: DMat3) -> f64 {
     m.to_cols_array().iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 

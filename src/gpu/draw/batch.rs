@@ -181,7 +181,7 @@ impl Batches {
                 let error = mesh
                     .primitives
                     .iter()
-                    .filter_map(|p| p.lods.get(l.min(p.lods.len().max(1) - 1)))
+                    .filter_map(|p| p.lod(l + 1))
                     .map(|lod| lod.error)
                     .fold(0.0f32, f32::max);
                 // Exact levels (error 0) count as a tiny error: still
@@ -325,10 +325,7 @@ fn level_geometry(
     level: usize,
 ) -> (std::borrow::Cow<'_, crate::mesh::Primitive>, Vec<u32>) {
     use std::borrow::Cow;
-    let lod = level
-        .checked_sub(1)
-        .and_then(|l| p.lods.get(l.min(p.lods.len().saturating_sub(1))));
-    let Some(lod) = lod else {
+    let Some(lod) = p.lod(level) else {
         // Completing splits a primitive without normals into flat-shaded
         // triangles, one vertex per index in order (`Primitive::complete`).
         let sources: Vec<u32> = if p.normals.len() == p.positions.len() {
@@ -357,45 +354,34 @@ fn level_geometry(
             remap[i as usize]
         })
         .collect();
-    let pick = |v: &[[f32; 3]]| -> Vec<[f32; 3]> {
-        if v.len() == p.positions.len() {
+    // Per-vertex attributes of the used vertices (absent ones stay absent).
+    fn pick<T: Copy>(v: &[T], used: &[u32], n: usize) -> Vec<T> {
+        if v.len() == n {
             used.iter().map(|&i| v[i as usize]).collect()
         } else {
             Vec::new()
         }
+    }
+    let n = p.positions.len();
+    let normals = if lod.flat {
+        Vec::new()
+    } else if lod.normals.len() == n {
+        pick(&lod.normals, &used, n)
+    } else {
+        pick(&p.normals, &used, n)
     };
     let sub = crate::mesh::Primitive {
-        positions: pick(&p.positions),
-        normals: if lod.flat {
-            Vec::new()
-        } else if lod.normals.len() == p.positions.len() {
-            pick(&lod.normals)
-        } else {
-            pick(&p.normals)
-        },
-        colors: if p.colors.len() == p.positions.len() {
-            used.iter().map(|&i| p.colors[i as usize]).collect()
-        } else {
-            Vec::new()
-        },
+        positions: pick(&p.positions, &used, n),
+        normals,
+        colors: pick(&p.colors, &used, n),
         indices,
-        joints: if p.joints.len() == p.positions.len() {
-            used.iter().map(|&i| p.joints[i as usize]).collect()
-        } else {
-            Vec::new()
-        },
-        weights: if p.weights.len() == p.positions.len() {
-            used.iter().map(|&i| p.weights[i as usize]).collect()
-        } else {
-            Vec::new()
-        },
-        uvs: if p.uvs.len() == p.positions.len() {
-            used.iter().map(|&i| p.uvs[i as usize]).collect()
-        } else {
-            Vec::new()
-        },
+        joints: pick(&p.joints, &used, n),
+        weights: pick(&p.weights, &used, n),
+        uvs: pick(&p.uvs, &used, n),
+        texture: p.texture,
+        base_color: p.base_color,
+        double_sided: p.double_sided,
         lods: Vec::new(),
-        ..p.clone()
     };
     let sources = if sub.normals.len() == sub.positions.len() {
         used
