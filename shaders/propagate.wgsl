@@ -12,6 +12,11 @@
 //                    column walks down it, carrying the world transform in
 //                    registers (a chain is one column).
 //
+// A scene larger than one binding is seen through windows (src/gpu/window.rs):
+// parents, locals and worlds are bound at slot params.out_base, and the
+// parents' worlds a second time at params.in_base, so every index below is
+// relative to its window. When the scene fits one binding both are 0.
+//
 // An affine transform is three rows of [L | t] (src/math/affine.rs); the
 // composition below is the same operation sequence as Affine32::compose.
 
@@ -24,10 +29,16 @@ struct Affine {
 struct Params {
     // propagate_level:   first slot, slot count.
     // propagate_run:     first level, end level (exclusive).
-    // propagate_columns: first slot, width (columns), depth (levels).
+    // propagate_columns: first slot, level width (the stride), depth
+    //                    (levels), columns walked (from the first slot).
     a: u32,
     b: u32,
     c: u32,
+    d: u32,
+    // The first slot of the window through which parents, locals and
+    // worlds are bound, and of the one through which worlds_in is bound.
+    out_base: u32,
+    in_base: u32,
 }
 
 const ROOT: u32 = 0xffffffffu;
@@ -39,6 +50,9 @@ var<immediate> params: Params;
 @group(0) @binding(1) var<storage, read> locals: array<Affine>;
 @group(0) @binding(2) var<storage, read_write> worlds: array<Affine>;
 @group(0) @binding(3) var<storage, read> level_offsets: array<u32>;
+// The same buffer as `worlds`, windowed at the parents of what a level or
+// column step writes (never written through this binding).
+@group(0) @binding(4) var<storage, read> worlds_in: array<Affine>;
 
 fn compose_row(a: vec4<f32>, l: Affine) -> vec4<f32> {
     return l.r0 * a.x + l.r1 * a.y + l.r2 * a.z + vec4<f32>(0.0, 0.0, 0.0, a.w);
@@ -48,13 +62,28 @@ fn compose(p: Affine, l: Affine) -> Affine {
     return Affine(compose_row(p.r0, l), compose_row(p.r1, l), compose_row(p.r2, l));
 }
 
+// Slot `i`'s world, its parent's world read from the input window.
 fn propagate_slot(i: u32) {
-    let parent = parents[i];
-    let local = locals[i];
+    let j = i - params.out_base;
+    let parent = parents[j];
+    let local = locals[j];
     if parent == ROOT {
-        worlds[i] = local;
+        worlds[j] = local;
     } else {
-        worlds[i] = compose(worlds[parent], local);
+        worlds[j] = compose(worlds_in[parent - params.in_base], local);
+    }
+}
+
+// The same, its parent's world read through the output window (a run, whose
+// window holds its levels and their parents).
+fn propagate_slot_in_place(i: u32) {
+    let j = i - params.out_base;
+    let parent = parents[j];
+    let local = locals[j];
+    if parent == ROOT {
+        worlds[j] = local;
+    } else {
+        worlds[j] = compose(worlds[parent - params.out_base], local);
     }
 }
 
@@ -74,7 +103,7 @@ fn propagate_run(@builtin(local_invocation_index) lane: u32) {
     for (var level = params.a; level < params.b; level++) {
         let end = level_offsets[level + 1u];
         for (var i = level_offsets[level] + lane; i < end; i += WORKGROUP) {
-            propagate_slot(i);
+            propagate_slot_in_place(i);
         }
         // Makes this level's writes visible to the whole workgroup before
         // the next level reads them as parents.
@@ -89,14 +118,14 @@ fn propagate_columns(
 ) {
     let width = params.b;
     let k = gid.x + gid.y * groups.x * WORKGROUP;
-    if k >= width {
+    if k >= params.d {
         return;
     }
-    var i = params.a + k;
+    var i = params.a + k - params.out_base;
     let parent = parents[i];
     var world = locals[i];
     if parent != ROOT {
-        world = compose(worlds[parent], world);
+        world = compose(worlds_in[parent - params.in_base], world);
     }
     worlds[i] = world;
     // Below the first level the parent of slot i is slot i - width, whose

@@ -17,6 +17,11 @@
 //           twice, as floats and as vec4
 //   locals: the propagation pass's local transforms (written here)
 //
+// A scene larger than one binding is sampled in chunks (src/gpu/window.rs):
+// slots is bound at a window of records and locals at a window of slots, so
+// a chunk's record k is slots[params.first + k] and its local is
+// locals[slot - params.locals_base]. When it fits, both bases are 0.
+//
 // Loads are what lavapipe pays for (per load, per invocation, about the same
 // for a vec4 as for a word), so each datum is read whole and rest-pose parts
 // only where no channel replaces them.
@@ -33,6 +38,8 @@ struct Params {
     times_base: u32,
     values_base: u32,
     placements_base: u32,
+    first: u32,
+    locals_base: u32,
 }
 
 const NO_CHANNEL: u32 = 0xffffffffu;
@@ -183,9 +190,10 @@ fn sample_locals(
     if i >= params.count {
         return;
     }
-    let a0 = slots[3u * i];
-    let a1 = slots[3u * i + 1u];
-    let a2 = slots[3u * i + 2u];
+    let rec = 3u * (params.first + i);
+    let a0 = slots[rec];
+    let a1 = slots[rec + 1u];
+    let a2 = slots[rec + 2u];
     let pm = poses4[params.placements_base / 4u + a0.y];
     let tc = wrap_time(pm.x + pm.y * params.time, pm.z, pm.w);
     let r = 3u * a1.x;
@@ -207,5 +215,5 @@ fn sample_locals(
     } else {
         s = poses4[r + 2u].xyz;
     }
-    locals[a0.x] = trs_to_affine(t, q, s);
+    locals[a0.x - params.locals_base] = trs_to_affine(t, q, s);
 }

@@ -564,3 +564,64 @@ fn a_small_file_that_expands_past_host_memory_is_refused_before_allocating() {
     }
     assert!(!png.exists(), "no image written");
 }
+
+/// `ORRERY_MAX_STORAGE_RANGE` (a test hook) makes one storage binding see
+/// 65,536 bytes: 1,344 worlds, 1,024 visible entries. The crowd (21,505
+/// slots, 16,384 placements) is then split across windows, and must
+/// validate and draw exactly as it does in one binding.
+#[test]
+fn commands_split_scenes_past_one_storage_binding() {
+    if common::gpu_skipped("windows_cli") {
+        return;
+    }
+    let run = |cap: Option<&str>, args: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_orrery"));
+        c.args(args).env("ORRERY_VALIDATION", "1");
+        if let Some(cap) = cap {
+            c.env("ORRERY_MAX_STORAGE_RANGE", cap);
+        }
+        c.current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("run orrery")
+    };
+    let small = Some("65536");
+    let (out, _) = expect_status(
+        &run(small, &["validate", "builtin:crowd", "--time", "2.5"]),
+        0,
+        "validate across windows",
+    );
+    assert!(out.contains("gpu: PASS"), "{out}");
+    assert!(out.contains("to fit one storage binding each"), "{out}");
+    let dir = std::env::temp_dir().join(format!("orrery-cli-windows-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (what, extra) in [
+        ("meshes", &["--impostors-below", "0"][..]),
+        ("impostors", &[][..]),
+    ] {
+        let mut pixels = Vec::new();
+        for (name, cap) in [("one", None), ("split", small)] {
+            let png = dir.join(format!("{what}-{name}.png"));
+            let mut args = vec!["render", "builtin:crowd", "--time", "3", "-o"];
+            args.push(png.to_str().unwrap());
+            args.extend_from_slice(extra);
+            let (_, err) = expect_status(&run(cap, &args), 0, what);
+            assert!(err.contains("validation: 0 errors"), "{what}: {err}");
+            pixels.push(std::fs::read(&png).unwrap());
+        }
+        assert!(
+            pixels[0] == pixels[1],
+            "{what}: the split crowd draws other pixels"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    // Skinning reads any joint's world: a skinned scene must fit a binding.
+    let rigged = "scenes/gltf/khronos/RiggedSimple/glTF/RiggedSimple.gltf";
+    let o = run(Some("4096"), &["validate", rigged, "--instances", "100"]);
+    let (_, err) = text(&o);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("skinned scene") && err.contains("4096 bytes"),
+        "{err}"
+    );
+}

@@ -241,17 +241,49 @@ fn empty_scene_does_not_crash() {
     });
 }
 
+/// Bytes one storage binding may see in the window tests: 1,000 worlds,
+/// so scenes of a few thousand slots need several windows.
+const SMALL_RANGE: u64 = 48 * 1000;
+
 #[test]
-fn too_large_for_the_storage_buffer_range_is_refused_with_the_numbers() {
-    with_gpu("too_large", |ctx| {
-        let limit = ctx.info.max_storage_buffer_range;
-        let nodes = (limit / 48 + 1) as usize;
-        let e = propagate::check_size(ctx, nodes).unwrap_err().to_string();
-        assert!(
-            e.contains(&limit.to_string()) && e.contains(&nodes.to_string()),
-            "{e}"
-        );
-        propagate::check_size(ctx, (limit / 48) as usize).unwrap();
+fn scenes_past_one_storage_binding_are_split_across_windows() {
+    with_gpu("windows", |ctx| {
+        ctx.cap_storage_range(Some(SMALL_RANGE));
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            for (what, s) in [
+                ("random tree", common::random_tree(20_000, 3_000, 71, false)),
+                ("deep random tree", common::random_tree(5_000, 8, 76, false)),
+                ("wide", common::wide(5_000, 72)),
+                ("chain", common::chain(5_000, 73)),
+                ("DAG crowd", common::dag_crowd(24, 24, 74)),
+            ] {
+                let f = common::flatten(&s);
+                let p = propagate::Propagator::new(
+                    ctx,
+                    &f.parent,
+                    &f.level_offsets,
+                    &cpu::locals_f32(&f.local),
+                )
+                .unwrap();
+                let (steps, dispatches) = (p.steps().len(), p.dispatches().len());
+                p.destroy(ctx);
+                assert!(
+                    dispatches > steps,
+                    "{what} ({} slots): {steps} steps, {dispatches} dispatches",
+                    f.parent.len()
+                );
+                check_against_reference(ctx, &s, &f);
+            }
+            // The sampler's records and locals are windowed too.
+            let s = common::animated_crowd(24, 24, 75);
+            let a = common::Animated::new(&s, 0, orrery::anim::Wrap::Loop);
+            let worst = common::check_animated(ctx, &a, &[0.0, 0.7, 3.1]);
+            assert!(worst <= 1.0, "animated crowd across windows: {worst}");
+        }));
+        ctx.cap_storage_range(None);
+        if let Err(e) = result {
+            std::panic::resume_unwind(e);
+        }
     });
 }
 

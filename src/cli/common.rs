@@ -42,7 +42,7 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
         // A scene too large for the device is bad input; any other GPU
         // failure is the machine's.
         let gpu = |g: &GpuError| {
-            if matches!(g, GpuError::TooLarge { .. }) {
+            if matches!(g, GpuError::TooLarge { .. } | GpuError::DeviceMemory { .. }) {
                 2
             } else {
                 3

@@ -112,6 +112,9 @@ fn validate(
         bar
     });
     let result = (|| -> Result<(), Failure> {
+        let binding = setup.anim.as_ref().map(|(b, _)| b);
+        let bytes = gpu::memory::scene_bytes(scene, flat, binding, false);
+        gpu::memory::check(&ctx, flat.parent.len(), bytes)?;
         let p = gpu::Propagator::new(&ctx, &flat.parent, &flat.level_offsets, &setup.rest32)?;
         let animator = setup
             .anim
@@ -208,6 +211,7 @@ fn validate(
             }
         }
         timing.steps = p.steps().to_vec();
+        timing.dispatches = p.dispatches().len();
         if let Some(s) = skinner {
             s.destroy(&ctx);
         }
@@ -269,6 +273,8 @@ struct Timing {
     sample_ms: Option<f64>,
     propagate_ms: Option<f64>,
     steps: Vec<Step>,
+    /// Dispatches the steps became, split to fit one storage binding.
+    dispatches: usize,
 }
 
 impl Timing {
@@ -326,7 +332,7 @@ fn print_reports(
         "times per frame: CPU f64 {:.3} ms, CPU f32 {:.3} ms, GPU {gpu} ({})",
         per(timing.f64_ms),
         per(timing.f32_ms),
-        describe_steps(&timing.steps)
+        describe_steps(&timing.steps, timing.dispatches)
     )?;
     writeln!(
         out,
@@ -394,7 +400,7 @@ fn print_reports(
     Ok(())
 }
 
-fn describe_steps(steps: &[Step]) -> String {
+fn describe_steps(steps: &[Step], dispatches: usize) -> String {
     let (mut levels, mut runs, mut columns, mut column_levels) = (0, 0, 0, 0);
     for s in steps {
         match s {
@@ -406,9 +412,14 @@ fn describe_steps(steps: &[Step]) -> String {
             }
         }
     }
+    let split = if dispatches > steps.len() {
+        format!(", split into {dispatches} to fit one storage binding each")
+    } else {
+        String::new()
+    };
     format!(
         "{} dispatches: {levels} per-level, {runs} narrow-level runs, \
-         {columns} of columns ({column_levels} levels, parent carried in registers)",
+         {columns} of columns ({column_levels} levels, parent carried in registers){split}",
         steps.len()
     )
 }

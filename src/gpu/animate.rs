@@ -7,7 +7,9 @@ use ash::vk;
 
 use super::{
     Buffer, Context, GpuError,
-    pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
+    pipeline::{Bound, ComputeLayout, StorageSet, dispatch_grid, spirv},
+    propagate::Windowed,
+    window::{ALIGN, Window, chunks},
 };
 use crate::bind::Binding;
 
@@ -20,6 +22,19 @@ struct Params {
     times_base: u32,
     values_base: u32,
     placements_base: u32,
+    first: u32,
+    locals_base: u32,
+}
+
+/// One sampling dispatch: records `first .. first + count` of a window of
+/// records starting at `records_base`, writing locals through the window
+/// starting at slot `locals_base`.
+#[derive(Debug, Clone, Copy)]
+struct Chunk {
+    records_base: u32,
+    first: u32,
+    count: u32,
+    locals_base: u32,
 }
 
 pub struct Animator {
@@ -31,11 +46,16 @@ pub struct Animator {
     clip: Buffer,
     poses: Buffer,
     params: Params,
+    records: Window,
+    locals: Window,
+    chunks: Vec<Chunk>,
 }
+
+const RECORD_BYTES: u64 = std::mem::size_of::<crate::bind::AnimSlot>() as u64;
 
 impl Animator {
     /// Uploads the binding; `locals` is the propagation pass's locals buffer.
-    pub fn new(ctx: &Context, binding: &Binding, locals: &Buffer) -> Result<Animator, GpuError> {
+    pub fn new(ctx: &Context, binding: &Binding, locals: Windowed) -> Result<Animator, GpuError> {
         let mut clip: Vec<u32> = Vec::new();
         for c in &binding.channels {
             clip.extend([c.time_start, c.key_count, c.value_start, c.interpolation]);
@@ -58,8 +78,46 @@ impl Animator {
         let slots_bytes: &[u8] = bytemuck::cast_slice(&binding.slots);
         let clip_bytes: &[u8] = bytemuck::cast_slice(&clip);
         let poses_bytes: &[u8] = bytemuck::cast_slice(&poses);
+        let range = ctx.max_storage_range();
+        for (buffer, bytes) in [("anim_clip", clip_bytes), ("anim_poses", poses_bytes)] {
+            if bytes.len() as u64 > range {
+                return Err(GpuError::TooLarge {
+                    buffer,
+                    unit: "words",
+                    nodes: bytes.len() / 4,
+                    per_node: 4,
+                    bytes: bytes.len() as u64,
+                    limit: range,
+                    max_nodes: range / 4,
+                });
+            }
+        }
+        let count = binding.slots.len() as u32;
+        let records = Window::new(count, RECORD_BYTES, range);
+        let lw = locals.window;
+        let slot_of = |k: u32| binding.slots[k as usize].slot;
+        let chunks = chunks(
+            count,
+            ALIGN,
+            records.span(),
+            |k| k,
+            |k| k + 1,
+            lw.span(),
+            |k| Some(slot_of(k)),
+        )
+        .into_iter()
+        .map(|(a, b)| {
+            let records_base = records.base(a, b);
+            Chunk {
+                records_base,
+                first: a - records_base,
+                count: b - a,
+                locals_base: lw.base(slot_of(a), slot_of(b - 1) + 1),
+            }
+        })
+        .collect();
         let mut bufs = ctx.create_storage_buffers(&[
-            ("anim_slots", slots_bytes.len() as u64, Some(slots_bytes)),
+            ("anim_slots", records.buffer_bytes(), Some(slots_bytes)),
             ("anim_clip", clip_bytes.len() as u64, Some(clip_bytes)),
             ("anim_poses", poses_bytes.len() as u64, Some(poses_bytes)),
         ])?;
@@ -81,20 +139,36 @@ impl Animator {
                 times_base,
                 values_base,
                 placements_base,
+                first: 0,
+                locals_base: 0,
             },
+            records,
+            locals: lw,
+            chunks,
         };
         // Each object is stored in `a` as soon as it exists, so one `destroy`
         // cleans up after a failure (null handles are ignored).
         let made = (|| {
             // Bindings 4 and 5 are vec4 views of the clip and pose buffers
             // (the shader reads a key value or a rest pose part in one load).
-            a.layout =
-                ctx.create_compute_layout("sample", 6, std::mem::size_of::<Params>() as u32)?;
+            a.layout = ctx.create_windowed_layout(
+                "sample",
+                6,
+                &[0, 3],
+                std::mem::size_of::<Params>() as u32,
+            )?;
             a.pipeline =
                 ctx.create_compute_pipeline(&a.layout, spirv!("sample", "sample_locals"))?;
-            let StorageSet { pool, set } = ctx.create_storage_set(
+            let StorageSet { pool, set } = ctx.create_windowed_set(
                 a.layout.set_layout,
-                &[&a.slots, &a.clip, &a.poses, locals, &a.clip, &a.poses],
+                &[
+                    Bound::Window(&a.slots, a.records),
+                    Bound::Whole(&a.clip),
+                    Bound::Whole(&a.poses),
+                    Bound::Window(locals.buffer, lw),
+                    Bound::Whole(&a.clip),
+                    Bound::Whole(&a.poses),
+                ],
             )?;
             (a.pool, a.set) = (pool, set);
             Ok(())
@@ -114,30 +188,40 @@ impl Animator {
             return;
         }
         let d = &ctx.device;
-        let params = Params {
-            time,
-            ..self.params
-        };
-        let [x, y, z] = dispatch_grid(ctx, self.params.count);
-        // SAFETY: handles owned by `self`; push constants match the layout.
+        // SAFETY: handles owned by `self`; push constants match the layout;
+        // the dynamic offsets are window starts. Chunks write disjoint slots,
+        // so they need no barrier between them.
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                self.layout.layout,
-                0,
-                &[self.set],
-                &[],
-            );
-            d.cmd_push_constants(
-                cmd,
-                self.layout.layout,
-                vk::ShaderStageFlags::COMPUTE,
-                0,
-                bytemuck::bytes_of(&params),
-            );
-            d.cmd_dispatch(cmd, x, y, z);
+            for c in &self.chunks {
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::COMPUTE,
+                    self.layout.layout,
+                    0,
+                    &[self.set],
+                    &[
+                        self.records.offset(c.records_base),
+                        self.locals.offset(c.locals_base),
+                    ],
+                );
+                let params = Params {
+                    time,
+                    count: c.count,
+                    first: c.first,
+                    locals_base: c.locals_base,
+                    ..self.params
+                };
+                d.cmd_push_constants(
+                    cmd,
+                    self.layout.layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    bytemuck::bytes_of(&params),
+                );
+                let [x, y, z] = dispatch_grid(ctx, c.count);
+                d.cmd_dispatch(cmd, x, y, z);
+            }
         }
     }
 

@@ -70,6 +70,9 @@ pub struct DeviceInfo {
     /// ray-cast impostors cast one ray per sample (antialiased edges).
     pub sample_shading: bool,
     pub queue_family: u32,
+    /// Bytes of device-local memory a scene may use, and where the figure
+    /// comes from (`VK_EXT_memory_budget`'s budget, or the heap's size).
+    pub device_memory: (u64, &'static str),
 }
 
 impl DeviceInfo {
@@ -197,6 +200,7 @@ pub struct Context {
     layer_loaded: bool,
     force_staging: AtomicBool,
     workgroups_x_cap: AtomicU32,
+    storage_range_cap: AtomicU64,
     pub info: DeviceInfo,
 }
 
@@ -378,11 +382,20 @@ impl Context {
         info.rendering = rendering;
         info.swapchain = swapchain;
         info.sample_shading = sample_shading;
-        let device_exts: Vec<*const std::ffi::c_char> = if swapchain {
-            vec![ash::khr::swapchain::NAME.as_ptr()]
-        } else {
-            vec![]
+        let has = |name: &CStr| {
+            dev_exts
+                .iter()
+                .any(|e| e.extension_name_as_c_str() == Ok(name))
         };
+        let budget_ext = has(ash::ext::memory_budget::NAME);
+        info.device_memory = device_memory(&instance, physical, budget_ext);
+        let mut device_exts: Vec<*const std::ffi::c_char> = Vec::new();
+        if swapchain {
+            device_exts.push(ash::khr::swapchain::NAME.as_ptr());
+        }
+        if budget_ext {
+            device_exts.push(ash::ext::memory_budget::NAME.as_ptr());
+        }
         let mut enable13 =
             vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(rendering);
         let features = vk::PhysicalDeviceFeatures::default().sample_rate_shading(sample_shading);
@@ -418,7 +431,7 @@ impl Context {
             physical_device: physical,
             debug_settings: Default::default(),
             buffer_device_address: false,
-            allocation_sizes: Default::default(),
+            allocation_sizes: gpu_allocator::AllocationSizes::new(64 << 20, 64 << 20),
         })
         .map_err(|source| GpuError::Alloc {
             name: "allocator".into(),
@@ -442,6 +455,13 @@ impl Context {
             layer_loaded,
             force_staging: AtomicBool::new(false),
             workgroups_x_cap: AtomicU32::new(0),
+            // A test hook, like `cap_storage_range`, for the commands.
+            storage_range_cap: AtomicU64::new(
+                std::env::var("ORRERY_MAX_STORAGE_RANGE")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0),
+            ),
             info,
         })
     }
@@ -489,6 +509,24 @@ impl Context {
     pub fn cap_workgroups_x(&self, cap: Option<u32>) {
         self.workgroups_x_cap
             .store(cap.unwrap_or(0), Ordering::Relaxed);
+    }
+
+    /// Binds at most `cap` bytes of a storage buffer (`None`: the device's
+    /// `maxStorageBufferRange`), so the tests split scenes across binding
+    /// windows ([`super::window`]) with small scenes. Applies to objects
+    /// created afterwards.
+    pub fn cap_storage_range(&self, cap: Option<u64>) {
+        self.storage_range_cap
+            .store(cap.unwrap_or(0), Ordering::Relaxed);
+    }
+
+    /// The most bytes one storage-buffer binding may see.
+    pub fn max_storage_range(&self) -> u64 {
+        let limit = self.info.max_storage_buffer_range;
+        match self.storage_range_cap.load(Ordering::Relaxed) {
+            0 => limit,
+            cap => cap.min(limit),
+        }
     }
 
     /// The most workgroups one dispatch may have along x.
@@ -571,6 +609,35 @@ impl Context {
     }
 }
 
+/// The largest device-local heap's budget (`VK_EXT_memory_budget`, when
+/// the device has it) or size.
+fn device_memory(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    budget_ext: bool,
+) -> (u64, &'static str) {
+    let mut budget = vk::PhysicalDeviceMemoryBudgetPropertiesEXT::default();
+    let mut props = vk::PhysicalDeviceMemoryProperties2::default();
+    if budget_ext {
+        props = props.push_next(&mut budget);
+    }
+    // SAFETY: a plain query on a valid physical device; the chain lives for the call.
+    unsafe { instance.get_physical_device_memory_properties2(physical, &mut props) };
+    let heaps = props.memory_properties;
+    let local = (0..heaps.memory_heap_count as usize)
+        .filter(|&h| {
+            heaps.memory_heaps[h]
+                .flags
+                .contains(vk::MemoryHeapFlags::DEVICE_LOCAL)
+        })
+        .max_by_key(|&h| heaps.memory_heaps[h].size);
+    match local {
+        Some(h) if budget_ext => (budget.heap_budget[h], "VK_EXT_memory_budget"),
+        Some(h) => (heaps.memory_heaps[h].size, "the device-local heap's size"),
+        None => (u64::MAX, "unknown"),
+    }
+}
+
 /// Picks discrete > integrated > virtual > CPU (or the `--device` match) among
 /// devices with a compute queue, and says which on stderr.
 fn choose_device(
@@ -617,6 +684,7 @@ fn choose_device(
                 & limits.framebuffer_depth_sample_counts)
                 .as_raw(),
             queue_family: family as u32,
+            device_memory: (u64::MAX, "unknown"),
         };
         candidates.push((rank, pd, family as u32, info));
     }

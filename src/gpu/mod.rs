@@ -16,6 +16,7 @@ pub mod buffer;
 pub mod context;
 pub mod draw;
 pub mod image;
+pub mod memory;
 pub mod pipeline;
 pub mod plan;
 pub mod present;
@@ -23,6 +24,7 @@ pub mod propagate;
 pub mod roofline;
 pub mod skin;
 pub mod stage;
+pub mod window;
 
 pub use buffer::{Buffer, BufferDesc};
 pub use context::{Context, ContextDesc, DeviceInfo, ValidationReport, ValidationWatch};
@@ -56,6 +58,16 @@ pub enum GpuError {
         "this Vulkan device or window cannot present (no VK_KHR_swapchain or no supported surface format)"
     )]
     NoSwapchain,
+    #[error(
+        "the scene ({nodes} nodes) needs about {:.2} GB of device memory but this device offers {:.2} GB ({origin})",
+        *bytes as f64 / 1e9, *available as f64 / 1e9
+    )]
+    DeviceMemory {
+        nodes: usize,
+        bytes: u64,
+        available: u64,
+        origin: &'static str,
+    },
     #[error("the validation layer reported {0} errors")]
     ValidationErrors(u64),
     #[error("Vulkan call {call} failed: {result}")]

@@ -4,7 +4,7 @@ use std::ffi::CString;
 
 use ash::vk;
 
-use super::{Context, GpuError, VkCall};
+use super::{Context, GpuError, VkCall, window::Window};
 
 /// SPIR-V of one entry point of one shader file, embedded at build time.
 macro_rules! spirv {
@@ -45,11 +45,24 @@ impl Context {
         storage_buffers: u32,
         push_constant_bytes: u32,
     ) -> Result<ComputeLayout, GpuError> {
+        self.create_windowed_layout(name, storage_buffers, &[], push_constant_bytes)
+    }
+
+    /// [`create_compute_layout`](Self::create_compute_layout) whose bindings
+    /// listed in `windowed` are dynamic storage buffers (bound through a
+    /// [`Window`](super::window::Window), their offsets given per dispatch).
+    pub fn create_windowed_layout(
+        &self,
+        name: &str,
+        storage_buffers: u32,
+        windowed: &[u32],
+        push_constant_bytes: u32,
+    ) -> Result<ComputeLayout, GpuError> {
         let bindings: Vec<_> = (0..storage_buffers)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_type(binding_type(windowed.contains(&b)))
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -127,6 +140,23 @@ impl Context {
     }
 }
 
+fn binding_type(windowed: bool) -> vk::DescriptorType {
+    if windowed {
+        vk::DescriptorType::STORAGE_BUFFER_DYNAMIC
+    } else {
+        vk::DescriptorType::STORAGE_BUFFER
+    }
+}
+
+/// What one binding of a [`StorageSet`] sees.
+#[derive(Clone, Copy)]
+pub enum Bound<'a> {
+    /// The whole buffer.
+    Whole(&'a super::Buffer),
+    /// A window of the buffer (a dynamic storage buffer of the window's range).
+    Window(&'a super::Buffer, Window),
+}
+
 /// A descriptor pool holding one set whose bindings 0..n are storage buffers.
 pub struct StorageSet {
     pub pool: vk::DescriptorPool,
@@ -150,9 +180,29 @@ impl Context {
         layout: vk::DescriptorSetLayout,
         buffers: &[&super::Buffer],
     ) -> Result<StorageSet, GpuError> {
-        let sizes = [vk::DescriptorPoolSize::default()
-            .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(buffers.len() as u32)];
+        let bound: Vec<_> = buffers.iter().map(|b| Bound::Whole(b)).collect();
+        self.create_windowed_set(layout, &bound)
+    }
+
+    /// A set of `layout` (from [`create_windowed_layout`](Self::create_windowed_layout))
+    /// whose binding `i` sees `bound[i]`.
+    pub fn create_windowed_set(
+        &self,
+        layout: vk::DescriptorSetLayout,
+        bound: &[Bound],
+    ) -> Result<StorageSet, GpuError> {
+        let windows = bound
+            .iter()
+            .filter(|b| matches!(b, Bound::Window(..)))
+            .count() as u32;
+        let sizes = [
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::STORAGE_BUFFER)
+                .descriptor_count((bound.len() as u32 - windows).max(1)),
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::STORAGE_BUFFER_DYNAMIC)
+                .descriptor_count(windows.max(1)),
+        ];
         let pool_info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(1)
             .pool_sizes(&sizes);
@@ -175,23 +225,28 @@ impl Context {
                 });
             }
         };
-        let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
+        let infos: Vec<[vk::DescriptorBufferInfo; 1]> = bound
             .iter()
             .map(|b| {
+                let (buffer, range) = match *b {
+                    Bound::Whole(b) => (b, vk::WHOLE_SIZE),
+                    Bound::Window(b, w) => (b, w.range()),
+                };
                 [vk::DescriptorBufferInfo::default()
-                    .buffer(b.raw)
+                    .buffer(buffer.raw)
                     .offset(0)
-                    .range(vk::WHOLE_SIZE)]
+                    .range(range)]
             })
             .collect();
         let writes: Vec<_> = infos
             .iter()
+            .zip(bound)
             .enumerate()
-            .map(|(i, info)| {
+            .map(|(i, (info, b))| {
                 vk::WriteDescriptorSet::default()
                     .dst_set(set)
                     .dst_binding(i as u32)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_type(binding_type(matches!(b, Bound::Window(..))))
                     .buffer_info(info)
             })
             .collect();

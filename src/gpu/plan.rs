@@ -104,6 +104,144 @@ pub fn plan(level_offsets: &[u32], parents: &[u32]) -> Vec<Step> {
     steps
 }
 
+/// One dispatch of a [`Step`], or of a piece of one, with the windows it
+/// is bound through (see [`super::window`]); `params` are the kernel's
+/// push constants `a, b, c, d, out_base, in_base` (`shaders/propagate.wgsl`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dispatch {
+    pub kind: Kind,
+    pub params: [u32; 6],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Level,
+    Run,
+    Columns,
+}
+
+impl Dispatch {
+    /// Invocations: slots of a level, columns walked, one workgroup of a run.
+    pub fn items(&self) -> u32 {
+        match self.kind {
+            Kind::Level => self.params[1],
+            Kind::Run => 64,
+            Kind::Columns => self.params[3],
+        }
+    }
+}
+
+/// The dispatches that carry out `steps` when parents, locals and worlds
+/// are seen through `window` (slots): a step whose slots, or whose parents,
+/// span more than a window is split into pieces that fit, each with its
+/// window bases. When the scene fits one window this is one dispatch per
+/// step with both bases 0.
+pub fn fit(
+    steps: &[Step],
+    level_offsets: &[u32],
+    parents: &[u32],
+    window: &super::window::Window,
+) -> Vec<Dispatch> {
+    use super::window::chunks;
+    const ROOT: u32 = u32::MAX;
+    let span = window.span();
+    let parent = |s: u32| Some(parents[s as usize]).filter(|&p| p != ROOT);
+    let in_base = |lo: u32, hi: u32| {
+        let mut r = (u32::MAX, 0);
+        for s in lo..hi {
+            if let Some(p) = parent(s) {
+                r = (r.0.min(p), r.1.max(p + 1));
+            }
+        }
+        if r.0 == u32::MAX {
+            0
+        } else {
+            window.base(r.0, r.1)
+        }
+    };
+    let mut out = Vec::new();
+    // Columns of `depth` levels from slot `first`, stride `width`, split into
+    // runs of columns whose slots and parents each fit a window.
+    let columns = |out: &mut Vec<Dispatch>, first: u32, width: u32, depth: u32| {
+        let pieces = chunks(
+            width,
+            1,
+            span,
+            |k| first + k,
+            |k| first + (depth - 1) * width + k + 1,
+            span,
+            |k| parent(first + k),
+        );
+        for (a, b) in pieces {
+            let lo = first + a;
+            let hi = first + (depth - 1) * width + b;
+            let params = [lo, width, depth, b - a, window.base(lo, hi), 0];
+            let in_b = in_base(lo, first + b);
+            out.push(Dispatch {
+                kind: if depth == 1 {
+                    Kind::Level
+                } else {
+                    Kind::Columns
+                },
+                params: if depth == 1 {
+                    [lo, b - a, 0, 0, params[4], in_b]
+                } else {
+                    [params[0], params[1], params[2], params[3], params[4], in_b]
+                },
+            });
+        }
+    };
+    for step in steps {
+        match *step {
+            Step::Level { first, count } => columns(&mut out, first, count, 1),
+            Step::Columns {
+                first,
+                width,
+                depth,
+            } => {
+                // As many levels per piece as fit a window (at least one).
+                let per = (span / width).clamp(1, depth);
+                let mut d = 0;
+                while d < depth {
+                    let n = per.min(depth - d);
+                    columns(&mut out, first + d * width, width, n);
+                    d += n;
+                }
+            }
+            Step::Run {
+                first_level,
+                end_level,
+            } => {
+                // A run's window holds its levels and the first one's
+                // parents; a level whose parents lie too far above is done
+                // as a level step instead.
+                let mut l = first_level as usize;
+                let end = end_level as usize;
+                while l < end {
+                    let (start, stop) = (level_offsets[l], level_offsets[l + 1]);
+                    let lo = (start..stop).filter_map(parent).min().unwrap_or(start);
+                    if stop - lo > span {
+                        columns(&mut out, start, stop - start, 1);
+                        l += 1;
+                        continue;
+                    }
+                    let mut e = l + 1;
+                    while e < end && level_offsets[e + 1] - lo <= span {
+                        e += 1;
+                    }
+                    let base = window.base(lo, level_offsets[e]);
+                    out.push(Dispatch {
+                        kind: Kind::Run,
+                        params: [l as u32, e as u32, 0, 0, base, base],
+                    });
+                    l = e;
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Whether level `l` (≥ 1) continues level `l - 1`: as wide, and the parent
 /// of its `k`-th slot is the `k`-th slot of the level above.
 fn continues(level_offsets: &[u32], parents: &[u32], l: usize) -> bool {
@@ -325,6 +463,117 @@ mod tests {
                 end_level: 4
             }]
         );
+    }
+
+    /// Runs the dispatches on the CPU, checking that every slot is written
+    /// once, after its parent, and that every access lies in its window.
+    fn simulate(o: &[u32], parents: &[u32], window: &crate::gpu::window::Window) -> usize {
+        let n = parents.len();
+        let mut written = vec![false; n];
+        let dispatches = fit(&plan(o, parents), o, parents, window);
+        let inside = |base: u32, s: u32, what: &str, d: &Dispatch| {
+            assert!(
+                s >= base
+                    && s < base + window.items
+                    && base.is_multiple_of(super::super::window::ALIGN),
+                "{what} {s} outside the window at {base} of {d:?}"
+            );
+        };
+        for d in &dispatches {
+            let [a, b, c, cnt, out_base, in_base] = d.params;
+            let write = |s: u32, parent_window: u32, written: &mut Vec<bool>| {
+                inside(out_base, s, "slot", d);
+                let p = parents[s as usize];
+                if p != ROOT {
+                    inside(parent_window, p, "parent", d);
+                    assert!(written[p as usize], "{d:?}: slot {s} before its parent {p}");
+                }
+                assert!(!written[s as usize], "slot {s} written twice");
+                written[s as usize] = true;
+            };
+            match d.kind {
+                Kind::Level => (a..a + b).for_each(|s| write(s, in_base, &mut written)),
+                Kind::Run => {
+                    for l in a..b {
+                        let l = l as usize;
+                        (o[l]..o[l + 1]).for_each(|s| write(s, out_base, &mut written));
+                    }
+                }
+                Kind::Columns => {
+                    for k in 0..cnt {
+                        write(a + k, in_base, &mut written);
+                        for dd in 1..c {
+                            // Below the first level the parent is in registers.
+                            let s = a + k + dd * b;
+                            inside(out_base, s, "slot", d);
+                            assert_eq!(parents[s as usize], s - b);
+                            assert!(!written[s as usize]);
+                            written[s as usize] = true;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(written.iter().all(|&w| w), "every slot written");
+        dispatches.len()
+    }
+
+    #[test]
+    fn dispatches_fit_their_windows_and_write_every_slot_once() {
+        use crate::gpu::window::Window;
+        let mut rng = 12345u64;
+        let mut next = |m: u32| {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((rng >> 33) % m as u64) as u32
+        };
+        for case in 0..40 {
+            let levels = 2 + next(12) as usize;
+            let widths: Vec<u32> = (0..levels)
+                .map(|_| match next(3) {
+                    0 => 1 + next(8),
+                    1 => 200 + next(400),
+                    _ => 1 + next(3000),
+                })
+                .collect();
+            let mut continued = vec![false; levels];
+            for c in continued.iter_mut().skip(1) {
+                *c = next(2) == 0;
+            }
+            // Equal widths where continued, so the columns exist.
+            let mut widths = widths;
+            for l in 1..levels {
+                if continued[l] {
+                    widths[l] = widths[l - 1];
+                }
+            }
+            let (o, mut parents) = shape(&widths, &continued);
+            // Spread the parents of levels that do not continue.
+            for l in 1..levels {
+                if !continued[l] {
+                    let (above, start, end) = (o[l - 1], o[l], o[l + 1]);
+                    let w_above = start - above;
+                    let w = end - start;
+                    for k in 0..w {
+                        parents[(start + k) as usize] =
+                            above + (k as u64 * w_above as u64 / w as u64) as u32;
+                    }
+                }
+            }
+            let n = parents.len() as u32;
+            for range in [48 * 200, 48 * 1000, 48 * 4096, 1 << 27] {
+                let w = Window::new(n, 48, range);
+                let count = simulate(&o, &parents, &w);
+                if w.whole() {
+                    assert_eq!(
+                        count,
+                        plan(&o, &parents).len(),
+                        "case {case}: one dispatch per step"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

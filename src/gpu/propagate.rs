@@ -12,8 +12,9 @@ use ash::vk;
 use super::{
     Buffer, Context, GpuError, VkCall,
     animate::Animator,
-    pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
-    plan::{self, Step},
+    pipeline::{Bound, ComputeLayout, StorageSet, dispatch_grid, spirv},
+    plan::{self, Dispatch, Kind, Step},
+    window::Window,
 };
 use crate::{bind::Binding, math::Affine32};
 
@@ -39,25 +40,22 @@ pub struct Propagator {
     offsets: Buffer,
     queries: Option<vk::QueryPool>,
     steps: Vec<Step>,
+    dispatches: Vec<Dispatch>,
+    window: Window,
     nodes: usize,
 }
 
-/// Checks that `nodes` slots fit the device's storage-buffer range.
-pub fn check_size(ctx: &Context, nodes: usize) -> Result<(), GpuError> {
-    let limit = ctx.info.max_storage_buffer_range;
-    let bytes = nodes as u64 * AFFINE_BYTES;
-    if bytes > limit {
-        return Err(GpuError::TooLarge {
-            unit: "nodes",
-            buffer: "worlds",
-            nodes,
-            per_node: AFFINE_BYTES,
-            bytes,
-            limit,
-            max_nodes: limit / AFFINE_BYTES,
-        });
-    }
-    Ok(())
+/// A per-slot buffer of the propagator and the window it is bound through
+/// (what the animation, skinning and drawing passes bind it with).
+#[derive(Clone, Copy)]
+pub struct Windowed<'a> {
+    pub buffer: &'a Buffer,
+    pub window: Window,
+}
+
+/// The window of `nodes` world transforms on this device.
+pub fn world_window(ctx: &Context, nodes: usize) -> Window {
+    Window::new(nodes as u32, AFFINE_BYTES, ctx.max_storage_range())
 }
 
 impl Propagator {
@@ -71,20 +69,17 @@ impl Propagator {
     ) -> Result<Propagator, GpuError> {
         assert_eq!(parent.len(), locals.len());
         let nodes = parent.len();
-        check_size(ctx, nodes)?;
+        let window = world_window(ctx, nodes);
+        let slots = window.padded as u64;
 
         let mut buffers = ctx.create_storage_buffers(&[
-            (
-                "parents",
-                nodes as u64 * 4,
-                Some(bytemuck::cast_slice(parent)),
-            ),
+            ("parents", slots * 4, Some(bytemuck::cast_slice(parent))),
             (
                 "locals",
-                nodes as u64 * AFFINE_BYTES,
+                slots * AFFINE_BYTES,
                 Some(bytemuck::cast_slice(locals)),
             ),
-            ("worlds", nodes as u64 * AFFINE_BYTES, None),
+            ("worlds", slots * AFFINE_BYTES, None),
             (
                 "level_offsets",
                 level_offsets.len() as u64 * 4,
@@ -111,9 +106,13 @@ impl Propagator {
             worlds,
             offsets,
             queries: None,
-            steps: plan::plan(level_offsets, parent),
+            steps: Vec::new(),
+            dispatches: Vec::new(),
+            window,
             nodes,
         };
+        p.steps = plan::plan(level_offsets, parent);
+        p.dispatches = plan::fit(&p.steps, level_offsets, parent, &window);
         match p.create_objects(ctx) {
             Ok(()) => Ok(p),
             Err(e) => {
@@ -124,15 +123,22 @@ impl Propagator {
     }
 
     fn create_objects(&mut self, ctx: &Context) -> Result<(), GpuError> {
-        self.layout = ctx.create_compute_layout("propagate", 4, 12)?;
+        self.layout = ctx.create_windowed_layout("propagate", 5, &[0, 1, 2, 4], 24)?;
         let layout = &self.layout;
         self.level = ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_level"))?;
         self.run = ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_run"))?;
         self.columns =
             ctx.create_compute_pipeline(layout, spirv!("propagate", "propagate_columns"))?;
-        let StorageSet { pool, set } = ctx.create_storage_set(
+        let w = self.window;
+        let StorageSet { pool, set } = ctx.create_windowed_set(
             self.layout.set_layout,
-            &[&self.parents, &self.locals, &self.worlds, &self.offsets],
+            &[
+                Bound::Window(&self.parents, self.parents_window()),
+                Bound::Window(&self.locals, w),
+                Bound::Window(&self.worlds, w),
+                Bound::Whole(&self.offsets),
+                Bound::Window(&self.worlds, w),
+            ],
         )?;
         (self.pool, self.set) = (pool, set);
         if ctx.info.timestamp_period_ns.is_some() {
@@ -157,14 +163,32 @@ impl Propagator {
         &self.steps
     }
 
+    /// The dispatches the steps became, split to fit the windows.
+    pub fn dispatches(&self) -> &[Dispatch] {
+        &self.dispatches
+    }
+
+    fn parents_window(&self) -> Window {
+        Window {
+            item_bytes: 4,
+            ..self.window
+        }
+    }
+
     /// The world-transform buffer (the graphics pass reads it).
-    pub fn worlds_buffer(&self) -> &Buffer {
-        &self.worlds
+    pub fn worlds_buffer(&self) -> Windowed<'_> {
+        Windowed {
+            buffer: &self.worlds,
+            window: self.window,
+        }
     }
 
     /// The local-transform buffer (the animation pass writes into it).
-    pub fn locals_buffer(&self) -> &Buffer {
-        &self.locals
+    pub fn locals_buffer(&self) -> Windowed<'_> {
+        Windowed {
+            buffer: &self.locals,
+            window: self.window,
+        }
     }
 
     /// Records one frame: the animation pass (if any) at `time`, a barrier,
@@ -240,37 +264,32 @@ impl Propagator {
             }
         }
         // SAFETY: all handles are alive and owned by `self`; push constants
-        // match the layout's 12-byte range.
+        // match the layout's 24-byte range; the dynamic offsets are window
+        // starts, so each binding's range lies inside its buffer.
         unsafe {
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                self.layout.layout,
-                0,
-                &[self.set],
-                &[],
-            );
-            for (i, step) in self.steps.iter().enumerate() {
+            let (w, pw) = (self.window, self.parents_window());
+            for (i, dispatch) in self.dispatches.iter().enumerate() {
                 if i > 0 {
                     compute_barrier();
                 }
-                let (pipeline, params, groups) = match *step {
-                    Step::Level { first, count } => {
-                        (self.level, [first, count, 0], dispatch_grid(ctx, count))
-                    }
-                    Step::Run {
-                        first_level,
-                        end_level,
-                    } => (self.run, [first_level, end_level, 0], [1, 1, 1]),
-                    Step::Columns {
-                        first,
-                        width,
-                        depth,
-                    } => (
-                        self.columns,
-                        [first, width, depth],
-                        dispatch_grid(ctx, width),
-                    ),
+                let [.., out_base, in_base] = dispatch.params;
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::COMPUTE,
+                    self.layout.layout,
+                    0,
+                    &[self.set],
+                    &[
+                        pw.offset(out_base),
+                        w.offset(out_base),
+                        w.offset(out_base),
+                        w.offset(in_base),
+                    ],
+                );
+                let (pipeline, groups) = match dispatch.kind {
+                    Kind::Level => (self.level, dispatch_grid(ctx, dispatch.items())),
+                    Kind::Run => (self.run, [1, 1, 1]),
+                    Kind::Columns => (self.columns, dispatch_grid(ctx, dispatch.items())),
                 };
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
                 d.cmd_push_constants(
@@ -278,7 +297,7 @@ impl Propagator {
                     self.layout.layout,
                     vk::ShaderStageFlags::COMPUTE,
                     0,
-                    bytemuck::cast_slice(&params),
+                    bytemuck::cast_slice(&dispatch.params),
                 );
                 d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
             }

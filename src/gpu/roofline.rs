@@ -22,7 +22,18 @@ pub struct CopyKernel {
 
 impl CopyKernel {
     pub fn new(ctx: &Context, nodes: usize) -> Result<CopyKernel, GpuError> {
-        super::propagate::check_size(ctx, nodes)?;
+        let (bytes, limit) = (nodes as u64 * 48, ctx.max_storage_range());
+        if bytes > limit {
+            return Err(GpuError::TooLarge {
+                buffer: "copy src",
+                unit: "nodes",
+                nodes,
+                per_node: 48,
+                bytes,
+                limit,
+                max_nodes: limit / 48,
+            });
+        }
         let vec4s = (nodes * 3) as u32;
         let mut bufs = ctx.create_storage_buffers(&[
             ("copy src", vec4s as u64 * 16, None),

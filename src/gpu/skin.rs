@@ -30,6 +30,7 @@ use glam::DVec3;
 use super::{
     Buffer, Context, GpuError, VkCall,
     pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
+    propagate::Windowed,
 };
 use crate::{
     math::Affine32,
@@ -159,10 +160,11 @@ impl Skinner {
         ctx: &Context,
         scene: &Scene,
         drawn: &[DrawnPrimitive],
-        worlds: &Buffer,
+        worlds: Windowed,
         mode: Skinning,
         readback: bool,
     ) -> Result<Option<Skinner>, GpuError> {
+        let (worlds, world_window) = (worlds.buffer, worlds.window);
         let mode = match mode {
             Skinning::Linear => 0,
             Skinning::DualQuaternion => 1,
@@ -217,6 +219,22 @@ impl Skinner {
         if groups.is_empty() {
             return Ok(None);
         }
+        // The palette pass reads any joint's world: the skinned scene's
+        // worlds must fit one binding (the one size limit left; see
+        // `super::window`).
+        let w = world_window;
+        if !w.whole() {
+            let limit = ctx.max_storage_range();
+            return Err(GpuError::TooLarge {
+                buffer: "worlds (of a skinned scene)",
+                unit: "nodes",
+                nodes: w.count as usize,
+                per_node: w.item_bytes,
+                bytes: w.count as u64 * w.item_bytes,
+                limit,
+                max_nodes: limit / w.item_bytes,
+            });
+        }
         let (mut records_data, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
         let mut outputs = vec![None; drawn.len()];
         let mut out_base = 0u32;
@@ -261,7 +279,7 @@ impl Skinner {
             out_base = 0;
         }
         // Each buffer is one storage binding: refuse what does not fit one.
-        let limit = ctx.info.max_storage_buffer_range;
+        let limit = ctx.max_storage_range();
         for (buffer, unit, items, per) in [
             ("skinned", "skinned vertices", out_base as u64, 16u64),
             (

@@ -48,6 +48,8 @@ impl Stage {
             bounds,
             skinning,
         } = *desc;
+        let bytes = super::memory::scene_bytes(scene, flat, binding, true);
+        super::memory::check(ctx, flat.parent.len(), bytes)?;
         let rest = cpu::locals_f32(&flat.local);
         let propagator = Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?;
         let animator = match binding

@@ -5,11 +5,14 @@
 
 use super::{NodeId, NodeLabel, Scene, SceneError};
 
-/// The most flattened slots (expanded nodes) a scene may have. Host memory
-/// for the flat arrays and the f64 reference is about 200 bytes per slot,
-/// so this is ~7 GB; the GPU limit (`maxStorageBufferRange`) usually bites
-/// first and is checked separately with the device's own number.
-pub const MAX_SLOTS: u64 = 1 << 25;
+/// The most flattened slots (expanded nodes) a scene may have: the one hard
+/// limit left. A slot is a `u32` everywhere, and the GPU binds its world
+/// through a window whose dynamic offset is a `u32` byte count, so a world
+/// must start below 4 GiB: 89,478,485 worlds of 48 bytes. What a machine
+/// can really hold is checked with its own numbers before anything is
+/// allocated: host memory after loading (`cli::common::check_host_memory`),
+/// device memory after flattening (`gpu::memory`).
+pub const MAX_SLOTS: u64 = 89_478_400;
 
 /// Validates the scene's graph and returns how many slots it expands to.
 pub fn validate(scene: &Scene) -> Result<u64, SceneError> {

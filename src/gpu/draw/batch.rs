@@ -8,7 +8,26 @@
 use ash::vk;
 
 use super::{Pass, for_each_placement, impostor};
-use crate::{flat::Flat, gpu::skin::SkinDraw, mesh::Mesh, scene::Scene};
+use crate::{
+    flat::Flat,
+    gpu::{
+        skin::SkinDraw,
+        window::{ALIGN, Window, chunks},
+    },
+    mesh::Mesh,
+    scene::Scene,
+};
+
+/// The binding windows the draw pass's lists must fit (see
+/// [`crate::gpu::window`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Limits {
+    /// The propagation pass's worlds.
+    pub worlds: Window,
+    /// The most visible-list entries a group of placements (all its levels)
+    /// may span.
+    pub entry_span: u32,
+}
 
 /// By default a placement is drawn at the coarsest level of detail whose
 /// simplification error ([`crate::mesh::Lod::error`]) projects to at most
@@ -56,6 +75,9 @@ pub(super) struct Draw {
     pub(super) end: u32,
     /// The cull counter holding its list's length.
     pub(super) counter: u32,
+    /// The first entry of the visible list's window the draw binds
+    /// (`first` and `end` are absolute).
+    pub(super) window: u32,
     pub(super) copies: u32,
     pub(super) cull: vk::CullModeFlags,
     pub(super) color: [f32; 4],
@@ -85,6 +107,12 @@ pub(super) struct MeshCull {
     pub(super) lods: [f32; 4],
     /// 0 rigid; skinned: 1 linear blending, 2 dual quaternions.
     pub(super) skinned: u32,
+    /// The first slot of the worlds window the cull binds (the placement
+    /// list holds slots relative to it).
+    pub(super) worlds_base: u32,
+    /// The first entry of the window of the visible list (and of the
+    /// placement list) the group is bound through.
+    pub(super) window: u32,
 }
 
 impl MeshCull {
@@ -120,6 +148,7 @@ impl Batches {
         flat: &Flat,
         skinned: &dyn Fn(u32, usize) -> Option<SkinDraw>,
         palette: &dyn Fn(usize) -> Option<u32>,
+        limits: Limits,
     ) -> Batches {
         let meshes: &[Mesh] = &scene.meshes;
         let det_sign = crate::flat::world_det_signs(scene, flat);
@@ -156,17 +185,6 @@ impl Batches {
             }
             let skin_at = |k: usize| skinned(m as u32, k).filter(|_| all_skinned[m]);
             let is_skinned = skin_at(0).is_some();
-            let first = instance_slots.len() as u32;
-            if is_skinned {
-                // A skinned placement is found by its palette.
-                instance_slots.extend(
-                    slots
-                        .iter()
-                        .map(|&[slot, tint]| [palette(slot as usize).unwrap_or_default(), tint]),
-                );
-            } else {
-                instance_slots.extend_from_slice(slots);
-            }
             // Levels of detail: the mesh's coarsest level is its primitives'
             // coarsest (a primitive with fewer levels repeats its last).
             let levels = 1 + mesh
@@ -188,24 +206,6 @@ impl Batches {
                 // ordered after the finer ones.
                 *t = (error / radius.max(f32::MIN_POSITIVE)).max(1e-12);
             }
-            // Padding for the shared ranges: one block per level.
-            instance_slots.extend(std::iter::repeat_n([0u32; 2], slots.len() * (levels - 1)));
-            let counter = next_counter;
-            let cull = MeshCull {
-                first,
-                count: slots.len() as u32,
-                sphere: [centre[0], centre[1], centre[2], radius],
-                solid: mesh.solid.map(|s| s.centre),
-                counter,
-                levels: levels as u32,
-                lods,
-                skinned: match skin_at(0) {
-                    Some(d) => 1 + d.mode,
-                    None => 0,
-                },
-            };
-            next_counter += cull.counters();
-            culls.push(cull);
             // A closed mesh culls the faces that point away: back faces,
             // or front faces where every placement is mirrored (det < 0).
             let facing = match sign[m] {
@@ -213,6 +213,9 @@ impl Batches {
                 Some(-1) => vk::CullModeFlags::FRONT,
                 _ => vk::CullModeFlags::NONE,
             };
+            // The mesh's draws, once: each group below draws them from its
+            // own entries with its own counters (`first`: the level).
+            let mut templates = Vec::new();
             for (k, p) in mesh.primitives.iter().enumerate() {
                 let skin = skin_at(k);
                 for level in 0..levels {
@@ -249,7 +252,7 @@ impl Batches {
                     if level == 0 {
                         triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
                     }
-                    draws.push(Draw {
+                    templates.push(Draw {
                         pipeline: if skin.is_some() {
                             Pass::Skinned
                         } else {
@@ -259,9 +262,10 @@ impl Batches {
                         index_count: (p.indices.len() * copies) as u32,
                         copies: copies as u32,
                         vertex_offset,
-                        first: first + level as u32 * slots.len() as u32,
+                        first: level as u32,
                         end: 0,
-                        counter: counter + level as u32,
+                        counter: level as u32,
+                        window: 0,
                         cull: if p.double_sided || skin.is_some() {
                             vk::CullModeFlags::NONE
                         } else {
@@ -281,14 +285,80 @@ impl Batches {
                     });
                 }
             }
-            if let Some(solid) = &mesh.solid {
-                draws.push(impostor::quad_draw(
-                    solid,
-                    slots.len(),
+            // Groups of placements that fit the windows: their entries (all
+            // levels) one window of the visible list, and their slots one
+            // window of the worlds (skinned placements are found by palette).
+            let groups = chunks(
+                slots.len() as u32,
+                1,
+                (limits.entry_span / levels as u32).max(1),
+                |k| k,
+                |k| k + 1,
+                limits.worlds.span(),
+                |k| Some(slots[k as usize][0]).filter(|_| !is_skinned),
+            );
+            for (a, b) in groups {
+                let group = &slots[a as usize..b as usize];
+                let count = group.len() as u32;
+                // A group starts at a window start.
+                instance_slots.resize(
+                    instance_slots.len().next_multiple_of(ALIGN as usize),
+                    [0; 2],
+                );
+                let first = instance_slots.len() as u32;
+                let (lo, hi) = group.iter().fold((u32::MAX, 0), |(lo, hi), s| {
+                    (lo.min(s[0]), hi.max(s[0] + 1))
+                });
+                let worlds_base = if is_skinned {
+                    0
+                } else {
+                    limits.worlds.base(lo, hi)
+                };
+                if is_skinned {
+                    // A skinned placement is found by its palette.
+                    instance_slots.extend(
+                        group.iter().map(|&[slot, tint]| {
+                            [palette(slot as usize).unwrap_or_default(), tint]
+                        }),
+                    );
+                } else {
+                    instance_slots
+                        .extend(group.iter().map(|&[slot, tint]| [slot - worlds_base, tint]));
+                }
+                // Padding for the shared ranges: one block per level.
+                instance_slots.extend(std::iter::repeat_n([0u32; 2], group.len() * (levels - 1)));
+                let counter = next_counter;
+                let cull = MeshCull {
                     first,
-                    counter + levels as u32,
-                    &mut indices,
-                ));
+                    count,
+                    sphere: [centre[0], centre[1], centre[2], radius],
+                    solid: mesh.solid.map(|s| s.centre),
+                    counter,
+                    levels: levels as u32,
+                    lods,
+                    skinned: match skin_at(0) {
+                        Some(d) => 1 + d.mode,
+                        None => 0,
+                    },
+                    worlds_base,
+                    window: 0,
+                };
+                next_counter += cull.counters();
+                culls.push(cull);
+                draws.extend(templates.iter().map(|t| Draw {
+                    first: first + t.first * count,
+                    counter: counter + t.counter,
+                    ..*t
+                }));
+                if let Some(solid) = &mesh.solid {
+                    draws.push(impostor::quad_draw(
+                        solid,
+                        group.len(),
+                        first,
+                        counter + levels as u32,
+                        &mut indices,
+                    ));
+                }
             }
         }
         Batches {
@@ -298,6 +368,21 @@ impl Batches {
             draws,
             culls,
             triangle_count,
+        }
+    }
+
+    /// Sets each group's and draw's visible-list window, once the list's
+    /// `window` is known.
+    pub fn place_windows(&mut self, window: &Window) {
+        let mut by_counter = std::collections::HashMap::new();
+        for c in &mut self.culls {
+            c.window = window.base(c.first, c.first + c.count * c.levels);
+            for k in 0..c.counters() {
+                by_counter.insert(c.counter + k, c.window);
+            }
+        }
+        for d in &mut self.draws {
+            d.window = by_counter[&d.counter];
         }
     }
 

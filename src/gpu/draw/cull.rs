@@ -79,19 +79,29 @@ impl Renderer {
             vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
         );
         let layout = self.cull_layout.layout;
+        let bind = |worlds: u32, entries: u32| {
+            // SAFETY: the set is owned by `self`; the offsets are window starts.
+            unsafe {
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::COMPUTE,
+                    layout,
+                    0,
+                    &[self.cull_set.set],
+                    &[
+                        self.worlds_window.offset(worlds),
+                        self.placement_window().offset(entries),
+                        self.entries.offset(entries),
+                    ],
+                )
+            };
+        };
         // SAFETY: pipelines, layout and set are owned by `self`; push
         // constants match the layout's range.
         unsafe {
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                layout,
-                0,
-                &[self.cull_set.set],
-                &[],
-            );
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.cull_pipeline);
             for m in &self.meshes {
+                bind(m.worlds_base, m.window);
                 push.sphere = m.sphere;
                 push.lod[1] = if m.solid.is_some() {
                     view.impostors_below
@@ -106,7 +116,7 @@ impl Renderer {
                     }),
                 };
                 push.lod[3] = m.levels as f32;
-                push.range = [m.first, m.count, m.skinned, m.counter];
+                push.range = [m.first - m.window, m.count, m.skinned, m.counter];
                 d.cmd_push_constants(
                     cmd,
                     layout,
@@ -125,6 +135,7 @@ impl Renderer {
             vk::AccessFlags::SHADER_READ,
         );
         push.range = [self.draws.len() as u32, 0, 0, 0];
+        bind(0, 0);
         // SAFETY: as above.
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.finish_pipeline);

@@ -44,6 +44,7 @@ pub(super) fn quad_draw(
         first: 0,
         end: first + placements as u32,
         counter,
+        window: 0,
         cull: vk::CullModeFlags::NONE,
         color: solid.color,
         texture: None,

@@ -28,7 +28,9 @@ use gpu_allocator::MemoryLocation;
 use super::{
     Buffer, BufferDesc, Context, GpuError,
     pipeline::{ComputeLayout, StorageSet},
+    propagate::Windowed,
     skin::Skinner,
+    window::Window,
 };
 use crate::{flat::Flat, flat::NOT_A_CELL, scene::Scene};
 pub use batch::{BATCH_VERTICES, LOD_PIXEL_ERROR, batch_copies};
@@ -189,6 +191,10 @@ pub struct Renderer {
     buffers: Vec<Buffer>,
     meshes: Vec<MeshCull>,
     draws: Vec<Draw>,
+    /// The windows of the visible list (and placement list) and of the
+    /// worlds (see [`crate::gpu::window`]).
+    entries: Window,
+    worlds_window: Window,
     pub samples: u32,
     pub color_format: vk::Format,
     /// Placements of meshes in the scene and their triangles (before culling).
@@ -215,7 +221,7 @@ impl Renderer {
         ctx: &Context,
         scene: &Scene,
         flat: &Flat,
-        worlds: &Buffer,
+        worlds: Windowed,
         skinner: Option<&Skinner>,
         color_format: vk::Format,
         samples: u32,
@@ -223,37 +229,50 @@ impl Renderer {
         if !ctx.info.rendering {
             return Err(GpuError::NoRendering);
         }
-        let batches = Batches::build(
+        let range = ctx.max_storage_range();
+        let mut batches = Batches::build(
             scene,
             flat,
             &|m, k| skinner.and_then(|s| s.draw_info(m, k)),
             &|slot| skinner.and_then(|s| s.palette_index(slot)),
+            batch::Limits {
+                worlds: worlds.window,
+                entry_span: Window::split_span(ENTRY_BYTES as u64, range),
+            },
         );
+        // The visible list and the placement list are seen through windows
+        // of as many entries, starting at the same entry.
+        let entries = Window::new(
+            batches.instance_slots.len() as u32,
+            ENTRY_BYTES as u64,
+            range,
+        );
+        // Window offsets are u32 byte counts.
+        if entries.buffer_bytes() > u32::MAX as u64 {
+            let limit = u32::MAX as u64;
+            return Err(GpuError::TooLarge {
+                buffer: "visible placements",
+                unit: "entries (placements × levels of detail)",
+                nodes: entries.count as usize,
+                per_node: ENTRY_BYTES as u64,
+                bytes: entries.buffer_bytes(),
+                limit,
+                max_nodes: limit / ENTRY_BYTES as u64,
+            });
+        }
+        batches.place_windows(&entries);
         let placements: u64 = batches.culls.iter().map(|c| c.count as u64).sum();
         let (indirect, draw_counter) = (batches.indirect(), batches.draw_counter());
         let Batches {
             vertices,
             indices,
-            instance_slots,
+            mut instance_slots,
             draws,
             culls,
             triangle_count,
         } = batches;
+        instance_slots.resize(entries.padded as usize, [0; 2]);
         let total = instance_slots.len();
-        // Each visible list is one storage binding.
-        let limit = ctx.info.max_storage_buffer_range;
-        let bytes = (total * ENTRY_BYTES) as u64;
-        if bytes > limit {
-            return Err(GpuError::TooLarge {
-                unit: "placements",
-                buffer: "visible placements",
-                nodes: total,
-                per_node: ENTRY_BYTES as u64,
-                bytes,
-                limit,
-                max_nodes: limit / ENTRY_BYTES as u64,
-            });
-        }
         let storage = |name, size: usize, extra: vk::BufferUsageFlags| {
             let mut desc = BufferDesc::storage(name, size.max(16) as u64);
             desc.usage |= extra;
@@ -339,6 +358,8 @@ impl Renderer {
             buffers,
             meshes: culls,
             draws,
+            entries,
+            worlds_window: worlds.window,
             samples,
             color_format,
             instance_count: placements,
@@ -359,6 +380,15 @@ impl Renderer {
                 renderer.destroy(ctx);
                 Err(e)
             }
+        }
+    }
+
+    /// The placement list's window: as many entries as the visible list's,
+    /// starting where it does.
+    fn placement_window(&self) -> Window {
+        Window {
+            item_bytes: 8,
+            ..self.entries
         }
     }
 

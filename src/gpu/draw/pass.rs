@@ -35,15 +35,9 @@ impl Renderer {
             if !self.draws.is_empty() {
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
                 d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
-                d.cmd_bind_descriptor_sets(
-                    cmd,
-                    vk::PipelineBindPoint::GRAPHICS,
-                    self.layout,
-                    0,
-                    &[self.set.set],
-                    &[],
-                );
             }
+            // Set 0 is rebound where a draw's visible-list window changes.
+            let mut window = None;
             // All triangle draws, then all impostor draws: one pipeline bind each.
             for (pipeline, handle) in [
                 (Pass::Mesh, self.mesh_pipeline),
@@ -59,6 +53,17 @@ impl Renderer {
                         d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, handle);
                         bound = true;
                     }
+                    if window != Some(draw.window) {
+                        d.cmd_bind_descriptor_sets(
+                            cmd,
+                            vk::PipelineBindPoint::GRAPHICS,
+                            self.layout,
+                            0,
+                            &[self.set.set],
+                            &[self.entries.offset(draw.window)],
+                        );
+                        window = Some(draw.window);
+                    }
                     if pipeline != Pass::Solid {
                         d.cmd_bind_descriptor_sets(
                             cmd,
@@ -70,7 +75,12 @@ impl Renderer {
                         );
                     }
                     push.color = draw.color;
-                    push.batch = [draw.first, draw.copies, draw.counter, draw.end];
+                    // Entries relative to the window (`end` 0: not an impostor).
+                    let (first, end) = match draw.end {
+                        0 => (draw.first - draw.window, 0),
+                        end => (0, end - draw.window),
+                    };
+                    push.batch = [first, draw.copies, draw.counter, end];
                     push.solid = draw.solid;
                     d.cmd_set_cull_mode(cmd, draw.cull);
                     d.cmd_push_constants(

@@ -10,7 +10,12 @@ use super::{
     COUNTERS, DEPTH_FORMAT, DRAW_COUNTER, INDIRECT, INSTANCES, Push, Renderer, VISIBLE,
     batch::Vertex, cull::CullPush,
 };
-use crate::gpu::{Buffer, Context, GpuError, VkCall, image::sample_flags, pipeline::spirv};
+use crate::gpu::{
+    Buffer, Context, GpuError, VkCall,
+    image::sample_flags,
+    pipeline::{Bound, spirv},
+    propagate::Windowed,
+};
 
 pub(super) fn shader(ctx: &Context, spirv: &[u8]) -> Result<vk::ShaderModule, GpuError> {
     let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).expect("whole SPIR-V words");
@@ -189,15 +194,20 @@ impl Renderer {
     pub(super) fn create_pipelines(
         &mut self,
         ctx: &Context,
-        worlds: &Buffer,
+        worlds: Windowed,
         skinned: Option<[&Buffer; 4]>,
     ) -> Result<(), GpuError> {
         let d = &ctx.device;
+        // Binding 0, the visible list, is seen through a window.
         let bindings: Vec<_> = (0..5)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_type(if b == 0 {
+                        vk::DescriptorType::STORAGE_BUFFER_DYNAMIC
+                    } else {
+                        vk::DescriptorType::STORAGE_BUFFER
+                    })
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::VERTEX)
             })
@@ -228,14 +238,14 @@ impl Renderer {
         // read: any buffer will do.
         let any = &self.buffers[VISIBLE];
         let [palette, rigid, records, bounds] = skinned.unwrap_or([any; 4]);
-        self.set = ctx.create_storage_set(
+        self.set = ctx.create_windowed_set(
             self.set_layout,
             &[
-                &self.buffers[VISIBLE],
-                &self.buffers[COUNTERS],
-                palette,
-                rigid,
-                records,
+                Bound::Window(&self.buffers[VISIBLE], self.entries),
+                Bound::Whole(&self.buffers[COUNTERS]),
+                Bound::Whole(palette),
+                Bound::Whole(rigid),
+                Bound::Whole(records),
             ],
         )?;
         let pipeline =
@@ -248,23 +258,27 @@ impl Renderer {
         ctx.set_name(self.mesh_pipeline, "draw meshes");
         ctx.set_name(self.solid_pipeline, "draw impostors");
         ctx.set_name(self.grid_pipeline, "draw grid");
-        self.cull_layout =
-            ctx.create_compute_layout("cull", 7, std::mem::size_of::<CullPush>() as u32)?;
+        self.cull_layout = ctx.create_windowed_layout(
+            "cull",
+            7,
+            &[0, 1, 2],
+            std::mem::size_of::<CullPush>() as u32,
+        )?;
         self.cull_pipeline =
             ctx.create_compute_pipeline(&self.cull_layout, spirv!("cull", "cull"))?;
         self.finish_pipeline =
             ctx.create_compute_pipeline(&self.cull_layout, spirv!("cull", "finish"))?;
         let b = &self.buffers;
-        self.cull_set = ctx.create_storage_set(
+        self.cull_set = ctx.create_windowed_set(
             self.cull_layout.set_layout,
             &[
-                worlds,
-                &b[INSTANCES],
-                &b[VISIBLE],
-                &b[COUNTERS],
-                &b[DRAW_COUNTER],
-                &b[INDIRECT],
-                bounds,
+                Bound::Window(worlds.buffer, worlds.window),
+                Bound::Window(&b[INSTANCES], self.placement_window()),
+                Bound::Window(&b[VISIBLE], self.entries),
+                Bound::Whole(&b[COUNTERS]),
+                Bound::Whole(&b[DRAW_COUNTER]),
+                Bound::Whole(&b[INDIRECT]),
+                Bound::Whole(bounds),
             ],
         )?;
         Ok(())
