@@ -174,8 +174,30 @@ pub fn run(
         app.summary = app.teardown(r);
     }
     match app.error {
-        Some(e) => Err(e),
+        Some(e) => {
+            // What the validation layer saw, leaks at vkDestroyDevice
+            // included, is reported on the way out of a failure too.
+            if app.summary.validation_loaded {
+                eprintln!("validation: {} errors", app.summary.validation_errors);
+            }
+            Err(e)
+        }
         None => Ok(app.summary),
+    }
+}
+
+/// Destroys the context (after everything made from it) and completes
+/// `summary` with the device and the validation layer's final count.
+fn close(ctx: Context, summary: ViewSummary) -> ViewSummary {
+    let watch = ctx.validation_watch();
+    let device = ctx.info.to_string();
+    drop(ctx);
+    let report = watch.report();
+    ViewSummary {
+        device,
+        validation_errors: report.errors,
+        validation_loaded: report.layer_loaded,
+        ..summary
     }
 }
 
@@ -199,7 +221,14 @@ impl App<'_> {
             None => ctx.info.default_samples(true),
         };
         eprintln!("drawing with {samples}× MSAA (--msaa N to change)");
-        let presenter = Presenter::new(&ctx, display, handle, self.options.present_mode, samples)?;
+        let presenter =
+            match Presenter::new(&ctx, display, handle, self.options.present_mode, samples) {
+                Ok(p) => p,
+                Err(e) => {
+                    self.summary = close(ctx, ViewSummary::default());
+                    return Err(e.into());
+                }
+            };
         let size = window.inner_size();
         let mut running = Running {
             window,
@@ -215,7 +244,10 @@ impl App<'_> {
             ),
             bounds: None,
         };
-        self.rebuild(&mut running)?;
+        if let Err(e) = self.rebuild(&mut running) {
+            self.summary = self.teardown(running);
+            return Err(e.into());
+        }
         if let Some(b) = running.bounds {
             running
                 .camera
@@ -270,19 +302,16 @@ impl App<'_> {
             backdrop = p.backdrop;
             p.destroy(&r.ctx);
         }
-        let watch = r.ctx.validation_watch();
-        let device = r.ctx.info.to_string();
-        drop(r.ctx);
-        let report = watch.report();
-        ViewSummary {
-            frames: self.frames,
-            seconds: self.started.elapsed().as_secs_f64(),
-            device,
-            last_times: self.last_times,
-            validation_errors: report.errors,
-            validation_loaded: report.layer_loaded,
-            backdrop,
-        }
+        close(
+            r.ctx,
+            ViewSummary {
+                frames: self.frames,
+                seconds: self.started.elapsed().as_secs_f64(),
+                last_times: self.last_times,
+                backdrop,
+                ..ViewSummary::default()
+            },
+        )
     }
 
     fn fail(&mut self, el: &ActiveEventLoop, e: ViewError) {

@@ -22,6 +22,9 @@ fn have(tool: &str) -> bool {
 struct Kill(Child);
 impl Drop for Kill {
     fn drop(&mut self) {
+        if let Ok(Some(_)) = self.0.try_wait() {
+            return;
+        }
         let _ = Command::new("kill").arg(self.0.id().to_string()).status();
         let t0 = Instant::now();
         while t0.elapsed() < Duration::from_secs(1) {
@@ -379,4 +382,68 @@ fn the_window_survives_fifty_resizes_minimising_and_present_mode_changes() {
         err.contains("validation: 0 errors"),
         "validation errors or layer missing:\n{err}"
     );
+}
+
+/// Fault injection through the command (`ORRERY_FAULT_AT=k`, see
+/// `orrery::gpu::fault`): the k-th Vulkan creation of `view` fails, for
+/// k = 1, 2, … until a run gets through (every creation of the set-up and
+/// of the first frames has then failed once): context, stage, presenter,
+/// swapchain targets. Each run must exit with an error, not a panic or a
+/// hang, and the validation layer must count no object left alive.
+#[test]
+fn the_window_fails_cleanly_at_every_creation() {
+    if !window_tests_run("window fault injection") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("640x480x24");
+    let box_gltf = "scenes/gltf/khronos/Box/glTF/Box.gltf";
+    let mut k = 1u32;
+    loop {
+        let child = Command::new(env!("CARGO_BIN_EXE_orrery"))
+            .args(["--validation", "view", box_gltf, "--size", "160x120"])
+            .args(["--quit-after", "0.5"])
+            .env("DISPLAY", &display)
+            .env_remove("WAYLAND_DISPLAY")
+            .env("ORRERY_FAULT_AT", k.to_string())
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut app = Kill(child);
+        let t0 = Instant::now();
+        let status = loop {
+            if let Some(s) = app.0.try_wait().unwrap() {
+                break s;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(60),
+                "creation {k} failing: the window hangs"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(app.0.stderr.as_mut().unwrap(), &mut err).unwrap();
+        assert!(
+            !err.contains("panicked"),
+            "creation {k} failing panicked:\n{err}"
+        );
+        // Once the context exists (it prints the device), its end is
+        // reported, with what the layer found alive at vkDestroyDevice.
+        assert!(
+            !err.contains("device: ") || err.contains("validation: 0 errors"),
+            "creation {k} failing: objects left alive or a validation error (status {status}):\n{err}"
+        );
+        if status.success() {
+            assert!(k > 20, "only {k} creations before the window ran");
+            eprintln!("view: each of {} creations failed in turn, cleanly", k - 1);
+            break;
+        }
+        assert!(
+            err.contains("memory allocation has failed") || err.contains("Out of memory"),
+            "creation {k} failing (status {status}): the error hides its cause:\n{err}"
+        );
+        k += 1;
+        assert!(k < 1000, "the window never ran with fault injection");
+    }
 }

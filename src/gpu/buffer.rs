@@ -7,7 +7,7 @@ use gpu_allocator::{
     vulkan::{Allocation, AllocationCreateDesc, AllocationScheme},
 };
 
-use super::{Context, GpuError, VkCall};
+use super::{Context, GpuError, VkCall, fault};
 
 /// Creation parameters of a [`Buffer`].
 #[derive(Debug, Clone)]
@@ -75,11 +75,14 @@ impl Context {
             .size(size)
             .usage(desc.usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        fault::check("vkCreateBuffer")?;
         // SAFETY: valid device and create info.
         let raw = unsafe { self.device.create_buffer(&info, None) }.call("vkCreateBuffer")?;
         // SAFETY: `raw` was just created on this device.
         let requirements = unsafe { self.device.get_buffer_memory_requirements(raw) };
-        let allocation =
+        let allocation = if fault::injected("gpu_allocator::Allocator::allocate") {
+            Err(gpu_allocator::AllocationError::OutOfMemory)
+        } else {
             self.allocator
                 .lock()
                 .expect("allocator lock")
@@ -89,7 +92,8 @@ impl Context {
                     location: desc.location,
                     linear: true,
                     allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-                });
+                })
+        };
         let allocation = match allocation {
             Ok(a) => a,
             Err(source) => {

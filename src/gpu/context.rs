@@ -17,7 +17,7 @@ use std::{
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 
-use super::{GpuError, VkCall};
+use super::{GpuError, VkCall, fault};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 
@@ -225,6 +225,7 @@ fn version_string(v: u32) -> String {
 
 impl Context {
     pub fn new(desc: &ContextDesc) -> Result<Context, GpuError> {
+        fault::from_env();
         // SAFETY: loading the system Vulkan library; ash checks the symbols.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))?;
 
@@ -301,6 +302,7 @@ impl Context {
             // Also reports problems in vkCreateInstance / vkDestroyInstance.
             create = create.push_next(&mut messenger_info);
         }
+        fault::check("vkCreateInstance")?;
         // SAFETY: every pointer in `create` outlives the call.
         let instance = match unsafe { entry.create_instance(&create, None) } {
             Ok(i) => i,
@@ -312,39 +314,24 @@ impl Context {
                 });
             }
         };
-        let debug = if debug_utils {
+        // From here on everything made is held by `partial`, whose `Drop`
+        // destroys it if a later step fails.
+        let mut partial = Partial {
+            instance: Some(instance),
+            debug: None,
+            device: None,
+            command_pool: vk::CommandPool::null(),
+        };
+        let instance = partial.instance.clone().expect("just set");
+        if debug_utils {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            fault::check("vkCreateDebugUtilsMessengerEXT")?;
             // SAFETY: valid instance; the info's user data outlives the messenger.
             let messenger = unsafe { loader.create_debug_utils_messenger(&messenger_info, None) }
                 .call("vkCreateDebugUtilsMessengerEXT")?;
-            Some((loader, messenger))
-        } else {
-            None
-        };
-
-        // From here on a failure must destroy what exists: build a partial
-        // context and let its fields be cleaned up by `abandon`.
-        let abandon = |instance: &ash::Instance,
-                       debug: &Option<(
-            ash::ext::debug_utils::Instance,
-            vk::DebugUtilsMessengerEXT,
-        )>| {
-            // SAFETY: nothing created from the instance is alive any more.
-            unsafe {
-                if let Some((loader, m)) = debug {
-                    loader.destroy_debug_utils_messenger(*m, None);
-                }
-                instance.destroy_instance(None);
-            }
-        };
-
-        let chosen = match choose_device(&instance, desc.device.as_deref()) {
-            Ok(c) => c,
-            Err(e) => {
-                abandon(&instance, &debug);
-                return Err(e);
-            }
-        };
+            partial.debug = Some((loader, messenger));
+        }
+        let chosen = choose_device(&instance, desc.device.as_deref())?;
         let (physical, queue_family, info) = chosen;
 
         let priorities = [1.0f32];
@@ -406,25 +393,22 @@ impl Context {
         if api13 {
             device_info = device_info.push_next(&mut enable13);
         }
+        fault::check("vkCreateDevice")?;
         // SAFETY: valid physical device and create info.
-        let device = match unsafe { instance.create_device(physical, &device_info, None) } {
-            Ok(d) => d,
-            Err(result) => {
-                abandon(&instance, &debug);
-                return Err(GpuError::Vk {
-                    call: "vkCreateDevice",
-                    result,
-                });
-            }
-        };
+        let device = unsafe { instance.create_device(physical, &device_info, None) }
+            .call("vkCreateDevice")?;
+        partial.device = Some(device.clone());
         // SAFETY: the queue family and index 0 were requested above.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(queue_family)
             .flags(vk::CommandPoolCreateFlags::TRANSIENT);
+        fault::check("vkCreateCommandPool")?;
         // SAFETY: valid device.
         let command_pool =
             unsafe { device.create_command_pool(&pool_info, None) }.call("vkCreateCommandPool")?;
+        partial.command_pool = command_pool;
+        fault::check("gpu_allocator::Allocator::new")?;
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
             device: device.clone(),
@@ -437,9 +421,12 @@ impl Context {
             name: "allocator".into(),
             source,
         })?;
+        let debug = partial.debug.take();
         let debug_device = debug
             .as_ref()
             .map(|_| ash::ext::debug_utils::Device::new(&instance, &device));
+        // The context owns everything now.
+        std::mem::forget(partial);
 
         Ok(Context {
             _entry: entry,
@@ -564,6 +551,7 @@ impl Context {
             .command_pool(*pool)
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(1);
+        fault::check("vkAllocateCommandBuffers")?;
         // SAFETY: the pool is externally synchronised by the mutex held here.
         let cmd = unsafe { self.device.allocate_command_buffers(&alloc) }
             .call("vkAllocateCommandBuffers")?[0];
@@ -586,6 +574,7 @@ impl Context {
         record(cmd);
         // SAFETY: recording was begun above.
         unsafe { self.device.end_command_buffer(cmd) }.call("vkEndCommandBuffer")?;
+        fault::check("vkCreateFence")?;
         // SAFETY: valid device.
         let fence = unsafe {
             self.device
@@ -711,6 +700,34 @@ fn choose_device(
     };
     let (_, pd, family, info) = candidates.swap_remove(pick);
     Ok((pd, family, info))
+}
+
+/// What [`Context::new`] has made so far, destroyed in reverse order if a
+/// later step fails.
+struct Partial {
+    instance: Option<ash::Instance>,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    device: Option<ash::Device>,
+    command_pool: vk::CommandPool,
+}
+
+impl Drop for Partial {
+    fn drop(&mut self) {
+        // SAFETY: nothing else was created from these objects; null handles
+        // are ignored.
+        unsafe {
+            if let Some(d) = &self.device {
+                d.destroy_command_pool(self.command_pool, None);
+                d.destroy_device(None);
+            }
+            if let Some((loader, m)) = &self.debug {
+                loader.destroy_debug_utils_messenger(*m, None);
+            }
+            if let Some(i) = &self.instance {
+                i.destroy_instance(None);
+            }
+        }
+    }
 }
 
 impl Drop for Context {

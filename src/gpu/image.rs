@@ -6,7 +6,7 @@ use gpu_allocator::{
     vulkan::{Allocation, AllocationCreateDesc, AllocationScheme},
 };
 
-use super::{Context, GpuError, VkCall};
+use super::{Context, GpuError, VkCall, fault};
 
 #[derive(Debug, Clone, Copy)]
 pub struct ImageDesc<'a> {
@@ -63,11 +63,14 @@ impl Context {
             .usage(desc.usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .initial_layout(vk::ImageLayout::UNDEFINED);
+        fault::check("vkCreateImage")?;
         // SAFETY: valid device and create info.
         let raw = unsafe { self.device.create_image(&info, None) }.call("vkCreateImage")?;
         // SAFETY: `raw` was just created on this device.
         let requirements = unsafe { self.device.get_image_memory_requirements(raw) };
-        let allocation =
+        let allocation = if fault::injected("gpu_allocator::Allocator::allocate") {
+            Err(gpu_allocator::AllocationError::OutOfMemory)
+        } else {
             self.allocator
                 .lock()
                 .expect("allocator lock")
@@ -77,7 +80,8 @@ impl Context {
                     location: MemoryLocation::GpuOnly,
                     linear: false,
                     allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-                });
+                })
+        };
         let allocation = match allocation {
             Ok(a) => a,
             Err(source) => {
@@ -102,6 +106,7 @@ impl Context {
                         .subresource_range(
                             range(aspect_of(desc.format)).level_count(desc.mip_levels.max(1)),
                         );
+                    fault::check("vkCreateImageView")?;
                     self.device
                         .create_image_view(&view_info, None)
                         .call("vkCreateImageView")

@@ -15,6 +15,7 @@ pub mod animate;
 pub mod buffer;
 pub mod context;
 pub mod draw;
+pub mod fault;
 pub mod image;
 pub mod memory;
 pub mod pipeline;

@@ -4,7 +4,7 @@ use std::ffi::CString;
 
 use ash::vk;
 
-use super::{Context, GpuError, VkCall, window::Window};
+use super::{Context, GpuError, VkCall, fault, window::Window};
 
 /// SPIR-V of one entry point of one shader file, embedded at build time.
 macro_rules! spirv {
@@ -68,6 +68,7 @@ impl Context {
             })
             .collect();
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
+        fault::check("vkCreateDescriptorSetLayout")?;
         // SAFETY: valid device and create info.
         let set_layout = unsafe { self.device.create_descriptor_set_layout(&info, None) }
             .call("vkCreateDescriptorSetLayout")?;
@@ -81,8 +82,17 @@ impl Context {
             info = info.push_constant_ranges(&ranges);
         }
         // SAFETY: valid device and create info.
-        let layout = unsafe { self.device.create_pipeline_layout(&info, None) }
-            .call("vkCreatePipelineLayout")?;
+        let layout = fault::vk("vkCreatePipelineLayout")
+            .and_then(|()| unsafe { self.device.create_pipeline_layout(&info, None) })
+            .call("vkCreatePipelineLayout");
+        let layout = match layout {
+            Ok(l) => l,
+            Err(e) => {
+                // SAFETY: nothing uses the set layout yet.
+                unsafe { self.device.destroy_descriptor_set_layout(set_layout, None) };
+                return Err(e);
+            }
+        };
         self.set_name(layout, name);
         Ok(ComputeLayout {
             set_layout,
@@ -109,6 +119,7 @@ impl Context {
         let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv))
             .expect("build.rs wrote whole SPIR-V words");
         let info = vk::ShaderModuleCreateInfo::default().code(&words);
+        fault::check("vkCreateShaderModule")?;
         // SAFETY: valid SPIR-V produced and validated by naga.
         let module = unsafe { self.device.create_shader_module(&info, None) }
             .call("vkCreateShaderModule")?;
@@ -121,9 +132,12 @@ impl Context {
             .stage(stage)
             .layout(layout.layout)];
         // SAFETY: valid module and layout.
-        let result = unsafe {
-            self.device
-                .create_compute_pipelines(vk::PipelineCache::null(), &info, None)
+        let result = match fault::vk("vkCreateComputePipelines") {
+            Ok(()) => unsafe {
+                self.device
+                    .create_compute_pipelines(vk::PipelineCache::null(), &info, None)
+            },
+            Err(r) => Err((vec![], r)),
         };
         // SAFETY: the module is no longer needed once the pipeline exists.
         unsafe { self.device.destroy_shader_module(module, None) };
@@ -206,6 +220,7 @@ impl Context {
         let pool_info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(1)
             .pool_sizes(&sizes);
+        fault::check("vkCreateDescriptorPool")?;
         // SAFETY: valid device and create info.
         let pool = unsafe { self.device.create_descriptor_pool(&pool_info, None) }
             .call("vkCreateDescriptorPool")?;
@@ -214,7 +229,9 @@ impl Context {
             .descriptor_pool(pool)
             .set_layouts(&set_layouts);
         // SAFETY: the pool has room for one set of this layout.
-        let set = match unsafe { self.device.allocate_descriptor_sets(&alloc) } {
+        let set = match fault::vk("vkAllocateDescriptorSets")
+            .and_then(|()| unsafe { self.device.allocate_descriptor_sets(&alloc) })
+        {
             Ok(s) => s[0],
             Err(result) => {
                 // SAFETY: the pool is unused.

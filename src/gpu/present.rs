@@ -9,6 +9,7 @@ use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 use super::{
     Context, GpuError, VkCall,
     draw::{Backdrop, BackdropCounts, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
+    fault,
     image::{Image, ImageDesc},
     stage::Stage,
 };
@@ -111,6 +112,7 @@ impl Presenter {
             return Err(GpuError::NoSwapchain);
         }
         let surface_loader = ash::khr::surface::Instance::new(ctx.entry(), &ctx.instance);
+        fault::check("vkCreateSurfaceKHR")?;
         // SAFETY: the handles come from a live winit window that outlives the presenter.
         let surface = unsafe {
             ash_window::create_surface(ctx.entry(), &ctx.instance, display, window, None)
@@ -195,6 +197,7 @@ impl Presenter {
         // SAFETY: valid device; everything created is stored in `self` and
         // destroyed in `destroy`.
         unsafe {
+            fault::check("vkCreateCommandPool")?;
             self.pool = d
                 .create_command_pool(
                     &vk::CommandPoolCreateInfo::default()
@@ -203,6 +206,7 @@ impl Presenter {
                     None,
                 )
                 .call("vkCreateCommandPool")?;
+            fault::check("vkAllocateCommandBuffers")?;
             let cmds = d
                 .allocate_command_buffers(
                     &vk::CommandBufferAllocateInfo::default()
@@ -220,15 +224,18 @@ impl Presenter {
                     submitted: false,
                 });
                 let frame = self.frames.last_mut().expect("just pushed");
+                fault::check("vkCreateSemaphore")?;
                 frame.acquired = d
                     .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
                     .call("vkCreateSemaphore")?;
+                fault::check("vkCreateFence")?;
                 frame.fence = d
                     .create_fence(
                         &vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED),
                         None,
                     )
                     .call("vkCreateFence")?;
+                fault::check("vkCreateQueryPool")?;
                 frame.queries = d
                     .create_query_pool(
                         &vk::QueryPoolCreateInfo::default()
@@ -346,6 +353,7 @@ impl Presenter {
             .present_mode(self.present_mode)
             .clipped(true)
             .old_swapchain(old);
+        fault::check("vkCreateSwapchainKHR")?;
         // SAFETY: valid create info; the old swapchain is retired here and destroyed below.
         let swapchain = unsafe { self.swapchain_loader.create_swapchain(&info, None) }
             .call("vkCreateSwapchainKHR")?;
@@ -387,11 +395,13 @@ impl Presenter {
                 .subresource_range(super::image::range(vk::ImageAspectFlags::COLOR));
             // SAFETY: valid image and create info.
             unsafe {
+                fault::check("vkCreateImageView")?;
                 t.views.push(
                     ctx.device
                         .create_image_view(&vi, None)
                         .call("vkCreateImageView")?,
                 );
+                fault::check("vkCreateSemaphore")?;
                 t.rendered.push(
                     ctx.device
                         .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)

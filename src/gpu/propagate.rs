@@ -12,6 +12,7 @@ use ash::vk;
 use super::{
     Buffer, Context, GpuError, VkCall,
     animate::Animator,
+    fault,
     pipeline::{Bound, ComputeLayout, StorageSet, dispatch_grid, spirv},
     plan::{self, Dispatch, Kind, Step},
     window::Window,
@@ -147,6 +148,7 @@ impl Propagator {
                 .query_count(4);
             // SAFETY: valid device and create info; the pool is stored in
             // `self` and destroyed by `destroy`.
+            fault::check("vkCreateQueryPool")?;
             self.queries = Some(
                 unsafe { ctx.device.create_query_pool(&info, None) }.call("vkCreateQueryPool")?,
             );

@@ -5,7 +5,7 @@
 use ash::vk;
 
 use super::{
-    Buffer, Context, GpuError, VkCall,
+    Buffer, Context, GpuError, VkCall, fault,
     pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
 };
 
@@ -40,30 +40,43 @@ impl CopyKernel {
             ("copy dst", vec4s as u64 * 16, None),
         ])?;
         let (dst, src) = (bufs.pop().unwrap(), bufs.pop().unwrap());
-        let layout = ctx.create_compute_layout("copy", 2, 8)?;
-        let pipeline = ctx.create_compute_pipeline(&layout, spirv!("copy", "copy_vec4"))?;
-        let StorageSet { pool, set } = ctx.create_storage_set(layout.set_layout, &[&src, &dst])?;
-        // SAFETY: valid device and create info; destroyed in `destroy`.
-        unsafe {
-            let queries = ctx
-                .device
-                .create_query_pool(
+        // Each object is stored as soon as it exists, so one `destroy`
+        // cleans up after a failure (null handles are ignored).
+        let mut k = CopyKernel {
+            layout: ComputeLayout::null(),
+            pipeline: vk::Pipeline::null(),
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
+            src,
+            dst,
+            queries: vk::QueryPool::null(),
+            vec4s,
+        };
+        let made = (|| {
+            k.layout = ctx.create_compute_layout("copy", 2, 8)?;
+            k.pipeline = ctx.create_compute_pipeline(&k.layout, spirv!("copy", "copy_vec4"))?;
+            let StorageSet { pool, set } =
+                ctx.create_storage_set(k.layout.set_layout, &[&k.src, &k.dst])?;
+            (k.pool, k.set) = (pool, set);
+            fault::check("vkCreateQueryPool")?;
+            // SAFETY: valid device and create info; destroyed in `destroy`.
+            k.queries = unsafe {
+                ctx.device.create_query_pool(
                     &vk::QueryPoolCreateInfo::default()
                         .query_type(vk::QueryType::TIMESTAMP)
                         .query_count(2),
                     None,
                 )
-                .call("vkCreateQueryPool")?;
-            Ok(CopyKernel {
-                layout,
-                pipeline,
-                pool,
-                set,
-                src,
-                dst,
-                queries,
-                vec4s,
-            })
+            }
+            .call("vkCreateQueryPool")?;
+            Ok(())
+        })();
+        match made {
+            Ok(()) => Ok(k),
+            Err(e) => {
+                k.destroy(ctx);
+                Err(e)
+            }
         }
     }
 

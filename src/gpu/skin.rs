@@ -28,7 +28,7 @@ use ash::vk;
 use glam::DVec3;
 
 use super::{
-    Buffer, Context, GpuError, VkCall,
+    Buffer, Context, GpuError, VkCall, fault,
     pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
     propagate::Windowed,
 };
@@ -406,6 +406,7 @@ impl Skinner {
         let info = vk::QueryPoolCreateInfo::default()
             .query_type(vk::QueryType::TIMESTAMP)
             .query_count(3);
+        fault::check("vkCreateQueryPool")?;
         // SAFETY: valid device and create info; destroyed below.
         let pool =
             unsafe { ctx.device.create_query_pool(&info, None) }.call("vkCreateQueryPool")?;

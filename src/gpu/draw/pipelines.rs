@@ -11,7 +11,7 @@ use super::{
     batch::Vertex, cull::CullPush,
 };
 use crate::gpu::{
-    Buffer, Context, GpuError, VkCall,
+    Buffer, Context, GpuError, VkCall, fault,
     image::sample_flags,
     pipeline::{Bound, spirv},
     propagate::Windowed,
@@ -19,6 +19,7 @@ use crate::gpu::{
 
 pub(super) fn shader(ctx: &Context, spirv: &[u8]) -> Result<vk::ShaderModule, GpuError> {
     let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv)).expect("whole SPIR-V words");
+    fault::check("vkCreateShaderModule")?;
     // SAFETY: SPIR-V produced and validated by naga at build time.
     unsafe {
         ctx.device
@@ -176,9 +177,12 @@ pub(super) fn create_pipeline(
         .layout(layout)
         .push_next(&mut rendering)];
     // SAFETY: every pointer in `info` lives for the call.
-    let result = unsafe {
-        ctx.device
-            .create_graphics_pipelines(vk::PipelineCache::null(), &info, None)
+    let result = match fault::vk("vkCreateGraphicsPipelines") {
+        Ok(()) => unsafe {
+            ctx.device
+                .create_graphics_pipelines(vk::PipelineCache::null(), &info, None)
+        },
+        Err(r) => Err((vec![], r)),
     };
     // SAFETY: modules are not needed once the pipeline exists (or failed).
     unsafe {
@@ -218,6 +222,7 @@ impl Renderer {
         // SAFETY: valid device and create infos; the handles are stored in
         // `self` and destroyed by `destroy`.
         unsafe {
+            fault::check("vkCreateDescriptorSetLayout")?;
             self.set_layout = d
                 .create_descriptor_set_layout(
                     &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
@@ -225,6 +230,7 @@ impl Renderer {
                 )
                 .call("vkCreateDescriptorSetLayout")?;
             let set_layouts = [self.set_layout, self.textures.set_layout];
+            fault::check("vkCreatePipelineLayout")?;
             self.layout = d
                 .create_pipeline_layout(
                     &vk::PipelineLayoutCreateInfo::default()

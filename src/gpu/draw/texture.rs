@@ -9,7 +9,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::{
     gpu::{
-        BufferDesc, Context, GpuError, VkCall,
+        BufferDesc, Context, GpuError, VkCall, fault,
         image::{Image, ImageDesc},
     },
     mesh::{Sampler, TexWrap, Texture},
@@ -67,12 +67,14 @@ impl Textures {
         // SAFETY: valid device and create infos; the handles are stored in
         // `self` and destroyed by `destroy`.
         unsafe {
+            fault::check("vkCreateDescriptorSetLayout")?;
             self.set_layout = d
                 .create_descriptor_set_layout(
                     &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
                     None,
                 )
                 .call("vkCreateDescriptorSetLayout")?;
+            fault::check("vkCreateDescriptorPool")?;
             self.pool = d
                 .create_descriptor_pool(
                     &vk::DescriptorPoolCreateInfo::default()
@@ -82,6 +84,7 @@ impl Textures {
                 )
                 .call("vkCreateDescriptorPool")?;
             let layouts = vec![self.set_layout; count as usize];
+            fault::check("vkAllocateDescriptorSets")?;
             self.sets = d
                 .allocate_descriptor_sets(
                     &vk::DescriptorSetAllocateInfo::default()
@@ -112,6 +115,7 @@ impl Textures {
             self.images.push(image);
             upload(ctx, &self.images[i], &levels)?;
             let sampler = sampler_info(&t.sampler, levels.len() as u32);
+            fault::check("vkCreateSampler")?;
             // SAFETY: valid device and create info; stored and destroyed in `self`.
             self.samplers
                 .push(unsafe { d.create_sampler(&sampler, None) }.call("vkCreateSampler")?);
