@@ -625,3 +625,31 @@ fn commands_split_scenes_past_one_storage_binding() {
         "{err}"
     );
 }
+
+/// A scene whose buffers need more device memory than the device offers is
+/// refused before anything is allocated, with both figures and its size
+/// (`ORRERY_DEVICE_MEMORY` stands in for a small device).
+#[test]
+fn scenes_past_the_device_memory_are_refused_with_both_numbers() {
+    if common::gpu_skipped("device_memory") {
+        return;
+    }
+    let png = std::env::temp_dir().join(format!("orrery-devmem-{}.png", std::process::id()));
+    for args in [
+        vec!["validate", "builtin:crowd"],
+        vec!["render", "builtin:crowd", "-o", png.to_str().unwrap()],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_orrery"))
+            .args(&args)
+            .env("ORRERY_DEVICE_MEMORY", "1000000")
+            .output()
+            .expect("run orrery");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("21505 nodes") && err.contains("offers 1.0 MB (ORRERY_DEVICE_MEMORY)"),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!png.exists(), "no image written");
+}

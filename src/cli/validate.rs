@@ -114,7 +114,7 @@ fn validate(
     let result = (|| -> Result<(), Failure> {
         let binding = setup.anim.as_ref().map(|(b, _)| b);
         let bytes = gpu::memory::scene_bytes(scene, flat, binding, false);
-        gpu::memory::check(&ctx, flat.parent.len(), bytes)?;
+        gpu::memory::check(&ctx, scene, flat.parent.len(), bytes)?;
         let p = gpu::Propagator::new(&ctx, &flat.parent, &flat.level_offsets, &setup.rest32)?;
         let animator = setup
             .anim

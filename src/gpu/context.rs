@@ -376,6 +376,13 @@ impl Context {
         };
         let budget_ext = has(ash::ext::memory_budget::NAME);
         info.device_memory = device_memory(&instance, physical, budget_ext);
+        // The tests' hook, as `ORRERY_HOST_MEMORY` is for host memory.
+        if let Some(v) = std::env::var("ORRERY_DEVICE_MEMORY")
+            .ok()
+            .and_then(|v| v.parse().ok())
+        {
+            info.device_memory = (v, "ORRERY_DEVICE_MEMORY");
+        }
         let mut device_exts: Vec<*const std::ffi::c_char> = Vec::new();
         if swapchain {
             device_exts.push(ash::khr::swapchain::NAME.as_ptr());

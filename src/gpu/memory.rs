@@ -42,12 +42,13 @@ pub fn scene_bytes(scene: &Scene, flat: &Flat, binding: Option<&Binding>, draw: 
     bytes
 }
 
-/// Refuses a scene of `nodes` nodes needing `bytes` of device memory when
+/// Refuses `scene` of `nodes` nodes needing `bytes` of device memory when
 /// the device offers less ([`super::DeviceInfo::device_memory`]).
-pub fn check(ctx: &Context, nodes: usize, bytes: u64) -> Result<(), GpuError> {
+pub fn check(ctx: &Context, scene: &Scene, nodes: usize, bytes: u64) -> Result<(), GpuError> {
     let (available, source) = ctx.info.device_memory;
     if bytes > available {
         return Err(GpuError::DeviceMemory {
+            file: scene.file.clone(),
             nodes,
             bytes,
             available,

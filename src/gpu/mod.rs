@@ -60,10 +60,11 @@ pub enum GpuError {
     )]
     NoSwapchain,
     #[error(
-        "the scene ({nodes} nodes) needs about {:.2} GB of device memory but this device offers {:.2} GB ({origin})",
-        *bytes as f64 / 1e9, *available as f64 / 1e9
+        "{}: the scene ({nodes} nodes) needs about {} of device memory but this device offers {} ({origin})",
+        file.display(), human_bytes(*bytes), human_bytes(*available)
     )]
     DeviceMemory {
+        file: std::path::PathBuf,
         nodes: usize,
         bytes: u64,
         available: u64,
@@ -96,6 +97,15 @@ pub enum GpuError {
         limit: u64,
         max_nodes: u64,
     },
+}
+
+/// `1.23 GB`, `45.6 MB`.
+fn human_bytes(b: u64) -> String {
+    if b >= 1_000_000_000 {
+        format!("{:.2} GB", b as f64 / 1e9)
+    } else {
+        format!("{:.1} MB", b as f64 / 1e6)
+    }
 }
 
 /// Attaches the name of the Vulkan call to a `vk::Result`.

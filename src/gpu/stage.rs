@@ -49,7 +49,7 @@ impl Stage {
             skinning,
         } = *desc;
         let bytes = super::memory::scene_bytes(scene, flat, binding, true);
-        super::memory::check(ctx, flat.parent.len(), bytes)?;
+        super::memory::check(ctx, scene, flat.parent.len(), bytes)?;
         let rest = cpu::locals_f32(&flat.local);
         let propagator = Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?;
         let animator = match binding
