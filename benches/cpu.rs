@@ -50,6 +50,18 @@ fn sampling(c: &mut Criterion) {
     let mut g = c.benchmark_group("sample");
     g.throughput(Throughput::Elements(binding.slots.len() as u64));
     g.bench_function("crowd/f32", |b| b.iter(|| binding.locals_f32(&rest, 3.7)));
+    // `orrery bench`'s cpu_sample_1t and cpu_sample_mt: into a reused buffer.
+    let mut locals = rest.clone();
+    g.bench_function("crowd/cpu_sample_1t", |b| {
+        b.iter(|| binding.sample_into(&mut locals, 3.7, false))
+    });
+    g.bench_function("crowd/cpu_sample_mt", |b| {
+        b.iter(|| binding.sample_into(&mut locals, 3.7, true))
+    });
+    let mut copy = rest.clone();
+    g.bench_function("crowd/cpu_copy_1t", |b| {
+        b.iter(|| copy.copy_from_slice(std::hint::black_box(&rest)))
+    });
     g.bench_function("crowd/f64", |b| {
         b.iter(|| binding.locals_f64(&s.clips, &f, 3.7))
     });

@@ -3,11 +3,16 @@
 //
 // The same operations, in the same order, as the CPU f32 sampler
 // (src/anim/sample.rs, f32s; src/anim/bind.rs, Binding::locals_f32).
-// Key lookup is a binary search over the channel's key times.
+// Key lookup is O(1) where the keys are evenly spaced (a guess from the
+// channel's keys per second, moved to the exact bracket: the same key as a
+// binary search), a binary search otherwise.
 //
 // Buffers (src/gpu/animate.rs):
-//   slots:  one AnimSlot (six words) per animated slot, read as three vec2
-//   clip:   u32 words: channel table (4 words each) at 0, key times (f32 bits)
+//   slots:  one AnimSlot per animated slot: (slot, placement, rest pose,
+//           first channel << 3 | mask of translation 1, rotation 2, scale 4)
+//   clip:   u32 words: channel table at 0, one vec4 each (key times' start,
+//           key count | interpolation << 28, values' start, keys per second
+//           as f32 bits, 0 where uneven), key times (f32 bits)
 //           at params.times_base, key values (4 words each) at
 //           params.values_base (a multiple of 4); bound twice, as words and
 //           as vec4, so a channel header or a key value is one load
@@ -42,13 +47,12 @@ struct Params {
     locals_base: u32,
 }
 
-const NO_CHANNEL: u32 = 0xffffffffu;
 const WORKGROUP: u32 = 64u;
 
 var<immediate> params: Params;
 
-// AnimSlot (src/anim/bind.rs): (slot, placement), (rest, ch_t), (ch_r, ch_s).
-@group(0) @binding(0) var<storage, read> slots: array<vec2<u32>>;
+// AnimSlot (src/bind.rs).
+@group(0) @binding(0) var<storage, read> slots: array<vec4<u32>>;
 @group(0) @binding(1) var<storage, read> clip: array<u32>;
 @group(0) @binding(2) var<storage, read> poses: array<f32>;
 @group(0) @binding(3) var<storage, read_write> locals: array<Affine>;
@@ -100,14 +104,38 @@ fn hermite(v0: vec4<f32>, m0: vec4<f32>, v1: vec4<f32>, m1: vec4<f32>, u: f32) -
 fn sample(channel: u32, t: f32, rotation: bool) -> vec4<f32> {
     let header = clip4[channel];
     let start = header.x;
-    let n = header.y;
+    let n = header.y & 0x0fffffffu;
+    let interp = header.y >> 28u;
     let vstart = header.z;
-    let interp = header.w;
-    // Binary search: k is the last key with time <= t, u the fraction after it.
+    let inv_dt = bitcast<f32>(header.w);
+    // k is the last key with time <= t, u the fraction after it, h the
+    // interval (src/anim/sample.rs find_key_uniform).
     var k = 0u;
     var u = 0.0;
-    if n > 1u && t > key_time(start) {
-        if t >= key_time(start + n - 1u) {
+    var h = 0.0;
+    let first_time = key_time(start);
+    if n > 1u && t > first_time {
+        if inv_dt > 0.0 {
+            k = u32(clamp(floor((t - first_time) * inv_dt), 0.0, f32(n - 2u)));
+            var tk = key_time(start + k);
+            var tk1 = key_time(start + k + 1u);
+            while k > 0u && tk > t {
+                k -= 1u;
+                tk1 = tk;
+                tk = key_time(start + k);
+            }
+            while k + 2u < n && t >= tk1 {
+                k += 1u;
+                tk = tk1;
+                tk1 = key_time(start + k + 1u);
+            }
+            if t >= tk1 {
+                k = n - 1u;
+            } else {
+                h = tk1 - tk;
+                u = (t - tk) / h;
+            }
+        } else if t >= key_time(start + n - 1u) {
             k = n - 1u;
         } else {
             var lo = 0u;
@@ -122,7 +150,8 @@ fn sample(channel: u32, t: f32, rotation: bool) -> vec4<f32> {
             }
             k = lo;
             let t0 = key_time(start + k);
-            u = (t - t0) / (key_time(start + k + 1u) - t0);
+            h = key_time(start + k + 1u) - t0;
+            u = (t - t0) / h;
         }
     }
     let last = k + 1u >= n;
@@ -142,7 +171,6 @@ fn sample(channel: u32, t: f32, rotation: bool) -> vec4<f32> {
         if last || u == 0.0 {
             out = value(vstart + 3u * k + 1u);
         } else {
-            let h = key_time(start + k + 1u) - key_time(start + k);
             out = hermite(
                 value(vstart + 3u * k + 1u),
                 value(vstart + 3u * k + 2u) * h,
@@ -190,30 +218,31 @@ fn sample_locals(
     if i >= params.count {
         return;
     }
-    let rec = 3u * (params.first + i);
-    let a0 = slots[rec];
-    let a1 = slots[rec + 1u];
-    let a2 = slots[rec + 2u];
-    let pm = poses4[params.placements_base / 4u + a0.y];
+    let a = slots[params.first + i];
+    let pm = poses4[params.placements_base / 4u + a.y];
     let tc = wrap_time(pm.x + pm.y * params.time, pm.z, pm.w);
-    let r = 3u * a1.x;
+    let r = 3u * a.z;
+    let mask = a.w & 7u;
+    var ch = a.w >> 3u;
     var t: vec3<f32>;
     var q: vec4<f32>;
     var s: vec3<f32>;
-    if a1.y != NO_CHANNEL {
-        t = sample(a1.y, tc, false).xyz;
+    if (mask & 1u) != 0u {
+        t = sample(ch, tc, false).xyz;
+        ch += 1u;
     } else {
         t = poses4[r].xyz;
     }
-    if a2.x != NO_CHANNEL {
-        q = sample(a2.x, tc, true);
+    if (mask & 2u) != 0u {
+        q = sample(ch, tc, true);
+        ch += 1u;
     } else {
         q = poses4[r + 1u];
     }
-    if a2.y != NO_CHANNEL {
-        s = sample(a2.y, tc, false).xyz;
+    if (mask & 4u) != 0u {
+        s = sample(ch, tc, false).xyz;
     } else {
         s = poses4[r + 2u].xyz;
     }
-    locals[a0.x - params.locals_base] = trs_to_affine(t, q, s);
+    locals[a.x - params.locals_base] = trs_to_affine(t, q, s);
 }

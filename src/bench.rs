@@ -66,6 +66,10 @@ pub const STAGES: [&str; 7] = [
     "cpu_copy_1t",
 ];
 
+/// The animated shapes' sampling stages: the CPU sampler on one thread and
+/// on all, and a whole CPU frame (sample + propagate, one thread).
+pub const SAMPLE_STAGES: [&str; 3] = ["cpu_sample_1t", "cpu_sample_mt", "cpu_frame_1t"];
+
 /// The skinned shape's own stages: GPU palette (per joint) and vertex pass
 /// (per vertex) beside a GPU copy of the vertex pass's bytes, CPU f32 linear
 /// skinning on one thread beside a CPU copy of its input bytes.
@@ -246,6 +250,40 @@ pub fn measure(
     push("cpu_propagate_1t", one, None);
     push("cpu_propagate_mt", all, None);
     push("cpu_copy_1t", copy, None);
+
+    // CPU sampling (the GPU's f32 formula) into a locals buffer reused
+    // frame after frame, on one thread and on all, and a whole CPU frame.
+    if let Some(b) = &binding {
+        let locals = std::cell::RefCell::new(rest.clone());
+        let time = std::cell::Cell::new(0.0f32);
+        let tick = || {
+            time.set(time.get() + 1.0 / 30.0);
+            time.get()
+        };
+        let [one, all, frame] = time_interleaved(
+            frames,
+            [
+                &mut || {
+                    b.sample_into(&mut locals.borrow_mut(), tick(), false);
+                    std::hint::black_box(&locals);
+                },
+                &mut || {
+                    b.sample_into(&mut locals.borrow_mut(), tick(), true);
+                    std::hint::black_box(&locals);
+                },
+                &mut || {
+                    let mut l = locals.borrow_mut();
+                    b.sample_into(&mut l, tick(), false);
+                    plan.run(&flat.parent, &l, &mut world.borrow_mut());
+                    std::hint::black_box(&world);
+                },
+            ],
+        );
+        let per_slot = |ms: f64| Some(("animated slot", ms * 1e6 / b.slots.len().max(1) as f64));
+        push("cpu_sample_1t", one, per_slot(one));
+        push("cpu_sample_mt", all, per_slot(all));
+        push("cpu_frame_1t", frame, None);
+    }
 
     // GPU: sampling and propagation from timestamps, and the copy kernel.
     let p = Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?;

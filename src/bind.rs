@@ -4,8 +4,12 @@
 //! same local transforms in f64 (the reference) and f32 (the GPU's formula).
 //!
 //! Key data is stored once per clip, however many placements play it; each
-//! animated slot is a 24-byte record (slot, placement, rest pose, three
-//! channel indices). Static slots keep their rest transform.
+//! animated slot is a 16-byte record (slot, placement, rest pose, its
+//! channels), one vec4 load on the GPU. A node's channels in one clip are
+//! adjacent in the channel table (translation, rotation, scale), so the
+//! record holds the first and a mask. Evenly spaced keys are looked up in
+//! `O(1)` ([`sample::uniform_rate`]); a channel whose keys all hold one value is
+//! stored as that single key. Static slots keep their rest transform.
 
 use std::collections::HashMap;
 
@@ -20,9 +24,6 @@ use crate::{
     scene::{Local, Scene, SceneError},
 };
 
-/// Channel index meaning "not animated: use the rest value".
-pub const NO_CHANNEL: u32 = u32::MAX;
-
 /// One animated slot, as the GPU reads it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
@@ -31,8 +32,23 @@ pub struct AnimSlot {
     pub placement: u32,
     /// Index into [`Binding::rest`].
     pub rest: u32,
-    /// Channel index per path (translation, rotation, scale) or [`NO_CHANNEL`].
-    pub channel: [u32; 3],
+    /// `first << 3 | mask`: the slot's channels are `first ..` in
+    /// [`Binding::channels`], one per bit of `mask` (1 translation, 2
+    /// rotation, 4 scale) in that order.
+    pub channels: u32,
+}
+
+impl AnimSlot {
+    /// The channel animating path `p` (0 translation, 1 rotation, 2 scale).
+    pub fn channel(&self, p: usize) -> Option<u32> {
+        let mask = self.channels & 7;
+        (mask & (1 << p) != 0).then(|| (self.channels >> 3) + (mask & ((1 << p) - 1)).count_ones())
+    }
+
+    /// `(path, channel)` for each animated path.
+    pub fn paths(&self) -> impl Iterator<Item = (usize, u32)> + '_ {
+        (0..3).filter_map(|p| self.channel(p).map(|c| (p, c)))
+    }
 }
 
 /// One channel's place in the packed key arrays.
@@ -44,6 +60,26 @@ pub struct GpuChannel {
     pub value_start: u32,
     /// 0 step, 1 linear, 2 cubic (CubicSpline and Fitted), 3 squad.
     pub interpolation: u32,
+    /// Keys per second where they are evenly spaced ([`sample::uniform_rate`]),
+    /// else 0 (binary search).
+    pub inv_dt: f32,
+}
+
+/// The value a channel holds at every time, if its keys all hold the same
+/// (and a cubic's tangents are zero).
+fn constant_value(ch: &crate::anim::Channel) -> Option<DVec4> {
+    let per = ch.interpolation.values_per_key();
+    let v = ch.values.get(if per == 3 { 1 } else { 0 })?;
+    let same = (0..ch.times.len()).all(|k| {
+        if per == 3 {
+            ch.values[3 * k + 1] == *v
+                && ch.values[3 * k] == DVec4::ZERO
+                && ch.values[3 * k + 2] == DVec4::ZERO
+        } else {
+            ch.values[k] == *v
+        }
+    });
+    same.then_some(*v)
 }
 
 /// A rest pose: translation, rotation quaternion, scale (w unused).
@@ -133,10 +169,10 @@ impl Binding {
             }
             placement_clip.push((c as u32, sc.duration, wrap.unwrap_or(sc.wrap)));
         }
-        // Per bound clip: its channels by node, as indices into `channels`.
-        let mut by_node: HashMap<(u32, u32), [u32; 3]> = HashMap::new();
-        let (mut channels, mut times, mut values) = (Vec::new(), Vec::new(), Vec::new());
-        let mut sources = Vec::new();
+        // Per bound clip and node: the scene channel animating each path
+        // (the later of two on one path, with a warning), in first-seen order.
+        let mut order: Vec<(u32, u32)> = Vec::new();
+        let mut by_node: HashMap<(u32, u32), [Option<u32>; 3]> = HashMap::new();
         for &ci_clip in &clips {
             let c = &scene.clips[ci_clip];
             for (ci, ch) in c.channels.iter().enumerate() {
@@ -149,10 +185,11 @@ impl Binding {
                         ),
                     });
                 }
-                let entry = by_node
-                    .entry((ci_clip as u32, ch.node))
-                    .or_insert([NO_CHANNEL; 3]);
-                if entry[ch.path.index()] != NO_CHANNEL {
+                let entry = by_node.entry((ci_clip as u32, ch.node)).or_insert_with(|| {
+                    order.push((ci_clip as u32, ch.node));
+                    [None; 3]
+                });
+                if entry[ch.path.index()].is_some() {
                     warnings.push(format!(
                         "{}: {}: two channels of clip {ci_clip} animate its {:?}; using channel {ci}",
                         scene.file.display(),
@@ -160,17 +197,54 @@ impl Binding {
                         ch.path
                     ));
                 }
-                entry[ch.path.index()] = channels.len() as u32;
-                sources.push((ci_clip as u32, ci as u32));
-                channels.push(GpuChannel {
-                    time_start: times.len() as u32,
-                    key_count: ch.times.len() as u32,
-                    value_start: values.len() as u32,
-                    interpolation: interpolation_code(ch.interpolation),
-                });
+                entry[ch.path.index()] = Some(ci as u32);
+            }
+        }
+        // Pack each node's channels adjacently: `packed` is the record's
+        // `first << 3 | mask`.
+        let mut packed: HashMap<(u32, u32), u32> = HashMap::new();
+        let (mut channels, mut times, mut values) = (Vec::new(), Vec::new(), Vec::new());
+        let mut sources = Vec::new();
+        for key in &order {
+            let first = channels.len() as u32;
+            let mut mask = 0;
+            for (p, ci) in by_node[key].iter().enumerate() {
+                let Some(ci) = *ci else { continue };
+                let ch = &scene.clips[key.0 as usize].channels[ci as usize];
+                mask |= 1 << p;
+                sources.push((key.0, ci));
+                let time_start = times.len() as u32;
+                let value_start = values.len() as u32;
+                if let Some(v) = constant_value(ch) {
+                    // One key: the lookup and the interpolation vanish.
+                    times.push(ch.times[0] as f32);
+                    values.push(v.as_vec4().to_array());
+                    channels.push(GpuChannel {
+                        time_start,
+                        key_count: 1,
+                        value_start,
+                        interpolation: interpolation_code(Interpolation::Step),
+                        inv_dt: 0.0,
+                    });
+                    continue;
+                }
                 times.extend(ch.times.iter().map(|&t| t as f32));
                 values.extend(ch.values.iter().map(|v| v.as_vec4().to_array()));
+                channels.push(GpuChannel {
+                    time_start,
+                    key_count: ch.times.len() as u32,
+                    value_start,
+                    interpolation: interpolation_code(ch.interpolation),
+                    inv_dt: sample::uniform_rate(&times[time_start as usize..]),
+                });
             }
+            if first >= 1 << 29 {
+                return Err(SceneError::Scene {
+                    file: scene.file.clone(),
+                    problem: format!("more than {} animation channels", 1u32 << 29),
+                });
+            }
+            packed.insert(*key, first << 3 | mask);
         }
         let mut rest_index: HashMap<u32, u32> = HashMap::new();
         let (mut rest, mut rest64) = (Vec::new(), Vec::new());
@@ -180,7 +254,7 @@ impl Binding {
                 continue;
             }
             let c = placement_clip[src.placement as usize].0;
-            let Some(&channel) = by_node.get(&(c, src.node)) else {
+            let Some(&channels) = packed.get(&(c, src.node)) else {
                 continue;
             };
             let r = *rest_index.entry(src.node).or_insert_with(|| {
@@ -204,7 +278,7 @@ impl Binding {
                 slot: slot as u32,
                 placement: src.placement,
                 rest: r,
-                channel,
+                channels,
             });
         }
         let placements = flat
@@ -282,10 +356,7 @@ impl Binding {
     ) -> (DVec3, DQuat, DVec3) {
         let tc = self.clip_time(maps, a, t);
         let (mut tr, mut q, mut s) = self.rest64[a.rest as usize];
-        for (p, &ci) in a.channel.iter().enumerate() {
-            if ci == NO_CHANNEL {
-                continue;
-            }
+        for (p, ci) in a.paths() {
             let v = sample::sample_f64(self.source(clips, ci), tc);
             match p {
                 0 => tr = v.truncate(),
@@ -300,16 +371,34 @@ impl Binding {
     /// same operations as `shaders/sample.wgsl`, over the f32 rest locals.
     pub fn locals_f32(&self, rest_locals: &[Affine32], t: f32) -> Vec<Affine32> {
         let mut local = rest_locals.to_vec();
-        let sampled: Vec<(usize, Affine32)> = self
-            .slots
-            .par_iter()
-            .with_min_len(1024)
-            .map(|a| (a.slot as usize, self.sample_f32(a, t)))
-            .collect();
-        for (slot, l) in sampled {
-            local[slot] = l;
-        }
+        self.sample_into(&mut local, t, true);
         local
+    }
+
+    /// Writes the f32 local of every animated slot into `locals` at global
+    /// time `t` (the other slots keep what they hold, the rest locals): the
+    /// GPU sampler's work on the CPU, on one thread or, with `parallel`, on
+    /// rayon's, each thread writing its own range of slots. Allocates
+    /// nothing.
+    pub fn sample_into(&self, locals: &mut [Affine32], t: f32, parallel: bool) {
+        const CHUNK: usize = 16_384;
+        let range = |base: usize, chunk: &mut [Affine32]| {
+            let lo = self.slots.partition_point(|a| (a.slot as usize) < base);
+            let hi = self
+                .slots
+                .partition_point(|a| (a.slot as usize) < base + chunk.len());
+            for a in &self.slots[lo..hi] {
+                chunk[a.slot as usize - base] = self.sample_f32(a, t);
+            }
+        };
+        if parallel {
+            locals
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(i, c)| range(i * CHUNK, c));
+        } else {
+            range(0, locals);
+        }
     }
 
     fn sample_f32(&self, a: &AnimSlot, t: f32) -> Affine32 {
@@ -320,22 +409,20 @@ impl Binding {
         let mut tr = Vec4::from_array(rest.t);
         let mut q = Vec4::from_array(rest.q);
         let mut s = Vec4::from_array(rest.s);
-        for (p, &ci) in a.channel.iter().enumerate() {
-            if ci == NO_CHANNEL {
-                continue;
-            }
+        for (p, ci) in a.paths() {
             let ch = &self.channels[ci as usize];
             let times =
                 &self.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
-            let per_key = interpolation_of(ch.interpolation).values_per_key() as u32;
-            let vals: Vec<Vec4> = self.values
-                [ch.value_start as usize..(ch.value_start + ch.key_count * per_key) as usize]
-                .iter()
-                .map(|v| Vec4::from_array(*v))
-                .collect();
+            let values = &self.values[ch.value_start as usize..];
             let path = [Path::Translation, Path::Rotation, Path::Scale][p];
-            let v =
-                sample::f32s::sample(times, &vals, interpolation_of(ch.interpolation), path, tc);
+            let v = sample::f32s::sample_with(
+                times,
+                ch.inv_dt,
+                |i| Vec4::from_array(values[i]),
+                interpolation_of(ch.interpolation),
+                path,
+                tc,
+            );
             match p {
                 0 => tr = v,
                 1 => q = v,
@@ -361,10 +448,7 @@ impl Binding {
                 let tc = wrap_time(tp, duration, wrap);
                 let (_, _, s) = self.sample_f64(clips, &flat.placement_time, a, t);
                 let mut e = [0.0f64; 3];
-                for (p, &ci) in a.channel.iter().enumerate() {
-                    if ci == NO_CHANNEL {
-                        continue;
-                    }
+                for (p, ci) in a.paths() {
                     let ch = self.source(clips, ci);
                     let rot = ch.path == Path::Rotation;
                     let at = |x: f64| sample::sample_f64(ch, x);

@@ -1,7 +1,8 @@
 //! The keyframe sampler, written once and instantiated for f64 (the
 //! reference) and f32 (the same operations as `shaders/sample.wgsl`).
 //!
-//! Key lookup is a binary search over the key times (`O(log keys)`), never a
+//! Key lookup is `O(1)` for evenly spaced keys (a guess from the spacing,
+//! moved to the exact bracket) and a binary search otherwise, never a
 //! linear scan. Slerp uses the angle `θ = 2·atan2(|a−b|, |a+b|)` between the
 //! two unit 4-vectors, accurate at every angle, and falls back to normalised
 //! lerp only below `θ = 1e-6` where the two agree to ~1e-19.
@@ -17,15 +18,38 @@ macro_rules! sampler {
             /// Index of the key at or before `t` and the fraction `u` into
             /// the interval after it; `u = 0` outside the key range.
             pub fn find_key(times: &[F], t: F) -> (usize, F) {
+                find_key_uniform(times, t, 0.0)
+            }
+
+            /// [`find_key`] in `O(1)` for keys about `1 / inv_dt` apart
+            /// (`inv_dt > 0`, see [`super::uniform_rate`]): the key a
+            /// uniform grid puts `t` after, moved to the exact bracket
+            /// `times[k] ≤ t < times[k + 1]`, so the answer is the binary
+            /// search's whatever the keys. `inv_dt = 0`: binary search.
+            pub fn find_key_uniform(times: &[F], t: F, inv_dt: F) -> (usize, F) {
                 let n = times.len();
                 if n == 1 || t <= times[0] {
                     return (0, 0.0);
                 }
-                if t >= times[n - 1] {
-                    return (n - 1, 0.0);
-                }
-                // First index whose time is > t, minus one.
-                let k = times.partition_point(|&x| x <= t) - 1;
+                let k = if inv_dt > 0.0 {
+                    let mut k = ((t - times[0]) * inv_dt).floor().clamp(0.0, (n - 2) as F) as usize;
+                    while k > 0 && times[k] > t {
+                        k -= 1;
+                    }
+                    while k + 2 < n && t >= times[k + 1] {
+                        k += 1;
+                    }
+                    if t >= times[k + 1] {
+                        return (n - 1, 0.0);
+                    }
+                    k
+                } else {
+                    if t >= times[n - 1] {
+                        return (n - 1, 0.0);
+                    }
+                    // First index whose time is > t, minus one.
+                    times.partition_point(|&x| x <= t) - 1
+                };
                 let u = (t - times[k]) / (times[k + 1] - times[k]);
                 (k, u)
             }
@@ -66,40 +90,53 @@ macro_rules! sampler {
                 path: Path,
                 t: F,
             ) -> V4 {
-                let (k, u) = find_key(times, t);
+                sample_with(times, 0.0, |i| values[i], interpolation, path, t)
+            }
+
+            /// [`sample`] with the key lookup of [`find_key_uniform`] and
+            /// the values read through `value` (the packed GPU layout).
+            pub fn sample_with(
+                times: &[F],
+                inv_dt: F,
+                values: impl Fn(usize) -> V4,
+                interpolation: Interpolation,
+                path: Path,
+                t: F,
+            ) -> V4 {
+                let (k, u) = find_key_uniform(times, t, inv_dt);
                 let last = k + 1 >= times.len();
                 let rotation = path == Path::Rotation;
                 let out = match interpolation {
-                    Interpolation::Step => values[k],
+                    Interpolation::Step => values(k),
                     Interpolation::Linear => {
                         if last || u == 0.0 {
-                            values[k]
+                            values(k)
                         } else if rotation {
-                            slerp(values[k], values[k + 1], u)
+                            slerp(values(k), values(k + 1), u)
                         } else {
-                            values[k] + (values[k + 1] - values[k]) * u
+                            values(k) + (values(k + 1) - values(k)) * u
                         }
                     }
                     Interpolation::CubicSpline | Interpolation::Fitted => {
                         if last || u == 0.0 {
-                            values[3 * k + 1]
+                            values(3 * k + 1)
                         } else {
                             let h = times[k + 1] - times[k];
                             hermite(
-                                values[3 * k + 1],
-                                values[3 * k + 2] * h,
-                                values[3 * (k + 1) + 1],
-                                values[3 * (k + 1)] * h,
+                                values(3 * k + 1),
+                                values(3 * k + 2) * h,
+                                values(3 * (k + 1) + 1),
+                                values(3 * (k + 1)) * h,
                                 u,
                             )
                         }
                     }
                     Interpolation::Squad => {
                         if last || u == 0.0 {
-                            values[3 * k + 1]
+                            values(3 * k + 1)
                         } else {
-                            let q = slerp_arc(values[3 * k + 1], values[3 * (k + 1) + 1], u);
-                            let s = slerp_arc(values[3 * k + 2], values[3 * (k + 1)], u);
+                            let q = slerp_arc(values(3 * k + 1), values(3 * (k + 1) + 1), u);
+                            let s = slerp_arc(values(3 * k + 2), values(3 * (k + 1)), u);
                             slerp_arc(q, s, 2.0 * u * (1.0 - u))
                         }
                     }
@@ -110,10 +147,78 @@ macro_rules! sampler {
     };
 }
 
+/// `1 / dt` when the key times are within half a spacing of a uniform grid
+/// (the lookup's first guess is then at most one key off), else 0.
+pub fn uniform_rate(times: &[f32]) -> f32 {
+    let n = times.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let (t0, dt) = (
+        times[0] as f64,
+        (times[n - 1] - times[0]) as f64 / (n - 1) as f64,
+    );
+    let even = dt > 0.0
+        && times
+            .iter()
+            .enumerate()
+            .all(|(k, &t)| (t as f64 - (t0 + k as f64 * dt)).abs() <= 0.5 * dt);
+    if even { (1.0 / dt) as f32 } else { 0.0 }
+}
+
 sampler!(f64s, f64, glam::DVec4);
 sampler!(f32s, f32, glam::Vec4);
 
 /// Samples a channel in f64 at clip time `t`.
 pub fn sample_f64(c: &super::Channel, t: f64) -> glam::DVec4 {
     f64s::sample(&c.times, &c.values, c.interpolation, c.path, t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::f32s::{find_key, find_key_uniform};
+
+    /// The `O(1)` lookup finds the binary search's key and fraction for
+    /// even, jittered and uneven keys, at and between every key and
+    /// outside the range.
+    #[test]
+    fn uniform_lookup_is_the_binary_search() {
+        let mut rng = 7u64;
+        let mut next = || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (rng >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for case in 0..60 {
+            let n = 2 + case % 40;
+            let jitter = [0.0, 0.3, 0.49][case % 3];
+            let times: Vec<f32> = (0..n)
+                .map(|k| 0.25 + k as f32 / 30.0 + (next() - 0.5) * jitter / 30.0)
+                .collect();
+            let rate = super::uniform_rate(&times);
+            assert!(rate > 0.0, "case {case}: {times:?} count as even");
+            let mut ts: Vec<f32> = times.clone();
+            ts.extend(times.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+            ts.extend([-1.0, 0.0, 100.0, times[n - 1] + 1e-7, f32::MIN_POSITIVE]);
+            ts.extend((0..50).map(|_| next() * 2.0));
+            for &t in &ts {
+                assert_eq!(
+                    find_key_uniform(&times, t, rate),
+                    find_key(&times, t),
+                    "case {case}, t = {t}"
+                );
+            }
+        }
+        // Uneven keys get no rate; a wrong rate still finds the key.
+        let uneven = [0.0f32, 0.01, 0.02, 5.0, 5.01];
+        assert_eq!(super::uniform_rate(&uneven), 0.0);
+        for t in [0.005f32, 0.015, 3.0, 5.005, 6.0] {
+            assert_eq!(
+                find_key_uniform(&uneven, t, 100.0),
+                find_key(&uneven, t),
+                "t = {t}"
+            );
+        }
+    }
 }

@@ -159,6 +159,34 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
             ratio("cpu_propagate_1t", "cpu_copy_1t"),
             ratio("gpu_propagate", "cpu_propagate_1t")
         );
+        // Sampling beside the copies, where the shape is animated.
+        if get("gpu_sample").is_some() || get("cpu_sample_1t").is_some() {
+            let fused = match (get("gpu_sample"), get("gpu_propagate"), get("gpu_copy")) {
+                (Some(s), Some(p), Some(c)) if c.ms_per_frame > 0.0 => {
+                    format!("{:.2}", (s.ms_per_frame + p.ms_per_frame) / c.ms_per_frame)
+                }
+                _ => "—".into(),
+            };
+            let stages: Vec<String> = crate::bench::SAMPLE_STAGES
+                .iter()
+                .filter_map(|s| get(s))
+                .map(|m| {
+                    format!(
+                        "{} {:.1} ns/node ({:.2} ms)",
+                        m.stage, m.ns_per_node, m.ms_per_frame
+                    )
+                })
+                .collect();
+            println!(
+                "{:<7} {:>9}  {}; gpu_sample/gpu_copy {}, (gpu_sample+gpu_propagate)/gpu_copy {fused}, cpu_sample_1t/cpu_copy_1t {}, cpu_sample_mt/1t {}",
+                "",
+                "",
+                stages.join(", "),
+                ratio("gpu_sample", "gpu_copy"),
+                ratio("cpu_sample_1t", "cpu_copy_1t"),
+                ratio("cpu_sample_mt", "cpu_sample_1t")
+            );
+        }
         // The skinned shape's stages, per joint or per vertex.
         let skin: Vec<String> = crate::bench::SKIN_STAGES
             .iter()

@@ -57,8 +57,16 @@ impl Animator {
     /// Uploads the binding; `locals` is the propagation pass's locals buffer.
     pub fn new(ctx: &Context, binding: &Binding, locals: Windowed) -> Result<Animator, GpuError> {
         let mut clip: Vec<u32> = Vec::new();
+        // A channel header is one vec4: key times' start, key count with the
+        // interpolation in the top 4 bits, values' start, keys per second.
         for c in &binding.channels {
-            clip.extend([c.time_start, c.key_count, c.value_start, c.interpolation]);
+            debug_assert!(c.key_count < 1 << 28);
+            clip.extend([
+                c.time_start,
+                c.key_count | c.interpolation << 28,
+                c.value_start,
+                c.inv_dt.to_bits(),
+            ]);
         }
         let times_base = clip.len() as u32;
         clip.extend(binding.times.iter().map(|t| t.to_bits()));
