@@ -8,9 +8,10 @@ use plotters::prelude::*;
 
 use crate::bench::{BenchReport, Shape};
 
-/// A colour per stage of [`crate::bench::STAGES`], in its order (a
-/// colour-blind-safe palette).
-const COLORS: [RGBColor; 7] = [
+/// A colour per stage of [`crate::bench::STAGES`] and then
+/// [`crate::bench::SAMPLE_STAGES`], in their order (a colour-blind-safe
+/// palette, then three darker tones).
+const COLORS: [RGBColor; 10] = [
     RGBColor(230, 159, 0),
     RGBColor(0, 114, 178),
     RGBColor(86, 180, 233),
@@ -18,6 +19,9 @@ const COLORS: [RGBColor; 7] = [
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
     RGBColor(120, 120, 120),
+    RGBColor(140, 90, 0),
+    RGBColor(0, 70, 110),
+    RGBColor(0, 0, 0),
 ];
 
 const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
@@ -130,7 +134,10 @@ where
         .draw()
         .map_err(draw_err)?;
     let mut shown = 0;
-    for (stage, color) in crate::bench::STAGES.into_iter().zip(COLORS) {
+    let stages = crate::bench::STAGES
+        .into_iter()
+        .chain(crate::bench::SAMPLE_STAGES);
+    for (stage, color) in stages.zip(COLORS) {
         let mut points: Vec<(f64, f64)> = rows
             .iter()
             .filter(|m| m.stage == stage)
