@@ -135,11 +135,32 @@ pub fn render_pixels(
     binding: Option<&Binding>,
     shot: &Shot,
 ) -> Result<(Vec<u8>, Rendered), RenderError> {
+    let mut out = None;
+    let stats = render_frames(ctx, scene, flat, binding, shot, &[shot.time], |_, px| {
+        out = Some(px);
+        Ok(())
+    })?;
+    Ok((out.expect("one frame rendered"), stats))
+}
+
+/// Renders `shot` at each time of `times` with one set of GPU objects,
+/// handing frame `i`'s RGBA8 (sRGB) pixels to `each(i, pixels)` as it is
+/// read back; stops at the first error. The statistics are the last
+/// frame's.
+pub fn render_frames(
+    ctx: &Context,
+    scene: &Scene,
+    flat: &Flat,
+    binding: Option<&Binding>,
+    shot: &Shot,
+    times: &[f64],
+    mut each: impl FnMut(usize, Vec<u8>) -> Result<(), RenderError>,
+) -> Result<Rendered, RenderError> {
     let &Shot {
         camera,
         bounds,
         size: (width, height),
-        time,
+        time: _,
         samples,
         impostors_below,
         lod_error,
@@ -170,36 +191,47 @@ pub fn render_pixels(
         lod_error,
         ..stage.view(camera, width as f64 / height as f64)
     };
-    let result = ctx
-        .submit_and_wait("render", |cmd| {
-            stage.record_compute_own(ctx, cmd, time as f32);
-            offscreen.record(ctx, cmd, &stage.renderer, &view, None);
-            stage.propagator.record_end_timestamp(ctx, cmd);
-        })
-        .and_then(|_| offscreen.pixels(ctx));
-    let times = result
-        .as_ref()
-        .ok()
-        .and_then(|_| stage.propagator.read_frame_times(ctx));
-    let drawn = match &result {
-        Ok(_) => stage.renderer.read_drawn(ctx),
-        Err(_) => Ok(Default::default()),
-    };
-    let stats = Rendered {
+    let mut stats = Rendered {
         path: PathBuf::new(),
         width,
         height,
         instances: stage.renderer.instance_count,
         triangles: stage.renderer.triangle_count,
-        gpu_sample_ms: times.map(|t| t[0]).filter(|_| binding.is_some()),
-        gpu_propagate_ms: times.map(|t| t[1]),
-        gpu_draw_ms: times.map(|t| t[2]),
+        gpu_sample_ms: None,
+        gpu_propagate_ms: None,
+        gpu_draw_ms: None,
         samples: stage.renderer.samples,
-        drawn: drawn.unwrap_or_default(),
+        drawn: Default::default(),
     };
+    let mut result = Ok(());
+    for (i, &time) in times.iter().enumerate() {
+        let pixels = ctx
+            .submit_and_wait("render", |cmd| {
+                stage.record_compute_own(ctx, cmd, time as f32);
+                offscreen.record(ctx, cmd, &stage.renderer, &view, None);
+                stage.propagator.record_end_timestamp(ctx, cmd);
+            })
+            .and_then(|_| offscreen.pixels(ctx));
+        let pixels = match pixels {
+            Ok(p) => p,
+            Err(e) => {
+                result = Err(e.into());
+                break;
+            }
+        };
+        let times = stage.propagator.read_frame_times(ctx);
+        stats.gpu_sample_ms = times.map(|t| t[0]).filter(|_| binding.is_some());
+        stats.gpu_propagate_ms = times.map(|t| t[1]);
+        stats.gpu_draw_ms = times.map(|t| t[2]);
+        stats.drawn = stage.renderer.read_drawn(ctx).unwrap_or_default();
+        result = each(i, pixels);
+        if result.is_err() {
+            break;
+        }
+    }
     offscreen.destroy(ctx);
     stage.destroy(ctx);
-    Ok((result?, stats))
+    result.map(|()| stats)
 }
 
 #[derive(Debug, thiserror::Error)]

@@ -48,6 +48,7 @@ controls:
   R  F                 reset the camera / fit the scene
   T                    cycle the trackball mode
   V                    cycle the present mode (FIFO / mailbox / immediate, where supported)
+  P                    write a screenshot (orrery-screenshot-N.png) and print its path
   H                    print these controls
   Esc                  quit";
 
@@ -403,6 +404,7 @@ impl App<'_> {
                 "[" => self.speed *= 0.5,
                 "]" => self.speed *= 2.0,
                 "h" | "H" => println!("{CONTROLS}"),
+                "p" | "P" => self.screenshot(),
                 "v" | "V" => {
                     if let Some(r) = self.running.as_mut() {
                         let size = r.window.inner_size();
@@ -463,6 +465,51 @@ impl App<'_> {
     }
 }
 
+impl App<'_> {
+    /// Renders what the window shows (camera, time, size, drawing options)
+    /// offscreen and writes it as a PNG, atomically, to the first free
+    /// `orrery-screenshot-N.png` of the working directory.
+    fn screenshot(&mut self) {
+        let Some(r) = self.running.as_ref() else {
+            return;
+        };
+        let size = r.window.inner_size();
+        let (w, h) = (size.width.max(1), size.height.max(1));
+        let shot = crate::headless::Shot {
+            camera: &r.camera,
+            bounds: r.bounds,
+            size: (w, h),
+            time: self.time,
+            samples: r.presenter.as_ref().map_or(1, |p| p.samples),
+            impostors_below: self.options.impostors_below,
+            lod_error: self.options.lod_error,
+            skinning: self.options.skinning,
+        };
+        let path = (1..)
+            .map(|n| std::path::PathBuf::from(format!("orrery-screenshot-{n}.png")))
+            .find(|p| !p.exists())
+            .expect("a free name");
+        let written = r
+            .ctx
+            .wait_idle()
+            .map_err(crate::headless::RenderError::from)
+            .and_then(|()| {
+                crate::headless::render_pixels(
+                    &r.ctx,
+                    self.scene,
+                    self.flat,
+                    r.binding.as_ref(),
+                    &shot,
+                )
+            })
+            .and_then(|(pixels, _)| crate::headless::write_png_atomically(&path, w, h, &pixels));
+        match written {
+            Ok(()) => println!("screenshot: {} ({w}×{h})", path.display()),
+            Err(e) => eprintln!("screenshot failed: {e}"),
+        }
+    }
+}
+
 impl ApplicationHandler for App<'_> {
     fn resumed(&mut self, el: &ActiveEventLoop) {
         if self.running.is_some() {
@@ -493,8 +540,17 @@ impl ApplicationHandler for App<'_> {
             }
             WindowEvent::RedrawRequested => self.redraw(el),
             WindowEvent::ModifiersChanged(m) => self.shift = m.state().shift_key(),
-            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
-                self.key(el, &event.logical_key)
+            WindowEvent::KeyboardInput {
+                event,
+                is_synthetic,
+                ..
+            } if event.state == ElementState::Pressed && !is_synthetic => {
+                // One screenshot per press, however long it is held.
+                let shot =
+                    matches!(&event.logical_key, Key::Character(c) if c.eq_ignore_ascii_case("p"));
+                if !(shot && event.repeat) {
+                    self.key(el, &event.logical_key)
+                }
             }
             WindowEvent::MouseInput { state, button, .. } => {
                 let down = state == ElementState::Pressed;

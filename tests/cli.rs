@@ -653,3 +653,86 @@ fn scenes_past_the_device_memory_are_refused_with_both_numbers() {
     }
     assert!(!png.exists(), "no image written");
 }
+
+/// `render --frames A..B -o DIR/frame_%04d.png`: one PNG per frame, each
+/// written atomically; a bad pattern or an unusable directory is refused
+/// before any work.
+#[test]
+fn render_frames_writes_one_png_per_frame() {
+    let dir = std::env::temp_dir().join(format!("orrery-frames-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let pattern = dir.join("frame_%04d.png");
+    let box_animated = "scenes/gltf/khronos/BoxAnimated/glTF/BoxAnimated.gltf";
+    for (out, problem) in [
+        (dir.join("frame.png"), "one frame number field"),
+        (dir.join("frame_%4d.png"), "one frame number field"),
+        (dir.join("no-such-dir/frame_%d.png"), "does not exist"),
+        (
+            std::path::PathBuf::from("/proc/frame_%d.png"),
+            "cannot write in /proc",
+        ),
+    ] {
+        let o = orrery(&[
+            "render",
+            box_animated,
+            "--frames",
+            "0..10",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let (_, err) = expect_status(&o, 2, problem);
+        assert!(err.contains(problem), "{out:?}: {err}");
+        assert!(
+            !err.contains("device:"),
+            "{out:?}: refused only after opening the GPU: {err}"
+        );
+    }
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "nothing written"
+    );
+    if common::gpu_skipped("render_frames") {
+        return;
+    }
+    let o = orrery(&[
+        "render",
+        box_animated,
+        "--frames",
+        "0..10",
+        "--fps",
+        "10",
+        "--size",
+        "160x120",
+        "-o",
+        pattern.to_str().unwrap(),
+    ]);
+    let (out, _) = expect_status(&o, 0, "render --frames");
+    assert!(out.contains("wrote 10 frames"), "{out}");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let expected: Vec<String> = (0..10).map(|f| format!("frame_{f:04}.png")).collect();
+    assert_eq!(
+        names, expected,
+        "one PNG per frame and no temporary file left"
+    );
+    let decode = |f: usize| {
+        let file = std::fs::File::open(dir.join(&expected[f])).unwrap();
+        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        reader.next_frame(&mut buf).unwrap();
+        buf
+    };
+    let (a, b) = (decode(0), decode(5));
+    let differing = a.chunks(4).zip(b.chunks(4)).filter(|(x, y)| x != y).count();
+    assert!(
+        differing > 100,
+        "frames 0 and 5 differ in only {differing} pixels"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

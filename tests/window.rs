@@ -447,3 +447,63 @@ fn the_window_fails_cleanly_at_every_creation() {
         assert!(k < 1000, "the window never ran with fault injection");
     }
 }
+
+/// `P` writes what the window shows as a PNG in the working directory and
+/// prints its path.
+#[test]
+fn p_writes_a_screenshot_and_prints_its_path() {
+    if !window_tests_run("window screenshot") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("800x600x24");
+    let dir = std::env::temp_dir().join(format!("orrery-shot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/gltf/khronos/Box/glTF/Box.gltf"
+    );
+    let mut app = Kill(
+        Command::new(env!("CARGO_BIN_EXE_orrery"))
+            .args(["--validation", "view", scene, "--size", "320x240"])
+            .args(["--quit-after", "60"])
+            .env("DISPLAY", &display)
+            .env_remove("WAYLAND_DISPLAY")
+            .current_dir(&dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let window_id = wait_for_window(&display, &mut app);
+    std::thread::sleep(Duration::from_secs(1));
+    xdo(&display, &["windowfocus", "--sync", &window_id]);
+    xdo(&display, &["key", "p"]);
+    let png = dir.join("orrery-screenshot-1.png");
+    let t0 = Instant::now();
+    while !png.exists() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
+    assert!(status.success(), "{status}\n{out}\n{err}");
+    assert!(
+        out.contains("screenshot: orrery-screenshot-1.png (320×240)"),
+        "{out}\n{err}"
+    );
+    let file = std::fs::File::open(&png).expect("the screenshot file");
+    let info = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap();
+    let (w, h) = (info.info().width, info.info().height);
+    assert_eq!((w, h), (320, 240));
+    assert!(
+        !dir.join("orrery-screenshot-2.png").exists(),
+        "one press, one screenshot"
+    );
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n.to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,11 +1,14 @@
 //! `orrery render SCENE -o FILE.png`: one frame offscreen, written
-//! atomically, with a summary of what was drawn.
+//! atomically, with a summary of what was drawn; with `--frames A..B`, one
+//! PNG per frame (`-o DIR/frame_%04d.png`), each written atomically.
 
 use std::{path::PathBuf, process::ExitCode, time::Instant};
 
 use super::{
     Failure,
-    common::{AnimArgs, Drawing, Setup, finish_gpu, load, open_gpu, parse_size, usage},
+    common::{
+        AnimArgs, Drawing, Setup, finish_gpu, frame_times, load, open_gpu, parse_size, usage,
+    },
 };
 use crate::{camera::Camera, cpu, gpu::ContextDesc};
 
@@ -13,9 +16,17 @@ use crate::{camera::Camera, cpu, gpu::ContextDesc};
 #[derive(clap::Args)]
 pub struct Args {
     scene: String,
-    /// Output PNG (written atomically).
+    /// Output PNG (written atomically); with --frames a pattern whose
+    /// `%d` or `%04d` (any width) becomes the frame number.
     #[arg(short, long, value_name = "FILE.png")]
     output: PathBuf,
+    /// Render every frame of a range instead of one time: `A..B` (B
+    /// excluded) or `A..=B`, frame numbers at --fps.
+    #[arg(long, value_name = "A..B")]
+    frames: Option<String>,
+    /// Frames per second for --frames.
+    #[arg(long, default_value_t = 30.0, value_name = "F")]
+    fps: f64,
     /// Image size.
     #[arg(long, default_value = "1280x720", value_name = "WxH")]
     size: String,
@@ -38,8 +49,28 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
         .map(Camera::parse)
         .transpose()
         .map_err(usage)?;
+    // A sequence's pattern and directory are checked before any work.
+    let sequence = match &args.frames {
+        Some(spec) => {
+            let times = frame_times(Some(spec), args.fps, args.anim.time)?;
+            let pattern = FramePattern::parse(&args.output)?;
+            let first = frame_number(spec);
+            Some((times, pattern, first))
+        }
+        None => None,
+    };
     let scene = load(&args.scene, args.scene_index)?;
     let setup = Setup::new(&scene, &args.anim)?;
+    if let Some((times, pattern, first)) = sequence {
+        let frames = Frames {
+            pattern: &pattern,
+            first,
+            times: &times,
+            fps: args.fps,
+        };
+        render_sequence(desc, &setup, &frames, size, camera, drawing)?;
+        return Ok(ExitCode::SUCCESS);
+    }
     render(
         desc,
         &setup,
@@ -50,6 +81,187 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
         drawing,
     )?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// An output pattern with one frame-number field: `%d` or `%0Nd`.
+pub(crate) struct FramePattern {
+    before: String,
+    width: usize,
+    after: String,
+}
+
+impl FramePattern {
+    /// Parses `path` and checks that its directory exists and is writable.
+    pub(crate) fn parse(path: &std::path::Path) -> Result<FramePattern, Failure> {
+        let text = path.to_string_lossy();
+        let bad = || {
+            usage(format!(
+                "-o {text:?}: with --frames the output needs one frame number field, \
+                 %d or %04d (any width), e.g. out/frame_%04d.png"
+            ))
+        };
+        let (before, rest) = text.split_once('%').ok_or_else(bad)?;
+        let (digits, after) = rest.split_once('d').ok_or_else(bad)?;
+        let width = match digits {
+            "" => 0,
+            d if d.starts_with('0') && d.len() <= 3 => d.parse().map_err(|_| bad())?,
+            _ => return Err(bad()),
+        };
+        if after.contains('%') {
+            return Err(bad());
+        }
+        let pattern = FramePattern {
+            before: before.to_string(),
+            width,
+            after: after.to_string(),
+        };
+        let sample = pattern.path(0);
+        let dir = sample
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(std::path::Path::new("."));
+        if !dir.is_dir() {
+            return Err(usage(format!(
+                "-o {text:?}: the directory {} does not exist",
+                dir.display()
+            )));
+        }
+        // Writable: make and remove a file there, before rendering anything.
+        let probe = dir.join(format!(".orrery-write-test-{}", std::process::id()));
+        match std::fs::File::create(&probe) {
+            Ok(_) => {
+                let _ = std::fs::remove_file(&probe);
+            }
+            Err(e) => {
+                return Err(usage(format!(
+                    "-o {text:?}: cannot write in {}: {e}",
+                    dir.display()
+                )));
+            }
+        }
+        Ok(pattern)
+    }
+
+    pub(crate) fn path(&self, frame: i64) -> PathBuf {
+        PathBuf::from(format!(
+            "{}{:0width$}{}",
+            self.before,
+            frame,
+            self.after,
+            width = self.width
+        ))
+    }
+}
+
+/// The first frame number of an `A..B` / `A..=B` spec that
+/// [`frame_times`] accepted.
+fn frame_number(spec: &str) -> i64 {
+    spec.split("..")
+        .next()
+        .and_then(|a| a.trim().parse().ok())
+        .unwrap_or(0)
+}
+
+/// A frame sequence: frame `first + i` at `times[i]` goes to `pattern`.
+struct Frames<'a> {
+    pattern: &'a FramePattern,
+    first: i64,
+    times: &'a [f64],
+    fps: f64,
+}
+
+/// Renders `frames` with a progress bar.
+fn render_sequence(
+    desc: &ContextDesc,
+    setup: &Setup,
+    frames: &Frames,
+    size: (u32, u32),
+    camera: Option<Camera>,
+    drawing: Drawing,
+) -> Result<(), Failure> {
+    let &Frames {
+        pattern,
+        first,
+        times,
+        fps,
+    } = frames;
+    // One camera for the whole sequence: given, or fitted at its first frame.
+    let worlds = cpu::propagate_f64(&setup.flat.parent, &setup.locals_f64(times[0]));
+    let bounds = crate::headless::scene_bounds(setup.scene, &setup.flat, &worlds);
+    let camera = camera.unwrap_or_else(|| {
+        let mut c = Camera::new();
+        if let Some((lo, hi)) = bounds {
+            c.fit_view(lo, hi, size.0 as f64 / size.1 as f64);
+        }
+        c
+    });
+    let ctx = open_gpu(desc)?;
+    let shot = crate::headless::Shot {
+        camera: &camera,
+        bounds,
+        size,
+        time: times[0],
+        samples: drawing
+            .msaa
+            .unwrap_or_else(|| ctx.info.default_samples(false)),
+        impostors_below: drawing.impostors_below,
+        lod_error: drawing.lod_error,
+        skinning: drawing.skinning,
+    };
+    let bar = indicatif::ProgressBar::new(times.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "rendering [{bar:40}] {pos}/{len} frames, {eta} left",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let clock = Instant::now();
+    let binding = setup.anim.as_ref().map(|(b, _)| b);
+    let result = crate::headless::render_frames(
+        &ctx,
+        setup.scene,
+        &setup.flat,
+        binding,
+        &shot,
+        times,
+        |i, pixels| {
+            let path = pattern.path(first + i as i64);
+            crate::headless::write_png_atomically(&path, size.0, size.1, &pixels)?;
+            bar.inc(1);
+            Ok(())
+        },
+    );
+    bar.finish_and_clear();
+    let wall = clock.elapsed().as_secs_f64();
+    finish_gpu(ctx)?;
+    let r = result?;
+    let last = first + times.len() as i64 - 1;
+    println!(
+        "wrote {} frames, {} … {} ({}×{}, {}× MSAA), at {} fps from t = {:.4} s to {:.4} s",
+        times.len(),
+        pattern.path(first).display(),
+        pattern.path(last).display(),
+        r.width,
+        r.height,
+        r.samples,
+        fps,
+        times[0],
+        times[times.len() - 1]
+    );
+    println!(
+        "scene: {} — {} nodes, {} mesh instances; {}",
+        setup.scene.file.display(),
+        setup.flat.len(),
+        r.instances,
+        setup.describe()
+    );
+    println!(
+        "time: {:.1} ms a frame wall (render, readback and PNG), {:.2} s in all",
+        wall * 1e3 / times.len() as f64,
+        wall
+    );
+    Ok(())
 }
 
 /// Renders one frame of `setup` at `time` to `output` and prints a summary.
