@@ -62,28 +62,19 @@ fn compose(p: Affine, l: Affine) -> Affine {
     return Affine(compose_row(p.r0, l), compose_row(p.r1, l), compose_row(p.r2, l));
 }
 
-// Slot `i`'s world, its parent's world read from the input window.
-fn propagate_slot(i: u32) {
+// Slot `i`'s world. Its parent's world is read from the input window, or
+// `in_place` through the output window (a run, whose window holds its
+// levels and their parents).
+fn propagate_slot(i: u32, in_place: bool) {
     let j = i - params.out_base;
     let parent = parents[j];
     let local = locals[j];
     if parent == ROOT {
         worlds[j] = local;
+    } else if in_place {
+        worlds[j] = compose(worlds[parent - params.out_base], local);
     } else {
         worlds[j] = compose(worlds_in[parent - params.in_base], local);
-    }
-}
-
-// The same, its parent's world read through the output window (a run, whose
-// window holds its levels and their parents).
-fn propagate_slot_in_place(i: u32) {
-    let j = i - params.out_base;
-    let parent = parents[j];
-    let local = locals[j];
-    if parent == ROOT {
-        worlds[j] = local;
-    } else {
-        worlds[j] = compose(worlds[parent - params.out_base], local);
     }
 }
 
@@ -94,7 +85,7 @@ fn propagate_level(
 ) {
     let k = gid.x + gid.y * groups.x * WORKGROUP;
     if k < params.b {
-        propagate_slot(params.a + k);
+        propagate_slot(params.a + k, false);
     }
 }
 
@@ -103,7 +94,7 @@ fn propagate_run(@builtin(local_invocation_index) lane: u32) {
     for (var level = params.a; level < params.b; level++) {
         let end = level_offsets[level + 1u];
         for (var i = level_offsets[level] + lane; i < end; i += WORKGROUP) {
-            propagate_slot_in_place(i);
+            propagate_slot(i, true);
         }
         // Makes this level's writes visible to the whole workgroup before
         // the next level reads them as parents.

@@ -158,6 +158,20 @@ pub(crate) fn frame_times(frames: Option<&str>, fps: f64, time: f64) -> Result<V
     Ok((a..end).map(|f| f as f64 / fps).collect())
 }
 
+/// A progress bar over `frames` frames: `PREFIX [====>   ] 3/10 frames, 2s left`.
+pub(crate) fn frames_bar(frames: usize, prefix: &'static str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(frames as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} frames, {eta} left",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(prefix);
+    bar
+}
+
 /// The clip `--animation` asks for (default: the first, if any).
 pub(crate) fn choose_clip(scene: &Scene, arg: Option<&str>) -> Result<Option<usize>, Failure> {
     let n = scene.clips.len();

@@ -186,36 +186,10 @@ fn render_sequence(
         fps,
     } = frames;
     // One camera for the whole sequence: given, or fitted at its first frame.
-    let worlds = cpu::propagate_f64(&setup.flat.parent, &setup.locals_f64(times[0]));
-    let bounds = crate::headless::scene_bounds(setup.scene, &setup.flat, &worlds);
-    let camera = camera.unwrap_or_else(|| {
-        let mut c = Camera::new();
-        if let Some((lo, hi)) = bounds {
-            c.fit_view(lo, hi, size.0 as f64 / size.1 as f64);
-        }
-        c
-    });
+    let (camera, bounds) = framing(setup, times[0], size, camera);
     let ctx = open_gpu(desc)?;
-    let shot = crate::headless::Shot {
-        camera: &camera,
-        bounds,
-        size,
-        time: times[0],
-        samples: drawing
-            .msaa
-            .unwrap_or_else(|| ctx.info.default_samples(false)),
-        impostors_below: drawing.impostors_below,
-        lod_error: drawing.lod_error,
-        skinning: drawing.skinning,
-    };
-    let bar = indicatif::ProgressBar::new(times.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "rendering [{bar:40}] {pos}/{len} frames, {eta} left",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
+    let shot = shot(&ctx, &camera, bounds, size, times[0], drawing);
+    let bar = super::common::frames_bar(times.len(), "rendering");
     let clock = Instant::now();
     let binding = setup.anim.as_ref().map(|(b, _)| b);
     let result = crate::headless::render_frames(
@@ -264,6 +238,49 @@ fn render_sequence(
     Ok(())
 }
 
+/// The camera (`camera`, or one fitting the scene at `time` in a `size`
+/// image) and the scene's box at `time`.
+fn framing(
+    setup: &Setup,
+    time: f64,
+    size: (u32, u32),
+    camera: Option<Camera>,
+) -> (Camera, Option<(glam::DVec3, glam::DVec3)>) {
+    let worlds = cpu::propagate_f64(&setup.flat.parent, &setup.locals_f64(time));
+    let bounds = crate::headless::scene_bounds(setup.scene, &setup.flat, &worlds);
+    let camera = camera.unwrap_or_else(|| {
+        let mut c = Camera::new();
+        if let Some((lo, hi)) = bounds {
+            c.fit_view(lo, hi, size.0 as f64 / size.1 as f64);
+        }
+        c
+    });
+    (camera, bounds)
+}
+
+/// The offscreen shot the drawing options ask for.
+fn shot<'a>(
+    ctx: &crate::gpu::Context,
+    camera: &'a Camera,
+    bounds: Option<(glam::DVec3, glam::DVec3)>,
+    size: (u32, u32),
+    time: f64,
+    drawing: Drawing,
+) -> crate::headless::Shot<'a> {
+    crate::headless::Shot {
+        camera,
+        bounds,
+        size,
+        time,
+        samples: drawing
+            .msaa
+            .unwrap_or_else(|| ctx.info.default_samples(false)),
+        impostors_below: drawing.impostors_below,
+        lod_error: drawing.lod_error,
+        skinning: drawing.skinning,
+    }
+}
+
 /// Renders one frame of `setup` at `time` to `output` and prints a summary.
 pub(crate) fn render(
     desc: &ContextDesc,
@@ -274,30 +291,11 @@ pub(crate) fn render(
     camera: Option<Camera>,
     drawing: Drawing,
 ) -> Result<(), Failure> {
-    let worlds = cpu::propagate_f64(&setup.flat.parent, &setup.locals_f64(time));
-    let bounds = crate::headless::scene_bounds(setup.scene, &setup.flat, &worlds);
-    let camera = camera.unwrap_or_else(|| {
-        let mut c = Camera::new();
-        if let Some((lo, hi)) = bounds {
-            c.fit_view(lo, hi, size.0 as f64 / size.1 as f64);
-        }
-        c
-    });
+    let (camera, bounds) = framing(setup, time, size, camera);
     let ctx = open_gpu(desc)?;
     let binding = setup.anim.as_ref().map(|(b, _)| b);
     let clock = Instant::now();
-    let shot = crate::headless::Shot {
-        camera: &camera,
-        bounds,
-        size,
-        time,
-        samples: drawing
-            .msaa
-            .unwrap_or_else(|| ctx.info.default_samples(false)),
-        impostors_below: drawing.impostors_below,
-        lod_error: drawing.lod_error,
-        skinning: drawing.skinning,
-    };
+    let shot = shot(&ctx, &camera, bounds, size, time, drawing);
     let result =
         crate::headless::render_png(&ctx, setup.scene, &setup.flat, binding, &shot, output);
     let wall = clock.elapsed().as_secs_f64();

@@ -99,18 +99,7 @@ fn validate(
         r
     });
     let mut timing = Timing::default();
-    let progress = (times.len() > 1).then(|| {
-        let bar = indicatif::ProgressBar::new(times.len() as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix} [{bar:40}] {pos}/{len} frames, {eta} left",
-            )
-            .expect("a valid template")
-            .progress_chars("=> "),
-        );
-        bar.set_prefix("validating");
-        bar
-    });
+    let progress = (times.len() > 1).then(|| super::common::frames_bar(times.len(), "validating"));
     let result = (|| -> Result<(), Failure> {
         let binding = setup.anim.as_ref().map(|(b, _)| b);
         let bytes = gpu::memory::scene_bytes(scene, flat, binding, false);
