@@ -175,19 +175,17 @@ pub fn fit(
         for (a, b) in pieces {
             let lo = first + a;
             let hi = first + (depth - 1) * width + b;
-            let params = [lo, width, depth, b - a, window.base(lo, hi), 0];
-            let in_b = in_base(lo, first + b);
-            out.push(Dispatch {
-                kind: if depth == 1 {
-                    Kind::Level
-                } else {
-                    Kind::Columns
-                },
-                params: if depth == 1 {
-                    [lo, b - a, 0, 0, params[4], in_b]
-                } else {
-                    [params[0], params[1], params[2], params[3], params[4], in_b]
-                },
+            let (out_base, in_b) = (window.base(lo, hi), in_base(lo, first + b));
+            out.push(if depth == 1 {
+                Dispatch {
+                    kind: Kind::Level,
+                    params: [lo, b - a, 0, 0, out_base, in_b],
+                }
+            } else {
+                Dispatch {
+                    kind: Kind::Columns,
+                    params: [lo, width, depth, b - a, out_base, in_b],
+                }
             });
         }
     };
