@@ -219,15 +219,18 @@ pub fn render_frames(
                 break;
             }
         };
+        result = each(i, pixels);
+        if result.is_err() {
+            break;
+        }
+    }
+    // The last frame's timestamps and counts, read once.
+    if result.is_ok() {
         let times = stage.propagator.read_frame_times(ctx);
         stats.gpu_sample_ms = times.map(|t| t[0]).filter(|_| binding.is_some());
         stats.gpu_propagate_ms = times.map(|t| t[1]);
         stats.gpu_draw_ms = times.map(|t| t[2]);
         stats.drawn = stage.renderer.read_drawn(ctx).unwrap_or_default();
-        result = each(i, pixels);
-        if result.is_err() {
-            break;
-        }
     }
     offscreen.destroy(ctx);
     stage.destroy(ctx);

@@ -170,6 +170,21 @@ impl Solid {
 }
 
 impl Mesh {
+    /// Levels of detail the draw pass uses (≥ 1): its primitives' coarsest
+    /// (a primitive with fewer levels repeats its last), or 1 for a built-in
+    /// shape, drawn in full or as an impostor.
+    pub fn levels(&self) -> usize {
+        if self.solid.is_some() {
+            return 1;
+        }
+        1 + self
+            .primitives
+            .iter()
+            .map(|p| p.lods.len())
+            .max()
+            .unwrap_or(0)
+    }
+
     /// Bounding sphere `(centre, radius)` of every primitive, in mesh space.
     pub fn bounding_sphere(&self) -> Option<([f32; 3], f32)> {
         let (mut lo, mut hi) = self.primitives.iter().find_map(|p| p.bounds())?;

@@ -117,15 +117,20 @@ pub(crate) fn parse_msaa(s: &str) -> Result<u32, String> {
     }
 }
 
-/// The frame times of `--frames A..B --fps F`, or the single `--time`.
-pub(crate) fn frame_times(frames: Option<&str>, fps: f64, time: f64) -> Result<Vec<f64>, Failure> {
+/// The first frame number and the frame times of `--frames A..B --fps F`,
+/// or frame 0 at the single `--time`.
+pub(crate) fn frame_times(
+    frames: Option<&str>,
+    fps: f64,
+    time: f64,
+) -> Result<(i64, Vec<f64>), Failure> {
     if !time.is_finite() {
         return Err(usage(format!(
             "--time must be a finite number of seconds, not {time}"
         )));
     }
     let Some(spec) = frames else {
-        return Ok(vec![time]);
+        return Ok((0, vec![time]));
     };
     if !(fps.is_finite() && fps > 0.0) {
         return Err(usage(format!("--fps must be a positive number, not {fps}")));
@@ -155,7 +160,7 @@ pub(crate) fn frame_times(frames: Option<&str>, fps: f64, time: f64) -> Result<V
             end - a
         )));
     }
-    Ok((a..end).map(|f| f as f64 / fps).collect())
+    Ok((a, (a..end).map(|f| f as f64 / fps).collect()))
 }
 
 /// A progress bar over `frames` frames: `PREFIX [====>   ] 3/10 frames, 2s left`.

@@ -52,9 +52,8 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
     // A sequence's pattern and directory are checked before any work.
     let sequence = match &args.frames {
         Some(spec) => {
-            let times = frame_times(Some(spec), args.fps, args.anim.time)?;
+            let (first, times) = frame_times(Some(spec), args.fps, args.anim.time)?;
             let pattern = FramePattern::parse(&args.output)?;
-            let first = frame_number(spec);
             Some((times, pattern, first))
         }
         None => None,
@@ -151,15 +150,6 @@ impl FramePattern {
             width = self.width
         ))
     }
-}
-
-/// The first frame number of an `A..B` / `A..=B` spec that
-/// [`frame_times`] accepted.
-fn frame_number(spec: &str) -> i64 {
-    spec.split("..")
-        .next()
-        .and_then(|a| a.trim().parse().ok())
-        .unwrap_or(0)
 }
 
 /// A frame sequence: frame `first + i` at `times[i]` goes to `pattern`.

@@ -49,7 +49,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
             "--tolerance-scale must be a positive number, not {tolerance_scale}"
         )));
     }
-    let times = frame_times(args.frames.as_deref(), args.fps, args.anim.time)?;
+    let (_, times) = frame_times(args.frames.as_deref(), args.fps, args.anim.time)?;
     let scene = load(&args.scene, args.scene_index)?;
     validate(
         desc,

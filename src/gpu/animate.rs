@@ -114,13 +114,13 @@ impl Animator {
             |k| Some(slot_of(k)),
         )
         .into_iter()
-        .map(|(a, b)| {
-            let records_base = records.base(a, b);
+        .map(|c| {
+            let records_base = records.base(c.start, c.end);
             Chunk {
                 records_base,
-                first: a - records_base,
-                count: b - a,
-                locals_base: lw.base(slot_of(a), slot_of(b - 1) + 1),
+                first: c.start - records_base,
+                count: c.end - c.start,
+                locals_base: c.keys.map_or(0, |(lo, hi)| lw.base(lo, hi)),
             }
         })
         .collect();

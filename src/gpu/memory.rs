@@ -26,11 +26,7 @@ pub fn scene_bytes(scene: &Scene, flat: &Flat, binding: Option<&Binding>, draw: 
         bytes += b.slots.len() as u64 * SAMPLING_BYTES + b.placements.len() as u64 * CLOCK_BYTES;
     }
     if draw {
-        let levels: Vec<u64> = scene
-            .meshes
-            .iter()
-            .map(|m| 1 + m.primitives.iter().map(|p| p.lods.len()).max().unwrap_or(0) as u64)
-            .collect();
+        let levels: Vec<u64> = scene.meshes.iter().map(|m| m.levels() as u64).collect();
         bytes += flat
             .source
             .iter()

@@ -142,23 +142,10 @@ pub fn fit(
     parents: &[u32],
     window: &super::window::Window,
 ) -> Vec<Dispatch> {
-    use super::window::chunks;
+    use super::window::{Chunk, chunks};
     const ROOT: u32 = u32::MAX;
     let span = window.span();
     let parent = |s: u32| Some(parents[s as usize]).filter(|&p| p != ROOT);
-    let in_base = |lo: u32, hi: u32| {
-        let mut r = (u32::MAX, 0);
-        for s in lo..hi {
-            if let Some(p) = parent(s) {
-                r = (r.0.min(p), r.1.max(p + 1));
-            }
-        }
-        if r.0 == u32::MAX {
-            0
-        } else {
-            window.base(r.0, r.1)
-        }
-    };
     let mut out = Vec::new();
     // Columns of `depth` levels from slot `first`, stride `width`, split into
     // runs of columns whose slots and parents each fit a window.
@@ -172,10 +159,17 @@ pub fn fit(
             span,
             |k| parent(first + k),
         );
-        for (a, b) in pieces {
+        for Chunk {
+            start: a,
+            end: b,
+            keys,
+        } in pieces
+        {
             let lo = first + a;
             let hi = first + (depth - 1) * width + b;
-            let (out_base, in_b) = (window.base(lo, hi), in_base(lo, first + b));
+            // The parents of the pieces' first level, read through `worlds_in`.
+            let in_b = keys.map_or(0, |(l, h)| window.base(l, h));
+            let out_base = window.base(lo, hi);
             out.push(if depth == 1 {
                 Dispatch {
                     kind: Kind::Level,

@@ -91,6 +91,15 @@ impl Window {
     }
 }
 
+/// Items `start .. end` of a [`chunks`] split, and the range `lo .. hi` of
+/// their keys (`None` when no item has one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Chunk {
+    pub start: u32,
+    pub end: u32,
+    pub keys: Option<(u32, u32)>,
+}
+
 /// Splits items `0 .. count` into consecutive chunks `[a, b)` such that,
 /// for every chunk, the range `[lo(a), hi(b − 1))` spans at most
 /// `out_span` items and the range of the non-`None` values of `key(k)`
@@ -105,33 +114,45 @@ pub fn chunks(
     hi: impl Fn(u32) -> u32,
     key_span: u32,
     key: impl Fn(u32) -> Option<u32>,
-) -> Vec<(u32, u32)> {
+) -> Vec<Chunk> {
+    let range = |a: u32, b: u32| {
+        (a..b)
+            .filter_map(&key)
+            .fold(None, |r: Option<(u32, u32)>, k| {
+                Some(r.map_or((k, k + 1), |(l, h)| (l.min(k), h.max(k + 1))))
+            })
+    };
     let mut out = Vec::new();
     let mut a = 0;
     while a < count {
-        let (mut kmin, mut kmax) = (u32::MAX, 0);
+        let mut keys: Option<(u32, u32)> = None;
         let mut b = a;
         while b < count {
             let fits_out = hi(b) - lo(a) <= out_span;
-            let (nmin, nmax) = match key(b) {
-                Some(k) => (kmin.min(k), kmax.max(k)),
-                None => (kmin, kmax),
+            let next = match key(b) {
+                Some(k) => Some(keys.map_or((k, k + 1), |(l, h)| (l.min(k), h.max(k + 1)))),
+                None => keys,
             };
-            let fits_key = nmin == u32::MAX || nmax - nmin < key_span;
+            let fits_key = next.is_none_or(|(l, h)| h - l <= key_span);
             if b > a && !(fits_out && fits_key) {
                 break;
             }
-            (kmin, kmax) = (nmin, nmax);
+            keys = next;
             b += 1;
         }
         // Round the next start down to the alignment, keeping progress.
         if b < count && start_align > 1 {
             let aligned = b / start_align * start_align;
-            if aligned > a {
+            if aligned > a && aligned < b {
                 b = aligned;
+                keys = range(a, b);
             }
         }
-        out.push((a, b));
+        out.push(Chunk {
+            start: a,
+            end: b,
+            keys,
+        });
         a = b;
     }
     out
@@ -170,13 +191,16 @@ mod tests {
     fn chunks_respect_both_spans_and_the_start_alignment() {
         // Items whose output is one slot each and whose key is k / 2 + 100.
         let c = chunks(1000, 32, 200, |k| k, |k| k + 1, 50, |k| Some(k / 2 + 100));
-        assert_eq!(c.first().unwrap().0, 0);
-        assert_eq!(c.last().unwrap().1, 1000);
+        assert_eq!(c.first().unwrap().start, 0);
+        assert_eq!(c.last().unwrap().end, 1000);
         for w in c.windows(2) {
-            assert_eq!(w[0].1, w[1].0);
-            assert_eq!(w[1].0 % 32, 0, "{c:?}");
+            assert_eq!(w[0].end, w[1].start);
+            assert_eq!(w[1].start % 32, 0, "{c:?}");
         }
-        for &(a, b) in &c {
+        for &Chunk {
+            start: a, end: b, ..
+        } in &c
+        {
             assert!(
                 b - a <= 100,
                 "{a}..{b}: key span {}",

@@ -98,14 +98,7 @@ pub fn validate(scene: &Scene) -> Result<u64, SceneError> {
     }
 
     // Edges of the expansion graph, in CSR form: child, instance and grid edges.
-    let targets = |id: usize| {
-        let node = &scene.nodes[id];
-        node.children
-            .iter()
-            .copied()
-            .chain(node.instance)
-            .chain(node.grid.as_ref().map(|g| g.prototype))
-    };
+    let targets = |id: usize| scene.nodes[id].targets();
     let mut indegree = vec![0u32; n];
     for id in 0..n {
         for t in targets(id) {
@@ -190,13 +183,7 @@ fn cycle_error(scene: &Scene, indegree: &[u32]) -> SceneError {
         if indegree[id] == 0 {
             continue;
         }
-        let edges = node
-            .children
-            .iter()
-            .copied()
-            .chain(node.instance)
-            .chain(node.grid.as_ref().map(|g| g.prototype));
-        for t in edges {
+        for t in node.targets() {
             let t = t as usize;
             if indegree[t] > 0 && pred[t].is_none() {
                 pred[t] = Some(id);

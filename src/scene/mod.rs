@@ -226,6 +226,16 @@ pub struct Node {
 }
 
 impl Node {
+    /// The nodes this one expands into: its children, then its instance's
+    /// prototype, then its grid's (the edges of the expansion graph).
+    pub fn targets(&self) -> impl Iterator<Item = NodeId> + '_ {
+        self.children
+            .iter()
+            .copied()
+            .chain(self.instance)
+            .chain(self.grid.as_ref().map(|g| g.prototype))
+    }
+
     pub fn new(name: Option<String>, local: Local) -> Node {
         Node {
             name,

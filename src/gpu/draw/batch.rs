@@ -185,15 +185,7 @@ impl Batches {
             }
             let skin_at = |k: usize| skinned(m as u32, k).filter(|_| all_skinned[m]);
             let is_skinned = skin_at(0).is_some();
-            // Levels of detail: the mesh's coarsest level is its primitives'
-            // coarsest (a primitive with fewer levels repeats its last).
-            let levels = 1 + mesh
-                .primitives
-                .iter()
-                .map(|p| p.lods.len())
-                .max()
-                .unwrap_or(0);
-            let levels = if mesh.solid.is_some() { 1 } else { levels };
+            let levels = mesh.levels();
             let mut lods = [0.0f32; 4];
             for (l, t) in lods.iter_mut().enumerate().take(levels - 1) {
                 let error = mesh
@@ -297,8 +289,8 @@ impl Batches {
                 limits.worlds.span(),
                 |k| Some(slots[k as usize][0]).filter(|_| !is_skinned),
             );
-            for (a, b) in groups {
-                let group = &slots[a as usize..b as usize];
+            for c in groups {
+                let group = &slots[c.start as usize..c.end as usize];
                 let count = group.len() as u32;
                 // A group starts at a window start.
                 instance_slots.resize(
@@ -306,14 +298,8 @@ impl Batches {
                     [0; 2],
                 );
                 let first = instance_slots.len() as u32;
-                let (lo, hi) = group.iter().fold((u32::MAX, 0), |(lo, hi), s| {
-                    (lo.min(s[0]), hi.max(s[0] + 1))
-                });
-                let worlds_base = if is_skinned {
-                    0
-                } else {
-                    limits.worlds.base(lo, hi)
-                };
+                // Skinned groups have no keys: they read no worlds.
+                let worlds_base = c.keys.map_or(0, |(lo, hi)| limits.worlds.base(lo, hi));
                 if is_skinned {
                     // A skinned placement is found by its palette.
                     instance_slots.extend(

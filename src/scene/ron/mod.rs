@@ -836,13 +836,7 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
 fn default_roots(nodes: &[Node]) -> Vec<u32> {
     let mut referenced = vec![false; nodes.len()];
     for n in nodes {
-        let targets = n
-            .children
-            .iter()
-            .copied()
-            .chain(n.instance)
-            .chain(n.grid.as_ref().map(|g| g.prototype));
-        for t in targets {
+        for t in n.targets() {
             if let Some(r) = referenced.get_mut(t as usize) {
                 *r = true;
             }
