@@ -11,7 +11,7 @@
 //   slots:  one AnimSlot per animated slot: (slot, placement, rest pose,
 //           first channel << 3 | mask of translation 1, rotation 2, scale 4)
 //   clip:   u32 words: channel table at 0, one vec4 each (key times' start,
-//           key count | interpolation << 28, values' start, keys per second
+//           key count | packing code << 28 (src/bind.rs, mod code), values' start, keys per second
 //           as f32 bits, 0 where uneven), key times (f32 bits)
 //           at params.times_base, key values (4 words each) at
 //           params.values_base (a multiple of 4); bound twice, as words and
@@ -91,8 +91,13 @@ fn slerp_arc(a: vec4<f32>, b: vec4<f32>, u: f32) -> vec4<f32> {
     return a * (sin((1.0 - u) * theta) / s) + b * (sin(u * theta) / s);
 }
 
-fn slerp(a: vec4<f32>, b: vec4<f32>, u: f32) -> vec4<f32> {
-    return slerp_arc(a, select(b, -b, dot(a, b) < 0.0), u);
+// Slerp along an arc measured at bind time: (theta, 1 / sin theta), 0 for
+// the latter below the normalised-lerp threshold (src/bind.rs, arc).
+fn slerp_known(a: vec4<f32>, b: vec4<f32>, u: f32, theta: f32, inv_sin: f32) -> vec4<f32> {
+    if inv_sin == 0.0 {
+        return normalize(a + (b - a) * u);
+    }
+    return a * (sin((1.0 - u) * theta) * inv_sin) + b * (sin(u * theta) * inv_sin);
 }
 
 fn hermite(v0: vec4<f32>, m0: vec4<f32>, v1: vec4<f32>, m1: vec4<f32>, u: f32) -> vec4<f32> {
@@ -154,37 +159,44 @@ fn sample(channel: u32, t: f32, rotation: bool) -> vec4<f32> {
             u = (t - t0) / h;
         }
     }
-    let last = k + 1u >= n;
+    // Codes and layouts: src/bind.rs, mod code.
+    let hold = k + 1u >= n || u == 0.0;
     var out: vec4<f32>;
     if interp == 0u {
         out = value(vstart + k);
     } else if interp == 1u {
-        if last || u == 0.0 {
+        if hold {
             out = value(vstart + k);
-        } else if rotation {
-            out = slerp(value(vstart + k), value(vstart + k + 1u), u);
         } else {
             let a = value(vstart + k);
             out = a + (value(vstart + k + 1u) - a) * u;
         }
+    } else if interp == 4u {
+        if hold {
+            out = value(vstart + 2u * k);
+        } else {
+            let arc = value(vstart + 2u * k + 1u);
+            out = slerp_known(value(vstart + 2u * k), value(vstart + 2u * k + 2u), u, arc.x, arc.y);
+        }
     } else if interp == 2u {
-        if last || u == 0.0 {
+        if hold {
             out = value(vstart + 3u * k + 1u);
         } else {
             out = hermite(
                 value(vstart + 3u * k + 1u),
                 value(vstart + 3u * k + 2u) * h,
-                value(vstart + 3u * (k + 1u) + 1u),
-                value(vstart + 3u * (k + 1u)) * h,
+                value(vstart + 3u * k + 4u),
+                value(vstart + 3u * k + 3u) * h,
                 u,
             );
         }
     } else {
-        if last || u == 0.0 {
-            out = value(vstart + 3u * k + 1u);
+        if hold {
+            out = value(vstart + 4u * k + 1u);
         } else {
-            let q = slerp_arc(value(vstart + 3u * k + 1u), value(vstart + 3u * (k + 1u) + 1u), u);
-            let s = slerp_arc(value(vstart + 3u * k + 2u), value(vstart + 3u * (k + 1u)), u);
+            let arcs = value(vstart + 4u * k + 3u);
+            let q = slerp_known(value(vstart + 4u * k + 1u), value(vstart + 4u * k + 5u), u, arcs.x, arcs.y);
+            let s = slerp_known(value(vstart + 4u * k + 2u), value(vstart + 4u * k + 4u), u, arcs.z, arcs.w);
             out = slerp_arc(q, s, 2.0 * u * (1.0 - u));
         }
     }

@@ -58,7 +58,7 @@ pub struct GpuChannel {
     pub time_start: u32,
     pub key_count: u32,
     pub value_start: u32,
-    /// 0 step, 1 linear, 2 cubic (CubicSpline and Fitted), 3 squad.
+    /// How the keys are packed: one of [`code`].
     pub interpolation: u32,
     /// Keys per second where they are evenly spaced ([`sample::uniform_rate`]),
     /// else 0 (binary search).
@@ -91,22 +91,144 @@ pub struct GpuTrs {
     pub s: [f32; 4],
 }
 
-pub fn interpolation_code(i: Interpolation) -> u32 {
-    match i {
-        Interpolation::Step => 0,
-        Interpolation::Linear => 1,
-        Interpolation::CubicSpline | Interpolation::Fitted => 2,
-        Interpolation::Squad => 3,
+/// How a channel's keys are packed ([`GpuChannel::interpolation`]; the same
+/// codes in `shaders/sample.wgsl`), values per key in brackets:
+/// - `STEP` [v], `LERP` [v] (translation and scale), `CUBIC` [in, v, out]
+///   (CUBICSPLINE and FITTED);
+/// - `SLERP` [q, arc]: LINEAR rotation, each key flipped into its
+///   predecessor's hemisphere, so every interval is the shortest arc;
+/// - `SQUAD` [a, q, b, arcs].
+///
+/// An arc is what `slerp_arc` would compute from the interval's two ends,
+/// done once here in f64: `(θ, 1/sin θ)`, for SQUAD both of the interval's
+/// fixed slerps `(θ_q, 1/sin θ_q, θ_ab, 1/sin θ_ab)`; so those slerps cost
+/// two sines each per sample instead of two square roots, an atan2 and
+/// three sines.
+pub mod code {
+    pub const STEP: u32 = 0;
+    pub const LERP: u32 = 1;
+    pub const CUBIC: u32 = 2;
+    pub const SQUAD: u32 = 3;
+    pub const SLERP: u32 = 4;
+}
+
+/// `(θ, 1/sin θ)` of the great arc from `a` to `b`, as
+/// [`sample::f64s::slerp_arc`] measures it; `1/sin θ = 0` below its
+/// normalised-lerp threshold.
+fn arc(a: DVec4, b: DVec4) -> [f32; 2] {
+    let theta = 2.0 * (a - b).length().atan2((a + b).length());
+    [
+        theta as f32,
+        if theta < 1e-6 {
+            0.0
+        } else {
+            (1.0 / theta.sin()) as f32
+        },
+    ]
+}
+
+/// A channel's code and its packed values (see [`code`]).
+fn pack(ch: &crate::anim::Channel) -> (u32, Vec<[f32; 4]>) {
+    let v = &ch.values;
+    let f = |v: DVec4| v.as_vec4().to_array();
+    let n = ch.times.len();
+    match ch.interpolation {
+        Interpolation::Step => (code::STEP, v.iter().map(|&x| f(x)).collect()),
+        Interpolation::Linear if ch.path == Path::Rotation => {
+            let mut q: Vec<DVec4> = Vec::with_capacity(n);
+            for &x in v {
+                let x = match q.last() {
+                    Some(&p) if p.dot(x) < 0.0 => -x,
+                    _ => x,
+                };
+                q.push(x);
+            }
+            let mut out = Vec::with_capacity(2 * n);
+            for k in 0..n {
+                let [t, r] = if k + 1 < n {
+                    arc(q[k], q[k + 1])
+                } else {
+                    [0.0; 2]
+                };
+                out.extend([f(q[k]), [t, r, 0.0, 0.0]]);
+            }
+            (code::SLERP, out)
+        }
+        Interpolation::Linear => (code::LERP, v.iter().map(|&x| f(x)).collect()),
+        Interpolation::CubicSpline | Interpolation::Fitted => {
+            (code::CUBIC, v.iter().map(|&x| f(x)).collect())
+        }
+        Interpolation::Squad => {
+            let mut out = Vec::with_capacity(4 * n);
+            for k in 0..n {
+                let [tq, rq, ts, rs] = if k + 1 < n {
+                    let [tq, rq] = arc(v[3 * k + 1], v[3 * k + 4]);
+                    let [ts, rs] = arc(v[3 * k + 2], v[3 * k + 3]);
+                    [tq, rq, ts, rs]
+                } else {
+                    [0.0; 4]
+                };
+                out.extend([
+                    f(v[3 * k]),
+                    f(v[3 * k + 1]),
+                    f(v[3 * k + 2]),
+                    [tq, rq, ts, rs],
+                ]);
+            }
+            (code::SQUAD, out)
+        }
     }
 }
 
-fn interpolation_of(code: u32) -> Interpolation {
-    match code {
-        0 => Interpolation::Step,
-        1 => Interpolation::Linear,
-        2 => Interpolation::CubicSpline,
-        _ => Interpolation::Squad,
+/// Slerp along an arc measured at bind time ([`arc`]).
+fn slerp_known(a: Vec4, b: Vec4, u: f32, theta: f32, inv_sin: f32) -> Vec4 {
+    if inv_sin == 0.0 {
+        return (a + (b - a) * u).normalize();
     }
+    a * (((1.0 - u) * theta).sin() * inv_sin) + b * ((u * theta).sin() * inv_sin)
+}
+
+/// One packed channel sampled in f32 at clip time `t`: the operations of
+/// `shaders/sample.wgsl`'s `sample`, in its order.
+fn sample_packed(
+    times: &[f32],
+    inv_dt: f32,
+    value: impl Fn(usize) -> Vec4,
+    code: u32,
+    rotation: bool,
+    t: f32,
+) -> Vec4 {
+    let (k, u) = sample::f32s::find_key_uniform(times, t, inv_dt);
+    let hold = k + 1 >= times.len() || u == 0.0;
+    let out = match code {
+        code::STEP => value(k),
+        code::LERP if hold => value(k),
+        code::LERP => value(k) + (value(k + 1) - value(k)) * u,
+        code::SLERP if hold => value(2 * k),
+        code::SLERP => {
+            let a = value(2 * k + 1);
+            slerp_known(value(2 * k), value(2 * k + 2), u, a.x, a.y)
+        }
+        code::CUBIC if hold => value(3 * k + 1),
+        code::CUBIC => {
+            let h = times[k + 1] - times[k];
+            sample::f32s::hermite(
+                value(3 * k + 1),
+                value(3 * k + 2) * h,
+                value(3 * k + 4),
+                value(3 * k + 3) * h,
+                u,
+            )
+        }
+        _ if hold => value(4 * k + 1),
+        _ => {
+            let a = value(4 * k + 3);
+            let q = slerp_known(value(4 * k + 1), value(4 * k + 5), u, a.x, a.y);
+            let s = slerp_known(value(4 * k + 2), value(4 * k + 4), u, a.z, a.w);
+            sample::f32s::slerp_arc(q, s, 2.0 * u * (1.0 - u))
+        }
+    };
+    if rotation { out.normalize() } else { out }
 }
 
 /// Clips bound to a flattened scene: the default clip, and every clip a
@@ -223,18 +345,19 @@ impl Binding {
                         time_start,
                         key_count: 1,
                         value_start,
-                        interpolation: interpolation_code(Interpolation::Step),
+                        interpolation: code::STEP,
                         inv_dt: 0.0,
                     });
                     continue;
                 }
                 times.extend(ch.times.iter().map(|&t| t as f32));
-                values.extend(ch.values.iter().map(|v| v.as_vec4().to_array()));
+                let (code, packed) = pack(ch);
+                values.extend(packed);
                 channels.push(GpuChannel {
                     time_start,
                     key_count: ch.times.len() as u32,
                     value_start,
-                    interpolation: interpolation_code(ch.interpolation),
+                    interpolation: code,
                     inv_dt: sample::uniform_rate(&times[time_start as usize..]),
                 });
             }
@@ -414,13 +537,12 @@ impl Binding {
             let times =
                 &self.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
             let values = &self.values[ch.value_start as usize..];
-            let path = [Path::Translation, Path::Rotation, Path::Scale][p];
-            let v = sample::f32s::sample_with(
+            let v = sample_packed(
                 times,
                 ch.inv_dt,
                 |i| Vec4::from_array(values[i]),
-                interpolation_of(ch.interpolation),
-                path,
+                ch.interpolation,
+                p == 1,
                 tc,
             );
             match p {
@@ -555,5 +677,67 @@ pub fn trs_to_affine32(t: Vec3, q: Quat, s: Vec3) -> Affine32 {
             [c0.y, c1.y, c2.y, t.y],
             [c0.z, c1.z, c2.z, t.z],
         ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::{Channel, sample::sample_f64, spline};
+
+    /// The packed f32 sampler (arcs measured at bind time, LINEAR keys
+    /// flipped into one hemisphere) gives the rotation of the f64 sampler
+    /// on the authored keys, at and between every key: keys whose
+    /// neighbours lie in the opposite hemisphere, a zero-angle interval and
+    /// a near-half-turn one included.
+    #[test]
+    fn packed_rotations_are_the_f64_samplers() {
+        let axis_angle = |x: f64, y: f64, z: f64, deg: f64| {
+            let q = DQuat::from_axis_angle(DVec3::new(x, y, z).normalize(), deg.to_radians());
+            DVec4::from(q.to_array())
+        };
+        let keys = vec![
+            axis_angle(1.0, 0.0, 0.0, 20.0),
+            -axis_angle(1.0, 0.2, 0.0, 70.0),
+            -axis_angle(1.0, 0.2, 0.0, 70.0),
+            axis_angle(0.0, 1.0, 0.3, 179.0),
+            -axis_angle(0.3, 1.0, 0.0, -40.0),
+        ];
+        let times = vec![0.0, 0.5, 1.0, 1.5, 2.0];
+        let linear = Channel {
+            node: 0,
+            path: Path::Rotation,
+            interpolation: Interpolation::Linear,
+            times: times.clone(),
+            values: keys.clone(),
+            fit: None,
+        };
+        let squad = Channel {
+            interpolation: Interpolation::Squad,
+            values: spline::squad_values(&times, &keys),
+            ..linear.clone()
+        };
+        for ch in [&linear, &squad] {
+            let (code, packed) = pack(ch);
+            let times32: Vec<f32> = ch.times.iter().map(|&t| t as f32).collect();
+            for i in 0..=80 {
+                let t = i as f64 * 0.025;
+                let got = sample_packed(
+                    &times32,
+                    sample::uniform_rate(&times32),
+                    |i| Vec4::from_array(packed[i]),
+                    code,
+                    true,
+                    t as f32,
+                );
+                let want = sample_f64(ch, t);
+                let angle = spline::rotation_angle(got.as_dvec4(), want);
+                assert!(
+                    angle < 2e-6,
+                    "{:?} (code {code}) at t = {t}: f32 {got} against f64 {want}, {angle:e} rad apart",
+                    ch.interpolation
+                );
+            }
+        }
     }
 }
