@@ -5,7 +5,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use orrery::{
     bench::{Shape, shape_scene},
-    bind::Binding,
+    bind::{Binding, Keys},
     cpu, flat,
     math::Affine32,
 };
@@ -57,6 +57,10 @@ fn sampling(c: &mut Criterion) {
     });
     g.bench_function("crowd/cpu_sample_mt", |b| {
         b.iter(|| binding.sample_into(&mut locals, 3.7, true))
+    });
+    let (compressed, _) = Binding::with_keys(&s, &f, 0, None, Keys::Compressed).unwrap();
+    g.bench_function("crowd/cpu_sample_compressed_1t", |b| {
+        b.iter(|| compressed.sample_into(&mut locals, 3.7, false))
     });
     let mut copy = rest.clone();
     g.bench_function("crowd/cpu_copy_1t", |b| {

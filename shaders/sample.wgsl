@@ -91,6 +91,40 @@ fn slerp_arc(a: vec4<f32>, b: vec4<f32>, u: f32) -> vec4<f32> {
     return a * (sin((1.0 - u) * theta) / s) + b * (sin(u * theta) / s);
 }
 
+// Compressed values (src/bind/pack.rs): two words each, two to a vec4.
+// Smallest three: three 16-bit fractions of 1/sqrt(2), the dropped
+// (largest) component's index and its sign.
+fn quat3(w: vec2<u32>) -> vec4<f32> {
+    // 1 / (32767 sqrt 2), rounded to f32 as the CPU sampler has it.
+    let k = bitcast<f32>(0x37b5065du);
+    let c0 = f32(bitcast<i32>(w.x << 16u) >> 16u) * k;
+    let c1 = f32(bitcast<i32>(w.x) >> 16u) * k;
+    let c2 = f32(bitcast<i32>(w.y << 16u) >> 16u) * k;
+    let l = sqrt(max(1.0 - c0 * c0 - c1 * c1 - c2 * c2, 0.0));
+    let m = (w.y >> 16u) & 3u;
+    var q = vec4<f32>(c0, c1, c2, l);
+    if m == 0u {
+        q = vec4<f32>(l, c0, c1, c2);
+    } else if m == 1u {
+        q = vec4<f32>(c0, l, c1, c2);
+    } else if m == 2u {
+        q = vec4<f32>(c0, c1, l, c2);
+    }
+    // Bit 18: the authored sign was negative.
+    return select(q, -q, (w.y & 0x40000u) != 0u);
+}
+
+// The channel's i-th compressed value: a smallest-three rotation, or four
+// half floats.
+fn unit(vstart: u32, i: u32, rotation: bool) -> vec4<f32> {
+    let v = clip4[params.values_base / 4u + vstart + i / 2u];
+    let w = select(v.zw, v.xy, (i & 1u) == 0u);
+    if rotation {
+        return quat3(w);
+    }
+    return vec4<f32>(unpack2x16float(w.x), unpack2x16float(w.y));
+}
+
 // Slerp along an arc measured at bind time: (theta, 1 / sin theta), 0 for
 // the latter below the normalised-lerp threshold (src/bind.rs, arc).
 fn slerp_known(a: vec4<f32>, b: vec4<f32>, u: f32, theta: f32, inv_sin: f32) -> vec4<f32> {
@@ -190,13 +224,52 @@ fn sample(channel: u32, t: f32, rotation: bool) -> vec4<f32> {
                 u,
             );
         }
-    } else {
+    } else if interp == 3u {
         if hold {
             out = value(vstart + 4u * k + 1u);
         } else {
             let arcs = value(vstart + 4u * k + 3u);
             let q = slerp_known(value(vstart + 4u * k + 1u), value(vstart + 4u * k + 5u), u, arcs.x, arcs.y);
             let s = slerp_known(value(vstart + 4u * k + 2u), value(vstart + 4u * k + 4u), u, arcs.z, arcs.w);
+            out = slerp_arc(q, s, 2.0 * u * (1.0 - u));
+        }
+    } else if interp == 8u {
+        out = unit(vstart, k, rotation);
+    } else if interp == 9u {
+        if hold {
+            out = unit(vstart, k, rotation);
+        } else {
+            let a = unit(vstart, k, rotation);
+            out = a + (unit(vstart, k + 1u, rotation) - a) * u;
+        }
+    } else if interp == 10u {
+        if hold {
+            out = unit(vstart, 3u * k + 1u, rotation);
+        } else {
+            out = hermite(
+                unit(vstart, 3u * k + 1u, rotation),
+                unit(vstart, 3u * k + 2u, rotation) * h,
+                unit(vstart, 3u * k + 4u, rotation),
+                unit(vstart, 3u * k + 3u, rotation) * h,
+                u,
+            );
+        }
+    } else if interp == 12u {
+        if hold {
+            out = unit(vstart, 2u * k, true);
+        } else {
+            let a = clip4[params.values_base / 4u + vstart + k];
+            out = slerp_known(quat3(a.xy), unit(vstart, 2u * k + 2u, true), u, bitcast<f32>(a.z), bitcast<f32>(a.w));
+        }
+    } else {
+        // 11: SQUAD, compressed: [q, b], [arcs], [a, unused] a key.
+        if hold {
+            out = unit(vstart, 6u * k, true);
+        } else {
+            let qb = clip4[params.values_base / 4u + vstart + 3u * k];
+            let arcs = value(vstart + 3u * k + 1u);
+            let q = slerp_known(quat3(qb.xy), unit(vstart, 6u * k + 6u, true), u, arcs.x, arcs.y);
+            let s = slerp_known(quat3(qb.zw), unit(vstart, 6u * k + 10u, true), u, arcs.z, arcs.w);
             out = slerp_arc(q, s, 2.0 * u * (1.0 - u));
         }
     }

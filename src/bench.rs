@@ -11,7 +11,7 @@ use glam::{DQuat, DVec3};
 use serde::Serialize;
 
 use crate::{
-    bind::Binding,
+    bind::{Binding, KeySummary, Keys},
     camera::Camera,
     cpu,
     flat::{self, Flat},
@@ -70,6 +70,10 @@ pub const STAGES: [&str; 7] = [
 /// on all, and a whole CPU frame (sample + propagate, one thread).
 pub const SAMPLE_STAGES: [&str; 3] = ["cpu_sample_1t", "cpu_sample_mt", "cpu_frame_1t"];
 
+/// With `--compress-keys`: the GPU and one-thread CPU samplers on the same
+/// clip with compressed keys, timed beside the others.
+pub const COMPRESSED_STAGES: [&str; 2] = ["gpu_sample_compressed", "cpu_sample_compressed_1t"];
+
 /// The skinned shape's own stages: GPU palette (per joint) and vertex pass
 /// (per vertex) beside a GPU copy of the vertex pass's bytes, CPU f32 linear
 /// skinning on one thread beside a CPU copy of its input bytes.
@@ -91,6 +95,10 @@ pub struct BenchReport {
     /// MSAA samples of the drawing measurement.
     pub draw_samples: u32,
     pub results: Vec<Measurement>,
+    /// With `--compress-keys`: per animated shape and size, how the
+    /// compressed keys are stored.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub keys: Vec<(Shape, usize, KeySummary)>,
 }
 
 fn hash(seed: u64, k: u64) -> f64 {
@@ -202,15 +210,26 @@ pub fn measure(
     nodes: usize,
     frames: usize,
     draw_size: (u32, u32),
-) -> Result<Vec<Measurement>, BenchError> {
+    compress_keys: bool,
+) -> Result<(Vec<Measurement>, Option<KeySummary>), BenchError> {
     let scene = shape_scene(shape, nodes)?;
     let flat: Flat = flat::flatten(&scene);
     let n = flat.len();
     let rest: Vec<Affine32> = cpu::locals_f32(&flat.local);
-    let binding = (!scene.clips.is_empty())
-        .then(|| Binding::new(&scene, &flat, 0, None))
-        .transpose()?
-        .map(|b| b.0);
+    let bind = |keys| {
+        (!scene.clips.is_empty())
+            .then(|| Binding::with_keys(&scene, &flat, 0, None, keys))
+            .transpose()
+            .map(|b| b.map(|b| b.0))
+    };
+    let binding = bind(Keys::Full)?;
+    // With `--compress-keys`, the same clip with compressed keys, sampled
+    // beside it (`*_compressed` stages).
+    let compressed = if compress_keys {
+        bind(Keys::Compressed)?
+    } else {
+        None
+    };
     let mut out = Vec::new();
     let mut push = |stage: &'static str, ms: f64, per_item: Option<(&'static str, f64)>| {
         out.push(Measurement {
@@ -260,7 +279,8 @@ pub fn measure(
             time.set(time.get() + 1.0 / 30.0);
             time.get()
         };
-        let [one, all, frame] = time_interleaved(
+        let packed = std::cell::RefCell::new(rest.clone());
+        let [one, all, frame, one_compressed] = time_interleaved(
             frames,
             [
                 &mut || {
@@ -277,12 +297,25 @@ pub fn measure(
                     plan.run(&flat.parent, &l, &mut world.borrow_mut());
                     std::hint::black_box(&world);
                 },
+                &mut || {
+                    if let Some(c) = &compressed {
+                        c.sample_into(&mut packed.borrow_mut(), tick(), false);
+                        std::hint::black_box(&packed);
+                    }
+                },
             ],
         );
         let per_slot = |ms: f64| Some(("animated slot", ms * 1e6 / b.slots.len().max(1) as f64));
         push("cpu_sample_1t", one, per_slot(one));
         push("cpu_sample_mt", all, per_slot(all));
         push("cpu_frame_1t", frame, None);
+        if compressed.is_some() {
+            push(
+                "cpu_sample_compressed_1t",
+                one_compressed,
+                per_slot(one_compressed),
+            );
+        }
     }
 
     // GPU: sampling and propagation from timestamps, and the copy kernel.
@@ -298,12 +331,27 @@ pub fn measure(
             return Err(e.into());
         }
     };
+    let packed_animator = compressed
+        .as_ref()
+        .map(|b| Animator::new(ctx, b, p.locals_buffer()))
+        .transpose();
+    let destroy_animators = |a: Option<Animator>, b: Option<Animator>| {
+        for x in [a, b].into_iter().flatten() {
+            x.destroy(ctx);
+        }
+    };
+    let packed_animator = match packed_animator {
+        Ok(a) => a,
+        Err(e) => {
+            destroy_animators(animator, None);
+            p.destroy(ctx);
+            return Err(e.into());
+        }
+    };
     let copy = match CopyKernel::new(ctx, n) {
         Ok(c) => c,
         Err(e) => {
-            if let Some(a) = animator {
-                a.destroy(ctx);
-            }
+            destroy_animators(animator, packed_animator);
             p.destroy(ctx);
             return Err(e.into());
         }
@@ -311,16 +359,26 @@ pub fn measure(
     // Propagation and the copy kernel take turns frame by frame, as the CPU
     // stages do (see `time_interleaved`).
     let (mut sample, mut prop, mut copies) = (Vec::new(), Vec::new(), Vec::new());
+    let mut sample_compressed = Vec::new();
     let mut failure = None;
     for f in 0..frames + 1 {
+        let t = f as f32 / 30.0;
         let times = p
-            .run_frame(ctx, animator.as_ref().map(|a| (a, f as f32 / 30.0)))
-            .and_then(|t| Ok((t, copy.run(ctx)?)));
+            .run_frame(ctx, animator.as_ref().map(|a| (a, t)))
+            .and_then(|times| Ok((times, copy.run(ctx)?)))
+            .and_then(|(times, c)| {
+                let packed = match &packed_animator {
+                    Some(a) => p.run_frame(ctx, Some((a, t)))?.sample_ns,
+                    None => None,
+                };
+                Ok((times, c, packed))
+            });
         match times {
-            Ok((t, c)) if f > 0 => {
+            Ok((t, c, packed)) if f > 0 => {
                 sample.extend(t.sample_ns.map(|ns| ns / 1e6));
                 prop.extend(t.propagate_ns.map(|ns| ns / 1e6));
                 copies.extend(c);
+                sample_compressed.extend(packed.map(|ns| ns / 1e6));
             }
             Ok(_) => {}
             Err(e) => {
@@ -344,9 +402,7 @@ pub fn measure(
         None
     };
     copy.destroy(ctx);
-    if let Some(a) = animator {
-        a.destroy(ctx);
-    }
+    destroy_animators(animator, packed_animator);
     p.destroy(ctx);
     if let Some(e) = failure {
         return Err(e.into());
@@ -354,6 +410,9 @@ pub fn measure(
     let skin_stages = skin.transpose()?.unwrap_or_default();
     if binding.is_some() && !sample.is_empty() {
         push("gpu_sample", median(sample), None);
+    }
+    if !sample_compressed.is_empty() {
+        push("gpu_sample_compressed", median(sample_compressed), None);
     }
     if !prop.is_empty() {
         push("gpu_propagate", median(prop), None);
@@ -389,7 +448,7 @@ pub fn measure(
             push("gpu_draw", ms, None);
         }
     }
-    Ok(out)
+    Ok((out, compressed.map(|c| c.keys)))
 }
 
 /// Parses `1k,10k,100k,1M,4M`.

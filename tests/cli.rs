@@ -483,8 +483,13 @@ fn bench_prints_the_table_and_writes_json_and_a_plot() {
         json.to_str().unwrap(),
         "--plot",
         plot.to_str().unwrap(),
+        "--compress-keys",
     ]);
     let (out, _) = expect_status(&o, 0, "bench");
+    assert!(
+        out.contains("compressed keys (10 of 11 channels): 39.3 bytes a key against 54.8"),
+        "{out}"
+    );
     for row in ["crowd", "chain", "gpu/copy", "cpu/copy", "gpu/cpu"] {
         assert!(out.contains(row), "bench table lacks {row:?}:\n{out}");
     }
@@ -507,6 +512,20 @@ fn bench_prints_the_table_and_writes_json_and_a_plot() {
             .count();
         assert_eq!(found, 2, "crowd results for {stage} (two sizes)");
     }
+    // --compress-keys: the animated shape's compressed samplers, and how
+    // its keys were stored; the unanimated chain has neither.
+    for stage in ["gpu_sample_compressed", "cpu_sample_compressed_1t"] {
+        let on = |shape: &str| {
+            results
+                .iter()
+                .filter(|r| r["stage"] == stage && r["shape"] == shape)
+                .count()
+        };
+        assert_eq!((on("crowd"), on("chain")), (2, 0), "{stage}");
+    }
+    let keys = report["keys"].as_array().unwrap();
+    assert_eq!(keys.len(), 2, "{keys:?}");
+    assert_eq!(keys[0][2]["compressed"], 10);
     assert!(
         results
             .iter()
@@ -735,4 +754,81 @@ fn render_frames_writes_one_png_per_frame() {
         "frames 0 and 5 differ in only {differing} pixels"
     );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--compress-keys`: the crowd validates against the authored clip within
+/// a tolerance widened by each channel's measured key error; the report
+/// says how the keys are stored and what it cost, and the errors it finds
+/// are larger than with the keys as authored (so the keys really were
+/// compressed, and the check really is against the authored clip).
+#[test]
+fn compressed_keys_validate_against_the_authored_clip() {
+    if common::gpu_skipped("validate --compress-keys") {
+        return;
+    }
+    let args = [
+        "validate",
+        "builtin:crowd",
+        "--crowd",
+        "16",
+        "--frames",
+        "0..40",
+        "--fps",
+        "10",
+        "--json",
+    ];
+    let run = |extra: &[&str]| {
+        let o = orrery(&[&args[..], extra].concat());
+        let (out, _) = expect_status(&o, 0, &format!("validate builtin:crowd {extra:?}"));
+        let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(doc["pass"], true, "{extra:?}: {out}");
+        doc
+    };
+    let full = run(&[]);
+    let packed = run(&["--compress-keys"]);
+    assert_eq!(full["keys"]["keys"], "full");
+    let k = &packed["keys"];
+    assert_eq!(k["keys"], "compressed");
+    assert_eq!(k["channels"], 11, "{k}");
+    // Every channel but the spine's FITTED rotation (its tangents are not
+    // unit quaternions).
+    assert_eq!(k["compressed"], 10, "{k}");
+    let (bytes, full_bytes) = (
+        k["bytes"].as_f64().unwrap(),
+        k["full_bytes"].as_f64().unwrap(),
+    );
+    assert!(
+        bytes < 0.8 * full_bytes,
+        "{bytes} bytes compressed, {full_bytes} not"
+    );
+    let rot = k["rotation_error"].as_f64().unwrap();
+    let tr = k["translation_error"].as_f64().unwrap();
+    assert!(rot > 1e-6 && rot < 1e-4, "rotation key error {rot}");
+    assert!(tr > 1e-5 && tr < 1e-3, "translation key error {tr}");
+    let worst = |d: &serde_json::Value| {
+        d["reports"][1]["levels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|l| l["max_rotation_error_rad"].as_f64().unwrap())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        worst(&packed) > 3.0 * worst(&full),
+        "GPU rotation error {} compressed against {} authored",
+        worst(&packed),
+        worst(&full)
+    );
+    let o = orrery(&[
+        "validate",
+        "builtin:crowd",
+        "--crowd",
+        "16",
+        "--compress-keys",
+    ]);
+    let (out, _) = expect_status(&o, 0, "validate --compress-keys");
+    assert!(
+        out.contains("keys: compressed, 10 of 11 channels;"),
+        "{out}"
+    );
 }

@@ -561,8 +561,17 @@ fn gpu_dual_quaternions_keep_the_twisted_cylinders_radius() {
 #[test]
 fn bench_measures_the_skinning_stages() {
     common::with_gpu("bench skinned", |ctx| {
-        let m = orrery::bench::measure(ctx, None, orrery::bench::Shape::Skinned, 300, 2, (64, 64))
-            .expect("bench the skinned shape");
+        let m = orrery::bench::measure(
+            ctx,
+            None,
+            orrery::bench::Shape::Skinned,
+            300,
+            2,
+            (64, 64),
+            false,
+        )
+        .expect("bench the skinned shape")
+        .0;
         for stage in orrery::bench::SKIN_STAGES {
             let s = m
                 .iter()

@@ -38,6 +38,11 @@ pub struct Args {
     /// shape, one line per stage) as PNG.
     #[arg(long, value_name = "FILE.png")]
     plot: Option<PathBuf>,
+    /// Also time the samplers on the same clips with compressed keys
+    /// (smallest-three rotations, half-float translations): stages
+    /// `gpu_sample_compressed` and `cpu_sample_compressed_1t`.
+    #[arg(long)]
+    compress_keys: bool,
 }
 
 pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
@@ -49,6 +54,7 @@ pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
         args.frames.max(1),
         args.json.as_deref(),
         args.plot.as_deref(),
+        args.compress_keys,
     )?;
     Ok(ExitCode::SUCCESS)
 }
@@ -60,6 +66,7 @@ fn bench(
     frames: usize,
     json: Option<&std::path::Path>,
     plot: Option<&std::path::Path>,
+    compress_keys: bool,
 ) -> Result<(), Failure> {
     use crate::bench;
     let ctx = open_gpu(desc)?;
@@ -71,13 +78,18 @@ fn bench(
             .progress_chars("=> "),
     );
     bar.set_prefix("bench");
-    let mut results = Vec::new();
+    let (mut results, mut keys) = (Vec::new(), Vec::new());
     let mut outcome = Ok(());
     'all: for &shape in shapes {
         for &n in sizes {
             bar.set_message(format!("{shape:?} {n}"));
-            match bench::measure(&ctx, Some(desc), shape, n, frames, draw_size) {
-                Ok(m) => results.extend(m),
+            match bench::measure(&ctx, Some(desc), shape, n, frames, draw_size, compress_keys) {
+                Ok((m, k)) => {
+                    if let (Some(k), Some(first)) = (k, m.first()) {
+                        keys.push((shape, first.nodes, k));
+                    }
+                    results.extend(m)
+                }
                 Err(e) => {
                     outcome = Err(e);
                     break 'all;
@@ -95,6 +107,7 @@ fn bench(
         draw_size: [draw_size.0, draw_size.1],
         draw_samples: ctx.info.samples(4),
         results,
+        keys,
     };
     finish_gpu(ctx)?;
     outcome.map_err(|e| match e {
@@ -185,6 +198,19 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
                 ratio("gpu_sample", "gpu_copy"),
                 ratio("cpu_sample_1t", "cpu_copy_1t"),
                 ratio("cpu_sample_mt", "cpu_sample_1t")
+            );
+        }
+        // Compressed keys beside the keys as authored.
+        if let Some((_, _, k)) = r.keys.iter().find(|k| k.0 == shape && k.1 == nodes) {
+            let (bytes, full) = k.bytes_per_key();
+            println!(
+                "{:<7} {:>9}  compressed keys ({} of {} channels): {bytes:.1} bytes a key against {full:.1}; gpu_sample_compressed/gpu_sample {}, cpu_sample_compressed_1t/cpu_sample_1t {}",
+                "",
+                "",
+                k.compressed,
+                k.channels,
+                ratio("gpu_sample_compressed", "gpu_sample"),
+                ratio("cpu_sample_compressed_1t", "cpu_sample_1t")
             );
         }
         // The skinned shape's stages, per joint or per vertex.

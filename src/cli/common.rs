@@ -7,7 +7,7 @@ use std::{path::PathBuf, sync::OnceLock};
 
 use crate::{
     anim::{Clip, Wrap},
-    bind::Binding,
+    bind::{Binding, Keys},
     cpu,
     flat::{self, Flat},
     gpu::{Context, ContextDesc, GpuError},
@@ -28,6 +28,12 @@ pub struct AnimArgs {
     /// How clip time wraps past its duration (default: the clip's own, loop for glTF).
     #[arg(long, value_enum)]
     pub wrap: Option<Wrap>,
+    /// Store the key values compressed: rotations as smallest three (3 × 16
+    /// bits), translations as half floats. `validate` then checks against
+    /// the authored clip, its tolerance widened by each channel's measured
+    /// key error.
+    #[arg(long)]
+    pub compress_keys: bool,
 }
 
 /// A failed command and the exit status it maps to.
@@ -277,7 +283,12 @@ impl<'a> Setup<'a> {
         let anim = match choose_clip(scene, args.animation.as_deref())? {
             Some(i) => {
                 let clip = &scene.clips[i];
-                let (binding, warnings) = Binding::new(scene, &flat, i, args.wrap)?;
+                let keys = if args.compress_keys {
+                    Keys::Compressed
+                } else {
+                    Keys::Full
+                };
+                let (binding, warnings) = Binding::with_keys(scene, &flat, i, args.wrap, keys)?;
                 for w in warnings {
                     eprintln!("warning: {w}");
                 }

@@ -34,6 +34,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
         animation: None,
         time: 2.0,
         wrap: None,
+        compress_keys: false,
     };
     let output = PathBuf::from("orrery-default.png");
     println!(

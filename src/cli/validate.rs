@@ -228,6 +228,7 @@ fn validate(
             "nodes": flat.len(),
             "levels": flat.levels(),
             "animation": setup.describe(),
+            "keys": setup.anim.as_ref().map(|(b, _)| &b.keys),
             "frames": times.len(),
             "gpu_sample_ms_per_frame": timing.sample_ms.map(|ms| ms / times.len() as f64),
             "gpu_propagate_ms_per_frame": timing.propagate_ms.map(|ms| ms / times.len() as f64),
@@ -294,6 +295,17 @@ fn print_reports(
         reports[0].extent,
         setup.describe()
     )?;
+    if let Some((b, _)) = &setup.anim
+        && b.keys.keys == "compressed"
+    {
+        let k = &b.keys;
+        let (bytes, full) = k.bytes_per_key();
+        writeln!(
+            out,
+            "keys: compressed, {} of {} channels; {bytes:.1} bytes a key (authored, in f32: {full:.1}); largest key error {:.3e} rad (rotation), {:.3e} (translation), added to each channel's tolerance; errors are against the authored clip",
+            k.compressed, k.channels, k.rotation_error, k.translation_error
+        )?;
+    }
     if times.len() == 1 {
         writeln!(out, "time: {} s", times[0])?;
     } else {

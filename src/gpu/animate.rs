@@ -73,7 +73,7 @@ impl Animator {
         // Values are read as whole vec4: start them on a 16-byte boundary.
         clip.resize(clip.len().next_multiple_of(4), 0);
         let values_base = clip.len() as u32;
-        clip.extend(binding.values.iter().flatten().map(|v| v.to_bits()));
+        clip.extend(binding.values.iter().flatten().copied());
         let mut poses: Vec<f32> = binding
             .rest
             .iter()

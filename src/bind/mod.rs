@@ -17,8 +17,11 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DAffine3, DQuat, DVec3, DVec4, Quat, Vec3, Vec4};
 use rayon::prelude::*;
 
+mod pack;
+pub use pack::{Keys, Packed, code};
+
 use crate::{
-    anim::{Clip, Interpolation, Path, TimeMap, Wrap, sample, wrap_time},
+    anim::{Clip, Path, TimeMap, Wrap, sample, wrap_time},
     flat::{Flat, NOT_A_CELL},
     math::Affine32,
     scene::{Local, Scene, SceneError},
@@ -65,23 +68,6 @@ pub struct GpuChannel {
     pub inv_dt: f32,
 }
 
-/// The value a channel holds at every time, if its keys all hold the same
-/// (and a cubic's tangents are zero).
-fn constant_value(ch: &crate::anim::Channel) -> Option<DVec4> {
-    let per = ch.interpolation.values_per_key();
-    let v = ch.values.get(if per == 3 { 1 } else { 0 })?;
-    let same = (0..ch.times.len()).all(|k| {
-        if per == 3 {
-            ch.values[3 * k + 1] == *v
-                && ch.values[3 * k] == DVec4::ZERO
-                && ch.values[3 * k + 2] == DVec4::ZERO
-        } else {
-            ch.values[k] == *v
-        }
-    });
-    same.then_some(*v)
-}
-
 /// A rest pose: translation, rotation quaternion, scale (w unused).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
@@ -91,144 +77,49 @@ pub struct GpuTrs {
     pub s: [f32; 4],
 }
 
-/// How a channel's keys are packed ([`GpuChannel::interpolation`]; the same
-/// codes in `shaders/sample.wgsl`), values per key in brackets:
-/// - `STEP` [v], `LERP` [v] (translation and scale), `CUBIC` [in, v, out]
-///   (CUBICSPLINE and FITTED);
-/// - `SLERP` [q, arc]: LINEAR rotation, each key flipped into its
-///   predecessor's hemisphere, so every interval is the shortest arc;
-/// - `SQUAD` [a, q, b, arcs].
-///
-/// An arc is what `slerp_arc` would compute from the interval's two ends,
-/// done once here in f64: `(θ, 1/sin θ)`, for SQUAD both of the interval's
-/// fixed slerps `(θ_q, 1/sin θ_q, θ_ab, 1/sin θ_ab)`; so those slerps cost
-/// two sines each per sample instead of two square roots, an atan2 and
-/// three sines.
-pub mod code {
-    pub const STEP: u32 = 0;
-    pub const LERP: u32 = 1;
-    pub const CUBIC: u32 = 2;
-    pub const SQUAD: u32 = 3;
-    pub const SLERP: u32 = 4;
+/// How a binding stores its key values.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct KeySummary {
+    /// `full` or `compressed`.
+    pub keys: &'static str,
+    pub channels: usize,
+    /// Channels stored compressed.
+    pub compressed: usize,
+    /// Keys over all channels, and the bytes their values take, as stored
+    /// and as they would be uncompressed.
+    pub key_count: usize,
+    pub bytes: usize,
+    pub full_bytes: usize,
+    /// Largest [`Binding::key_error`] of a rotation channel (radians) and of
+    /// a translation channel.
+    pub rotation_error: f64,
+    pub translation_error: f64,
 }
 
-/// `(θ, 1/sin θ)` of the great arc from `a` to `b`, as
-/// [`sample::f64s::slerp_arc`] measures it; `1/sin θ = 0` below its
-/// normalised-lerp threshold.
-fn arc(a: DVec4, b: DVec4) -> [f32; 2] {
-    let theta = 2.0 * (a - b).length().atan2((a + b).length());
-    [
-        theta as f32,
-        if theta < 1e-6 {
-            0.0
-        } else {
-            (1.0 / theta.sin()) as f32
-        },
-    ]
-}
-
-/// A channel's code and its packed values (see [`code`]).
-fn pack(ch: &crate::anim::Channel) -> (u32, Vec<[f32; 4]>) {
-    let v = &ch.values;
-    let f = |v: DVec4| v.as_vec4().to_array();
-    let n = ch.times.len();
-    match ch.interpolation {
-        Interpolation::Step => (code::STEP, v.iter().map(|&x| f(x)).collect()),
-        Interpolation::Linear if ch.path == Path::Rotation => {
-            let mut q: Vec<DVec4> = Vec::with_capacity(n);
-            for &x in v {
-                let x = match q.last() {
-                    Some(&p) if p.dot(x) < 0.0 => -x,
-                    _ => x,
-                };
-                q.push(x);
-            }
-            let mut out = Vec::with_capacity(2 * n);
-            for k in 0..n {
-                let [t, r] = if k + 1 < n {
-                    arc(q[k], q[k + 1])
-                } else {
-                    [0.0; 2]
-                };
-                out.extend([f(q[k]), [t, r, 0.0, 0.0]]);
-            }
-            (code::SLERP, out)
-        }
-        Interpolation::Linear => (code::LERP, v.iter().map(|&x| f(x)).collect()),
-        Interpolation::CubicSpline | Interpolation::Fitted => {
-            (code::CUBIC, v.iter().map(|&x| f(x)).collect())
-        }
-        Interpolation::Squad => {
-            let mut out = Vec::with_capacity(4 * n);
-            for k in 0..n {
-                let [tq, rq, ts, rs] = if k + 1 < n {
-                    let [tq, rq] = arc(v[3 * k + 1], v[3 * k + 4]);
-                    let [ts, rs] = arc(v[3 * k + 2], v[3 * k + 3]);
-                    [tq, rq, ts, rs]
-                } else {
-                    [0.0; 4]
-                };
-                out.extend([
-                    f(v[3 * k]),
-                    f(v[3 * k + 1]),
-                    f(v[3 * k + 2]),
-                    [tq, rq, ts, rs],
-                ]);
-            }
-            (code::SQUAD, out)
+impl KeySummary {
+    fn add(&mut self, ch: &crate::anim::Channel, p: &Packed, keys: Keys) {
+        self.channels += 1;
+        self.key_count += p.key_count;
+        self.bytes += p.values.len() * 16;
+        self.full_bytes += match keys {
+            Keys::Full => p.values.len() * 16,
+            Keys::Compressed => pack::pack(ch, Keys::Full).values.len() * 16,
+        };
+        if p.code & code::COMPRESSED != 0 {
+            self.compressed += 1;
+            let e = match ch.path {
+                Path::Rotation => &mut self.rotation_error,
+                _ => &mut self.translation_error,
+            };
+            *e = e.max(p.key_error);
         }
     }
-}
 
-/// Slerp along an arc measured at bind time ([`arc`]).
-fn slerp_known(a: Vec4, b: Vec4, u: f32, theta: f32, inv_sin: f32) -> Vec4 {
-    if inv_sin == 0.0 {
-        return (a + (b - a) * u).normalize();
+    /// Bytes a key, as stored and uncompressed.
+    pub fn bytes_per_key(&self) -> (f64, f64) {
+        let n = self.key_count.max(1) as f64;
+        (self.bytes as f64 / n, self.full_bytes as f64 / n)
     }
-    a * (((1.0 - u) * theta).sin() * inv_sin) + b * ((u * theta).sin() * inv_sin)
-}
-
-/// One packed channel sampled in f32 at clip time `t`: the operations of
-/// `shaders/sample.wgsl`'s `sample`, in its order.
-fn sample_packed(
-    times: &[f32],
-    inv_dt: f32,
-    value: impl Fn(usize) -> Vec4,
-    code: u32,
-    rotation: bool,
-    t: f32,
-) -> Vec4 {
-    let (k, u) = sample::f32s::find_key_uniform(times, t, inv_dt);
-    let hold = k + 1 >= times.len() || u == 0.0;
-    let out = match code {
-        code::STEP => value(k),
-        code::LERP if hold => value(k),
-        code::LERP => value(k) + (value(k + 1) - value(k)) * u,
-        code::SLERP if hold => value(2 * k),
-        code::SLERP => {
-            let a = value(2 * k + 1);
-            slerp_known(value(2 * k), value(2 * k + 2), u, a.x, a.y)
-        }
-        code::CUBIC if hold => value(3 * k + 1),
-        code::CUBIC => {
-            let h = times[k + 1] - times[k];
-            sample::f32s::hermite(
-                value(3 * k + 1),
-                value(3 * k + 2) * h,
-                value(3 * k + 4),
-                value(3 * k + 3) * h,
-                u,
-            )
-        }
-        _ if hold => value(4 * k + 1),
-        _ => {
-            let a = value(4 * k + 3);
-            let q = slerp_known(value(4 * k + 1), value(4 * k + 5), u, a.x, a.y);
-            let s = slerp_known(value(4 * k + 2), value(4 * k + 4), u, a.z, a.w);
-            sample::f32s::slerp_arc(q, s, 2.0 * u * (1.0 - u))
-        }
-    };
-    if rotation { out.normalize() } else { out }
 }
 
 /// Clips bound to a flattened scene: the default clip, and every clip a
@@ -247,7 +138,13 @@ pub struct Binding {
     pub slots: Vec<AnimSlot>,
     pub channels: Vec<GpuChannel>,
     pub times: Vec<f32>,
-    pub values: Vec<[f32; 4]>,
+    /// Key values as raw words, four to a vec4 ([`pack`]).
+    pub values: Vec<[u32; 4]>,
+    /// Per entry of `channels`: the largest error compressing its keys adds
+    /// anywhere (radians for rotations, else a distance); 0 uncompressed.
+    pub key_error: Vec<f64>,
+    /// How the key values are stored, and what compression cost.
+    pub keys: KeySummary,
     pub rest: Vec<GpuTrs>,
     /// f64 rest pose per entry of `rest`.
     rest64: Vec<(DVec3, DQuat, DVec3)>,
@@ -265,12 +162,23 @@ impl Binding {
     /// placements choose, to `flat`. `wrap` overrides every clip's own wrap
     /// mode. A channel that targets a node given as a matrix is an error;
     /// two channels on the same node and path keep the later one, with a
-    /// warning.
+    /// warning. Keys are stored as authored ([`Keys::Full`]).
     pub fn new(
         scene: &Scene,
         flat: &Flat,
         clip: usize,
         wrap: Option<Wrap>,
+    ) -> Result<(Binding, Vec<String>), SceneError> {
+        Self::with_keys(scene, flat, clip, wrap, Keys::Full)
+    }
+
+    /// [`Binding::new`], with the key values stored as `keys` says.
+    pub fn with_keys(
+        scene: &Scene,
+        flat: &Flat,
+        clip: usize,
+        wrap: Option<Wrap>,
+        keys: Keys,
     ) -> Result<(Binding, Vec<String>), SceneError> {
         let mut warnings = Vec::new();
         let mut clips = vec![clip];
@@ -326,6 +234,14 @@ impl Binding {
         // `first << 3 | mask`.
         let mut packed: HashMap<(u32, u32), u32> = HashMap::new();
         let (mut channels, mut times, mut values) = (Vec::new(), Vec::new(), Vec::new());
+        let mut key_error = Vec::new();
+        let mut summary = KeySummary {
+            keys: match keys {
+                Keys::Full => "full",
+                Keys::Compressed => "compressed",
+            },
+            ..Default::default()
+        };
         let mut sources = Vec::new();
         for key in &order {
             let first = channels.len() as u32;
@@ -337,27 +253,18 @@ impl Binding {
                 sources.push((key.0, ci));
                 let time_start = times.len() as u32;
                 let value_start = values.len() as u32;
-                if let Some(v) = constant_value(ch) {
-                    // One key: the lookup and the interpolation vanish.
-                    times.push(ch.times[0] as f32);
-                    values.push(v.as_vec4().to_array());
-                    channels.push(GpuChannel {
-                        time_start,
-                        key_count: 1,
-                        value_start,
-                        interpolation: code::STEP,
-                        inv_dt: 0.0,
-                    });
-                    continue;
-                }
-                times.extend(ch.times.iter().map(|&t| t as f32));
-                let (code, packed) = pack(ch);
-                values.extend(packed);
+                let p = pack::pack(ch, keys);
+                summary.add(ch, &p, keys);
+                // One key where the channel holds one value: the lookup and
+                // the interpolation vanish.
+                times.extend(ch.times[..p.key_count].iter().map(|&t| t as f32));
+                values.extend(p.values);
+                key_error.push(p.key_error);
                 channels.push(GpuChannel {
                     time_start,
-                    key_count: ch.times.len() as u32,
+                    key_count: p.key_count as u32,
                     value_start,
-                    interpolation: code,
+                    interpolation: p.code,
                     inv_dt: sample::uniform_rate(&times[time_start as usize..]),
                 });
             }
@@ -421,6 +328,8 @@ impl Binding {
                 channels,
                 times,
                 values,
+                key_error,
+                keys: summary,
                 rest,
                 rest64,
                 sources,
@@ -537,10 +446,10 @@ impl Binding {
             let times =
                 &self.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
             let values = &self.values[ch.value_start as usize..];
-            let v = sample_packed(
+            let v = pack::sample_packed(
                 times,
                 ch.inv_dt,
-                |i| Vec4::from_array(values[i]),
+                |i| values[i],
                 ch.interpolation,
                 p == 1,
                 tc,
@@ -617,7 +526,7 @@ impl Binding {
                     if wrap != Wrap::Clamp && (tc <= near || duration - tc <= near) {
                         jump = jump.max(dist(at(0.0), at(duration)));
                     }
-                    e[p] = eval + rate * time_err + jump;
+                    e[p] = eval + rate * time_err + jump + self.key_error[ci as usize];
                 }
                 let le = LocalError {
                     translation: e[0],
@@ -677,67 +586,5 @@ pub fn trs_to_affine32(t: Vec3, q: Quat, s: Vec3) -> Affine32 {
             [c0.y, c1.y, c2.y, t.y],
             [c0.z, c1.z, c2.z, t.z],
         ],
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::anim::{Channel, sample::sample_f64, spline};
-
-    /// The packed f32 sampler (arcs measured at bind time, LINEAR keys
-    /// flipped into one hemisphere) gives the rotation of the f64 sampler
-    /// on the authored keys, at and between every key: keys whose
-    /// neighbours lie in the opposite hemisphere, a zero-angle interval and
-    /// a near-half-turn one included.
-    #[test]
-    fn packed_rotations_are_the_f64_samplers() {
-        let axis_angle = |x: f64, y: f64, z: f64, deg: f64| {
-            let q = DQuat::from_axis_angle(DVec3::new(x, y, z).normalize(), deg.to_radians());
-            DVec4::from(q.to_array())
-        };
-        let keys = vec![
-            axis_angle(1.0, 0.0, 0.0, 20.0),
-            -axis_angle(1.0, 0.2, 0.0, 70.0),
-            -axis_angle(1.0, 0.2, 0.0, 70.0),
-            axis_angle(0.0, 1.0, 0.3, 179.0),
-            -axis_angle(0.3, 1.0, 0.0, -40.0),
-        ];
-        let times = vec![0.0, 0.5, 1.0, 1.5, 2.0];
-        let linear = Channel {
-            node: 0,
-            path: Path::Rotation,
-            interpolation: Interpolation::Linear,
-            times: times.clone(),
-            values: keys.clone(),
-            fit: None,
-        };
-        let squad = Channel {
-            interpolation: Interpolation::Squad,
-            values: spline::squad_values(&times, &keys),
-            ..linear.clone()
-        };
-        for ch in [&linear, &squad] {
-            let (code, packed) = pack(ch);
-            let times32: Vec<f32> = ch.times.iter().map(|&t| t as f32).collect();
-            for i in 0..=80 {
-                let t = i as f64 * 0.025;
-                let got = sample_packed(
-                    &times32,
-                    sample::uniform_rate(&times32),
-                    |i| Vec4::from_array(packed[i]),
-                    code,
-                    true,
-                    t as f32,
-                );
-                let want = sample_f64(ch, t);
-                let angle = spline::rotation_angle(got.as_dvec4(), want);
-                assert!(
-                    angle < 2e-6,
-                    "{:?} (code {code}) at t = {t}: f32 {got} against f64 {want}, {angle:e} rad apart",
-                    ch.interpolation
-                );
-            }
-        }
     }
 }
