@@ -125,6 +125,20 @@ fn unit(vstart: u32, i: u32, rotation: bool) -> vec4<f32> {
     return vec4<f32>(unpack2x16float(w.x), unpack2x16float(w.y));
 }
 
+// A channel's value `i` half-vec4 units from its start: a compressed one
+// (two words), or an uncompressed vec4 (i even).
+fn fetch(vstart: u32, i: u32, packed: bool, rotation: bool) -> vec4<f32> {
+    let v = clip4[params.values_base / 4u + vstart + (i >> 1u)];
+    let w = select(v.zw, v.xy, (i & 1u) == 0u);
+    var d: vec4<f32>;
+    if rotation {
+        d = quat3(w);
+    } else {
+        d = vec4<f32>(unpack2x16float(w.x), unpack2x16float(w.y));
+    }
+    return select(bitcast<vec4<f32>>(v), d, packed);
+}
+
 // Slerp along an arc measured at bind time: (theta, 1 / sin theta), 0 for
 // the latter below the normalised-lerp threshold (src/bind.rs, arc).
 fn slerp_known(a: vec4<f32>, b: vec4<f32>, u: f32, theta: f32, inv_sin: f32) -> vec4<f32> {
@@ -140,7 +154,9 @@ fn hermite(v0: vec4<f32>, m0: vec4<f32>, v1: vec4<f32>, m1: vec4<f32>, u: f32) -
     return v0 * (2.0 * u3 - 3.0 * u2 + 1.0) + m0 * (u3 - 2.0 * u2 + u) + v1 * (-2.0 * u3 + 3.0 * u2) + m1 * (u3 - u2);
 }
 
-fn sample(channel: u32, t: f32, rotation: bool) -> vec4<f32> {
+// `base_code`: the channel's packing code without the compressed flag when
+// the caller knows it (a constant: the other codes' work drops out), else 8.
+fn sample(channel: u32, t: f32, rotation: bool, base_code: u32) -> vec4<f32> {
     let header = clip4[channel];
     let start = header.x;
     let n = header.y & 0x0fffffffu;
@@ -193,85 +209,52 @@ fn sample(channel: u32, t: f32, rotation: bool) -> vec4<f32> {
             u = (t - t0) / h;
         }
     }
-    // Codes and layouts: src/bind.rs, mod code.
+    // Codes and layouts: src/bind/pack.rs, mod code. llvmpipe runs every
+    // side of a branch (masked), so this is straight-line: the operands'
+    // places from the code, four values and the arcs fetched, every
+    // interpolant evaluated and the code's one selected.
     let hold = k + 1u >= n || u == 0.0;
-    var out: vec4<f32>;
-    if interp == 0u {
-        out = value(vstart + k);
-    } else if interp == 1u {
-        if hold {
-            out = value(vstart + k);
-        } else {
-            let a = value(vstart + k);
-            out = a + (value(vstart + k + 1u) - a) * u;
-        }
-    } else if interp == 4u {
-        if hold {
-            out = value(vstart + 2u * k);
-        } else {
-            let arc = value(vstart + 2u * k + 1u);
-            out = slerp_known(value(vstart + 2u * k), value(vstart + 2u * k + 2u), u, arc.x, arc.y);
-        }
-    } else if interp == 2u {
-        if hold {
-            out = value(vstart + 3u * k + 1u);
-        } else {
-            out = hermite(
-                value(vstart + 3u * k + 1u),
-                value(vstart + 3u * k + 2u) * h,
-                value(vstart + 3u * k + 4u),
-                value(vstart + 3u * k + 3u) * h,
-                u,
-            );
-        }
-    } else if interp == 3u {
-        if hold {
-            out = value(vstart + 4u * k + 1u);
-        } else {
-            let arcs = value(vstart + 4u * k + 3u);
-            let q = slerp_known(value(vstart + 4u * k + 1u), value(vstart + 4u * k + 5u), u, arcs.x, arcs.y);
-            let s = slerp_known(value(vstart + 4u * k + 2u), value(vstart + 4u * k + 4u), u, arcs.z, arcs.w);
-            out = slerp_arc(q, s, 2.0 * u * (1.0 - u));
-        }
-    } else if interp == 8u {
-        out = unit(vstart, k, rotation);
-    } else if interp == 9u {
-        if hold {
-            out = unit(vstart, k, rotation);
-        } else {
-            let a = unit(vstart, k, rotation);
-            out = a + (unit(vstart, k + 1u, rotation) - a) * u;
-        }
-    } else if interp == 10u {
-        if hold {
-            out = unit(vstart, 3u * k + 1u, rotation);
-        } else {
-            out = hermite(
-                unit(vstart, 3u * k + 1u, rotation),
-                unit(vstart, 3u * k + 2u, rotation) * h,
-                unit(vstart, 3u * k + 4u, rotation),
-                unit(vstart, 3u * k + 3u, rotation) * h,
-                u,
-            );
-        }
-    } else if interp == 12u {
-        if hold {
-            out = unit(vstart, 2u * k, true);
-        } else {
-            let a = clip4[params.values_base / 4u + vstart + k];
-            out = slerp_known(quat3(a.xy), unit(vstart, 2u * k + 2u, true), u, bitcast<f32>(a.z), bitcast<f32>(a.w));
-        }
-    } else {
-        // 11: SQUAD, compressed: [q, b], [arcs], [a, unused] a key.
-        if hold {
-            out = unit(vstart, 6u * k, true);
-        } else {
-            let qb = clip4[params.values_base / 4u + vstart + 3u * k];
-            let arcs = value(vstart + 3u * k + 1u);
-            let q = slerp_known(quat3(qb.xy), unit(vstart, 6u * k + 6u, true), u, arcs.x, arcs.y);
-            let s = slerp_known(quat3(qb.zw), unit(vstart, 6u * k + 10u, true), u, arcs.z, arcs.w);
-            out = slerp_arc(q, s, 2.0 * u * (1.0 - u));
-        }
+    let packed = interp >= 8u;
+    let base = select(interp & 7u, base_code, base_code < 8u);
+    // Per key: s half-vec4 units; from key k's first unit, x0 (the value
+    // at k), y0 (CUBIC: its out-tangent; SQUAD: b) and the arcs; from key
+    // k + 1's, x1 (its value) and y1 (CUBIC: its in-tangent; SQUAD: a).
+    let c = select(vec4<u32>(2u, 0u, 0u, 0u), vec4<u32>(1u, 0u, 0u, 0u), packed);
+    var s = c.x;
+    var ox = 0u;
+    var oy0 = 0u;
+    var oy1 = 0u;
+    var oa = 0u;
+    s = select(s, select(6u, 3u, packed), base == 2u);
+    s = select(s, select(8u, 6u, packed), base == 3u);
+    s = select(s, select(4u, 2u, packed), base == 4u);
+    ox = select(ox, select(2u, 1u, packed), base == 2u || (base == 3u && !packed));
+    oy0 = select(oy0, select(4u, 2u, packed), base == 2u);
+    oy0 = select(oy0, select(4u, 1u, packed), base == 3u);
+    oy1 = select(oy1, select(0u, 4u, packed), base == 3u);
+    oa = select(oa, select(6u, 2u, packed), base == 3u);
+    oa = select(oa, s / 2u, base == 4u);
+    let k1 = min(k + 1u, n - 1u);
+    let x0 = fetch(vstart, s * k + ox, packed, rotation);
+    let x1 = fetch(vstart, s * k1 + ox, packed, rotation);
+    let y0 = fetch(vstart, s * k + oy0, packed, rotation);
+    let y1 = fetch(vstart, s * k1 + oy1, packed, rotation);
+    var out = x0;
+    if base == 1u && !hold {
+        out = x0 + (x1 - x0) * u;
+    }
+    if base == 2u && !hold {
+        out = hermite(x0, y0 * h, x1, y1 * h, u);
+    }
+    if rotation {
+        let ai = s * k + oa;
+        let av = clip4[params.values_base / 4u + vstart + (ai >> 1u)];
+        let arcs = bitcast<vec4<f32>>(select(av, av.zwzw, (ai & 1u) != 0u));
+        let p = slerp_known(x0, x1, u, arcs.x, arcs.y);
+        let q = slerp_known(y0, y1, u, arcs.z, arcs.w);
+        let squad = slerp_arc(p, q, 2.0 * u * (1.0 - u));
+        out = select(out, p, base == 4u && !hold);
+        out = select(out, squad, base == 3u && !hold);
     }
     if rotation {
         return normalize(out);
@@ -294,12 +277,15 @@ fn trs_to_affine(t: vec3<f32>, q: vec4<f32>, s: vec3<f32>) -> Affine {
     );
 }
 
-@compute @workgroup_size(64)
-fn sample_locals(
-    @builtin(global_invocation_id) gid: vec3<u32>,
-    @builtin(num_workgroups) groups: vec3<u32>,
-) {
-    let i = gid.x + gid.y * groups.x * WORKGROUP;
+// One animated slot whose channels are `paths` (1 translation, 2 rotation,
+// 4 scale) and whose rotation channel, if any, has packing code
+// `rotation_code` (compressed or not). Every record of a dispatch has the
+// same (src/gpu/animate.rs groups them), and each entry point below passes
+// its own as constants, so the compiler drops the other paths' and codes'
+// work; llvmpipe would otherwise run all of it, masked, for every slot.
+// Entry points: sample_P for the paths without rotation, sample_P_C for
+// those with one (C: 0 STEP, 2 CUBIC, 3 SQUAD, 4 SLERP).
+fn sample_slot(i: u32, paths: u32, rotation_code: u32) {
     if i >= params.count {
         return;
     }
@@ -307,27 +293,69 @@ fn sample_locals(
     let pm = poses4[params.placements_base / 4u + a.y];
     let tc = wrap_time(pm.x + pm.y * params.time, pm.z, pm.w);
     let r = 3u * a.z;
-    let mask = a.w & 7u;
     var ch = a.w >> 3u;
     var t: vec3<f32>;
     var q: vec4<f32>;
     var s: vec3<f32>;
-    if (mask & 1u) != 0u {
-        t = sample(ch, tc, false).xyz;
+    if (paths & 1u) != 0u {
+        t = sample(ch, tc, false, 8u).xyz;
         ch += 1u;
     } else {
         t = poses4[r].xyz;
     }
-    if (mask & 2u) != 0u {
-        q = sample(ch, tc, true);
+    if (paths & 2u) != 0u {
+        q = sample(ch, tc, true, rotation_code);
         ch += 1u;
     } else {
         q = poses4[r + 1u];
     }
-    if (mask & 4u) != 0u {
-        s = sample(ch, tc, false).xyz;
+    if (paths & 4u) != 0u {
+        s = sample(ch, tc, false, 8u).xyz;
     } else {
         s = poses4[r + 2u].xyz;
     }
     locals[a.x - params.locals_base] = trs_to_affine(t, q, s);
 }
+
+fn index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * WORKGROUP;
+}
+
+@compute @workgroup_size(64)
+fn sample_1(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 1u, 8u); }
+@compute @workgroup_size(64)
+fn sample_4(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 4u, 8u); }
+@compute @workgroup_size(64)
+fn sample_5(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 5u, 8u); }
+@compute @workgroup_size(64)
+fn sample_2_0(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 2u, 0u); }
+@compute @workgroup_size(64)
+fn sample_2_2(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 2u, 2u); }
+@compute @workgroup_size(64)
+fn sample_2_3(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 2u, 3u); }
+@compute @workgroup_size(64)
+fn sample_2_4(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 2u, 4u); }
+@compute @workgroup_size(64)
+fn sample_3_0(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 3u, 0u); }
+@compute @workgroup_size(64)
+fn sample_3_2(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 3u, 2u); }
+@compute @workgroup_size(64)
+fn sample_3_3(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 3u, 3u); }
+@compute @workgroup_size(64)
+fn sample_3_4(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 3u, 4u); }
+@compute @workgroup_size(64)
+fn sample_6_0(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 6u, 0u); }
+@compute @workgroup_size(64)
+fn sample_6_2(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 6u, 2u); }
+@compute @workgroup_size(64)
+fn sample_6_3(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 6u, 3u); }
+@compute @workgroup_size(64)
+fn sample_6_4(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 6u, 4u); }
+@compute @workgroup_size(64)
+fn sample_7_0(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 7u, 0u); }
+@compute @workgroup_size(64)
+fn sample_7_2(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 7u, 2u); }
+@compute @workgroup_size(64)
+fn sample_7_3(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 7u, 3u); }
+@compute @workgroup_size(64)
+fn sample_7_4(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>) { sample_slot(index(g, n), 7u, 4u); }

@@ -11,7 +11,9 @@ use super::{
     propagate::Windowed,
     window::{ALIGN, Window, chunks},
 };
-use crate::bind::Binding;
+use bytemuck::Zeroable;
+
+use crate::bind::{AnimSlot, Binding};
 
 /// Push constants of `sample_locals`, in WGSL field order.
 #[repr(C)]
@@ -27,19 +29,48 @@ struct Params {
 }
 
 /// One sampling dispatch: records `first .. first + count` of a window of
-/// records starting at `records_base`, writing locals through the window
-/// starting at slot `locals_base`.
+/// records starting at `records_base`, all of the kind of
+/// [`ENTRIES`]`[entry]`, writing locals through the window starting at
+/// slot `locals_base`.
 #[derive(Debug, Clone, Copy)]
 struct Chunk {
     records_base: u32,
     first: u32,
     count: u32,
     locals_base: u32,
+    entry: usize,
 }
+
+/// The sampler's entry points by (record paths, rotation packing code
+/// without the compressed flag; 8 where the record has no rotation), each
+/// compiled for its own (`shaders/sample.wgsl`).
+#[allow(clippy::type_complexity)]
+const ENTRIES: [((u32, u32), (&str, &[u8])); 19] = [
+    ((1, 8), spirv!("sample", "sample_1")),
+    ((4, 8), spirv!("sample", "sample_4")),
+    ((5, 8), spirv!("sample", "sample_5")),
+    ((2, 0), spirv!("sample", "sample_2_0")),
+    ((2, 2), spirv!("sample", "sample_2_2")),
+    ((2, 3), spirv!("sample", "sample_2_3")),
+    ((2, 4), spirv!("sample", "sample_2_4")),
+    ((3, 0), spirv!("sample", "sample_3_0")),
+    ((3, 2), spirv!("sample", "sample_3_2")),
+    ((3, 3), spirv!("sample", "sample_3_3")),
+    ((3, 4), spirv!("sample", "sample_3_4")),
+    ((6, 0), spirv!("sample", "sample_6_0")),
+    ((6, 2), spirv!("sample", "sample_6_2")),
+    ((6, 3), spirv!("sample", "sample_6_3")),
+    ((6, 4), spirv!("sample", "sample_6_4")),
+    ((7, 0), spirv!("sample", "sample_7_0")),
+    ((7, 2), spirv!("sample", "sample_7_2")),
+    ((7, 3), spirv!("sample", "sample_7_3")),
+    ((7, 4), spirv!("sample", "sample_7_4")),
+];
 
 pub struct Animator {
     layout: ComputeLayout,
-    pipeline: vk::Pipeline,
+    /// Per entry of [`ENTRIES`], null where no record is of its kind.
+    pipelines: [vk::Pipeline; ENTRIES.len()],
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
     slots: Buffer,
@@ -51,7 +82,7 @@ pub struct Animator {
     chunks: Vec<Chunk>,
 }
 
-const RECORD_BYTES: u64 = std::mem::size_of::<crate::bind::AnimSlot>() as u64;
+const RECORD_BYTES: u64 = std::mem::size_of::<AnimSlot>() as u64;
 
 impl Animator {
     /// Uploads the binding; `locals` is the propagation pass's locals buffer.
@@ -83,7 +114,33 @@ impl Animator {
         let placements_base = poses.len() as u32;
         poses.extend(binding.placements.iter().flatten());
 
-        let slots_bytes: &[u8] = bytemuck::cast_slice(&binding.slots);
+        // Records grouped by kind (their paths, and their rotation's
+        // packing code), so each dispatch runs the entry point compiled for
+        // its kind alone; each group starts on a window alignment (zero
+        // records, never dispatched, pad the gaps).
+        let kind = |a: &AnimSlot| {
+            let rotation = a
+                .channel(1)
+                .map_or(8, |c| binding.channels[c as usize].interpolation & 7);
+            ENTRIES
+                .iter()
+                .position(|(k, _)| *k == (a.channels & 7, rotation))
+                .expect("an entry point for every record kind")
+        };
+        let kinds: Vec<usize> = binding.slots.iter().map(kind).collect();
+        let mut grouped: Vec<AnimSlot> =
+            Vec::with_capacity(binding.slots.len() + ENTRIES.len() * ALIGN as usize);
+        let mut groups: Vec<(usize, usize, usize)> = Vec::new();
+        for e in 0..ENTRIES.len() {
+            let start = grouped.len().next_multiple_of(ALIGN as usize);
+            let members = binding.slots.iter().zip(&kinds).filter(|(_, k)| **k == e);
+            grouped.resize(start, AnimSlot::zeroed());
+            grouped.extend(members.map(|(a, _)| *a));
+            if grouped.len() > start {
+                groups.push((e, start, grouped.len()));
+            }
+        }
+        let slots_bytes: &[u8] = bytemuck::cast_slice(&grouped);
         let clip_bytes: &[u8] = bytemuck::cast_slice(&clip);
         let poses_bytes: &[u8] = bytemuck::cast_slice(&poses);
         let range = ctx.max_storage_range();
@@ -100,30 +157,30 @@ impl Animator {
                 });
             }
         }
-        let count = binding.slots.len() as u32;
-        let records = Window::new(count, RECORD_BYTES, range);
+        let records = Window::new(grouped.len() as u32, RECORD_BYTES, range);
         let lw = locals.window;
-        let slot_of = |k: u32| binding.slots[k as usize].slot;
-        let chunks = chunks(
-            count,
-            ALIGN,
-            records.span(),
-            |k| k,
-            |k| k + 1,
-            lw.span(),
-            |k| Some(slot_of(k)),
-        )
-        .into_iter()
-        .map(|c| {
-            let records_base = records.base(c.start, c.end);
-            Chunk {
-                records_base,
-                first: c.start - records_base,
-                count: c.end - c.start,
-                locals_base: c.keys.map_or(0, |(lo, hi)| lw.base(lo, hi)),
+        let mut split = Vec::new();
+        for &(entry, start, end) in &groups {
+            let at = |k: u32| start as u32 + k;
+            for c in chunks(
+                (end - start) as u32,
+                ALIGN,
+                records.span(),
+                |k| k,
+                |k| k + 1,
+                lw.span(),
+                |k| Some(grouped[at(k) as usize].slot),
+            ) {
+                let records_base = records.base(at(c.start), at(c.end));
+                split.push(Chunk {
+                    records_base,
+                    first: at(c.start) - records_base,
+                    count: c.end - c.start,
+                    locals_base: c.keys.map_or(0, |(lo, hi)| lw.base(lo, hi)),
+                    entry,
+                });
             }
-        })
-        .collect();
+        }
         let mut bufs = ctx.create_storage_buffers(&[
             ("anim_slots", records.buffer_bytes(), Some(slots_bytes)),
             ("anim_clip", clip_bytes.len() as u64, Some(clip_bytes)),
@@ -135,7 +192,7 @@ impl Animator {
 
         let mut a = Animator {
             layout: ComputeLayout::null(),
-            pipeline: vk::Pipeline::null(),
+            pipelines: [vk::Pipeline::null(); ENTRIES.len()],
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),
             slots,
@@ -152,7 +209,7 @@ impl Animator {
             },
             records,
             locals: lw,
-            chunks,
+            chunks: split,
         };
         // Each object is stored in `a` as soon as it exists, so one `destroy`
         // cleans up after a failure (null handles are ignored).
@@ -165,8 +222,9 @@ impl Animator {
                 &[0, 3],
                 std::mem::size_of::<Params>() as u32,
             )?;
-            a.pipeline =
-                ctx.create_compute_pipeline(&a.layout, spirv!("sample", "sample_locals"))?;
+            for &(e, _, _) in &groups {
+                a.pipelines[e] = ctx.create_compute_pipeline(&a.layout, ENTRIES[e].1)?;
+            }
             let StorageSet { pool, set } = ctx.create_windowed_set(
                 a.layout.set_layout,
                 &[
@@ -200,8 +258,13 @@ impl Animator {
         // the dynamic offsets are window starts. Chunks write disjoint slots,
         // so they need no barrier between them.
         unsafe {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
+            let mut bound = vk::Pipeline::null();
             for c in &self.chunks {
+                let pipeline = self.pipelines[c.entry];
+                if pipeline != bound {
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+                    bound = pipeline;
+                }
                 d.cmd_bind_descriptor_sets(
                     cmd,
                     vk::PipelineBindPoint::COMPUTE,
@@ -238,7 +301,9 @@ impl Animator {
             pool: self.pool,
             set: self.set,
         });
-        ctx.destroy_pipeline(self.pipeline);
+        for p in self.pipelines {
+            ctx.destroy_pipeline(p);
+        }
         ctx.destroy_compute_layout(self.layout);
         ctx.destroy_buffer(self.poses);
         ctx.destroy_buffer(self.clip);
