@@ -130,6 +130,14 @@ fn vs_skinned(
     return place(w, p, n, c, uv, tail.x, entry.y != 0u);
 }
 
+// A placement's tint multiplies its colour; a tint whose alpha byte is 1
+// marks the selection (src/gpu/draw/mod.rs HIGHLIGHT_TINT): the colour is
+// drawn most of the way to the tint's, whatever it was.
+fn tinted(c: vec4<f32>, tint: u32) -> vec4<f32> {
+    let t = unpack4x8unorm(tint);
+    return select(c * t, vec4<f32>(mix(c.rgb, t.rgb, 0.7), c.a), (tint >> 24u) == 1u);
+}
+
 // A vertex placed by `w`: position, the normal by the cofactor of L, colour.
 fn place(
     w: Affine,
@@ -148,7 +156,7 @@ fn place(
     out.position = pc.view_proj * vec4<f32>(wp, 1.0);
     // cof(L) n = det(L) L^-T n.
     out.normal = cross(c1, c2) * n.x + cross(c2, c0) * n.y + cross(c0, c1) * n.z;
-    out.color = c * pc.color * unpack4x8unorm(tint);
+    out.color = tinted(c * pc.color, tint);
     out.world = wp;
     out.uv = uv;
     if past_end {
@@ -320,7 +328,7 @@ fn vs_solid(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u3
     out.inv0 = inv0;
     out.inv1 = inv1;
     out.inv2 = inv2;
-    out.color = pc.color * unpack4x8unorm(tint);
+    out.color = tinted(pc.color, tint);
     // Past the list's end, a singular L (the solid is flat: nothing to
     // hit) or a corner behind the eye: beyond the far plane, clipped away.
     let tiny = dot(c0, c0) * length(c0) * 1e-9;

@@ -255,6 +255,20 @@ impl Camera {
         self.distance = d * 1.05;
     }
 
+    /// The ray from the eye through point `(px, py)` of a `width × height`
+    /// viewport (pixels, y down): origin and unit direction, matching
+    /// [`Camera::projection`].
+    pub fn ray(&self, px: f64, py: f64, width: f64, height: f64) -> (DVec3, DVec3) {
+        let tan_v = (self.fov_y * 0.5).tan();
+        let aspect = width / height.max(1.0);
+        let x = (2.0 * px / width.max(1.0) - 1.0) * tan_v * aspect;
+        let y = (1.0 - 2.0 * py / height.max(1.0)) * tan_v;
+        (
+            self.eye(),
+            (self.orientation * DVec3::new(x, y, -1.0)).normalize(),
+        )
+    }
+
     pub fn view(&self) -> DMat4 {
         DMat4::from_rotation_translation(self.orientation, self.eye()).inverse()
     }

@@ -20,6 +20,7 @@ pub mod headless;
 pub mod math;
 pub mod mesh;
 pub mod output;
+pub mod pick;
 pub mod plot;
 pub mod scene;
 pub mod skin;

@@ -21,6 +21,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("skin", 4),
     ("compare", 5),
     ("output", 5),
+    ("pick", 5),
     ("gpu", 6),
     ("headless", 7),
     ("view", 8),

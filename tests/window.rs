@@ -112,7 +112,11 @@ fn window_tests_run(test: &str) -> bool {
 /// Xvfb picks a free display itself and writes its number once it accepts
 /// connections (a fixed number can collide with a stale lock or socket
 /// left by an earlier server).
-fn xvfb(screen: &str) -> (Kill, String) {
+fn xvfb(screen: &str) -> (Server, String) {
+    // One window test at a time: with several Xvfb servers starting and
+    // stopping side by side, a client now and then failed to connect.
+    static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let one = ONE.lock().unwrap_or_else(|e| e.into_inner());
     let mut xvfb = Kill(
         Command::new("Xvfb")
             .args([
@@ -139,7 +143,20 @@ fn xvfb(screen: &str) -> (Kill, String) {
         .trim()
         .parse()
         .unwrap_or_else(|_| panic!("Xvfb did not report a display: {line:?}"));
-    (xvfb, format!(":{number}"))
+    (
+        Server {
+            _x: xvfb,
+            _one: one,
+        },
+        format!(":{number}"),
+    )
+}
+
+/// An Xvfb server, stopped (first) and the window tests' lock released
+/// (then) when dropped.
+struct Server {
+    _x: Kill,
+    _one: std::sync::MutexGuard<'static, ()>,
 }
 
 /// `orrery ARGS` on `display`, with its output piped.
@@ -506,4 +523,88 @@ fn p_writes_a_screenshot_and_prints_its_path() {
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A click on the Box selects it: `selected:` with its path and slot, its
+/// report (transforms and GPU error against its tolerance), the box drawn
+/// highlighted; a click on empty space clears the selection; Escape exits 0
+/// with no validation error.
+#[test]
+fn a_click_selects_the_box_and_prints_it() {
+    if !window_tests_run("window picking") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("800x600x24");
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/gltf/khronos/Box/glTF/Box.gltf"
+    );
+    let mut app = spawn_orrery(
+        &display,
+        &[
+            "--validation",
+            "view",
+            scene,
+            "--size",
+            "320x240",
+            "--quit-after",
+            "60",
+        ],
+    );
+    let window_id = wait_for_window(&display, &mut app);
+    std::thread::sleep(Duration::from_secs(2));
+    let (w, _, before) = screenshot(&display);
+    xdo(
+        &display,
+        &["mousemove", "--window", &window_id, "160", "120"],
+    );
+    xdo(&display, &["click", "1"]);
+    std::thread::sleep(Duration::from_secs(2));
+    let (_, _, highlighted) = screenshot(&display);
+    xdo(&display, &["mousemove", "--window", &window_id, "4", "4"]);
+    xdo(&display, &["click", "1"]);
+    std::thread::sleep(Duration::from_secs(2));
+    let (_, _, cleared) = screenshot(&display);
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
+    assert!(status.success(), "{status}\n{out}\n{err}");
+    let lines: Vec<&str> = out.lines().filter(|l| l.starts_with("selected:")).collect();
+    assert_eq!(
+        lines,
+        ["selected: #0/#1 (slot 1)", "selected: nothing"],
+        "{out}\n{err}"
+    );
+    let report = out
+        .lines()
+        .find(|l| l.starts_with("  GPU error:"))
+        .unwrap_or_else(|| panic!("a report of the selection:\n{out}"));
+    let ratio: f64 = report
+        .rsplit(": ")
+        .next()
+        .and_then(|r| r.split(' ').next())
+        .and_then(|r| r.parse().ok())
+        .unwrap_or_else(|| panic!("{report}"));
+    assert!(
+        ratio < 1.0,
+        "the Box's GPU error is within its tolerance: {report}"
+    );
+    assert!(
+        out.contains("  world, GPU: ") && out.contains("    rotation: quaternion"),
+        "{out}"
+    );
+    // The highlight tints the box; clearing the selection restores it.
+    let (.., changed) = analyse(&before, &highlighted, w);
+    let (.., restored) = analyse(&before, &cleared, w);
+    assert!(
+        changed > 0.01,
+        "the highlight changed {:.3} % of the pixels",
+        changed * 100.0
+    );
+    assert!(
+        restored < 0.002,
+        "{:.3} % of the pixels differ after clearing",
+        restored * 100.0
+    );
+    if std::env::var_os("CI").is_some() || err.contains("validation:") {
+        assert!(err.contains("validation: 0 errors"), "{err}");
+    }
 }

@@ -130,6 +130,9 @@ pub(super) struct Batches {
     pub indices: Vec<u32>,
     /// `[slot, tint]` per placement, grouped by mesh.
     pub instance_slots: Vec<[u32; 2]>,
+    /// Per entry of `instance_slots`: the placement's own slot (`u32::MAX`
+    /// for padding), so a selection can find its entries.
+    pub entry_slots: Vec<u32>,
     pub draws: Vec<Draw>,
     pub culls: Vec<MeshCull>,
     pub triangle_count: u64,
@@ -173,6 +176,7 @@ impl Batches {
         });
         let (mut vertices, mut indices, mut instance_slots, mut draws, mut culls) =
             (vec![], vec![], vec![], vec![], vec![]);
+        let mut entry_slots: Vec<u32> = Vec::new();
         let mut triangle_count = 0u64;
         let mut next_counter = 0u32;
         for (m, mesh) in meshes.iter().enumerate() {
@@ -297,6 +301,8 @@ impl Batches {
                     instance_slots.len().next_multiple_of(ALIGN as usize),
                     [0; 2],
                 );
+                entry_slots.resize(instance_slots.len(), u32::MAX);
+                entry_slots.extend(group.iter().map(|&[slot, _]| slot));
                 let first = instance_slots.len() as u32;
                 // Skinned groups have no keys: they read no worlds.
                 let worlds_base = c.keys.map_or(0, |(lo, hi)| limits.worlds.base(lo, hi));
@@ -313,6 +319,7 @@ impl Batches {
                 }
                 // Padding for the shared ranges: one block per level.
                 instance_slots.extend(std::iter::repeat_n([0u32; 2], group.len() * (levels - 1)));
+                entry_slots.resize(instance_slots.len(), u32::MAX);
                 let counter = next_counter;
                 let cull = MeshCull {
                     first,
@@ -351,6 +358,7 @@ impl Batches {
             vertices,
             indices,
             instance_slots,
+            entry_slots,
             draws,
             culls,
             triangle_count,

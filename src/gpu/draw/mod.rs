@@ -200,7 +200,17 @@ pub struct Renderer {
     /// Placements of meshes in the scene and their triangles (before culling).
     pub instance_count: u64,
     pub triangle_count: u64,
+    /// The placement list as uploaded, and each entry's own slot
+    /// ([`Renderer::highlight`]).
+    instance_slots: Vec<[u32; 2]>,
+    entry_slots: Vec<u32>,
+    highlighted: Option<usize>,
 }
+
+/// The tint of a highlighted placement: amber (RGB8), with an alpha byte of
+/// 1, which `draw.wgsl` takes for "highlighted": the colour is drawn most of
+/// the way to amber rather than multiplied by it.
+pub const HIGHLIGHT_TINT: u32 = 0x01_00_b4_ff;
 
 const INSTANCES: usize = 0;
 const VISIBLE: usize = 1;
@@ -267,11 +277,13 @@ impl Renderer {
             vertices,
             indices,
             mut instance_slots,
+            mut entry_slots,
             draws,
             culls,
             triangle_count,
         } = batches;
         instance_slots.resize(entries.padded as usize, [0; 2]);
+        entry_slots.resize(entries.padded as usize, u32::MAX);
         let total = instance_slots.len();
         let storage = |name, size: usize, extra: vk::BufferUsageFlags| {
             let mut desc = BufferDesc::storage(name, size.max(16) as u64);
@@ -364,6 +376,9 @@ impl Renderer {
             color_format,
             instance_count: placements,
             triangle_count,
+            instance_slots,
+            entry_slots,
+            highlighted: None,
         };
         // Every object made below is recorded in `renderer` as soon as it
         // exists, so one `destroy` cleans up after a failure at any point
@@ -381,6 +396,27 @@ impl Renderer {
                 Err(e)
             }
         }
+    }
+
+    /// Draws the placements of `slot` (a slot holding a mesh) in
+    /// [`HIGHLIGHT_TINT`] from the next frame on, and the one highlighted
+    /// before in its own tint again; `None` highlights nothing. The caller
+    /// has waited for the frames in flight.
+    pub fn highlight(&mut self, ctx: &Context, slot: Option<usize>) -> Result<(), GpuError> {
+        if slot == self.highlighted {
+            return Ok(());
+        }
+        let mut list = self.instance_slots.clone();
+        if let Some(s) = slot {
+            for (entry, &own) in list.iter_mut().zip(&self.entry_slots) {
+                if own as usize == s {
+                    entry[1] = HIGHLIGHT_TINT;
+                }
+            }
+        }
+        ctx.upload(&mut self.buffers[INSTANCES], bytemuck::cast_slice(&list))?;
+        self.highlighted = slot;
+        Ok(())
     }
 
     /// The placement list's window: as many entries as the visible list's,

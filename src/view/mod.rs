@@ -20,6 +20,8 @@ use winit::{
     window::{Window, WindowId},
 };
 
+mod select;
+
 use crate::{
     anim::Wrap,
     bind::Binding,
@@ -33,6 +35,7 @@ use crate::{
         stage::Stage,
     },
     headless::scene_bounds,
+    pick::{Picker, Ray},
     scene::Scene,
 };
 
@@ -45,7 +48,9 @@ controls:
   .  ,                 step one frame forward / back (pauses)
   [  ]                 half / double speed
   1 … 9                play animation 1 … 9
-  R  F                 reset the camera / fit the scene
+  click                select the placement under the cursor (prints it, its
+                       transforms and its GPU error; highlighted); empty space clears
+  R  F                 reset the camera / fit the selection, else the scene
   T                    cycle the trackball mode
   V                    cycle the present mode (FIFO / mailbox / immediate, where supported)
   P                    write a screenshot (orrery-screenshot-N.png) and print its path
@@ -110,8 +115,13 @@ struct App<'a> {
     paused: bool,
     last_tick: Instant,
     started: Instant,
+    // Selection.
+    picker: Option<Picker>,
+    selected: Option<usize>,
     // Input.
     cursor: DVec2,
+    /// Where the left button went down (a click is a release near it).
+    pressed_at: Option<DVec2>,
     left: bool,
     middle: bool,
     right: bool,
@@ -160,6 +170,9 @@ pub fn run(
         last_tick: Instant::now(),
         started: Instant::now(),
         cursor: DVec2::ZERO,
+        pressed_at: None,
+        picker: None,
+        selected: None,
         left: false,
         middle: false,
         right: false,
@@ -290,6 +303,9 @@ impl App<'_> {
                 skinning: self.options.skinning,
             },
         )?);
+        if let Some(stage) = r.stage.as_mut() {
+            stage.renderer.highlight(&r.ctx, self.selected)?;
+        }
         Ok(())
     }
 
@@ -423,11 +439,15 @@ impl App<'_> {
                     }
                 }
                 "r" | "R" | "f" | "F" => {
+                    let selection = match c.eq_ignore_ascii_case("f") {
+                        true => self.selection_bounds(),
+                        false => None,
+                    };
                     if let Some(r) = self.running.as_mut() {
                         if c.eq_ignore_ascii_case("r") {
                             r.camera = Camera::new();
                         }
-                        if let Some(b) = r.bounds {
+                        if let Some(b) = selection.or(r.bounds) {
                             let s = r.window.inner_size();
                             r.camera
                                 .fit_view(b.0, b.1, s.width as f64 / s.height.max(1) as f64);
@@ -466,6 +486,81 @@ impl App<'_> {
 }
 
 impl App<'_> {
+    /// Picks the placement under window point `at` from the GPU's worlds
+    /// at the shown time (recomputed, so they are exactly that time's),
+    /// selects and highlights it and prints `selected: PATH (slot N)` and
+    /// its report; empty space clears the selection.
+    fn select_at(&mut self, at: DVec2) -> Result<(), GpuError> {
+        let Some(r) = self.running.as_mut() else {
+            return Ok(());
+        };
+        let Some(stage) = r.stage.as_mut() else {
+            return Ok(());
+        };
+        if self.picker.is_none() {
+            match Picker::new(self.scene, self.flat) {
+                Ok(p) => self.picker = Some(p),
+                Err(e) => {
+                    eprintln!("picking: {e}");
+                    return Ok(());
+                }
+            }
+        }
+        let picker = self.picker.as_ref().expect("made above");
+        let size = r.window.inner_size();
+        let (origin, dir) = r
+            .camera
+            .ray(at.x, at.y, size.width as f64, size.height as f64);
+        r.ctx.wait_idle()?;
+        let time = self.time as f32;
+        stage
+            .propagator
+            .run_frame(&r.ctx, stage.animator.as_ref().map(|a| (a, time)))?;
+        let worlds = stage.propagator.read_worlds(&r.ctx)?;
+        let hit = picker.pick(
+            self.scene,
+            &worlds,
+            &Ray { origin, dir },
+            self.options.skinning,
+        );
+        self.selected = hit.map(|h| h.slot);
+        match hit {
+            Some(h) => {
+                println!(
+                    "selected: {} (slot {})",
+                    self.flat.path(self.scene, h.slot),
+                    h.slot
+                );
+                println!(
+                    "{}",
+                    select::report(
+                        self.scene,
+                        self.flat,
+                        r.binding.as_ref(),
+                        f64::from(time),
+                        &worlds,
+                        h.slot
+                    )
+                );
+            }
+            None => println!("selected: nothing"),
+        }
+        stage.renderer.highlight(&r.ctx, self.selected)
+    }
+
+    /// The box around the selection as drawn now, from the GPU's worlds.
+    fn selection_bounds(&self) -> Option<(DVec3, DVec3)> {
+        let (slot, picker, r) = (
+            self.selected?,
+            self.picker.as_ref()?,
+            self.running.as_ref()?,
+        );
+        let stage = r.stage.as_ref()?;
+        r.ctx.wait_idle().ok()?;
+        let worlds = stage.propagator.read_worlds(&r.ctx).ok()?;
+        picker.bounds(self.scene, &worlds, slot, self.options.skinning)
+    }
+
     /// Renders what the window shows (camera, time, size, drawing options)
     /// offscreen and writes it as a PNG, atomically, to the first free
     /// `orrery-screenshot-N.png` of the working directory.
@@ -565,6 +660,19 @@ impl ApplicationHandler for App<'_> {
                         r.trackball.begin(self.cursor, r.camera.orientation);
                     } else if button == MouseButton::Left && !down {
                         r.trackball.end();
+                    }
+                }
+                // A click: released within a few pixels of where it went down.
+                if button == MouseButton::Left {
+                    let at = self.cursor;
+                    match (down, self.pressed_at.take()) {
+                        (true, _) => self.pressed_at = Some(at),
+                        (false, Some(p)) if (p - at).length() <= 4.0 && !self.shift => {
+                            if let Err(e) = self.select_at(at) {
+                                self.fail(el, e.into());
+                            }
+                        }
+                        _ => {}
                     }
                 }
             }

@@ -1,0 +1,154 @@
+//! Picking against known placements: the Box, the instanced crowd (every
+//! walker a placement of one prototype), rays that miss, the nearer of two
+//! hits, and the camera's ray through a pixel.
+
+use glam::DVec3;
+use orrery::{
+    bind::Binding,
+    camera::Camera,
+    cpu, flat,
+    math::Affine32,
+    pick::{Picker, Ray},
+    scene::{self, LoadOptions, Scene},
+    skin::Skinning,
+};
+
+fn worlds_f32(scene: &Scene, f: &flat::Flat, t: f64) -> Vec<Affine32> {
+    let locals = match (!scene.clips.is_empty()).then(|| Binding::new(scene, f, 0, None)) {
+        Some(b) => b.unwrap().0.locals_f64(&scene.clips, f, t),
+        None => f.local.clone(),
+    };
+    cpu::locals_f32(&cpu::propagate_f64(&f.parent, &locals))
+}
+
+fn world_point(w: &Affine32, p: DVec3) -> DVec3 {
+    let r = w.rows.map(|r| r.map(f64::from));
+    DVec3::new(
+        r[0][0] * p.x + r[0][1] * p.y + r[0][2] * p.z + r[0][3],
+        r[1][0] * p.x + r[1][1] * p.y + r[1][2] * p.z + r[1][3],
+        r[2][0] * p.x + r[2][1] * p.y + r[2][2] * p.z + r[2][3],
+    )
+}
+
+#[test]
+fn a_ray_at_the_box_hits_it_and_one_beside_it_misses() {
+    let s = scene::load(
+        std::path::Path::new("scenes/gltf/khronos/Box/glTF/Box.gltf"),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let f = flat::flatten(&s);
+    let w = worlds_f32(&s, &f, 0.0);
+    let picker = Picker::new(&s, &f).unwrap();
+    // The Box is the unit cube around the origin (under a root that turns it).
+    let ray = Ray {
+        origin: DVec3::new(0.0, 0.0, 5.0),
+        dir: DVec3::NEG_Z,
+    };
+    let hit = picker
+        .pick(&s, &w, &ray, Skinning::Linear)
+        .expect("the box is hit");
+    assert_eq!(f.path(&s, hit.slot), "#0/#1", "hit {hit:?}");
+    assert!(
+        (hit.distance - 4.5).abs() < 1e-6,
+        "the front face is 0.5 from the centre: distance {}",
+        hit.distance
+    );
+    let beside = Ray {
+        origin: DVec3::new(0.8, 0.0, 5.0),
+        dir: DVec3::NEG_Z,
+    };
+    assert_eq!(picker.pick(&s, &w, &beside, Skinning::Linear), None);
+    let behind = Ray {
+        origin: DVec3::new(0.0, 0.0, 5.0),
+        dir: DVec3::Z,
+    };
+    assert_eq!(
+        picker.pick(&s, &w, &behind, Skinning::Linear),
+        None,
+        "nothing behind the eye"
+    );
+    let b = picker
+        .bounds(&s, &w, hit.slot, Skinning::Linear)
+        .expect("the box's bounds");
+    assert!(
+        b.0.cmple(DVec3::splat(-0.5)).all() && b.1.cmpge(DVec3::splat(0.5)).all(),
+        "{b:?}"
+    );
+}
+
+/// In the crowd every walker is a placement of one prototype: a ray down
+/// onto one walker's head picks that walker's head, not another
+/// placement's, and a ray along a row picks the nearest walker.
+#[test]
+fn picking_tells_placements_of_one_prototype_apart() {
+    let s = scene::builtin::load("crowd").unwrap();
+    let f = flat::flatten(&s);
+    let t = 1.3;
+    let w = worlds_f32(&s, &f, t);
+    let picker = Picker::new(&s, &f).unwrap();
+    let heads: Vec<usize> = (0..f.len())
+        .filter(|&i| f.path(&s, i).ends_with("/head"))
+        .collect();
+    assert_eq!(heads.len(), 1024, "one head per walker");
+    for &head in [heads[0], heads[517], heads[1023]].iter() {
+        // The head sphere's centre, from its mesh offset (0, 0.09, 0).
+        let top = world_point(&w[head], DVec3::new(0.0, 0.09, 0.0));
+        let ray = Ray {
+            origin: top + DVec3::new(0.0, 10.0, 0.0),
+            dir: DVec3::NEG_Y,
+        };
+        let hit = picker
+            .pick(&s, &w, &ray, Skinning::Linear)
+            .unwrap_or_else(|| panic!("the head of {} is hit", f.path(&s, head)));
+        assert_eq!(
+            hit.slot,
+            head,
+            "expected {}, picked {} at {:?}",
+            f.path(&s, head),
+            f.path(&s, hit.slot),
+            hit.point
+        );
+        assert!(
+            (hit.point.y - (top.y + 0.11)).abs() < 0.02,
+            "the head's top: hit at {:?}, centre {top:?}",
+            hit.point
+        );
+    }
+    // Along a horizontal ray through two heads from outside the crowd, the
+    // nearer head (or something of its walker) comes first.
+    let (a, b) = (heads[0], heads[1]);
+    let (pa, pb) = (
+        world_point(&w[a], DVec3::new(0.0, 0.09, 0.0)),
+        world_point(&w[b], DVec3::new(0.0, 0.09, 0.0)),
+    );
+    let dir = (pb - pa).normalize();
+    let ray = Ray {
+        origin: pa - dir * 0.5,
+        dir,
+    };
+    let hit = picker.pick(&s, &w, &ray, Skinning::Linear).unwrap();
+    assert_eq!(hit.slot, a, "picked {}", f.path(&s, hit.slot));
+}
+
+#[test]
+fn the_camera_ray_through_the_centre_meets_the_target() {
+    let mut c = Camera::new();
+    c.target = DVec3::new(1.0, 2.0, 3.0);
+    let (o, d) = c.ray(320.0, 240.0, 640.0, 480.0);
+    assert!((o - c.eye()).length() < 1e-12);
+    let to = (c.target - o).normalize();
+    assert!((d - to).length() < 1e-12, "{d} against {to}");
+    // The right edge of the view is half the horizontal field of view away.
+    let (_, right) = c.ray(640.0, 240.0, 640.0, 480.0);
+    let half = (c.fov_y * 0.5).tan() * 640.0 / 480.0;
+    let angle = right.angle_between(d);
+    assert!(
+        (angle - half.atan()).abs() < 1e-12,
+        "{angle} against {}",
+        half.atan()
+    );
+    // Up in the image is up in the camera.
+    let (_, top) = c.ray(320.0, 0.0, 640.0, 480.0);
+    assert!(top.dot(c.orientation * DVec3::Y) > 0.0);
+}
