@@ -217,6 +217,18 @@ fn col_norms(m: &DMat3) -> [f64; 3] {
     [m.col(0).length(), m.col(1).length(), m.col(2).length()]
 }
 
+/// Per slot, the worst of `result`'s position, angle and scale errors over
+/// its tolerance ([`SlotErrors::ratio`]), against `reference` and the
+/// entrywise bounds `bounds` of [`error_bounds`]: the error heat map.
+pub fn error_ratios(reference: &[DAffine3], bounds: &[Rows], result: &[Affine32]) -> Vec<f64> {
+    reference
+        .par_iter()
+        .zip(bounds)
+        .zip(result)
+        .map(|((r, b), x)| slot_errors(r, b, x).ratio())
+        .collect()
+}
+
 pub fn slot_errors(reference: &DAffine3, bound: &Rows, result: &Affine32) -> SlotErrors {
     let got = result.to_daffine();
     let finite = got.matrix3.is_finite() && got.translation.is_finite();

@@ -89,6 +89,8 @@ pub struct Rendered {
     pub samples: u32,
     /// What survived culling: in full and as impostors.
     pub drawn: crate::gpu::draw::Drawn,
+    /// With `color_by_error`: the heat map over all frames.
+    pub heat: Option<Heat>,
 }
 
 /// One offscreen frame: what the camera sees of the scene (whose box is
@@ -108,6 +110,9 @@ pub struct Shot<'a> {
     pub lod_error: f32,
     /// How skinned meshes blend their joints.
     pub skinning: crate::skin::Skinning,
+    /// Tint each drawn placement by its GPU error over its tolerance (the
+    /// error heat map, [`crate::gpu::draw::heat_tint`]).
+    pub color_by_error: bool,
 }
 
 /// Renders one frame and writes it to `path` as PNG.
@@ -165,9 +170,10 @@ pub fn render_frames(
         impostors_below,
         lod_error,
         skinning: _,
+        color_by_error,
     } = shot;
     let samples = ctx.info.samples(samples);
-    let stage = Stage::new(
+    let mut stage = Stage::new(
         ctx,
         scene,
         flat,
@@ -202,9 +208,35 @@ pub fn render_frames(
         gpu_draw_ms: None,
         samples: stage.renderer.samples,
         drawn: Default::default(),
+        heat: color_by_error.then(Heat::default),
+    };
+    let drawn_slots: Vec<usize> = if color_by_error {
+        (0..flat.len())
+            .filter(|&i| scene.nodes[flat.source[i].node as usize].mesh.is_some())
+            .collect()
+    } else {
+        Vec::new()
     };
     let mut result = Ok(());
     for (i, &time) in times.iter().enumerate() {
+        if let Some(heat) = &mut stats.heat {
+            let coloured = gpu_error_ratios(ctx, &stage, scene, flat, binding, time).and_then(
+                |(_, ratios)| {
+                    for &s in &drawn_slots {
+                        heat.worst = heat.worst.max(ratios[s]);
+                        heat.over += usize::from(ratios[s] >= 1.0 || ratios[s].is_nan());
+                    }
+                    heat.slots += drawn_slots.len();
+                    stage
+                        .renderer
+                        .recolor(ctx, &|s| Some(crate::gpu::draw::heat_tint(ratios[s])))
+                },
+            );
+            if let Err(e) = coloured {
+                result = Err(e.into());
+                break;
+            }
+        }
         let pixels = ctx
             .submit_and_wait("render", |cmd| {
                 stage.record_compute_own(ctx, cmd, time as f32);
@@ -235,6 +267,44 @@ pub fn render_frames(
     offscreen.destroy(ctx);
     stage.destroy(ctx);
     result.map(|()| stats)
+}
+
+/// The GPU's world transforms at global `time` (a compute frame of its
+/// own, read back) and, per slot, their worst error over the tolerance
+/// against the f64 reference ([`crate::compare::error_ratios`], the bounds
+/// `validate` uses).
+pub fn gpu_error_ratios(
+    ctx: &Context,
+    stage: &Stage,
+    scene: &Scene,
+    flat: &Flat,
+    binding: Option<&Binding>,
+    time: f64,
+) -> Result<(Vec<crate::math::Affine32>, Vec<f64>), GpuError> {
+    ctx.wait_idle()?;
+    stage
+        .propagator
+        .run_frame(ctx, stage.animator.as_ref().map(|a| (a, time as f32)))?;
+    let worlds = stage.propagator.read_worlds(ctx)?;
+    let locals = match binding {
+        Some(b) => b.locals_f64(&scene.clips, flat, time),
+        None => flat.local.clone(),
+    };
+    let reference = crate::cpu::propagate_f64(&flat.parent, &locals);
+    let sampled = binding.map_or_else(Vec::new, |b| b.local_errors(&scene.clips, flat, time));
+    let bounds = crate::compare::error_bounds(&flat.parent, &locals, &reference, &sampled);
+    let ratios = crate::compare::error_ratios(&reference, &bounds, &worlds);
+    Ok((worlds, ratios))
+}
+
+/// The heat map's summary over the frames rendered: the worst ratio of a
+/// slot holding a mesh, and how many such slot-frames are at or over
+/// their tolerance, of how many.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Heat {
+    pub worst: f64,
+    pub over: usize,
+    pub slots: usize,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -294,4 +364,68 @@ pub fn write_png_atomically(
         let _ = std::fs::remove_file(&tmp);
     }
     r
+}
+
+const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+
+/// Registers the compiled-in font with plotters (as "sans-serif"), once.
+pub fn register_font() {
+    static FONTS: std::sync::Once = std::sync::Once::new();
+    FONTS.call_once(|| {
+        // The font is compiled in and known to parse (a test draws a plot).
+        let _ =
+            plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, FONT);
+    });
+}
+
+/// Paints the error heat map's legend into the bottom-left corner of an
+/// RGBA8 image `width × height`: the colour ramp of
+/// [`crate::gpu::draw::HEAT`] from error / tolerance 0 to ≥ 1, labelled.
+/// Images too small for it are left as they are.
+pub fn heat_legend(pixels: &mut [u8], width: u32, height: u32) {
+    let (w, h) = (220u32, 46u32);
+    if width < w + 16 || height < h + 16 || pixels.len() != (width * height * 4) as usize {
+        return;
+    }
+    register_font();
+    use plotters::prelude::*;
+    let (x0, y0) = (8u32, height - h - 8);
+    let mut rgb = vec![0u8; (w * h * 3) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let i = (((y0 + y) * width + x0 + x) * 4) as usize;
+            let o = ((y * w + x) * 3) as usize;
+            rgb[o..o + 3].copy_from_slice(&pixels[i..i + 3]);
+        }
+    }
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        let _ = root.fill(&RGBColor(245, 245, 245));
+        let (bx, by, bw, bh) = (10i32, 6i32, 200i32, 14i32);
+        for x in 0..bw {
+            let c = crate::gpu::draw::heat_rgb(x as f64 / (bw - 1) as f64);
+            let _ = root.draw(&Rectangle::new(
+                [(bx + x, by), (bx + x + 1, by + bh)],
+                RGBColor(c[0], c[1], c[2]).filled(),
+            ));
+        }
+        let style = ("sans-serif", 12).into_font().color(&BLACK);
+        for (t, label) in [(0.0, "0"), (0.5, "0.5"), (1.0, "1+")] {
+            let x = bx + (t * (bw - 1) as f64) as i32;
+            let _ = root.draw(&Text::new(label, (x - 4, by + bh + 2), style.clone()));
+        }
+        let _ = root.draw(&Text::new(
+            "GPU error / tolerance",
+            (bx + 48, by + bh + 14),
+            style,
+        ));
+    }
+    for y in 0..h {
+        for x in 0..w {
+            let i = (((y0 + y) * width + x0 + x) * 4) as usize;
+            let o = ((y * w + x) * 3) as usize;
+            pixels[i..i + 3].copy_from_slice(&rgb[o..o + 3]);
+            pixels[i + 3] = 255;
+        }
+    }
 }

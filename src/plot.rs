@@ -2,7 +2,7 @@
 //! per hierarchy shape and one line per stage, drawn with plotters into
 //! memory and written atomically as PNG.
 
-use std::{path::Path, sync::Once};
+use std::path::Path;
 
 use plotters::prelude::*;
 
@@ -24,8 +24,6 @@ const COLORS: [RGBColor; 10] = [
     RGBColor(0, 0, 0),
 ];
 
-const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
-
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
     #[error("nothing to plot: the report has no results")]
@@ -42,11 +40,7 @@ fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
 
 /// Draws `report` to `path` (PNG, written atomically).
 pub fn plot(report: &BenchReport, path: &Path) -> Result<(), PlotError> {
-    static FONTS: Once = Once::new();
-    FONTS.call_once(|| {
-        // The font is compiled in and known to parse (a test draws a plot).
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    });
+    crate::headless::register_font();
     let mut shapes: Vec<Shape> = report.results.iter().map(|m| m.shape).collect();
     shapes.dedup();
     if shapes.is_empty() {

@@ -832,3 +832,73 @@ fn compressed_keys_validate_against_the_authored_clip() {
         "{out}"
     );
 }
+
+/// `render --color-by error`: every placement of the robot arm is coloured
+/// by its GPU error over its tolerance (all well within: the blue end),
+/// the legend's ramp runs from the heat map's blue to its red in the
+/// bottom-left corner, and the summary gives the worst ratio.
+#[test]
+fn render_color_by_error_draws_the_heat_map_and_its_legend() {
+    if common::gpu_skipped("render --color-by error") {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("orrery-heat-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (plain, heat) = (dir.join("plain.png"), dir.join("heat.png"));
+    let args = [
+        "render",
+        "builtin:robot_arm",
+        "--size",
+        "320x240",
+        "--time",
+        "1.2",
+    ];
+    let o = orrery(&[&args[..], &["-o", plain.to_str().unwrap()]].concat());
+    expect_status(&o, 0, "render");
+    let o = orrery(
+        &[
+            &args[..],
+            &["-o", heat.to_str().unwrap(), "--color-by", "error"],
+        ]
+        .concat(),
+    );
+    let (out, _) = expect_status(&o, 0, "render --color-by error");
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("coloured by GPU error / tolerance"))
+        .unwrap_or_else(|| panic!("{out}"));
+    let worst: f64 = line
+        .split("worst ")
+        .nth(1)
+        .and_then(|w| w.split(',').next())
+        .and_then(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(worst > 0.0 && worst < 1.0, "{line}");
+    assert!(line.contains(" 0 of "), "none over its tolerance: {line}");
+    let decode = |p: &std::path::Path| {
+        let file = std::fs::File::open(p).unwrap();
+        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        reader.next_frame(&mut buf).unwrap();
+        buf
+    };
+    let (a, b) = (decode(&plain), decode(&heat));
+    let px = |img: &[u8], x: usize, y: usize| {
+        let i = (y * 320 + x) * 4;
+        [img[i], img[i + 1], img[i + 2]]
+    };
+    // The ramp: 10 px into the legend box at (8, 240 − 46 − 8), 6 px down.
+    let (left, right) = (px(&b, 8 + 10 + 1, 186 + 12), px(&b, 8 + 10 + 198, 186 + 12));
+    let near = |c: [u8; 3], want: [u8; 3]| c.iter().zip(want).all(|(&x, y)| x.abs_diff(y) <= 12);
+    assert!(near(left, [40, 110, 255]), "ramp's low end {left:?}");
+    assert!(near(right, [225, 25, 25]), "ramp's high end {right:?}");
+    // Outside the legend the arm is recoloured: many pixels change.
+    let changed = (0..240)
+        .flat_map(|y| (0..320).map(move |x| (x, y)))
+        .filter(|&(x, y)| !(x < 240 && y >= 180) && px(&a, x, y) != px(&b, x, y))
+        .count();
+    assert!(changed > 1000, "only {changed} pixels recoloured");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -316,6 +316,7 @@ fn render(
         impostors_below: orrery::gpu::draw::IMPOSTOR_BELOW_PIXELS,
         lod_error,
         skinning: Skinning::Linear,
+        color_by_error: false,
     };
     headless::render_pixels(ctx, s, &f, Some(&b), &shot)
         .unwrap()

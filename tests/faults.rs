@@ -107,6 +107,7 @@ fn a_render_fails_cleanly_at_every_creation() {
         impostors_below: orrery::gpu::draw::IMPOSTOR_BELOW_PIXELS,
         lod_error: orrery::gpu::draw::LOD_PIXEL_ERROR,
         skinning: Default::default(),
+        color_by_error: false,
     };
     fail_at_every_creation("render Fox", &|ctx| {
         headless::render_pixels(ctx, &s, &f, Some(&b), &shot)

@@ -54,6 +54,7 @@ fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
         impostors_below: orrery::gpu::draw::IMPOSTOR_BELOW_PIXELS,
         lod_error: orrery::gpu::draw::LOD_PIXEL_ERROR,
         skinning: Default::default(),
+        color_by_error: false,
     };
     let (pixels, _) = headless::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     pixels
@@ -289,6 +290,7 @@ fn drawn_with(
         impostors_below,
         lod_error: orrery::gpu::draw::LOD_PIXEL_ERROR,
         skinning: Default::default(),
+        color_by_error: false,
     };
     let (pixels, r) = headless::render_pixels(ctx, s, &f, binding.as_ref(), &shot).unwrap();
     (r, pixels)

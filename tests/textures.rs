@@ -99,6 +99,7 @@ fn texels_land_where_the_coordinates_put_them() {
             impostors_below: 0.0,
             lod_error: 0.0,
             skinning: Default::default(),
+            color_by_error: false,
         };
         let (pixels, _) = headless::render_pixels(ctx, &s, &f, None, &shot).unwrap();
         let at = |x: u32, y: u32| {

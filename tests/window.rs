@@ -527,8 +527,8 @@ fn p_writes_a_screenshot_and_prints_its_path() {
 
 /// A click on the Box selects it: `selected:` with its path and slot, its
 /// report (transforms and GPU error against its tolerance), the box drawn
-/// highlighted; a click on empty space clears the selection; Escape exits 0
-/// with no validation error.
+/// highlighted; a click on empty space clears the selection; `E` turns the
+/// error heat map on; Escape exits 0 with no validation error.
 #[test]
 fn a_click_selects_the_box_and_prints_it() {
     if !window_tests_run("window picking") {
@@ -565,6 +565,12 @@ fn a_click_selects_the_box_and_prints_it() {
     xdo(&display, &["click", "1"]);
     std::thread::sleep(Duration::from_secs(2));
     let (_, _, cleared) = screenshot(&display);
+    // E: the error heat map colours the box by its error (well within its
+    // tolerance: the blue end).
+    xdo(&display, &["windowfocus", "--sync", &window_id]);
+    xdo(&display, &["key", "e"]);
+    std::thread::sleep(Duration::from_secs(2));
+    let (_, _, heat) = screenshot(&display);
     let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
     assert!(status.success(), "{status}\n{out}\n{err}");
     let lines: Vec<&str> = out.lines().filter(|l| l.starts_with("selected:")).collect();
@@ -604,6 +610,13 @@ fn a_click_selects_the_box_and_prints_it() {
         "{:.3} % of the pixels differ after clearing",
         restored * 100.0
     );
+    let (.., heated) = analyse(&cleared, &heat, w);
+    assert!(
+        heated > 0.01,
+        "the heat map changed {:.3} % of the pixels",
+        heated * 100.0
+    );
+    assert!(out.contains("error heat map: on"), "{out}");
     if std::env::var_os("CI").is_some() || err.contains("validation:") {
         assert!(err.contains("validation: 0 errors"), "{err}");
     }

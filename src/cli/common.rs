@@ -105,6 +105,8 @@ pub struct Drawing {
     pub impostors_below: f32,
     pub lod_error: f32,
     pub skinning: crate::skin::Skinning,
+    /// `render --color-by error`: the error heat map.
+    pub color_by_error: bool,
 }
 
 pub(crate) fn parse_pixels(s: &str) -> Result<f32, String> {

@@ -102,6 +102,7 @@ impl Cli {
             impostors_below: self.impostors_below,
             lod_error: self.lod_error,
             skinning: self.skinning,
+            color_by_error: false,
         }
     }
 }

@@ -39,10 +39,25 @@ pub struct Args {
     /// `quat=X,Y,Z,W;distance=D[;target=X,Y,Z]` (default: fit the scene).
     #[arg(long, value_name = "SPEC")]
     camera: Option<String>,
+    /// What colours each placement: its own tint, or its GPU error over its
+    /// tolerance against the f64 reference (blue 0, yellow 0.5, red ≥ 1;
+    /// a legend in the corner).
+    #[arg(long, value_enum, default_value = "tint")]
+    color_by: ColorBy,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum ColorBy {
+    Tint,
+    Error,
 }
 
 pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
     let size = parse_size(&args.size)?;
+    let drawing = Drawing {
+        color_by_error: args.color_by == ColorBy::Error,
+        ..drawing
+    };
     let camera = args
         .camera
         .as_deref()
@@ -189,8 +204,11 @@ fn render_sequence(
         binding,
         &shot,
         times,
-        |i, pixels| {
+        |i, mut pixels| {
             let path = pattern.path(first + i as i64);
+            if drawing.color_by_error {
+                crate::headless::heat_legend(&mut pixels, size.0, size.1);
+            }
             crate::headless::write_png_atomically(&path, size.0, size.1, &pixels)?;
             bar.inc(1);
             Ok(())
@@ -220,6 +238,7 @@ fn render_sequence(
         r.instances,
         setup.describe()
     );
+    print_heat(&r);
     println!(
         "time: {:.1} ms a frame wall (render, readback and PNG), {:.2} s in all",
         wall * 1e3 / times.len() as f64,
@@ -268,6 +287,7 @@ fn shot<'a>(
         impostors_below: drawing.impostors_below,
         lod_error: drawing.lod_error,
         skinning: drawing.skinning,
+        color_by_error: drawing.color_by_error,
     }
 }
 
@@ -286,8 +306,17 @@ pub(crate) fn render(
     let binding = setup.anim.as_ref().map(|(b, _)| b);
     let clock = Instant::now();
     let shot = shot(&ctx, &camera, bounds, size, time, drawing);
-    let result =
-        crate::headless::render_png(&ctx, setup.scene, &setup.flat, binding, &shot, output);
+    let result = crate::headless::render_pixels(&ctx, setup.scene, &setup.flat, binding, &shot)
+        .and_then(|(mut pixels, r)| {
+            if drawing.color_by_error {
+                crate::headless::heat_legend(&mut pixels, size.0, size.1);
+            }
+            crate::headless::write_png_atomically(output, size.0, size.1, &pixels)?;
+            Ok(crate::headless::Rendered {
+                path: output.to_path_buf(),
+                ..r
+            })
+        });
     let wall = clock.elapsed().as_secs_f64();
     finish_gpu(ctx)?;
     let r = result?;
@@ -316,6 +345,7 @@ pub(crate) fn render(
         crate::gpu::draw::HIDDEN_BELOW_PIXELS,
         r.drawn.triangles
     );
+    print_heat(&r);
     let e = camera.eye();
     println!(
         "camera: eye ({:.3}, {:.3}, {:.3}), target ({:.3}, {:.3}, {:.3}), distance {:.3}",
@@ -335,4 +365,14 @@ pub(crate) fn render(
         ),
     }
     Ok(())
+}
+
+/// The heat map's line of the summary.
+fn print_heat(r: &crate::headless::Rendered) {
+    if let Some(h) = r.heat {
+        println!(
+            "coloured by GPU error / tolerance against the f64 reference (blue 0, yellow 0.5, red ≥ 1; legend bottom left): worst {:.3}, {} of {} drawn slot-frames at or over 1",
+            h.worst, h.over, h.slots
+        );
+    }
 }

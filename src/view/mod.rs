@@ -53,9 +53,14 @@ controls:
   R  F                 reset the camera / fit the selection, else the scene
   T                    cycle the trackball mode
   V                    cycle the present mode (FIFO / mailbox / immediate, where supported)
+  E                    error heat map: each placement coloured by its GPU error over
+                       its tolerance against f64 (blue 0, yellow 0.5, red ≥ 1)
   P                    write a screenshot (orrery-screenshot-N.png) and print its path
   H                    print these controls
   Esc                  quit";
+
+/// How often the window recomputes the error heat map during playback.
+const HEAT_PER_SECOND: f64 = 4.0;
 
 pub struct ViewOptions {
     pub present_mode: PresentMode,
@@ -118,6 +123,9 @@ struct App<'a> {
     // Selection.
     picker: Option<Picker>,
     selected: Option<usize>,
+    /// The error heat map, when on: the time it was last computed for
+    /// and when.
+    heat: Option<Option<(f64, Instant)>>,
     // Input.
     cursor: DVec2,
     /// Where the left button went down (a click is a release near it).
@@ -173,6 +181,7 @@ pub fn run(
         pressed_at: None,
         picker: None,
         selected: None,
+        heat: None,
         left: false,
         middle: false,
         right: false,
@@ -303,9 +312,6 @@ impl App<'_> {
                 skinning: self.options.skinning,
             },
         )?);
-        if let Some(stage) = r.stage.as_mut() {
-            stage.renderer.highlight(&r.ctx, self.selected)?;
-        }
         Ok(())
     }
 
@@ -348,6 +354,9 @@ impl App<'_> {
         {
             el.exit();
             return;
+        }
+        if let Err(e) = self.refresh_heat() {
+            return self.fail(el, e.into());
         }
         let Some(r) = self.running.as_mut() else {
             return;
@@ -421,6 +430,22 @@ impl App<'_> {
                 "]" => self.speed *= 2.0,
                 "h" | "H" => println!("{CONTROLS}"),
                 "p" | "P" => self.screenshot(),
+                "e" | "E" => {
+                    self.heat = match self.heat {
+                        Some(_) => None,
+                        None => Some(None),
+                    };
+                    if self.heat.is_some() {
+                        println!(
+                            "error heat map: on — each placement coloured by its GPU error / tolerance against the f64 reference: blue 0, yellow 0.5, red ≥ 1; recomputed when the shown time changes, at most {HEAT_PER_SECOND} times a second during playback"
+                        );
+                    } else {
+                        println!("error heat map: off");
+                    }
+                    if let Err(e) = self.recolor() {
+                        self.fail(el, e.into());
+                    }
+                }
                 "v" | "V" => {
                     if let Some(r) = self.running.as_mut() {
                         let size = r.window.inner_size();
@@ -466,6 +491,9 @@ impl App<'_> {
                             }
                             self.running = Some(r);
                         }
+                        if let Err(e) = self.recolor() {
+                            return self.fail(el, e.into());
+                        }
                         println!(
                             "animation {n}: {}",
                             self.scene.clips[n].name.as_deref().unwrap_or("(unnamed)")
@@ -486,6 +514,61 @@ impl App<'_> {
 }
 
 impl App<'_> {
+    /// Uploads the placements' colours: the selection highlighted, the
+    /// others by their error (heat map on, computed for the shown time) or
+    /// their own tint.
+    fn recolor(&mut self) -> Result<(), GpuError> {
+        let (scene, flat, time, selected) = (self.scene, self.flat, self.time, self.selected);
+        let Some(r) = self.running.as_mut() else {
+            return Ok(());
+        };
+        let Some(stage) = r.stage.as_mut() else {
+            return Ok(());
+        };
+        let ratios = match self.heat {
+            Some(_) => {
+                let clock = Instant::now();
+                let (_, ratios) = crate::headless::gpu_error_ratios(
+                    &r.ctx,
+                    stage,
+                    scene,
+                    flat,
+                    r.binding.as_ref(),
+                    time,
+                )?;
+                if self.heat == Some(None) {
+                    println!(
+                        "error heat map: {:.1} ms to read back the worlds and check them against f64",
+                        clock.elapsed().as_secs_f64() * 1e3
+                    );
+                }
+                self.heat = Some(Some((time, Instant::now())));
+                Some(ratios)
+            }
+            None => None,
+        };
+        stage.renderer.recolor(&r.ctx, &|s| {
+            if Some(s) == selected {
+                Some(crate::gpu::draw::HIGHLIGHT_TINT)
+            } else {
+                ratios.as_ref().map(|r| crate::gpu::draw::heat_tint(r[s]))
+            }
+        })
+    }
+
+    /// With the heat map on: recomputes it if the shown time changed, at
+    /// most [`HEAT_PER_SECOND`] times a second.
+    fn refresh_heat(&mut self) -> Result<(), GpuError> {
+        match self.heat {
+            Some(Some((t, at)))
+                if t != self.time && at.elapsed().as_secs_f64() >= 1.0 / HEAT_PER_SECOND =>
+            {
+                self.recolor()
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// Picks the placement under window point `at` from the GPU's worlds
     /// at the shown time (recomputed, so they are exactly that time's),
     /// selects and highlights it and prints `selected: PATH (slot N)` and
@@ -545,7 +628,7 @@ impl App<'_> {
             }
             None => println!("selected: nothing"),
         }
-        stage.renderer.highlight(&r.ctx, self.selected)
+        self.recolor()
     }
 
     /// The box around the selection as drawn now, from the GPU's worlds.
@@ -579,6 +662,7 @@ impl App<'_> {
             impostors_below: self.options.impostors_below,
             lod_error: self.options.lod_error,
             skinning: self.options.skinning,
+            color_by_error: self.heat.is_some(),
         };
         let path = (1..)
             .map(|n| std::path::PathBuf::from(format!("orrery-screenshot-{n}.png")))
@@ -597,7 +681,12 @@ impl App<'_> {
                     &shot,
                 )
             })
-            .and_then(|(pixels, _)| crate::headless::write_png_atomically(&path, w, h, &pixels));
+            .and_then(|(mut pixels, _)| {
+                if self.heat.is_some() {
+                    crate::headless::heat_legend(&mut pixels, w, h);
+                }
+                crate::headless::write_png_atomically(&path, w, h, &pixels)
+            });
         match written {
             Ok(()) => println!("screenshot: {} ({w}×{h})", path.display()),
             Err(e) => eprintln!("screenshot failed: {e}"),

@@ -24,6 +24,7 @@ mod texture;
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
+use rayon::prelude::*;
 
 use super::{
     Buffer, BufferDesc, Context, GpuError,
@@ -204,13 +205,38 @@ pub struct Renderer {
     /// ([`Renderer::highlight`]).
     instance_slots: Vec<[u32; 2]>,
     entry_slots: Vec<u32>,
-    highlighted: Option<usize>,
 }
 
 /// The tint of a highlighted placement: amber (RGB8), with an alpha byte of
-/// 1, which `draw.wgsl` takes for "highlighted": the colour is drawn most of
-/// the way to amber rather than multiplied by it.
+/// 1, which `draw.wgsl` takes for an override: the colour is drawn most of
+/// the way to the tint's rather than multiplied by it.
 pub const HIGHLIGHT_TINT: u32 = 0x01_00_b4_ff;
+
+/// The error heat map's colours at error / tolerance 0, ½ and ≥ 1 (RGB8):
+/// blue, yellow, red, linear in between.
+pub const HEAT: [[u8; 3]; 3] = [[40, 110, 255], [255, 215, 0], [225, 25, 25]];
+
+/// The override tint ([`HIGHLIGHT_TINT`]) of error / tolerance `ratio`
+/// (non-finite: red).
+pub fn heat_tint(ratio: f64) -> u32 {
+    let rgb = heat_rgb(ratio);
+    u32::from_le_bytes([rgb[0], rgb[1], rgb[2], 1])
+}
+
+/// [`HEAT`] at `ratio`.
+pub fn heat_rgb(ratio: f64) -> [u8; 3] {
+    let r = if ratio.is_finite() {
+        ratio.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    let (a, b, f) = if r <= 0.5 {
+        (HEAT[0], HEAT[1], r * 2.0)
+    } else {
+        (HEAT[1], HEAT[2], r * 2.0 - 1.0)
+    };
+    std::array::from_fn(|i| (a[i] as f64 + (b[i] as f64 - a[i] as f64) * f).round() as u8)
+}
 
 const INSTANCES: usize = 0;
 const VISIBLE: usize = 1;
@@ -378,7 +404,6 @@ impl Renderer {
             triangle_count,
             instance_slots,
             entry_slots,
-            highlighted: None,
         };
         // Every object made below is recorded in `renderer` as soon as it
         // exists, so one `destroy` cleans up after a failure at any point
@@ -398,25 +423,25 @@ impl Renderer {
         }
     }
 
-    /// Draws the placements of `slot` (a slot holding a mesh) in
-    /// [`HIGHLIGHT_TINT`] from the next frame on, and the one highlighted
-    /// before in its own tint again; `None` highlights nothing. The caller
-    /// has waited for the frames in flight.
-    pub fn highlight(&mut self, ctx: &Context, slot: Option<usize>) -> Result<(), GpuError> {
-        if slot == self.highlighted {
-            return Ok(());
-        }
-        let mut list = self.instance_slots.clone();
-        if let Some(s) = slot {
-            for (entry, &own) in list.iter_mut().zip(&self.entry_slots) {
-                if own as usize == s {
-                    entry[1] = HIGHLIGHT_TINT;
-                }
-            }
-        }
-        ctx.upload(&mut self.buffers[INSTANCES], bytemuck::cast_slice(&list))?;
-        self.highlighted = slot;
-        Ok(())
+    /// From the next frame on, draws each placement whose slot `colour`
+    /// gives a tint (`HIGHLIGHT_TINT`, [`heat_tint`]: one flagged as an
+    /// override) in that tint, and the others in their own. The caller has
+    /// waited for the frames in flight.
+    pub fn recolor(
+        &mut self,
+        ctx: &Context,
+        colour: &(dyn Fn(usize) -> Option<u32> + Sync),
+    ) -> Result<(), GpuError> {
+        let list: Vec<[u32; 2]> = self
+            .instance_slots
+            .par_iter()
+            .zip(&self.entry_slots)
+            .map(|(&[a, tint], &own)| match own {
+                u32::MAX => [a, tint],
+                s => [a, colour(s as usize).unwrap_or(tint)],
+            })
+            .collect();
+        ctx.upload(&mut self.buffers[INSTANCES], bytemuck::cast_slice(&list))
     }
 
     /// The placement list's window: as many entries as the visible list's,
