@@ -59,8 +59,17 @@ controls:
   H                    print these controls
   Esc                  quit";
 
-/// How often the window recomputes the error heat map during playback.
+/// How often, at most, the window recomputes the error heat map during
+/// playback; and at most this share of the time (a large scene's f64
+/// check takes seconds, so it is recomputed less often there).
 const HEAT_PER_SECOND: f64 = 4.0;
+const HEAT_SHARE: f64 = 0.25;
+
+/// Seconds between heat-map recomputations during playback when one costs
+/// `cost` seconds.
+fn heat_interval(cost: f64) -> f64 {
+    (1.0 / HEAT_PER_SECOND).max(cost / HEAT_SHARE)
+}
 
 pub struct ViewOptions {
     pub present_mode: PresentMode,
@@ -123,9 +132,9 @@ struct App<'a> {
     // Selection.
     picker: Option<Picker>,
     selected: Option<usize>,
-    /// The error heat map, when on: the time it was last computed for
-    /// and when.
-    heat: Option<Option<(f64, Instant)>>,
+    /// The error heat map, when on: the time it was last computed for,
+    /// when, and how long that took (seconds).
+    heat: Option<Option<(f64, Instant, f64)>>,
     // Input.
     cursor: DVec2,
     /// Where the left button went down (a click is a release near it).
@@ -437,7 +446,8 @@ impl App<'_> {
                     };
                     if self.heat.is_some() {
                         println!(
-                            "error heat map: on — each placement coloured by its GPU error / tolerance against the f64 reference: blue 0, yellow 0.5, red ≥ 1; recomputed when the shown time changes, at most {HEAT_PER_SECOND} times a second during playback"
+                            "error heat map: on — each placement coloured by its GPU error / tolerance against the f64 reference: blue 0, yellow 0.5, red ≥ 1; recomputed when the shown time changes, during playback at most {HEAT_PER_SECOND} times a second and in at most {:.0} % of the time",
+                            HEAT_SHARE * 100.0
                         );
                     } else {
                         println!("error heat map: off");
@@ -536,13 +546,15 @@ impl App<'_> {
                     r.binding.as_ref(),
                     time,
                 )?;
+                let cost = clock.elapsed().as_secs_f64();
                 if self.heat == Some(None) {
                     println!(
-                        "error heat map: {:.1} ms to read back the worlds and check them against f64",
-                        clock.elapsed().as_secs_f64() * 1e3
+                        "error heat map: {:.1} ms to read back the worlds and check them against f64, so during playback it is recomputed every {:.2} s",
+                        cost * 1e3,
+                        heat_interval(cost)
                     );
                 }
-                self.heat = Some(Some((time, Instant::now())));
+                self.heat = Some(Some((time, Instant::now(), cost)));
                 Some(ratios)
             }
             None => None,
@@ -557,11 +569,12 @@ impl App<'_> {
     }
 
     /// With the heat map on: recomputes it if the shown time changed, at
-    /// most [`HEAT_PER_SECOND`] times a second.
+    /// most [`HEAT_PER_SECOND`] times a second and in [`HEAT_SHARE`] of
+    /// the time.
     fn refresh_heat(&mut self) -> Result<(), GpuError> {
         match self.heat {
-            Some(Some((t, at)))
-                if t != self.time && at.elapsed().as_secs_f64() >= 1.0 / HEAT_PER_SECOND =>
+            Some(Some((t, at, cost)))
+                if t != self.time && at.elapsed().as_secs_f64() >= heat_interval(cost) =>
             {
                 self.recolor()
             }
