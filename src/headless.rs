@@ -297,6 +297,51 @@ pub fn gpu_error_ratios(
     Ok((worlds, ratios))
 }
 
+/// One slot checked against the f64 reference at global `time`: its f64
+/// local, its f64 world and the errors of `world` (its GPU world) against
+/// their tolerances, the same numbers as a whole-scene check (bounds depend
+/// only on a slot's ancestors), computed along its chain of ancestors
+/// alone, so a click on a 2M-node crowd costs microseconds.
+pub fn slot_check(
+    scene: &Scene,
+    flat: &Flat,
+    binding: Option<&Binding>,
+    time: f64,
+    slot: usize,
+    world: &crate::math::Affine32,
+) -> (DAffine3, DAffine3, crate::compare::SlotErrors) {
+    let mut chain = vec![slot];
+    while let Some(&p) = chain.last().map(|&s| &flat.parent[s])
+        && p != crate::flat::ROOT
+    {
+        chain.push(p as usize);
+    }
+    chain.reverse();
+    let parent: Vec<u32> = (0..chain.len() as u32)
+        .map(|i| i.checked_sub(1).unwrap_or(crate::flat::ROOT))
+        .collect();
+    let record = |s: usize| binding.and_then(|b| b.record(s).map(|a| (b, a)));
+    let locals: Vec<DAffine3> = chain
+        .iter()
+        .map(|&s| match record(s) {
+            Some((b, a)) => b.local_f64(&scene.clips, flat, a, time),
+            None => flat.local[s],
+        })
+        .collect();
+    let sampled: Vec<(usize, crate::bind::LocalError)> = chain
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &s)| {
+            record(s).map(|(b, a)| (i, b.local_error(&scene.clips, flat, a, time)))
+        })
+        .collect();
+    let reference = crate::cpu::propagate_f64(&parent, &locals);
+    let bounds = crate::compare::error_bounds(&parent, &locals, &reference, &sampled);
+    let last = chain.len() - 1;
+    let errors = crate::compare::slot_errors(&reference[last], &bounds[last], world);
+    (locals[last], reference[last], errors)
+}
+
 /// The heat map's summary over the frames rendered: the worst ratio of a
 /// slot holding a mesh, and how many such slot-frames are at or over
 /// their tolerance, of how many.

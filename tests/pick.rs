@@ -152,3 +152,46 @@ fn the_camera_ray_through_the_centre_meets_the_target() {
     let (_, top) = c.ray(320.0, 0.0, 640.0, 480.0);
     assert!(top.dot(c.orientation * DVec3::Y) > 0.0);
 }
+
+/// The selection's check along its chain of ancestors gives the numbers of
+/// the whole-scene check (`validate`'s bounds), for animated, static and
+/// root slots of the crowd.
+#[test]
+fn a_slot_checked_along_its_ancestors_matches_the_whole_scene_check() {
+    let s = scene::builtin::load("crowd").unwrap();
+    let f = flat::flatten(&s);
+    let t = 1.3;
+    let (b, _) = Binding::new(&s, &f, 0, None).unwrap();
+    let locals = b.locals_f64(&s.clips, &f, t);
+    let reference = cpu::propagate_f64(&f.parent, &locals);
+    let sampled = b.local_errors(&s.clips, &f, t);
+    let bounds = orrery::compare::error_bounds(&f.parent, &locals, &reference, &sampled);
+    let worlds = cpu::propagate_f32(
+        &f.parent,
+        &b.locals_f32(&cpu::locals_f32(&f.local), t as f32),
+    );
+    let heads: Vec<usize> = (0..f.len())
+        .filter(|&i| f.path(&s, i).ends_with("/head"))
+        .collect();
+    let animated = b.slots[b.slots.len() / 2].slot as usize;
+    for slot in [0, 1, heads[0], heads[700], animated, f.len() - 1] {
+        let (local, world, e) =
+            orrery::headless::slot_check(&s, &f, Some(&b), t, slot, &worlds[slot]);
+        let whole = orrery::compare::slot_errors(&reference[slot], &bounds[slot], &worlds[slot]);
+        assert_eq!(local, locals[slot], "{}", f.path(&s, slot));
+        assert_eq!(world, reference[slot], "{}", f.path(&s, slot));
+        for (a, w, what) in [
+            (e.position, whole.position, "position"),
+            (e.position_tol, whole.position_tol, "position tolerance"),
+            (e.rotation, whole.rotation, "angle"),
+            (e.rotation_tol, whole.rotation_tol, "angle tolerance"),
+            (e.scale_tol, whole.scale_tol, "scale tolerance"),
+        ] {
+            assert!(
+                (a - w).abs() <= 1e-12 * w.abs().max(1e-30),
+                "{} {what}: {a:e} along the chain, {w:e} for the whole scene",
+                f.path(&s, slot)
+            );
+        }
+    }
+}

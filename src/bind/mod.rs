@@ -354,13 +354,7 @@ impl Binding {
             .slots
             .par_iter()
             .with_min_len(1024)
-            .map(|a| {
-                let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
-                (
-                    a.slot as usize,
-                    DAffine3::from_scale_rotation_translation(s, q, tr),
-                )
-            })
+            .map(|a| (a.slot as usize, self.local_f64(clips, flat, a, t)))
             .collect();
         for (slot, l) in sampled {
             local[slot] = l;
@@ -467,74 +461,88 @@ impl Binding {
     /// [`crate::compare`]): the f32 evaluation of the interpolant, and the
     /// f32 rounding of the clip time times the channel's rate of change.
     pub fn local_errors(&self, clips: &[Clip], flat: &Flat, t: f64) -> Vec<(usize, LocalError)> {
-        const U: f64 = 1.0 / (1u64 << 24) as f64;
         self.slots
             .par_iter()
             .with_min_len(1024)
-            .map(|a| {
-                let m = flat.placement_time[a.placement as usize];
-                let (_, duration, wrap) = self.placement_clip[a.placement as usize];
-                let tp = m.apply(t);
-                let time_err = 4.0 * U * (m.offset.abs() + (m.speed * t).abs() + duration);
-                let tc = wrap_time(tp, duration, wrap);
-                let (_, _, s) = self.sample_f64(clips, &flat.placement_time, a, t);
-                let mut e = [0.0f64; 3];
-                for (p, ci) in a.paths() {
-                    let ch = self.source(clips, ci);
-                    let rot = ch.path == Path::Rotation;
-                    let at = |x: f64| sample::sample_f64(ch, x);
-                    let d = (1e-4 * duration.max(1e-3)).min(1e-3);
-                    let (v0, vm, vp) = (at(tc), at(tc - d), at(tc + d));
-                    let dist = |x: DVec4, y: DVec4| {
-                        if rot {
-                            crate::anim::spline::rotation_angle(x, y)
-                        } else {
-                            (x - y).truncate().length()
-                        }
-                    };
-                    let rate = dist(v0, vm).max(dist(v0, vp)) / d;
-                    // Magnitudes entering the f32 evaluation of this segment.
-                    let (k, _) = sample::f64s::find_key(&ch.times, tc);
-                    let per = ch.interpolation.values_per_key();
-                    let hi = ((k + 2) * per).min(ch.values.len());
-                    let mag: f64 = ch.values[k * per..hi]
-                        .iter()
-                        .map(|v| v.length())
-                        .sum::<f64>()
-                        * (1.0
-                            + if k + 1 < ch.times.len() {
-                                ch.times[k + 1] - ch.times[k]
-                            } else {
-                                0.0
-                            });
-                    let eval = if rot {
-                        64.0 * U * mag.max(1.0)
-                    } else {
-                        16.0 * U * mag
-                    };
-                    // Within the time error of a discontinuity (a STEP key, or the
-                    // loop point of a clip whose ends differ) either side is a
-                    // correct f32 answer: the bound takes the whole jump.
-                    let mut jump = 0.0f64;
-                    let near = 2.0 * time_err;
-                    let k_near = ch.times.partition_point(|&x| x < tc - near);
-                    if let Some(&tk) = ch.times.get(k_near)
-                        && (tk - tc).abs() <= near
-                    {
-                        jump = jump.max(dist(at(tk - 2.0 * near), at(tk + 2.0 * near)));
-                    }
-                    if wrap != Wrap::Clamp && (tc <= near || duration - tc <= near) {
-                        jump = jump.max(dist(at(0.0), at(duration)));
-                    }
-                    e[p] = eval + rate * time_err + jump + self.key_error[ci as usize];
-                }
-                let le = LocalError {
-                    translation: e[0],
-                    linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
-                };
-                (a.slot as usize, le)
-            })
+            .map(|a| (a.slot as usize, self.local_error(clips, flat, a, t)))
             .collect()
+    }
+
+    /// The record animating `slot`, if it is animated.
+    pub fn record(&self, slot: usize) -> Option<&AnimSlot> {
+        let i = self.slots.partition_point(|a| (a.slot as usize) < slot);
+        self.slots.get(i).filter(|a| a.slot as usize == slot)
+    }
+
+    /// The f64 reference local of animated record `a` at global time `t`.
+    pub fn local_f64(&self, clips: &[Clip], flat: &Flat, a: &AnimSlot, t: f64) -> DAffine3 {
+        let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
+        DAffine3::from_scale_rotation_translation(s, q, tr)
+    }
+
+    /// [`local_errors`](Self::local_errors) of one animated record.
+    pub fn local_error(&self, clips: &[Clip], flat: &Flat, a: &AnimSlot, t: f64) -> LocalError {
+        const U: f64 = 1.0 / (1u64 << 24) as f64;
+        let m = flat.placement_time[a.placement as usize];
+        let (_, duration, wrap) = self.placement_clip[a.placement as usize];
+        let tp = m.apply(t);
+        let time_err = 4.0 * U * (m.offset.abs() + (m.speed * t).abs() + duration);
+        let tc = wrap_time(tp, duration, wrap);
+        let (_, _, s) = self.sample_f64(clips, &flat.placement_time, a, t);
+        let mut e = [0.0f64; 3];
+        for (p, ci) in a.paths() {
+            let ch = self.source(clips, ci);
+            let rot = ch.path == Path::Rotation;
+            let at = |x: f64| sample::sample_f64(ch, x);
+            let d = (1e-4 * duration.max(1e-3)).min(1e-3);
+            let (v0, vm, vp) = (at(tc), at(tc - d), at(tc + d));
+            let dist = |x: DVec4, y: DVec4| {
+                if rot {
+                    crate::anim::spline::rotation_angle(x, y)
+                } else {
+                    (x - y).truncate().length()
+                }
+            };
+            let rate = dist(v0, vm).max(dist(v0, vp)) / d;
+            // Magnitudes entering the f32 evaluation of this segment.
+            let (k, _) = sample::f64s::find_key(&ch.times, tc);
+            let per = ch.interpolation.values_per_key();
+            let hi = ((k + 2) * per).min(ch.values.len());
+            let mag: f64 = ch.values[k * per..hi]
+                .iter()
+                .map(|v| v.length())
+                .sum::<f64>()
+                * (1.0
+                    + if k + 1 < ch.times.len() {
+                        ch.times[k + 1] - ch.times[k]
+                    } else {
+                        0.0
+                    });
+            let eval = if rot {
+                64.0 * U * mag.max(1.0)
+            } else {
+                16.0 * U * mag
+            };
+            // Within the time error of a discontinuity (a STEP key, or the
+            // loop point of a clip whose ends differ) either side is a
+            // correct f32 answer: the bound takes the whole jump.
+            let mut jump = 0.0f64;
+            let near = 2.0 * time_err;
+            let k_near = ch.times.partition_point(|&x| x < tc - near);
+            if let Some(&tk) = ch.times.get(k_near)
+                && (tk - tc).abs() <= near
+            {
+                jump = jump.max(dist(at(tk - 2.0 * near), at(tk + 2.0 * near)));
+            }
+            if wrap != Wrap::Clamp && (tc <= near || duration - tc <= near) {
+                jump = jump.max(dist(at(0.0), at(duration)));
+            }
+            e[p] = eval + rate * time_err + jump + self.key_error[ci as usize];
+        }
+        LocalError {
+            translation: e[0],
+            linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
+        }
     }
 }
 

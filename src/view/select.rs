@@ -9,7 +9,6 @@ use glam::{DAffine3, DQuat};
 
 use crate::{
     bind::Binding,
-    compare, cpu,
     flat::Flat,
     math::{
         Affine32,
@@ -27,7 +26,8 @@ fn v3(v: glam::DVec3) -> String {
 /// The selection's report: its local transform in every rotation
 /// representation, its world matrix from the GPU and from the f64
 /// reference, and its position, angle and scale errors against their
-/// tolerance (the same bounds as `validate`).
+/// tolerance (the same bounds as `validate`, along its chain of ancestors:
+/// [`crate::headless::slot_check`]).
 pub(super) fn report(
     scene: &Scene,
     flat: &Flat,
@@ -36,15 +36,8 @@ pub(super) fn report(
     worlds: &[Affine32],
     slot: usize,
 ) -> String {
-    let locals = match binding {
-        Some(b) => b.locals_f64(&scene.clips, flat, time),
-        None => flat.local.clone(),
-    };
-    let reference = cpu::propagate_f64(&flat.parent, &locals);
-    let sampled = binding.map_or_else(Vec::new, |b| b.local_errors(&scene.clips, flat, time));
-    let bounds = compare::error_bounds(&flat.parent, &locals, &reference, &sampled);
-    let e = compare::slot_errors(&reference[slot], &bounds[slot], &worlds[slot]);
-    let local: DAffine3 = locals[slot];
+    let (local, reference, e) =
+        crate::headless::slot_check(scene, flat, binding, time, slot, &worlds[slot]);
     let (s, q, t) = local.to_scale_rotation_translation();
     let q: DQuat = q.normalize();
     let (axis, angle) = quat_to_axis_angle(q);
@@ -85,7 +78,7 @@ pub(super) fn report(
             .join(" ")
     };
     let _ = writeln!(out, "  world, GPU: {}", rows(&worlds[slot].to_daffine()));
-    let _ = writeln!(out, "  world, f64: {}", rows(&reference[slot]));
+    let _ = writeln!(out, "  world, f64: {}", rows(&reference));
     let _ = write!(
         out,
         "  GPU error: position {:.3e} (tolerance {:.3e}), angle {:.3e} rad ({:.3e}), scale {:.3e} ({:.3e}): {:.3} of its tolerance",
