@@ -738,16 +738,10 @@ fn render_frames_writes_one_png_per_frame() {
         names, expected,
         "one PNG per frame and no temporary file left"
     );
-    let decode = |f: usize| {
-        let file = std::fs::File::open(dir.join(&expected[f])).unwrap();
-        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
-            .read_info()
-            .unwrap();
-        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-        reader.next_frame(&mut buf).unwrap();
-        buf
-    };
-    let (a, b) = (decode(0), decode(5));
+    let (a, b) = (
+        decode_png(&dir.join(&expected[0])),
+        decode_png(&dir.join(&expected[5])),
+    );
     let differing = a.chunks(4).zip(b.chunks(4)).filter(|(x, y)| x != y).count();
     assert!(
         differing > 100,
@@ -875,16 +869,7 @@ fn render_color_by_error_draws_the_heat_map_and_its_legend() {
         .unwrap_or_else(|| panic!("{line}"));
     assert!(worst > 0.0 && worst < 1.0, "{line}");
     assert!(line.contains(" 0 of "), "none over its tolerance: {line}");
-    let decode = |p: &std::path::Path| {
-        let file = std::fs::File::open(p).unwrap();
-        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
-            .read_info()
-            .unwrap();
-        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-        reader.next_frame(&mut buf).unwrap();
-        buf
-    };
-    let (a, b) = (decode(&plain), decode(&heat));
+    let (a, b) = (decode_png(&plain), decode_png(&heat));
     let px = |img: &[u8], x: usize, y: usize| {
         let i = (y * 320 + x) * 4;
         [img[i], img[i + 1], img[i + 2]]
@@ -901,4 +886,15 @@ fn render_color_by_error_draws_the_heat_map_and_its_legend() {
         .count();
     assert!(changed > 1000, "only {changed} pixels recoloured");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A PNG's pixels, as decoded (RGBA8 for orrery's).
+fn decode_png(path: &std::path::Path) -> Vec<u8> {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    reader.next_frame(&mut buf).unwrap();
+    buf
 }
