@@ -301,7 +301,7 @@ pub fn gpu_error_ratios(
 /// local, its f64 world and the errors of `world` (its GPU world) against
 /// their tolerances, the same numbers as a whole-scene check (bounds depend
 /// only on a slot's ancestors), computed along its chain of ancestors
-/// alone, so a click on a 2M-node crowd costs microseconds.
+/// alone, so its cost grows with the slot's depth, not the scene's size.
 pub fn slot_check(
     scene: &Scene,
     flat: &Flat,
