@@ -269,8 +269,22 @@ pub fn render_frames(
     result.map(|()| stats)
 }
 
-/// The GPU's world transforms at global `time` (a compute frame of its
-/// own, read back) and, per slot, their worst error over the tolerance
+/// The GPU's world transforms at global `time`: once the frames in flight
+/// are done, a compute frame of its own (animation and propagation), read
+/// back.
+pub fn gpu_worlds_at(
+    ctx: &Context,
+    stage: &Stage,
+    time: f32,
+) -> Result<Vec<crate::math::Affine32>, GpuError> {
+    ctx.wait_idle()?;
+    stage
+        .propagator
+        .run_frame(ctx, stage.animator.as_ref().map(|a| (a, time)))?;
+    stage.propagator.read_worlds(ctx)
+}
+
+/// The GPU's world transforms at global `time` ([`gpu_worlds_at`]) and, per slot, their worst error over the tolerance
 /// against the f64 reference ([`crate::compare::error_ratios`], the bounds
 /// `validate` uses).
 pub fn gpu_error_ratios(
@@ -281,11 +295,7 @@ pub fn gpu_error_ratios(
     binding: Option<&Binding>,
     time: f64,
 ) -> Result<(Vec<crate::math::Affine32>, Vec<f64>), GpuError> {
-    ctx.wait_idle()?;
-    stage
-        .propagator
-        .run_frame(ctx, stage.animator.as_ref().map(|a| (a, time as f32)))?;
-    let worlds = stage.propagator.read_worlds(ctx)?;
+    let worlds = gpu_worlds_at(ctx, stage, time as f32)?;
     let locals = match binding {
         Some(b) => b.locals_f64(&scene.clips, flat, time),
         None => flat.local.clone(),

@@ -607,12 +607,8 @@ impl App<'_> {
         let (origin, dir) = r
             .camera
             .ray(at.x, at.y, size.width as f64, size.height as f64);
-        r.ctx.wait_idle()?;
         let time = self.time as f32;
-        stage
-            .propagator
-            .run_frame(&r.ctx, stage.animator.as_ref().map(|a| (a, time)))?;
-        let worlds = stage.propagator.read_worlds(&r.ctx)?;
+        let worlds = crate::headless::gpu_worlds_at(&r.ctx, stage, time)?;
         let hit = picker.pick(
             self.scene,
             &worlds,
