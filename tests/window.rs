@@ -254,6 +254,7 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
             "builtin:robot_arm",
             "--animation",
             "none",
+            "--no-ui",
             "--size",
             "640x480",
             "--quit-after",
@@ -545,6 +546,7 @@ fn a_click_selects_the_box_and_prints_it() {
             "--validation",
             "view",
             scene,
+            "--no-ui",
             "--size",
             "320x240",
             "--quit-after",
@@ -617,6 +619,116 @@ fn a_click_selects_the_box_and_prints_it() {
         heated * 100.0
     );
     assert!(out.contains("error heat map: on"), "{out}");
+    if std::env::var_os("CI").is_some() || err.contains("validation:") {
+        assert!(err.contains("validation: 0 errors"), "{err}");
+    }
+}
+
+/// The panels: a drag along the timeline seeks (and says where), a click
+/// on the scene between the panels still selects, a node chosen in the
+/// hierarchy is selected the same way, and `U` hides them (the picture
+/// changes) and shows them again.
+#[test]
+fn the_panels_scrub_the_timeline_select_and_hide() {
+    if !window_tests_run("window panels") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("1280x800x24");
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/gltf/khronos/BoxAnimated/glTF/BoxAnimated.gltf"
+    );
+    let mut app = spawn_orrery(
+        &display,
+        &[
+            "--validation",
+            "view",
+            scene,
+            "--size",
+            "1280x720",
+            "--quit-after",
+            "90",
+        ],
+    );
+    let window_id = wait_for_window(&display, &mut app);
+    std::thread::sleep(Duration::from_secs(2));
+    let xdo = |args: &[&str]| xdo(&display, args);
+    let at = |x: u32, y: u32| {
+        xdo(&[
+            "mousemove",
+            "--window",
+            &window_id,
+            &x.to_string(),
+            &y.to_string(),
+        ])
+    };
+    xdo(&["windowfocus", "--sync", &window_id]);
+    // Space pauses, so the time the drag leaves is the time shown after.
+    xdo(&["key", "space"]);
+    // The scrubber spans the bottom panel (x 8 to 1272 of 1280, y 688):
+    // from x 100 to x 640, about half of the clip's 3.708 s.
+    at(100, 688);
+    xdo(&["mousedown", "1"]);
+    for x in (150..=640).step_by(70) {
+        at(x, 688);
+        std::thread::sleep(Duration::from_millis(40));
+    }
+    xdo(&["mouseup", "1"]);
+    std::thread::sleep(Duration::from_secs(1));
+    // The Box in the middle of the scene, between the panels.
+    at(640, 300);
+    xdo(&["click", "1"]);
+    std::thread::sleep(Duration::from_secs(2));
+    // The hierarchy's first row (the root, slot 0), under its search field.
+    at(60, 201);
+    xdo(&["click", "1"]);
+    std::thread::sleep(Duration::from_secs(2));
+    at(640, 400);
+    let (w, _, shown) = screenshot(&display);
+    xdo(&["key", "u"]);
+    std::thread::sleep(Duration::from_secs(1));
+    let (_, _, hidden) = screenshot(&display);
+    xdo(&["key", "u"]);
+    std::thread::sleep(Duration::from_secs(1));
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
+    assert!(status.success(), "{status}\n{out}\n{err}");
+    let seek: f64 = out
+        .lines()
+        .filter_map(|l| l.strip_prefix("timeline: t = "))
+        .filter_map(|l| l.strip_suffix(" s")?.parse().ok())
+        .next_back()
+        .unwrap_or_else(|| panic!("a `timeline: t = ` line:\n{out}\n{err}"));
+    let expected = (640.0 - 8.0) / 1264.0 * 3.708;
+    assert!(
+        (seek - expected).abs() < 0.25,
+        "the drag to x 640 seeks to {seek} s, expected about {expected:.3} s"
+    );
+    let selected: Vec<&str> = out.lines().filter(|l| l.starts_with("selected:")).collect();
+    assert_eq!(
+        selected.len(),
+        2,
+        "a click on the Box and one on the hierarchy's root:\n{out}"
+    );
+    assert!(
+        selected[0].starts_with("selected: #") && selected[1] == "selected: #3 (slot 0)",
+        "{selected:?}"
+    );
+    assert!(
+        out.contains("panels: hidden") && out.contains("panels: shown"),
+        "{out}"
+    );
+    // The panels cover both sides and the bottom: hiding them changes much
+    // of the picture.
+    let (.., changed) = analyse(&shown, &hidden, w);
+    assert!(
+        changed > 0.2,
+        "hiding the panels changed {:.1} % of the pixels",
+        changed * 100.0
+    );
+    assert!(
+        out.contains("panels: ") && out.contains(" ms of CPU a frame"),
+        "{out}"
+    );
     if std::env::var_os("CI").is_some() || err.contains("validation:") {
         assert!(err.contains("validation: 0 errors"), "{err}");
     }

@@ -27,6 +27,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
             Default::default(),
             (1280, 720),
             None,
+            true,
             drawing,
         );
     }

@@ -36,6 +36,10 @@ pub struct Args {
     /// Close the window after this many seconds.
     #[arg(long, value_name = "SECONDS")]
     quit_after: Option<f64>,
+    /// Start without the panels (timeline, clips, view, hierarchy, stats,
+    /// selection); `U` shows them.
+    #[arg(long)]
+    no_ui: bool,
 }
 
 pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
@@ -53,6 +57,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
         args.trackball,
         size,
         args.quit_after,
+        !args.no_ui,
         drawing,
     )
 }
@@ -67,6 +72,7 @@ pub(crate) fn view(
     trackball: crate::camera::TrackballMode,
     size: (u32, u32),
     quit_after: Option<f64>,
+    ui: bool,
     drawing: Drawing,
 ) -> Result<ExitCode, Failure> {
     let clip = choose_clip(scene, animation)?;
@@ -83,6 +89,7 @@ pub(crate) fn view(
         impostors_below: drawing.impostors_below,
         lod_error: drawing.lod_error,
         skinning: drawing.skinning,
+        ui,
     };
     let summary = crate::view::run(scene, &flat, desc.clone(), options)?;
     println!(
@@ -94,8 +101,17 @@ pub(crate) fn view(
     );
     if let Some(t) = summary.last_times {
         println!(
-            "GPU per frame: animate {:.3} ms, propagate {:.3} ms, draw {:.3} ms",
-            t.sample_ms, t.propagate_ms, t.draw_ms
+            "GPU per frame: animate {:.3} ms, propagate {:.3} ms, draw {:.3} ms{}",
+            t.sample_ms,
+            t.propagate_ms,
+            t.draw_ms,
+            t.ui_ms
+                .map_or(String::new(), |ms| format!(", panels {ms:.3} ms"))
+        );
+    }
+    if let Some((ms, frames)) = summary.ui_cpu {
+        println!(
+            "panels: {ms:.3} ms of CPU a frame to build, tessellate and upload them (mean of {frames} frames)"
         );
     }
     let b = summary.backdrop;

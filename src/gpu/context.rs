@@ -547,6 +547,13 @@ impl Context {
         let _ = unsafe { dd.set_debug_utils_object_name(&info) };
     }
 
+    /// Runs `f` with the context's command pool, held for the call (the
+    /// window's overlay UI uploads its textures with buffers from it).
+    pub(crate) fn with_command_pool<R>(&self, f: impl FnOnce(vk::CommandPool) -> R) -> R {
+        let pool = self.command_pool.lock().expect("command pool lock");
+        f(*pool)
+    }
+
     /// Records commands with `record`, submits them and waits for completion.
     pub fn submit_and_wait(
         &self,

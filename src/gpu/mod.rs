@@ -70,6 +70,8 @@ pub enum GpuError {
         available: u64,
         origin: &'static str,
     },
+    #[error("the window's overlay UI failed: {0}")]
+    Overlay(String),
     #[error("the validation layer reported {0} errors")]
     ValidationErrors(u64),
     #[error("Vulkan call {call} failed: {result}")]

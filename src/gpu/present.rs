@@ -8,13 +8,18 @@ use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 
 use super::{
     Context, GpuError, VkCall,
-    draw::{Backdrop, BackdropCounts, DEPTH_FORMAT, View, begin_rendering, end_rendering_then},
+    draw::{
+        Backdrop, BackdropCounts, DEPTH_FORMAT, View, begin_overlay, begin_rendering,
+        end_rendering_then,
+    },
     fault,
     image::{Image, ImageDesc},
     stage::Stage,
 };
 
-const FRAMES_IN_FLIGHT: usize = 2;
+pub const FRAMES_IN_FLIGHT: usize = 2;
+/// Timestamps per frame (see [`Presenter::frame`]).
+const QUERIES: u32 = 5;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum PresentMode {
@@ -41,6 +46,8 @@ pub struct PassTimes {
     pub sample_ms: f64,
     pub propagate_ms: f64,
     pub draw_ms: f64,
+    /// The overlay UI's pass, when it was drawn.
+    pub ui_ms: Option<f64>,
 }
 
 struct Targets {
@@ -65,6 +72,8 @@ struct Frame {
     fence: vk::Fence,
     queries: vk::QueryPool,
     submitted: bool,
+    /// Whether that submission drew the overlay (timestamp 4).
+    overlaid: bool,
 }
 
 pub struct Presenter {
@@ -222,6 +231,7 @@ impl Presenter {
                     fence: vk::Fence::null(),
                     queries: vk::QueryPool::null(),
                     submitted: false,
+                    overlaid: false,
                 });
                 let frame = self.frames.last_mut().expect("just pushed");
                 fault::check("vkCreateSemaphore")?;
@@ -240,7 +250,7 @@ impl Presenter {
                     .create_query_pool(
                         &vk::QueryPoolCreateInfo::default()
                             .query_type(vk::QueryType::TIMESTAMP)
-                            .query_count(4),
+                            .query_count(QUERIES),
                         None,
                     )
                     .call("vkCreateQueryPool")?;
@@ -447,9 +457,11 @@ impl Presenter {
         self.targets.as_ref().map(|t| t.extent)
     }
 
-    /// Renders and presents one frame. Returns the GPU times of the frame
-    /// that last used this frame slot, when timestamps exist. An out-of-date
-    /// or suboptimal swapchain is recreated at the window's current size.
+    /// Renders and presents one frame, and, with `overlay`, records its
+    /// draws in a second pass over the finished picture. Returns the GPU
+    /// times of the frame that last used this frame slot, when timestamps
+    /// exist. An out-of-date or suboptimal swapchain is recreated at the
+    /// window's current size.
     pub fn frame(
         &mut self,
         ctx: &Context,
@@ -457,6 +469,7 @@ impl Presenter {
         view_of: &dyn Fn(f64) -> View,
         time: f32,
         window_size: (u32, u32),
+        overlay: Option<&mut dyn FnMut(vk::CommandBuffer, vk::Extent2D)>,
     ) -> Result<Option<PassTimes>, GpuError> {
         if self.targets.is_none() {
             if window_size.0 == 0 || window_size.1 == 0 {
@@ -475,7 +488,9 @@ impl Presenter {
         if frame.submitted
             && let Some(period) = ctx.info.timestamp_period_ns
         {
-            let mut stamps = [0u64; 4];
+            // Stamps 0-3: before sampling, propagation and drawing, and
+            // after drawing; 4: after the overlay (the frame's last).
+            let mut stamps = [0u64; QUERIES as usize];
             // SAFETY: the slot's submission has completed.
             let ok = unsafe {
                 d.get_query_pool_results(
@@ -491,6 +506,7 @@ impl Presenter {
                     sample_ms: ms(stamps[0], stamps[1]),
                     propagate_ms: ms(stamps[1], stamps[2]),
                     draw_ms: ms(stamps[2], stamps[3]),
+                    ui_ms: frame.overlaid.then(|| ms(stamps[3], stamps[4])),
                 });
             }
         }
@@ -533,7 +549,7 @@ impl Presenter {
                     .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )
             .call("vkBeginCommandBuffer")?;
-            d.cmd_reset_query_pool(frame.cmd, frame.queries, 0, 4);
+            d.cmd_reset_query_pool(frame.cmd, frame.queries, 0, QUERIES);
         }
         let cmd = frame.cmd;
         let queries = ctx.info.timestamp_period_ns.map(|_| frame.queries);
@@ -557,6 +573,18 @@ impl Presenter {
         stage
             .renderer
             .record_draws(ctx, cmd, &view, extent, backdrop.is_none());
+        let overlaid = overlay.is_some();
+        if let Some(draw) = overlay {
+            // SAFETY: a recording command buffer inside the pass begun above.
+            unsafe {
+                d.cmd_end_rendering(cmd);
+                if let Some(q) = queries {
+                    d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 3);
+                }
+            }
+            begin_overlay(d, cmd, (image, view_handle), extent);
+            draw(cmd, extent);
+        }
         end_rendering_then(
             d,
             cmd,
@@ -580,13 +608,15 @@ impl Presenter {
         // SAFETY: recorded buffer, semaphores and fence as required by the spec.
         unsafe {
             if let Some(q) = queries {
-                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, 3);
+                let last = if overlaid { 4 } else { 3 };
+                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, last);
             }
             d.end_command_buffer(cmd).call("vkEndCommandBuffer")?;
             d.queue_submit(ctx.queue, &submit, frame.fence)
                 .call("vkQueueSubmit")?;
         }
         self.frames[self.current].submitted = true;
+        self.frames[self.current].overlaid = overlaid;
         let swapchains = [targets.swapchain];
         let indices = [index];
         let present = vk::PresentInfoKHR::default()

@@ -1,12 +1,15 @@
 //! The interactive window: winit 0.30 + a Vulkan swapchain, the scene
-//! animated and drawn every frame, an orbit camera driven by the trackball.
+//! animated and drawn every frame, an orbit camera driven by the trackball,
+//! and the overlay panels (egui: timeline, clips, controls, stats,
+//! hierarchy, selection; `panels`, drawn by `overlay`).
 //!
 //! Controls (also in `README.md` and `orrery view --help`):
 //! left drag rotate (trackball) · shift + left drag or middle drag pan ·
 //! wheel or right drag zoom · space pause · `.` / `,` step a frame forward /
 //! back · `[` / `]` slower / faster · `1`–`9` choose the animation · `R` reset
-//! the camera · `F` fit the scene · `T` cycle the trackball mode · `H` print
-//! the controls · `Esc` quit.
+//! the camera · `F` fit the scene · `T` cycle the trackball mode · `U` hide
+//! the panels · `H` print the controls · `Esc` quit. Keys and the mouse act
+//! on the scene wherever the panels do not take them.
 
 use std::time::Instant;
 
@@ -20,6 +23,8 @@ use winit::{
     window::{Window, WindowId},
 };
 
+mod overlay;
+mod panels;
 mod select;
 
 use crate::{
@@ -30,14 +35,16 @@ use crate::{
     flat::Flat,
     gpu::{
         Context, ContextDesc, GpuError,
-        draw::BackdropCounts,
+        draw::{BackdropCounts, Drawn},
         present::{PassTimes, PresentMode, Presenter, surface_extensions},
         stage::Stage,
     },
     headless::scene_bounds,
-    pick::{Picker, Ray},
+    pick::Picker,
     scene::Scene,
 };
+use overlay::Overlay;
+use panels::{Action, Model, Panels, Selected};
 
 pub const CONTROLS: &str = "\
 controls:
@@ -56,6 +63,8 @@ controls:
   E                    error heat map: each placement coloured by its GPU error over
                        its tolerance against f64 (blue 0, yellow 0.5, red ≥ 1)
   P                    write a screenshot (orrery-screenshot-N.png) and print its path
+  U                    hide / show the panels (timeline, clips, view, hierarchy,
+                       stats, selection); --no-ui starts without them
   H                    print these controls
   Esc                  quit";
 
@@ -88,6 +97,8 @@ pub struct ViewOptions {
     pub lod_error: f32,
     /// How skinned meshes blend their joints.
     pub skinning: crate::skin::Skinning,
+    /// Start with the overlay panels shown (`U` toggles them).
+    pub ui: bool,
 }
 
 /// What the window session did, printed when it closes.
@@ -102,6 +113,9 @@ pub struct ViewSummary {
     /// How the frames used the backdrop (all zero where the swapchain
     /// cannot be copied into).
     pub backdrop: BackdropCounts,
+    /// Mean CPU milliseconds a frame with the panels spent building,
+    /// tessellating and uploading them, and over how many frames.
+    pub ui_cpu: Option<(f64, u64)>,
 }
 
 struct Running {
@@ -113,6 +127,8 @@ struct Running {
     camera: Camera,
     trackball: Trackball,
     bounds: Option<(DVec3, DVec3)>,
+    /// Made when the panels are first shown.
+    overlay: Option<Overlay>,
 }
 
 struct App<'a> {
@@ -131,7 +147,14 @@ struct App<'a> {
     started: Instant,
     // Selection.
     picker: Option<Picker>,
-    selected: Option<usize>,
+    selected: Option<Selected>,
+    // The panels: shown or not, their state, the drawn counts they show
+    // (read back twice a second) and their CPU cost so far.
+    ui: bool,
+    panels: Panels,
+    drawn: Option<(Drawn, Instant)>,
+    ui_cpu: (f64, u64),
+    frame_at: Instant,
     /// The error heat map, when on: the time it was last computed for,
     /// when, and how long that took (seconds).
     heat: Option<Option<(f64, Instant, f64)>>,
@@ -173,6 +196,7 @@ pub fn run(
 ) -> Result<ViewSummary, ViewError> {
     let event_loop = EventLoop::new()?;
     let clip = options.animation;
+    let ui = options.ui;
     let mut app = App {
         scene,
         flat,
@@ -190,6 +214,11 @@ pub fn run(
         pressed_at: None,
         picker: None,
         selected: None,
+        ui,
+        panels: Panels::new(),
+        drawn: None,
+        ui_cpu: (0.0, 0),
+        frame_at: Instant::now(),
         heat: None,
         left: false,
         middle: false,
@@ -275,6 +304,7 @@ impl App<'_> {
                 size.height as f64,
             ),
             bounds: None,
+            overlay: None,
         };
         if let Err(e) = self.rebuild(&mut running) {
             self.summary = self.teardown(running);
@@ -329,6 +359,9 @@ impl App<'_> {
         if let Some(s) = r.stage.take() {
             s.destroy(&r.ctx);
         }
+        if let Some(o) = r.overlay.take() {
+            o.destroy(&r.ctx);
+        }
         let mut backdrop = BackdropCounts::default();
         if let Some(p) = r.presenter.take() {
             backdrop = p.backdrop;
@@ -341,6 +374,8 @@ impl App<'_> {
                 seconds: self.started.elapsed().as_secs_f64(),
                 last_times: self.last_times,
                 backdrop,
+                ui_cpu: (self.ui_cpu.1 > 0)
+                    .then(|| (self.ui_cpu.0 / self.ui_cpu.1 as f64, self.ui_cpu.1)),
                 ..ViewSummary::default()
             },
         )
@@ -367,6 +402,15 @@ impl App<'_> {
         if let Err(e) = self.refresh_heat() {
             return self.fail(el, e.into());
         }
+        let frame_ms = (now - self.frame_at).as_secs_f64() * 1e3;
+        self.frame_at = now;
+        self.panels
+            .frame_time(self.started.elapsed().as_secs_f64(), frame_ms);
+        if self.ui
+            && let Err(e) = self.run_ui()
+        {
+            return self.fail(el, e.into());
+        }
         let Some(r) = self.running.as_mut() else {
             return;
         };
@@ -382,13 +426,26 @@ impl App<'_> {
             lod_error,
             ..stage.view(&camera, aspect)
         };
-        match presenter.frame(
+        let ui = r.overlay.is_some() && self.ui;
+        let mut overlay = r.overlay.as_mut().filter(|_| self.ui);
+        let mut drawn_ui = Ok(());
+        let mut draw_ui = |cmd, extent| {
+            if let Some(o) = overlay.as_mut() {
+                drawn_ui = o.record(cmd, extent);
+            }
+        };
+        let framed = presenter.frame(
             &r.ctx,
             stage,
             &view_of,
             self.time as f32,
             (size.width, size.height),
-        ) {
+            if ui { Some(&mut draw_ui) } else { None },
+        );
+        if let Err(e) = drawn_ui {
+            return self.fail(el, e.into());
+        }
+        match framed {
             Ok(times) => {
                 if times.is_some() {
                     self.last_times = times;
@@ -439,20 +496,12 @@ impl App<'_> {
                 "]" => self.speed *= 2.0,
                 "h" | "H" => println!("{CONTROLS}"),
                 "p" | "P" => self.screenshot(),
+                "u" | "U" => {
+                    self.ui = !self.ui;
+                    println!("panels: {}", if self.ui { "shown" } else { "hidden" });
+                }
                 "e" | "E" => {
-                    self.heat = match self.heat {
-                        Some(_) => None,
-                        None => Some(None),
-                    };
-                    if self.heat.is_some() {
-                        println!(
-                            "error heat map: on — each placement coloured by its GPU error / tolerance against the f64 reference: blue 0, yellow 0.5, red ≥ 1; recomputed when the shown time changes, during playback at most {HEAT_PER_SECOND} times a second and in at most {:.0} % of the time",
-                            HEAT_SHARE * 100.0
-                        );
-                    } else {
-                        println!("error heat map: off");
-                    }
-                    if let Err(e) = self.recolor() {
+                    if let Err(e) = self.set_heat(self.heat.is_none()) {
                         self.fail(el, e.into());
                     }
                 }
@@ -491,29 +540,8 @@ impl App<'_> {
                 }
                 d if d.len() == 1 && ('1'..='9').contains(&d.chars().next().unwrap()) => {
                     let n = d.parse::<usize>().unwrap() - 1;
-                    if n < self.scene.clips.len() {
-                        self.clip = Some(n);
-                        self.time = 0.0;
-                        if let Some(mut r) = self.running.take() {
-                            if let Err(e) = self.rebuild(&mut r) {
-                                self.running = Some(r);
-                                return self.fail(el, e.into());
-                            }
-                            self.running = Some(r);
-                        }
-                        if let Err(e) = self.recolor() {
-                            return self.fail(el, e.into());
-                        }
-                        println!(
-                            "animation {n}: {}",
-                            self.scene.clips[n].name.as_deref().unwrap_or("(unnamed)")
-                        );
-                    } else {
-                        println!(
-                            "no animation {}: the scene has {}",
-                            n + 1,
-                            self.scene.clips.len()
-                        );
+                    if let Err(e) = self.choose_clip(n) {
+                        self.fail(el, e.into());
                     }
                 }
                 _ => {}
@@ -524,182 +552,156 @@ impl App<'_> {
 }
 
 impl App<'_> {
-    /// Uploads the placements' colours: the selection highlighted, the
-    /// others by their error (heat map on, computed for the shown time) or
-    /// their own tint.
-    fn recolor(&mut self) -> Result<(), GpuError> {
-        let (scene, flat, time, selected) = (self.scene, self.flat, self.time, self.selected);
-        let Some(r) = self.running.as_mut() else {
-            return Ok(());
-        };
-        let Some(stage) = r.stage.as_mut() else {
-            return Ok(());
-        };
-        let ratios = match self.heat {
-            Some(_) => {
-                let clock = Instant::now();
-                let (_, ratios) = crate::headless::gpu_error_ratios(
-                    &r.ctx,
-                    stage,
-                    scene,
-                    flat,
-                    r.binding.as_ref(),
-                    time,
-                )?;
-                let cost = clock.elapsed().as_secs_f64();
-                if self.heat == Some(None) {
-                    println!(
-                        "error heat map: {:.1} ms to read back the worlds and check them against f64, so during playback it is recomputed every {:.2} s",
-                        cost * 1e3,
-                        heat_interval(cost)
-                    );
-                }
-                self.heat = Some(Some((time, Instant::now(), cost)));
-                Some(ratios)
-            }
-            None => None,
-        };
-        stage.renderer.recolor(&r.ctx, &|s| {
-            if Some(s) == selected {
-                Some(crate::gpu::draw::HIGHLIGHT_TINT)
-            } else {
-                ratios.as_ref().map(|r| crate::gpu::draw::heat_tint(r[s]))
-            }
-        })
-    }
-
-    /// With the heat map on: recomputes it if the shown time changed, at
-    /// most [`HEAT_PER_SECOND`] times a second and in [`HEAT_SHARE`] of
-    /// the time.
-    fn refresh_heat(&mut self) -> Result<(), GpuError> {
-        match self.heat {
-            Some(Some((t, at, cost)))
-                if t != self.time && at.elapsed().as_secs_f64() >= heat_interval(cost) =>
-            {
-                self.recolor()
-            }
-            _ => Ok(()),
-        }
-    }
-
-    /// Picks the placement under window point `at` from the GPU's worlds
-    /// at the shown time (recomputed, so they are exactly that time's),
-    /// selects and highlights it and prints `selected: PATH (slot N)` and
-    /// its report; empty space clears the selection.
-    fn select_at(&mut self, at: DVec2) -> Result<(), GpuError> {
-        let Some(r) = self.running.as_mut() else {
-            return Ok(());
-        };
-        let Some(stage) = r.stage.as_mut() else {
-            return Ok(());
-        };
-        if self.picker.is_none() {
-            match Picker::new(self.scene, self.flat) {
-                Ok(p) => self.picker = Some(p),
-                Err(e) => {
-                    eprintln!("picking: {e}");
-                    return Ok(());
-                }
-            }
-        }
-        let picker = self.picker.as_ref().expect("made above");
-        let size = r.window.inner_size();
-        let (origin, dir) = r
-            .camera
-            .ray(at.x, at.y, size.width as f64, size.height as f64);
-        let time = self.time as f32;
-        let worlds = crate::headless::gpu_worlds_at(&r.ctx, stage, time)?;
-        let hit = picker.pick(
-            self.scene,
-            &worlds,
-            &Ray { origin, dir },
-            self.options.skinning,
-        );
-        self.selected = hit.map(|h| h.slot);
-        match hit {
-            Some(h) => {
-                println!(
-                    "selected: {} (slot {})",
-                    self.flat.path(self.scene, h.slot),
-                    h.slot
-                );
-                println!(
-                    "{}",
-                    select::report(
-                        self.scene,
-                        self.flat,
-                        r.binding.as_ref(),
-                        f64::from(time),
-                        &worlds,
-                        h.slot
-                    )
-                );
-            }
-            None => println!("selected: nothing"),
+    /// Turns the error heat map on or off (`E`, the View panel).
+    fn set_heat(&mut self, on: bool) -> Result<(), GpuError> {
+        self.heat = on.then_some(None);
+        if on {
+            println!(
+                "error heat map: on — each placement coloured by its GPU error / tolerance against the f64 reference: blue 0, yellow 0.5, red ≥ 1; recomputed when the shown time changes, during playback at most {HEAT_PER_SECOND} times a second and in at most {:.0} % of the time",
+                HEAT_SHARE * 100.0
+            );
+        } else {
+            println!("error heat map: off");
         }
         self.recolor()
     }
 
-    /// The box around the selection as drawn now, from the GPU's worlds.
-    fn selection_bounds(&self) -> Option<(DVec3, DVec3)> {
-        let (slot, picker, r) = (
-            self.selected?,
-            self.picker.as_ref()?,
-            self.running.as_ref()?,
+    /// Plays animation `n` (0-based) from its start (`1`–`9`, the Clips
+    /// panel).
+    fn choose_clip(&mut self, n: usize) -> Result<(), GpuError> {
+        if n >= self.scene.clips.len() {
+            println!(
+                "no animation {}: the scene has {}",
+                n + 1,
+                self.scene.clips.len()
+            );
+            return Ok(());
+        }
+        self.clip = Some(n);
+        self.time = 0.0;
+        self.restage()?;
+        println!(
+            "animation {n}: {}",
+            self.scene.clips[n].name.as_deref().unwrap_or("(unnamed)")
         );
-        let stage = r.stage.as_ref()?;
-        r.ctx.wait_idle().ok()?;
-        let worlds = stage.propagator.read_worlds(&r.ctx).ok()?;
-        picker.bounds(self.scene, &worlds, slot, self.options.skinning)
+        Ok(())
     }
 
-    /// Renders what the window shows (camera, time, size, drawing options)
-    /// offscreen and writes it as a PNG, atomically, to the first free
-    /// `orrery-screenshot-N.png` of the working directory.
-    fn screenshot(&mut self) {
-        let Some(r) = self.running.as_ref() else {
-            return;
-        };
-        let size = r.window.inner_size();
-        let (w, h) = (size.width.max(1), size.height.max(1));
-        let shot = crate::headless::Shot {
-            camera: &r.camera,
-            bounds: r.bounds,
-            size: (w, h),
-            time: self.time,
-            samples: r.presenter.as_ref().map_or(1, |p| p.samples),
-            impostors_below: self.options.impostors_below,
-            lod_error: self.options.lod_error,
-            skinning: self.options.skinning,
-            color_by_error: self.heat.is_some(),
-        };
-        let path = (1..)
-            .map(|n| std::path::PathBuf::from(format!("orrery-screenshot-{n}.png")))
-            .find(|p| !p.exists())
-            .expect("a free name");
-        let written = r
-            .ctx
-            .wait_idle()
-            .map_err(crate::headless::RenderError::from)
-            .and_then(|()| {
-                crate::headless::render_pixels(
-                    &r.ctx,
-                    self.scene,
-                    self.flat,
-                    r.binding.as_ref(),
-                    &shot,
-                )
-            })
-            .and_then(|(mut pixels, _)| {
-                if self.heat.is_some() {
-                    crate::headless::heat_legend(&mut pixels, w, h);
-                }
-                crate::headless::write_png_atomically(&path, w, h, &pixels)
-            });
-        match written {
-            Ok(()) => println!("screenshot: {} ({w}×{h})", path.display()),
-            Err(e) => eprintln!("screenshot failed: {e}"),
+    /// Rebuilds the GPU stage (clip, wrap, samples or skinning changed)
+    /// and restores the placements' colours.
+    fn restage(&mut self) -> Result<(), GpuError> {
+        if let Some(mut r) = self.running.take() {
+            let rebuilt = self.rebuild(&mut r);
+            self.running = Some(r);
+            rebuilt?;
         }
+        self.recolor()
+    }
+
+    /// Builds this frame's panels from the window's state and applies what
+    /// they ask for; their draws are recorded with the frame.
+    fn run_ui(&mut self) -> Result<(), GpuError> {
+        let Some(r) = self.running.as_mut() else {
+            return Ok(());
+        };
+        let (Some(presenter), Some(stage)) = (r.presenter.as_ref(), r.stage.as_ref()) else {
+            return Ok(());
+        };
+        if r.overlay.is_none() {
+            r.overlay = Some(Overlay::new(&r.ctx, &r.window, presenter.format)?);
+        }
+        if self
+            .drawn
+            .is_none_or(|(_, at)| at.elapsed().as_secs_f64() >= 0.5)
+        {
+            // The cull pass's counters, once the frames in flight are done.
+            r.ctx.wait_idle()?;
+            self.drawn = Some((stage.renderer.read_drawn(&r.ctx)?, Instant::now()));
+        }
+        let clip = self.clip.and_then(|c| self.scene.clips.get(c));
+        let model = Model {
+            scene: self.scene,
+            flat: self.flat,
+            clip: self.clip,
+            time: self.time,
+            paused: self.paused,
+            speed: self.speed,
+            wrap: self
+                .options
+                .wrap
+                .unwrap_or(clip.map_or(Wrap::Loop, |c| c.wrap)),
+            trackball: r.trackball.mode,
+            samples: presenter.samples,
+            sample_choices: [1, 2, 4, 8]
+                .into_iter()
+                .filter(|&n| r.ctx.info.samples(n) == n)
+                .collect(),
+            impostors_below: self.options.impostors_below,
+            skinning: self.options.skinning,
+            heat: self.heat.is_some(),
+            times: self.last_times,
+            drawn: self.drawn.map(|d| d.0),
+            instances: stage.renderer.instance_count,
+            selected: self.selected.as_ref(),
+            ui_cpu_ms: self.ui_cpu.0 / self.ui_cpu.1.max(1) as f64,
+        };
+        let clock = Instant::now();
+        let mut actions = Vec::new();
+        let panels = &mut self.panels;
+        let overlay = r.overlay.as_mut().expect("made above");
+        overlay.run(&r.ctx, &r.window, |ui| actions = panels.show(ui, &model))?;
+        self.ui_cpu.0 += clock.elapsed().as_secs_f64() * 1e3;
+        self.ui_cpu.1 += 1;
+        for a in actions {
+            self.apply(a)?;
+        }
+        Ok(())
+    }
+
+    /// Does what a panel asked; prints what changed, as the keys do.
+    fn apply(&mut self, action: Action) -> Result<(), GpuError> {
+        match action {
+            Action::Seek { t, done } => {
+                self.time = t;
+                if done {
+                    println!("timeline: t = {t:.3} s");
+                }
+            }
+            Action::Pause(p) => self.paused = p,
+            Action::Speed(s) => self.speed = s,
+            Action::Wrap(w) => {
+                self.options.wrap = Some(w);
+                println!("wrap: {w:?}");
+                self.restage()?;
+            }
+            Action::Clip(n) => self.choose_clip(n)?,
+            Action::Trackball(mode) => {
+                if let Some(r) = self.running.as_mut() {
+                    r.trackball.mode = mode;
+                    println!("trackball: {mode:?}");
+                }
+            }
+            Action::Samples(n) => {
+                if let Some(r) = self.running.as_mut()
+                    && let Some(p) = r.presenter.as_mut()
+                {
+                    p.samples = n;
+                    let size = r.window.inner_size();
+                    p.resize(&r.ctx, size.width, size.height)?;
+                }
+                println!("drawing with {n}× MSAA");
+                self.restage()?;
+            }
+            Action::Impostors(px) => self.options.impostors_below = px,
+            Action::Skinning(k) => {
+                self.options.skinning = k;
+                println!("skinning: {}", k.name());
+                self.restage()?;
+            }
+            Action::Heat(on) => self.set_heat(on)?,
+            Action::Select(slot) => self.select(Some(slot), None)?,
+        }
+        Ok(())
     }
 }
 
@@ -719,6 +721,26 @@ impl ApplicationHandler for App<'_> {
     }
 
     fn window_event(&mut self, el: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        // The panels see every event first; what they take for themselves
+        // (a press on a panel, typing into the search) the scene does not.
+        let mut taken = false;
+        if self.ui
+            && let Some(r) = self.running.as_mut()
+            && let Some(o) = r.overlay.as_mut()
+        {
+            taken = o.on_event(&r.window, &event);
+            // For the mouse, egui answers from the pointer of its last
+            // frame; where the pointer is now decides: on a panel, on a
+            // popup of one, or dragging one of their widgets.
+            if matches!(
+                event,
+                WindowEvent::MouseInput { .. } | WindowEvent::MouseWheel { .. }
+            ) {
+                let at = self.cursor.as_vec2() / o.pixels_per_point();
+                taken = o.takes_pointer_at(egui::pos2(at.x, at.y))
+                    || self.panels.covers(egui::pos2(at.x, at.y));
+            }
+        }
         match event {
             WindowEvent::CloseRequested => el.exit(),
             WindowEvent::Resized(size) => {
@@ -737,7 +759,7 @@ impl ApplicationHandler for App<'_> {
                 event,
                 is_synthetic,
                 ..
-            } if event.state == ElementState::Pressed && !is_synthetic => {
+            } if event.state == ElementState::Pressed && !is_synthetic && !taken => {
                 // One screenshot per press, however long it is held.
                 let shot =
                     matches!(&event.logical_key, Key::Character(c) if c.eq_ignore_ascii_case("p"));
@@ -745,6 +767,7 @@ impl ApplicationHandler for App<'_> {
                     self.key(el, &event.logical_key)
                 }
             }
+            WindowEvent::MouseInput { state, .. } if taken && state == ElementState::Pressed => {}
             WindowEvent::MouseInput { state, button, .. } => {
                 let down = state == ElementState::Pressed;
                 match button {
@@ -789,7 +812,7 @@ impl ApplicationHandler for App<'_> {
                     }
                 }
             }
-            WindowEvent::MouseWheel { delta, .. } => {
+            WindowEvent::MouseWheel { delta, .. } if !taken => {
                 let steps = match delta {
                     MouseScrollDelta::LineDelta(_, y) => y as f64,
                     MouseScrollDelta::PixelDelta(p) => p.y / 40.0,

@@ -38,7 +38,7 @@ pub use batch::{BATCH_VERTICES, LOD_PIXEL_ERROR, batch_copies};
 use batch::{Batches, Draw, MeshCull, Vertex};
 pub use cull::HIDDEN_BELOW_PIXELS;
 pub use impostor::IMPOSTOR_BELOW_PIXELS;
-pub use pass::{begin_rendering, end_rendering_then};
+pub use pass::{begin_overlay, begin_rendering, end_rendering_then};
 use pipelines::Pass;
 pub use target::{Backdrop, BackdropCounts, BackdropUse, Offscreen};
 

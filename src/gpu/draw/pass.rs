@@ -189,6 +189,48 @@ pub fn end_rendering_then(
     );
 }
 
+/// After the scene's pass has ended with `color` (a single-sample image)
+/// written as a colour attachment: begins a second pass over it that keeps
+/// what is there (the window's overlay UI, drawn on top). End it with
+/// [`end_rendering_then`].
+pub fn begin_overlay(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    color: (vk::Image, vk::ImageView),
+    extent: vk::Extent2D,
+) {
+    let attachment_use = (
+        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+        vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+        vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+    );
+    let read_write = (
+        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+        vk::AccessFlags::COLOR_ATTACHMENT_READ | vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+        vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+    );
+    transition(
+        d,
+        cmd,
+        color.0,
+        vk::ImageAspectFlags::COLOR,
+        attachment_use,
+        read_write,
+    );
+    let colors = [vk::RenderingAttachmentInfo::default()
+        .image_view(color.1)
+        .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+        .load_op(vk::AttachmentLoadOp::LOAD)
+        .store_op(vk::AttachmentStoreOp::STORE)];
+    let info = vk::RenderingInfo::default()
+        .render_area(vk::Rect2D::default().extent(extent))
+        .layer_count(1)
+        .color_attachments(&colors);
+    // SAFETY: a recording command buffer outside a pass; the image is in
+    // the layout stated.
+    unsafe { d.cmd_begin_rendering(cmd, &info) };
+}
+
 /// The use [`end_rendering_then`] gives an image that is copied next.
 pub(super) const COPY_SOURCE: (vk::ImageLayout, vk::AccessFlags, vk::PipelineStageFlags) = (
     vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
