@@ -18,6 +18,7 @@ pub mod draw;
 pub mod fault;
 pub mod image;
 pub mod memory;
+pub mod overlay;
 pub mod pipeline;
 pub mod plan;
 pub mod present;

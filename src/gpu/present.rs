@@ -14,6 +14,7 @@ use super::{
     },
     fault,
     image::{Image, ImageDesc},
+    overlay::OverlayRenderer,
     stage::Stage,
 };
 
@@ -457,8 +458,8 @@ impl Presenter {
         self.targets.as_ref().map(|t| t.extent)
     }
 
-    /// Renders and presents one frame, and, with `overlay`, records its
-    /// draws in a second pass over the finished picture. Returns the GPU
+    /// Renders and presents one frame, and, with `overlay`, its draws in a
+    /// second pass over the finished picture (loaded, not cleared). Returns the GPU
     /// times of the frame that last used this frame slot, when timestamps
     /// exist. An out-of-date or suboptimal swapchain is recreated at the
     /// window's current size.
@@ -469,7 +470,7 @@ impl Presenter {
         view_of: &dyn Fn(f64) -> View,
         time: f32,
         window_size: (u32, u32),
-        overlay: Option<&mut dyn FnMut(vk::CommandBuffer, vk::Extent2D)>,
+        overlay: Option<&mut OverlayRenderer>,
     ) -> Result<Option<PassTimes>, GpuError> {
         if self.targets.is_none() {
             if window_size.0 == 0 || window_size.1 == 0 {
@@ -574,7 +575,7 @@ impl Presenter {
             .renderer
             .record_draws(ctx, cmd, &view, extent, backdrop.is_none());
         let overlaid = overlay.is_some();
-        if let Some(draw) = overlay {
+        if let Some(ui) = overlay {
             // SAFETY: a recording command buffer inside the pass begun above.
             unsafe {
                 d.cmd_end_rendering(cmd);
@@ -583,7 +584,15 @@ impl Presenter {
                 }
             }
             begin_overlay(d, cmd, (image, view_handle), extent);
-            draw(cmd, extent);
+            if let Err(e) = ui.record(cmd, extent) {
+                // SAFETY: inside the overlay pass; the buffer is abandoned
+                // (reset before its next use) and the frame not submitted.
+                unsafe {
+                    d.cmd_end_rendering(cmd);
+                    let _ = d.end_command_buffer(cmd);
+                }
+                return Err(e);
+            }
         }
         end_rendering_then(
             d,

@@ -426,26 +426,15 @@ impl App<'_> {
             lod_error,
             ..stage.view(&camera, aspect)
         };
-        let ui = r.overlay.is_some() && self.ui;
-        let mut overlay = r.overlay.as_mut().filter(|_| self.ui);
-        let mut drawn_ui = Ok(());
-        let mut draw_ui = |cmd, extent| {
-            if let Some(o) = overlay.as_mut() {
-                drawn_ui = o.record(cmd, extent);
-            }
-        };
-        let framed = presenter.frame(
+        let overlay = r.overlay.as_mut().filter(|_| self.ui).map(|o| &mut o.gpu);
+        match presenter.frame(
             &r.ctx,
             stage,
             &view_of,
             self.time as f32,
             (size.width, size.height),
-            if ui { Some(&mut draw_ui) } else { None },
-        );
-        if let Err(e) = drawn_ui {
-            return self.fail(el, e.into());
-        }
-        match framed {
+            overlay,
+        ) {
             Ok(times) => {
                 if times.is_some() {
                     self.last_times = times;
@@ -608,7 +597,8 @@ impl App<'_> {
             return Ok(());
         };
         if r.overlay.is_none() {
-            r.overlay = Some(Overlay::new(&r.ctx, &r.window, presenter.format)?);
+            let gpu = crate::gpu::overlay::OverlayRenderer::new(&r.ctx, presenter.format)?;
+            r.overlay = Some(Overlay::new(&r.window, gpu));
         }
         if self
             .drawn
