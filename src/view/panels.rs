@@ -7,7 +7,7 @@
 use std::collections::{HashSet, VecDeque};
 
 use egui::{Color32, RichText};
-use glam::{DAffine3, DQuat};
+use glam::{DAffine3, DMat3, DQuat, DVec3};
 
 use crate::{
     anim::{Wrap, wrap_time},
@@ -724,37 +724,30 @@ fn rotation_text(q: DQuat, repr: Repr) -> String {
             format!("axis {}\nangle {:.4}°", v3(axis), angle.to_degrees())
         }
         Repr::RotationVector => v3(quat_to_rotation_vector(q)),
-        Repr::Matrix => {
-            let r = quat_to_mat3(q);
-            (0..3)
-                .map(|i| {
-                    format!(
-                        "[{:9.6} {:9.6} {:9.6}]",
-                        r.col(0)[i],
-                        r.col(1)[i],
-                        r.col(2)[i]
-                    )
-                })
-                .collect::<Vec<_>>()
-                .join("\n")
-        }
+        Repr::Matrix => matrix_rows(quat_to_mat3(q), None, 6).join("\n"),
     }
 }
 
 fn matrix_text(m: &DAffine3) -> String {
-    let c = m.matrix3;
+    matrix_rows(m.matrix3, Some(m.translation), 4).join("\n")
+}
+
+/// The rows of `l` (with `t` after a bar), each number to `places`
+/// decimals: the panel's and the printed report's matrices.
+pub(super) fn matrix_rows(l: DMat3, t: Option<DVec3>, places: usize) -> Vec<String> {
+    let w = places + 4;
     (0..3)
         .map(|r| {
-            format!(
-                "[{:8.4} {:8.4} {:8.4} | {:8.4}]",
-                c.col(0)[r],
-                c.col(1)[r],
-                c.col(2)[r],
-                m.translation[r]
-            )
+            let (a, b, c) = (l.col(0)[r], l.col(1)[r], l.col(2)[r]);
+            match t {
+                Some(t) => format!(
+                    "[{a:w$.places$} {b:w$.places$} {c:w$.places$} | {:w$.places$}]",
+                    t[r]
+                ),
+                None => format!("[{a:w$.places$} {b:w$.places$} {c:w$.places$}]"),
+            }
         })
-        .collect::<Vec<_>>()
-        .join("\n")
+        .collect()
 }
 
 #[cfg(test)]

@@ -9,7 +9,10 @@ use std::{fmt::Write as _, time::Instant};
 
 use glam::{DAffine3, DQuat, DVec2, DVec3};
 
-use super::{App, heat_interval, panels::Selected};
+use super::{
+    App, heat_interval,
+    panels::{Selected, matrix_rows},
+};
 use crate::{
     gpu::GpuError,
     math::{
@@ -56,21 +59,7 @@ fn report(sel: &Selected) -> String {
         v3(quat_to_rotation_vector(q)),
         v3(euler * (180.0 / std::f64::consts::PI)),
     );
-    let rows = |m: &DAffine3| {
-        let c = m.matrix3;
-        (0..3)
-            .map(|r| {
-                format!(
-                    "[{:.6} {:.6} {:.6} | {:.6}]",
-                    c.col(0)[r],
-                    c.col(1)[r],
-                    c.col(2)[r],
-                    m.translation[r]
-                )
-            })
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
+    let rows = |m: &DAffine3| matrix_rows(m.matrix3, Some(m.translation), 6).join(" ");
     let _ = writeln!(out, "  world, GPU: {}", rows(&sel.gpu));
     let _ = writeln!(out, "  world, f64: {}", rows(&sel.reference));
     let e = &sel.errors;
