@@ -54,7 +54,7 @@ impl Buffer {
         }
     }
 
-    fn coherent_slice(&self) -> Option<&[u8]> {
+    pub(crate) fn coherent_slice(&self) -> Option<&[u8]> {
         if self
             .allocation
             .memory_properties()

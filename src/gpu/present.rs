@@ -6,10 +6,13 @@
 use ash::vk;
 use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
 
+use gpu_allocator::MemoryLocation;
+
 use super::{
     Context, GpuError, VkCall,
+    buffer::{Buffer, BufferDesc},
     draw::{
-        Backdrop, BackdropCounts, DEPTH_FORMAT, View, begin_overlay, begin_rendering,
+        Backdrop, BackdropCounts, DEPTH_FORMAT, Drawn, View, begin_overlay, begin_rendering,
         end_rendering_then,
     },
     fault,
@@ -75,6 +78,8 @@ struct Frame {
     submitted: bool,
     /// Whether that submission drew the overlay (timestamp 4).
     overlaid: bool,
+    /// Host-visible: the cull's counters as that submission left them.
+    counts: Option<Buffer>,
 }
 
 pub struct Presenter {
@@ -95,6 +100,9 @@ pub struct Presenter {
     pub backdrop: BackdropCounts,
     /// MSAA samples of the window's colour and depth targets.
     pub samples: u32,
+    /// What the last finished frame drew (its cull's counters, copied out
+    /// with the frame: reading them waits for nothing).
+    pub last_drawn: Option<Drawn>,
 }
 
 /// Instance extensions a surface on this display needs.
@@ -188,6 +196,7 @@ impl Presenter {
             targets: None,
             backdrop: BackdropCounts::default(),
             samples,
+            last_drawn: None,
         };
         // Each object is stored as soon as it exists, so one `destroy`
         // cleans up after a failure at any point (null handles are no-ops).
@@ -233,6 +242,7 @@ impl Presenter {
                     queries: vk::QueryPool::null(),
                     submitted: false,
                     overlaid: false,
+                    counts: None,
                 });
                 let frame = self.frames.last_mut().expect("just pushed");
                 fault::check("vkCreateSemaphore")?;
@@ -511,6 +521,32 @@ impl Presenter {
                 });
             }
         }
+        // The slot's counters buffer: read (its submission is done), then
+        // made to fit this stage's counters for this submission.
+        let count_bytes = stage.renderer.counter_bytes();
+        if frame.submitted
+            && let Some(b) = &frame.counts
+            && b.size >= count_bytes
+            && let Some(bytes) = b.coherent_slice()
+        {
+            self.last_drawn = Some(stage.renderer.drawn_from(bytes));
+        }
+        if self.frames[self.current]
+            .counts
+            .as_ref()
+            .is_none_or(|b| b.size < count_bytes)
+        {
+            if let Some(old) = self.frames[self.current].counts.take() {
+                ctx.destroy_buffer(old);
+            }
+            self.frames[self.current].counts = Some(ctx.create_buffer(&BufferDesc {
+                name: "window draw counts",
+                size: count_bytes.max(4),
+                usage: vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocation::GpuToCpu,
+            })?);
+        }
+        let frame = &self.frames[self.current];
         let targets = self.targets.as_mut().unwrap();
         // SAFETY: the acquire semaphore of this slot is unsignalled (its last wait completed).
         let acquired = unsafe {
@@ -556,6 +592,9 @@ impl Presenter {
         let queries = ctx.info.timestamp_period_ns.map(|_| frame.queries);
         stage.record_compute(ctx, cmd, time, queries);
         stage.renderer.record_cull(ctx, cmd, &view, extent);
+        if let Some(b) = &frame.counts {
+            stage.renderer.record_counter_copy(ctx, cmd, b);
+        }
         let depth = targets.depth.as_ref().expect("stored targets are complete");
         let backdrop = targets.backdrop.as_mut().and_then(|b| {
             let used = stage.renderer.record_backdrop(ctx, cmd, &view, b, depth);
@@ -654,6 +693,11 @@ impl Presenter {
             let _ = ctx.device.device_wait_idle();
         }
         self.destroy_targets(ctx);
+        for f in &mut self.frames {
+            if let Some(b) = f.counts.take() {
+                ctx.destroy_buffer(b);
+            }
+        }
         // SAFETY: the device is idle.
         unsafe {
             for f in &self.frames {

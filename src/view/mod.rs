@@ -35,7 +35,7 @@ use crate::{
     flat::Flat,
     gpu::{
         Context, ContextDesc, GpuError,
-        draw::{BackdropCounts, Drawn},
+        draw::BackdropCounts,
         present::{PassTimes, PresentMode, Presenter, surface_extensions},
         stage::Stage,
     },
@@ -148,11 +148,9 @@ struct App<'a> {
     // Selection.
     picker: Option<Picker>,
     selected: Option<Selected>,
-    // The panels: shown or not, their state, the drawn counts they show
-    // (read back twice a second) and their CPU cost so far.
+    // The panels: shown or not, their state and their CPU cost so far.
     ui: bool,
     panels: Panels,
-    drawn: Option<(Drawn, Instant)>,
     ui_cpu: (f64, u64),
     frame_at: Instant,
     /// The error heat map, when on: the time it was last computed for,
@@ -216,7 +214,6 @@ pub fn run(
         selected: None,
         ui,
         panels: Panels::new(),
-        drawn: None,
         ui_cpu: (0.0, 0),
         frame_at: Instant::now(),
         heat: None,
@@ -600,14 +597,6 @@ impl App<'_> {
             let gpu = crate::gpu::overlay::OverlayRenderer::new(&r.ctx, presenter.format)?;
             r.overlay = Some(Overlay::new(&r.window, gpu));
         }
-        if self
-            .drawn
-            .is_none_or(|(_, at)| at.elapsed().as_secs_f64() >= 0.5)
-        {
-            // The cull pass's counters, once the frames in flight are done.
-            r.ctx.wait_idle()?;
-            self.drawn = Some((stage.renderer.read_drawn(&r.ctx)?, Instant::now()));
-        }
         let clip = self.clip.and_then(|c| self.scene.clips.get(c));
         let model = Model {
             scene: self.scene,
@@ -630,7 +619,7 @@ impl App<'_> {
             skinning: self.options.skinning,
             heat: self.heat.is_some(),
             times: self.last_times,
-            drawn: self.drawn.map(|d| d.0),
+            drawn: presenter.last_drawn,
             instances: stage.renderer.instance_count,
             selected: self.selected.as_ref(),
             ui_cpu_ms: self.ui_cpu.0 / self.ui_cpu.1.max(1) as f64,

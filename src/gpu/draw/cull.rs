@@ -6,7 +6,7 @@
 use ash::vk;
 
 use super::{COUNTERS, Drawn, Renderer, View};
-use crate::gpu::{Context, GpuError, pipeline::dispatch_grid};
+use crate::gpu::{Context, GpuError, buffer::Buffer, pipeline::dispatch_grid};
 
 /// A placement whose sphere projects to less than this radius in pixels is
 /// not drawn: it would cover a sample in about 3 % of cases. (Half a pixel
@@ -165,10 +165,47 @@ impl Renderer {
 
     /// What the last culled frame drew; read after it finished.
     pub fn read_drawn(&self, ctx: &Context) -> Result<Drawn, GpuError> {
+        let bytes = ctx.read_buffer(&self.buffers[COUNTERS], self.counter_bytes())?;
+        Ok(self.drawn_from(&bytes))
+    }
+
+    /// Bytes of the cull's counters (see [`Self::record_counter_copy`]).
+    pub fn counter_bytes(&self) -> u64 {
+        self.meshes.iter().map(|m| m.counters() as u64).sum::<u64>() * 4
+    }
+
+    /// Records a copy of this frame's counters into `dst` (host-visible,
+    /// at least [`Self::counter_bytes`]), made visible to the host: read
+    /// with [`Self::drawn_from`] once the frame is done, so a window can
+    /// show its counts without waiting for the GPU. After
+    /// [`Self::record_cull`], whose last barrier covers transfers.
+    pub fn record_counter_copy(&self, ctx: &Context, cmd: vk::CommandBuffer, dst: &Buffer) {
+        let region = [vk::BufferCopy::default().size(self.counter_bytes())];
+        let barrier = [vk::MemoryBarrier::default()
+            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+            .dst_access_mask(vk::AccessFlags::HOST_READ)];
+        // SAFETY: both buffers are alive and large enough (the caller's
+        // contract); the counters are TRANSFER_SRC.
+        unsafe {
+            ctx.device
+                .cmd_copy_buffer(cmd, self.buffers[COUNTERS].raw, dst.raw, &region);
+            ctx.device.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::HOST,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            );
+        }
+    }
+
+    /// The counts in `bytes`, the counters of one finished frame.
+    pub fn drawn_from(&self, bytes: &[u8]) -> Drawn {
         // Copied out: the bytes read back need not be aligned for u32.
-        let n: u32 = self.meshes.iter().map(|m| m.counters()).sum();
-        let bytes = ctx.read_buffer(&self.buffers[COUNTERS], n as u64 * 4)?;
-        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+        let counts: Vec<u32> =
+            bytemuck::pod_collect_to_vec(&bytes[..self.counter_bytes() as usize]);
         let mut drawn = Drawn::default();
         for m in &self.meshes {
             let c = &counts[m.counter as usize..(m.counter + m.counters()) as usize];
@@ -186,6 +223,6 @@ impl Renderer {
             .iter()
             .map(|d| (d.index_count / d.copies / 3) as u64 * counts[d.counter as usize] as u64)
             .sum();
-        Ok(drawn)
+        drawn
     }
 }
