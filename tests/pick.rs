@@ -195,3 +195,69 @@ fn a_slot_checked_along_its_ancestors_matches_the_whole_scene_check() {
         }
     }
 }
+
+/// A skinned mesh is picked where its joints have moved it, not where its
+/// bind pose lies: a ray along the outward normal of the triangle that
+/// skinning moved farthest hits it there, at the distance it started from.
+#[test]
+fn a_skinned_mesh_is_picked_where_skinning_put_it() {
+    let s = scene::load(
+        std::path::Path::new("scenes/gltf/khronos/RiggedSimple/glTF/RiggedSimple.gltf"),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let f = flat::flatten(&s);
+    let t = s.clips[0].duration * 0.5;
+    let w = worlds_f32(&s, &f, t);
+    let picker = Picker::new(&s, &f).unwrap();
+    let drawn = orrery::skin::drawn_primitives(&s, &f).unwrap();
+    let d = drawn
+        .iter()
+        .find(|d| d.skin.is_some())
+        .expect("RiggedSimple has a skinned primitive");
+    let p = &s.meshes[d.mesh as usize].primitives[d.primitive];
+    let skinned: Vec<DVec3> = orrery::skin::positions_f32(&s, d, &w, Skinning::Linear)
+        .iter()
+        .map(|v| v.as_dvec3())
+        .collect();
+    let rigid: Vec<DVec3> = p
+        .positions
+        .iter()
+        .map(|&v| world_point(&w[d.slot], glam::Vec3::from(v).as_dvec3()))
+        .collect();
+    let centre = skinned.iter().sum::<DVec3>() / skinned.len() as f64;
+    // The triangle skinning moved farthest from its rigid place.
+    let (tri, moved) = p
+        .indices
+        .chunks_exact(3)
+        .map(|c| {
+            let m: f64 = c
+                .iter()
+                .map(|&i| (skinned[i as usize] - rigid[i as usize]).length())
+                .sum::<f64>()
+                / 3.0;
+            (c, m)
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    let [a, b, c] = [0, 1, 2].map(|k| skinned[tri[k] as usize]);
+    let mid = (a + b + c) / 3.0;
+    let mut n = (b - a).cross(c - a).normalize();
+    if (mid + n - centre).length() < (mid - centre).length() {
+        n = -n;
+    }
+    assert!(moved > 0.1, "skinning moved the triangle by only {moved}");
+    let ray = Ray {
+        origin: mid + n * 10.0,
+        dir: -n,
+    };
+    let hit = picker
+        .pick(&s, &w, &ray, Skinning::Linear)
+        .expect("the skinned mesh is hit where it is drawn");
+    assert_eq!(hit.slot, d.slot, "{hit:?}");
+    assert!(
+        (hit.distance - 10.0).abs() < 1e-3,
+        "the triangle is 10 from the ray's origin: distance {}",
+        hit.distance
+    );
+}

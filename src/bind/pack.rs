@@ -659,6 +659,42 @@ mod tests {
         }
     }
 
+    /// A translation is compressed up to the largest half float (65504)
+    /// and kept whole at 65520, which a half float rounds to infinity; either
+    /// way it samples its keys.
+    #[test]
+    fn translations_past_half_float_range_stay_uncompressed() {
+        let edge = f16::MAX.to_f64();
+        let past = 65520.0;
+        assert!(f16::from_f64(past).is_infinite() && !f16::from_f64(edge).is_infinite());
+        for (last, compressed) in [(edge, true), (-edge, true), (past, false), (-past, false)] {
+            let ch = Channel {
+                node: 0,
+                path: Path::Translation,
+                interpolation: Interpolation::Linear,
+                times: vec![0.0, 1.0],
+                values: vec![
+                    DVec4::new(1.0, 2.0, 3.0, 0.0),
+                    DVec4::new(0.0, last, 0.0, 0.0),
+                ],
+                fit: None,
+            };
+            let p = pack(&ch, Keys::Compressed);
+            assert_eq!(
+                p.code & code::COMPRESSED != 0,
+                compressed,
+                "last key y = {last}: code {}",
+                p.code
+            );
+            let got = sampled(&ch, &p, 1.0);
+            assert_eq!(
+                got.y as f64, last as f32 as f64,
+                "key value at t = 1, y = {last}"
+            );
+            assert!(got.is_finite(), "{got}");
+        }
+    }
+
     /// Smallest three round-trips every largest-component position and
     /// sign within 16-bit precision.
     #[test]
