@@ -82,8 +82,9 @@ enum Command {
     Info(info::Args),
     /// World transform of every flattened node.
     Dump(dump::Args),
-    /// Open a window and play the scene, with a trackball camera
-    /// (default scene: builtin:crowd).
+    /// Open a window and play the scene, with a trackball camera and panels
+    /// (timeline, clips, view controls, stats, hierarchy, selection; `U`
+    /// hides them) (default scene: builtin:crowd).
     #[command(after_help = crate::view::CONTROLS)]
     View(view::Args),
     /// Time every stage per frame over hierarchy shapes and sizes, with

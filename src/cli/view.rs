@@ -13,8 +13,7 @@ use crate::{
     scene::{Scene, builtin},
 };
 
-/// Open a window and play the scene, with a trackball camera
-/// (default scene: builtin:crowd).
+/// `orrery view`'s arguments (its help is the subcommand's, in `cli`).
 #[derive(clap::Args)]
 pub struct Args {
     scene: Option<String>,
