@@ -5,7 +5,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use orrery::{
     bench::{Shape, shape_scene},
-    bind::{Binding, Keys},
+    bind::{Binding, Keys, Lanes},
     cpu, flat,
     math::Affine32,
 };
@@ -58,6 +58,12 @@ fn sampling(c: &mut Criterion) {
     g.bench_function("crowd/cpu_sample_mt", |b| {
         b.iter(|| binding.sample_into(&mut locals, 3.7, true))
     });
+    // Each lane width this CPU has.
+    for lanes in Lanes::ALL.into_iter().filter(|l| l.available()) {
+        g.bench_function(format!("crowd/cpu_sample_1t_{lanes:?}"), |b| {
+            b.iter(|| binding.sample_into_with(&mut locals, 3.7, false, lanes))
+        });
+    }
     let (compressed, _) = Binding::with_keys(&s, &f, 0, None, Keys::Compressed).unwrap();
     g.bench_function("crowd/cpu_sample_compressed_1t", |b| {
         b.iter(|| compressed.sample_into(&mut locals, 3.7, false))

@@ -709,3 +709,78 @@ fn normalised_short_rotation_outputs_are_converted() {
         "45° at t = 0.5, got {angle}"
     );
 }
+
+/// The batched CPU sampler (`Binding::sample_into`, several slots a time in
+/// SIMD lanes, polynomial sines) gives every lane width this CPU has the
+/// same bits, on one thread and on all, and each slot the one-slot f32
+/// sampler's local (libm's sines) within a few ulp: every interpolation,
+/// full and compressed keys, each wrap mode, at key times, between them,
+/// before the clip and past its end.
+#[test]
+fn batched_sampler_matches_the_one_slot_sampler() {
+    use orrery::bench::{Shape, shape_scene};
+    use orrery::bind::{Binding, Keys, Lanes};
+    let scenes = [
+        shape_scene(Shape::Crowd, 3000).unwrap(),
+        load("scenes/gltf/khronos/InterpolationTest/glTF/InterpolationTest.gltf"),
+        load("scenes/gltf/khronos/Fox/glTF/Fox.gltf"),
+    ];
+    let mut worst = 0.0f32;
+    for s in &scenes {
+        let f = flat::flatten(s);
+        let rest = cpu::locals_f32(&f.local);
+        for keys in [Keys::Full, Keys::Compressed] {
+            for wrap in [None, Some(Wrap::Clamp), Some(Wrap::PingPong)] {
+                let (b, _) = Binding::with_keys(s, &f, 0, wrap, keys).unwrap();
+                let d = b.duration as f32;
+                for t in [
+                    0.0,
+                    0.5,
+                    1.0,
+                    0.37,
+                    d * 0.61,
+                    d,
+                    d * 1.3 + 0.1,
+                    -0.7,
+                    -d * 2.2,
+                ] {
+                    let mut first: Option<Vec<orrery::math::Affine32>> = None;
+                    for lanes in Lanes::ALL.into_iter().filter(|l| l.available()) {
+                        for parallel in [false, true] {
+                            let mut l = rest.clone();
+                            b.sample_into_with(&mut l, t, parallel, lanes);
+                            match &first {
+                                None => first = Some(l),
+                                Some(f0) => assert!(
+                                    *f0 == l,
+                                    "{}: {lanes:?} (parallel {parallel}) differs from the first width at t = {t}",
+                                    s.file.display()
+                                ),
+                            }
+                        }
+                    }
+                    let got = first.unwrap();
+                    for a in &b.slots {
+                        let want = b.sample_slot_f32(a, t);
+                        let g = &got[a.slot as usize];
+                        for (r, (gr, wr)) in g.rows.iter().zip(&want.rows).enumerate() {
+                            for c in 0..4 {
+                                let e = (gr[c] - wr[c]).abs() / wr[c].abs().max(1.0);
+                                worst = worst.max(e);
+                                assert!(
+                                    e <= 2e-6,
+                                    "{} {keys:?} {wrap:?} t = {t}: slot {} row {r} col {c}: batched {} vs one-slot {}",
+                                    s.file.display(),
+                                    a.slot,
+                                    gr[c],
+                                    wr[c]
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("batched against one-slot sampler: worst relative difference {worst:e}");
+}

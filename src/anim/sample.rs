@@ -26,13 +26,16 @@ macro_rules! sampler {
             /// uniform grid puts `t` after, moved to the exact bracket
             /// `times[k] ≤ t < times[k + 1]`, so the answer is the binary
             /// search's whatever the keys. `inv_dt = 0`: binary search.
+            #[inline(always)]
             pub fn find_key_uniform(times: &[F], t: F, inv_dt: F) -> (usize, F) {
                 let n = times.len();
                 if n == 1 || t <= times[0] {
                     return (0, 0.0);
                 }
                 let k = if inv_dt > 0.0 {
-                    let mut k = ((t - times[0]) * inv_dt).floor().clamp(0.0, (n - 2) as F) as usize;
+                    // `t > times[0]`, so truncation is the shader's floor
+                    // (and needs no libm call where the CPU has no round).
+                    let mut k = ((t - times[0]) * inv_dt).clamp(0.0, (n - 2) as F) as usize;
                     while k > 0 && times[k] > t {
                         k -= 1;
                     }

@@ -17,7 +17,9 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DAffine3, DQuat, DVec3, DVec4, Quat, Vec3, Vec4};
 use rayon::prelude::*;
 
+mod batch;
 mod pack;
+pub use batch::Lanes;
 pub use pack::{Keys, Packed, code};
 
 use crate::{
@@ -155,6 +157,8 @@ pub struct Binding {
     pub placements: Vec<[f32; 4]>,
     /// Per placement: the clip it plays, its duration and wrap (f64 side).
     placement_clip: Vec<(u32, f64, Wrap)>,
+    /// The records in the CPU sampler's batch order.
+    batches: batch::Batches,
 }
 
 impl Binding {
@@ -318,6 +322,7 @@ impl Binding {
             .map(|(m, &(_, d, w))| [m.offset as f32, m.speed as f32, d as f32, w.code() as f32])
             .collect();
         let c = &scene.clips[clip];
+        let batches = batch::Batches::new(&slots, &channels);
         Ok((
             Binding {
                 clip,
@@ -335,6 +340,7 @@ impl Binding {
                 sources,
                 placements,
                 placement_clip,
+                batches,
             },
             warnings,
         ))
@@ -403,34 +409,43 @@ impl Binding {
 
     /// Writes the f32 local of every animated slot into `locals` at global
     /// time `t` (the other slots keep what they hold, the rest locals): the
-    /// GPU sampler's work on the CPU, on one thread or, with `parallel`, on
-    /// rayon's, each thread writing its own range of slots. Allocates
-    /// nothing.
+    /// GPU sampler's work on the CPU, several slots at a time in SIMD lanes
+    /// ([`batch`], the widest the CPU has), on one thread or, with
+    /// `parallel`, on rayon's, each thread writing its own range of slots.
+    /// Allocates nothing.
     pub fn sample_into(&self, locals: &mut [Affine32], t: f32, parallel: bool) {
-        const CHUNK: usize = 16_384;
-        let range = |base: usize, chunk: &mut [Affine32]| {
-            let lo = self.slots.partition_point(|a| (a.slot as usize) < base);
-            let hi = self
-                .slots
-                .partition_point(|a| (a.slot as usize) < base + chunk.len());
-            for a in &self.slots[lo..hi] {
-                chunk[a.slot as usize - base] = self.sample_f32(a, t);
-            }
-        };
+        self.sample_into_with(locals, t, parallel, Lanes::best());
+    }
+
+    /// [`Binding::sample_into`] with the lane width chosen; every width
+    /// gives the same bits. Panics if this CPU lacks `lanes`
+    /// ([`Lanes::available`]).
+    pub fn sample_into_with(&self, locals: &mut [Affine32], t: f32, parallel: bool, lanes: Lanes) {
+        assert!(lanes.available(), "{lanes:?} sampling on a CPU without it");
+        let chunk =
+            |(c, out): (usize, &mut [Affine32])| self.batches.sample(self, c, out, t, lanes);
         if parallel {
             locals
-                .par_chunks_mut(CHUNK)
+                .par_chunks_mut(batch::CHUNK)
                 .enumerate()
-                .for_each(|(i, c)| range(i * CHUNK, c));
+                .for_each(chunk);
         } else {
-            range(0, locals);
+            locals.chunks_mut(batch::CHUNK).enumerate().for_each(chunk);
         }
     }
 
-    fn sample_f32(&self, a: &AnimSlot, t: f32) -> Affine32 {
+    /// Clip time of slot `a` at global time `t`, in f32 as the GPU does it.
+    fn clip_time_f32(&self, a: &AnimSlot, t: f32) -> f32 {
         let [offset, speed, duration, _] = self.placements[a.placement as usize];
         let wrap = self.placement_clip[a.placement as usize].2;
-        let tc = wrap_f32(offset + speed * t, duration, wrap);
+        wrap_f32(offset + speed * t, duration, wrap)
+    }
+
+    /// The f32 local of one animated slot at global time `t`, one channel at
+    /// a time with libm's sines ([`pack::sample_packed`]): the reference
+    /// the batched sampler of [`Binding::sample_into`] is tested against.
+    pub fn sample_slot_f32(&self, a: &AnimSlot, t: f32) -> Affine32 {
+        let tc = self.clip_time_f32(a, t);
         let rest = &self.rest[a.rest as usize];
         let mut tr = Vec4::from_array(rest.t);
         let mut q = Vec4::from_array(rest.q);
@@ -440,14 +455,7 @@ impl Binding {
             let times =
                 &self.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
             let values = &self.values[ch.value_start as usize..];
-            let v = pack::sample_packed(
-                times,
-                ch.inv_dt,
-                |i| values[i],
-                ch.interpolation,
-                p == 1,
-                tc,
-            );
+            let v = pack::sample_packed(times, ch.inv_dt, values, ch.interpolation, p == 1, tc);
             match p {
                 0 => tr = v,
                 1 => q = v,

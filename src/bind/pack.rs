@@ -391,95 +391,121 @@ fn f32s(w: [u32; 4]) -> Vec4 {
     Vec4::from_array(w.map(f32::from_bits))
 }
 
+/// The `i`-th value of a packed channel: its `i`-th vec4 or, compressed,
+/// its `i`-th half-vec4 unit decoded.
+#[inline]
+fn operand(values: &[[u32; 4]], compressed: bool, rotation: bool, i: usize) -> Vec4 {
+    if !compressed {
+        return f32s(values[i]);
+    }
+    let w = values[i / 2];
+    let w = if i.is_multiple_of(2) {
+        [w[0], w[1]]
+    } else {
+        [w[2], w[3]]
+    };
+    if rotation {
+        decode_quat(w)
+    } else {
+        decode_half(w)
+    }
+}
+
+/// The value a channel holds at key `k`: what it samples at `tₖ`, and
+/// where it holds (its last key, or a STEP).
+#[inline]
+pub(super) fn held(values: &[[u32; 4]], code: u32, rotation: bool, k: usize) -> Vec4 {
+    let c = code & code::COMPRESSED != 0;
+    let i = match (code & !code::COMPRESSED, c) {
+        (code::CUBIC, _) => 3 * k + 1,
+        (code::SLERP, _) => 2 * k,
+        (code::SQUAD, false) => 4 * k + 1,
+        (code::SQUAD, true) => 6 * k,
+        _ => k,
+    };
+    operand(values, c, rotation, i)
+}
+
+/// What interval `k` (between keys `k` and `k + 1`) of a LERP, CUBIC, SLERP
+/// or SQUAD channel interpolates: `[from, to]` for LERP; the values and
+/// their tangents scaled by the interval, `[vₖ, hmₖ, vₖ₊₁, hmₖ₊₁]`, for
+/// CUBIC; the ends and their arc `(θ, 1/sin θ)` for SLERP; the ends of
+/// SQUAD's two inner slerps, `[qₖ, qₖ₊₁, bₖ, aₖ₊₁]`, and their arcs
+/// `(θ_q, 1/sin θ_q, θ_ab, 1/sin θ_ab)`. The first is [`held`]`(k)`.
+#[inline]
+pub(super) fn operands(
+    times: &[f32],
+    values: &[[u32; 4]],
+    code: u32,
+    rotation: bool,
+    k: usize,
+) -> ([Vec4; 4], Vec4) {
+    let c = code & code::COMPRESSED != 0;
+    let v = |i: usize| operand(values, c, rotation, i);
+    let z = Vec4::ZERO;
+    match (code & !code::COMPRESSED, c) {
+        (code::LERP, _) => ([v(k), v(k + 1), z, z], z),
+        (code::CUBIC, _) => {
+            let h = times[k + 1] - times[k];
+            (
+                [
+                    v(3 * k + 1),
+                    v(3 * k + 2) * h,
+                    v(3 * k + 4),
+                    v(3 * k + 3) * h,
+                ],
+                z,
+            )
+        }
+        (code::SLERP, false) => ([v(2 * k), v(2 * k + 2), z, z], f32s(values[2 * k + 1])),
+        (code::SLERP, true) => {
+            let a = f32s(values[k]);
+            (
+                [v(2 * k), v(2 * k + 2), z, z],
+                Vec4::new(a.z, a.w, 0.0, 0.0),
+            )
+        }
+        (code::SQUAD, false) => (
+            [v(4 * k + 1), v(4 * k + 5), v(4 * k + 2), v(4 * k + 4)],
+            f32s(values[4 * k + 3]),
+        ),
+        (code::SQUAD, true) => (
+            [v(6 * k), v(6 * k + 6), v(6 * k + 1), v(6 * k + 10)],
+            f32s(values[3 * k + 1]),
+        ),
+        _ => ([held(values, code, rotation, k), z, z, z], z),
+    }
+}
+
 /// One packed channel sampled in f32 at clip time `t`: the operations of
-/// `shaders/sample.wgsl`'s `sample`, in its order. `value(i)` is the
-/// channel's `i`-th vec4 of words.
+/// `shaders/sample.wgsl`'s `sample`, in its order, one value at a time
+/// (the reference for the batched sampler, [`super::batch`]). `values`
+/// are the channel's vec4s of words.
 pub fn sample_packed(
     times: &[f32],
     inv_dt: f32,
-    value: impl Fn(usize) -> [u32; 4],
+    values: &[[u32; 4]],
     code: u32,
     rotation: bool,
     t: f32,
 ) -> Vec4 {
-    const STEP_C: u32 = code::STEP | code::COMPRESSED;
-    const LERP_C: u32 = code::LERP | code::COMPRESSED;
-    const CUBIC_C: u32 = code::CUBIC | code::COMPRESSED;
-    const SQUAD_C: u32 = code::SQUAD | code::COMPRESSED;
-    const SLERP_C: u32 = code::SLERP | code::COMPRESSED;
     let (k, u) = sample::f32s::find_key_uniform(times, t, inv_dt);
-    let hold = k + 1 >= times.len() || u == 0.0;
-    let v = |i: usize| f32s(value(i));
-    // A compressed half-vec4 unit: `i`-th of the channel's.
-    let unit = |i: usize| {
-        let w = value(i / 2);
-        let w = if i.is_multiple_of(2) {
-            [w[0], w[1]]
-        } else {
-            [w[2], w[3]]
-        };
-        if rotation {
-            decode_quat(w)
-        } else {
-            decode_half(w)
+    let base = code & !code::COMPRESSED;
+    let out = if k + 1 >= times.len() || u == 0.0 || base == code::STEP {
+        held(values, code, rotation, k)
+    } else {
+        let ([a, b, c, d], arc) = operands(times, values, code, rotation, k);
+        match base {
+            code::LERP => a + (b - a) * u,
+            code::CUBIC => sample::f32s::hermite(a, b, c, d, u),
+            code::SLERP => slerp_known(a, b, u, arc.x, arc.y),
+            code::SQUAD => {
+                let q = slerp_known(a, b, u, arc.x, arc.y);
+                let s = slerp_known(c, d, u, arc.z, arc.w);
+                sample::f32s::slerp_arc(q, s, 2.0 * u * (1.0 - u))
+            }
+            _ => unreachable!("packing code {code}"),
         }
-    };
-    let out = match code {
-        code::STEP => v(k),
-        code::LERP if hold => v(k),
-        code::LERP => v(k) + (v(k + 1) - v(k)) * u,
-        code::SLERP if hold => v(2 * k),
-        code::SLERP => {
-            let a = v(2 * k + 1);
-            slerp_known(v(2 * k), v(2 * k + 2), u, a.x, a.y)
-        }
-        code::CUBIC if hold => v(3 * k + 1),
-        code::CUBIC => {
-            let h = times[k + 1] - times[k];
-            sample::f32s::hermite(
-                v(3 * k + 1),
-                v(3 * k + 2) * h,
-                v(3 * k + 4),
-                v(3 * k + 3) * h,
-                u,
-            )
-        }
-        code::SQUAD if hold => v(4 * k + 1),
-        code::SQUAD => {
-            let a = v(4 * k + 3);
-            let q = slerp_known(v(4 * k + 1), v(4 * k + 5), u, a.x, a.y);
-            let s = slerp_known(v(4 * k + 2), v(4 * k + 4), u, a.z, a.w);
-            sample::f32s::slerp_arc(q, s, 2.0 * u * (1.0 - u))
-        }
-        // Compressed.
-        LERP_C if hold => unit(k),
-        LERP_C => unit(k) + (unit(k + 1) - unit(k)) * u,
-        CUBIC_C if hold => unit(3 * k + 1),
-        CUBIC_C => {
-            let h = times[k + 1] - times[k];
-            sample::f32s::hermite(
-                unit(3 * k + 1),
-                unit(3 * k + 2) * h,
-                unit(3 * k + 4),
-                unit(3 * k + 3) * h,
-                u,
-            )
-        }
-        SLERP_C if hold => unit(2 * k),
-        SLERP_C => {
-            let a = value(k);
-            let (t, r) = (f32::from_bits(a[2]), f32::from_bits(a[3]));
-            slerp_known(unit(2 * k), unit(2 * k + 2), u, t, r)
-        }
-        SQUAD_C if hold => unit(6 * k),
-        SQUAD_C => {
-            let a = v(3 * k + 1);
-            let q = slerp_known(unit(6 * k), unit(6 * k + 6), u, a.x, a.y);
-            let s = slerp_known(unit(6 * k + 1), unit(6 * k + 10), u, a.z, a.w);
-            sample::f32s::slerp_arc(q, s, 2.0 * u * (1.0 - u))
-        }
-        STEP_C => unit(k),
-        _ => unreachable!("packing code {code}"),
     };
     if rotation { out.normalize() } else { out }
 }
@@ -571,7 +597,7 @@ mod tests {
         sample_packed(
             &times,
             sample::uniform_rate(&times),
-            |i| p.values[i],
+            &p.values,
             p.code,
             ch.path == Path::Rotation,
             t as f32,

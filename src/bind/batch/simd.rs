@@ -1,0 +1,435 @@
+//! Lanes of f32 for the batched sampler: [`Simd`], implemented by a portable
+//! [`Array`] (each operation a loop the compiler may vectorise) and, on x86-64,
+//! by AVX2 and AVX-512 registers (each operation one instruction).
+//!
+//! Every implementation performs the same IEEE operations, so they give the
+//! same bits for finite inputs (`min` and `max` differ only on NaN).
+
+use std::ops::{Add, Div, Mul, Sub};
+
+/// `N` lanes of f32 and the operations the sampler needs.
+pub(super) trait Simd:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    const N: usize;
+    type Mask: Copy;
+    fn splat(x: f32) -> Self;
+    /// Lanes from `a[..N]`.
+    fn load(a: &[f32]) -> Self;
+    /// Lanes into `a[..N]`.
+    fn store(self, a: &mut [f32]);
+    fn sqrt(self) -> Self;
+    fn floor(self) -> Self;
+    /// To the nearest integer, ties to even.
+    fn round(self) -> Self;
+    fn min(self, b: Self) -> Self;
+    fn max(self, b: Self) -> Self;
+    /// `self < b`, lane by lane.
+    fn lt(self, b: Self) -> Self::Mask;
+    fn eq(self, b: Self) -> Self::Mask;
+    /// `m ? a : b`, lane by lane.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// The x, y, z and w lanes of the vec4s `a[..N]`, one per lane.
+    fn transpose_in(a: &[[f32; 4]]) -> [Self; 4];
+    /// The inverse: lane `l`'s vec4 into `out[l]`.
+    fn transpose_out(v: [Self; 4], out: &mut [[f32; 4]]);
+}
+
+/// Portable lanes: an array, each operation a loop.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Array<const N: usize>([f32; N]);
+
+macro_rules! array_op {
+    ($trait:ident, $f:ident, $op:tt) => {
+        impl<const N: usize> $trait for Array<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(mut self, b: Self) -> Self {
+                for (a, b) in self.0.iter_mut().zip(b.0) {
+                    *a $op b;
+                }
+                self
+            }
+        }
+    };
+}
+array_op!(Add, add, +=);
+array_op!(Sub, sub, -=);
+array_op!(Mul, mul, *=);
+array_op!(Div, div, /=);
+
+impl<const N: usize> Array<N> {
+    #[inline(always)]
+    fn map(mut self, f: impl Fn(f32) -> f32) -> Self {
+        for a in &mut self.0 {
+            *a = f(*a);
+        }
+        self
+    }
+
+    #[inline(always)]
+    fn zip(mut self, b: Self, f: impl Fn(f32, f32) -> f32) -> Self {
+        for (a, b) in self.0.iter_mut().zip(b.0) {
+            *a = f(*a, b);
+        }
+        self
+    }
+
+    #[inline(always)]
+    fn test(self, b: Self, f: impl Fn(f32, f32) -> bool) -> [bool; N] {
+        let mut m = [false; N];
+        for ((m, a), b) in m.iter_mut().zip(self.0).zip(b.0) {
+            *m = f(a, b);
+        }
+        m
+    }
+}
+
+impl<const N: usize> Simd for Array<N> {
+    const N: usize = N;
+    type Mask = [bool; N];
+
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        Array([x; N])
+    }
+    #[inline(always)]
+    fn load(a: &[f32]) -> Self {
+        let mut l = [0.0; N];
+        l.copy_from_slice(&a[..N]);
+        Array(l)
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [f32]) {
+        a[..N].copy_from_slice(&self.0);
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f32::sqrt)
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        self.map(f32::floor)
+    }
+    #[inline(always)]
+    fn round(self) -> Self {
+        self.map(f32::round_ties_even)
+    }
+    #[inline(always)]
+    fn min(self, b: Self) -> Self {
+        self.zip(b, |a, b| if b < a { b } else { a })
+    }
+    #[inline(always)]
+    fn max(self, b: Self) -> Self {
+        self.zip(b, |a, b| if b > a { b } else { a })
+    }
+    #[inline(always)]
+    fn lt(self, b: Self) -> [bool; N] {
+        self.test(b, |a, b| a < b)
+    }
+    #[inline(always)]
+    fn eq(self, b: Self) -> [bool; N] {
+        self.test(b, |a, b| a == b)
+    }
+    #[inline(always)]
+    fn select(m: [bool; N], a: Self, mut b: Self) -> Self {
+        for ((b, a), m) in b.0.iter_mut().zip(a.0).zip(m) {
+            if m {
+                *b = a;
+            }
+        }
+        b
+    }
+    #[inline(always)]
+    fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
+        let mut v = [Array([0.0; N]); 4];
+        for (l, a) in a[..N].iter().enumerate() {
+            for (v, &a) in v.iter_mut().zip(a) {
+                v.0[l] = a;
+            }
+        }
+        v
+    }
+    #[inline(always)]
+    fn transpose_out(v: [Self; 4], out: &mut [[f32; 4]]) {
+        for (l, o) in out[..N].iter_mut().enumerate() {
+            *o = [v[0].0[l], v[1].0[l], v[2].0[l], v[3].0[l]];
+        }
+    }
+}
+
+/// AVX2 and AVX-512 registers. Only the `#[target_feature]` entry points
+/// of [`super`] (called where the CPU has the feature) instantiate the
+/// kernel with these, so every intrinsic below runs on a CPU that has it
+/// and is inlined into code compiled for it.
+#[cfg(target_arch = "x86_64")]
+pub(super) mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::*;
+
+    /// 8 lanes in one AVX register.
+    #[derive(Clone, Copy)]
+    pub(in crate::bind::batch) struct Avx2(__m256);
+
+    /// 16 lanes in one AVX-512 register.
+    #[derive(Clone, Copy)]
+    pub(in crate::bind::batch) struct Avx512(__m512);
+
+    macro_rules! ops {
+        ($t:ident, $add:ident, $sub:ident, $mul:ident, $div:ident) => {
+            impl Add for $t {
+                type Output = Self;
+                #[inline(always)]
+                fn add(self, b: Self) -> Self {
+                    // SAFETY (here and below): see the module's note.
+                    $t(unsafe { $add(self.0, b.0) })
+                }
+            }
+            impl Sub for $t {
+                type Output = Self;
+                #[inline(always)]
+                fn sub(self, b: Self) -> Self {
+                    $t(unsafe { $sub(self.0, b.0) })
+                }
+            }
+            impl Mul for $t {
+                type Output = Self;
+                #[inline(always)]
+                fn mul(self, b: Self) -> Self {
+                    $t(unsafe { $mul(self.0, b.0) })
+                }
+            }
+            impl Div for $t {
+                type Output = Self;
+                #[inline(always)]
+                fn div(self, b: Self) -> Self {
+                    $t(unsafe { $div(self.0, b.0) })
+                }
+            }
+        };
+    }
+    ops!(
+        Avx2,
+        _mm256_add_ps,
+        _mm256_sub_ps,
+        _mm256_mul_ps,
+        _mm256_div_ps
+    );
+    ops!(
+        Avx512,
+        _mm512_add_ps,
+        _mm512_sub_ps,
+        _mm512_mul_ps,
+        _mm512_div_ps
+    );
+
+    const NEAREST: i32 = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
+    const DOWN: i32 = _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC;
+
+    impl Simd for Avx2 {
+        const N: usize = 8;
+        type Mask = __m256;
+
+        #[inline(always)]
+        fn splat(x: f32) -> Self {
+            Avx2(unsafe { _mm256_set1_ps(x) })
+        }
+        #[inline(always)]
+        fn load(a: &[f32]) -> Self {
+            let a = &a[..8];
+            Avx2(unsafe { _mm256_loadu_ps(a.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self, a: &mut [f32]) {
+            let a = &mut a[..8];
+            unsafe { _mm256_storeu_ps(a.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            Avx2(unsafe { _mm256_sqrt_ps(self.0) })
+        }
+        #[inline(always)]
+        fn floor(self) -> Self {
+            Avx2(unsafe { _mm256_round_ps::<DOWN>(self.0) })
+        }
+        #[inline(always)]
+        fn round(self) -> Self {
+            Avx2(unsafe { _mm256_round_ps::<NEAREST>(self.0) })
+        }
+        #[inline(always)]
+        fn min(self, b: Self) -> Self {
+            // `b < a ? b : a`, as the portable lanes.
+            Avx2(unsafe { _mm256_min_ps(b.0, self.0) })
+        }
+        #[inline(always)]
+        fn max(self, b: Self) -> Self {
+            Avx2(unsafe { _mm256_max_ps(b.0, self.0) })
+        }
+        #[inline(always)]
+        fn lt(self, b: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn eq(self, b: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn select(m: __m256, a: Self, b: Self) -> Self {
+            Avx2(unsafe { _mm256_blendv_ps(b.0, a.0, m) })
+        }
+        #[inline(always)]
+        fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
+            let a = &a[..8];
+            unsafe {
+                // Lanes l and l + 4 in the halves of r[l]. (No closures
+                // here: one compiled apart would lack AVX.)
+                #[inline(always)]
+                unsafe fn halves(a: &[[f32; 4]], l: usize) -> __m256 {
+                    unsafe {
+                        let lo = _mm_loadu_ps(a[l].as_ptr());
+                        let hi = _mm_loadu_ps(a[l + 4].as_ptr());
+                        _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), hi)
+                    }
+                }
+                let r = [halves(a, 0), halves(a, 1), halves(a, 2), halves(a, 3)];
+                let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+                let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+                let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+                let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+                [
+                    Avx2(_mm256_shuffle_ps::<0x44>(t0, t2)),
+                    Avx2(_mm256_shuffle_ps::<0xEE>(t0, t2)),
+                    Avx2(_mm256_shuffle_ps::<0x44>(t1, t3)),
+                    Avx2(_mm256_shuffle_ps::<0xEE>(t1, t3)),
+                ]
+            }
+        }
+        #[inline(always)]
+        fn transpose_out(v: [Self; 4], out: &mut [[f32; 4]]) {
+            let out = &mut out[..8];
+            unsafe {
+                let t0 = _mm256_unpacklo_ps(v[0].0, v[1].0);
+                let t1 = _mm256_unpackhi_ps(v[0].0, v[1].0);
+                let t2 = _mm256_unpacklo_ps(v[2].0, v[3].0);
+                let t3 = _mm256_unpackhi_ps(v[2].0, v[3].0);
+                let r = [
+                    _mm256_shuffle_ps::<0x44>(t0, t2),
+                    _mm256_shuffle_ps::<0xEE>(t0, t2),
+                    _mm256_shuffle_ps::<0x44>(t1, t3),
+                    _mm256_shuffle_ps::<0xEE>(t1, t3),
+                ];
+                for (l, r) in r.into_iter().enumerate() {
+                    _mm_storeu_ps(out[l].as_mut_ptr(), _mm256_castps256_ps128(r));
+                    _mm_storeu_ps(out[l + 4].as_mut_ptr(), _mm256_extractf128_ps::<1>(r));
+                }
+            }
+        }
+    }
+
+    impl Simd for Avx512 {
+        const N: usize = 16;
+        type Mask = __mmask16;
+
+        #[inline(always)]
+        fn splat(x: f32) -> Self {
+            Avx512(unsafe { _mm512_set1_ps(x) })
+        }
+        #[inline(always)]
+        fn load(a: &[f32]) -> Self {
+            let a = &a[..16];
+            Avx512(unsafe { _mm512_loadu_ps(a.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self, a: &mut [f32]) {
+            let a = &mut a[..16];
+            unsafe { _mm512_storeu_ps(a.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            Avx512(unsafe { _mm512_sqrt_ps(self.0) })
+        }
+        #[inline(always)]
+        fn floor(self) -> Self {
+            Avx512(unsafe { _mm512_roundscale_ps::<DOWN>(self.0) })
+        }
+        #[inline(always)]
+        fn round(self) -> Self {
+            Avx512(unsafe { _mm512_roundscale_ps::<NEAREST>(self.0) })
+        }
+        #[inline(always)]
+        fn min(self, b: Self) -> Self {
+            Avx512(unsafe { _mm512_min_ps(b.0, self.0) })
+        }
+        #[inline(always)]
+        fn max(self, b: Self) -> Self {
+            Avx512(unsafe { _mm512_max_ps(b.0, self.0) })
+        }
+        #[inline(always)]
+        fn lt(self, b: Self) -> __mmask16 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_LT_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn eq(self, b: Self) -> __mmask16 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(self.0, b.0) }
+        }
+        #[inline(always)]
+        fn select(m: __mmask16, a: Self, b: Self) -> Self {
+            Avx512(unsafe { _mm512_mask_blend_ps(m, b.0, a.0) })
+        }
+        #[inline(always)]
+        fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
+            let a = &a[..16];
+            unsafe {
+                // Lanes l, l + 4, l + 8, l + 12 in the quarters of r[l].
+                #[inline(always)]
+                unsafe fn quarters(a: &[[f32; 4]], l: usize) -> __m512 {
+                    unsafe {
+                        let v = _mm512_castps128_ps512(_mm_loadu_ps(a[l].as_ptr()));
+                        let v = _mm512_insertf32x4::<1>(v, _mm_loadu_ps(a[l + 4].as_ptr()));
+                        let v = _mm512_insertf32x4::<2>(v, _mm_loadu_ps(a[l + 8].as_ptr()));
+                        _mm512_insertf32x4::<3>(v, _mm_loadu_ps(a[l + 12].as_ptr()))
+                    }
+                }
+                let r = [
+                    quarters(a, 0),
+                    quarters(a, 1),
+                    quarters(a, 2),
+                    quarters(a, 3),
+                ];
+                let t0 = _mm512_unpacklo_ps(r[0], r[1]);
+                let t1 = _mm512_unpackhi_ps(r[0], r[1]);
+                let t2 = _mm512_unpacklo_ps(r[2], r[3]);
+                let t3 = _mm512_unpackhi_ps(r[2], r[3]);
+                [
+                    Avx512(_mm512_shuffle_ps::<0x44>(t0, t2)),
+                    Avx512(_mm512_shuffle_ps::<0xEE>(t0, t2)),
+                    Avx512(_mm512_shuffle_ps::<0x44>(t1, t3)),
+                    Avx512(_mm512_shuffle_ps::<0xEE>(t1, t3)),
+                ]
+            }
+        }
+        #[inline(always)]
+        fn transpose_out(v: [Self; 4], out: &mut [[f32; 4]]) {
+            let out = &mut out[..16];
+            unsafe {
+                let t0 = _mm512_unpacklo_ps(v[0].0, v[1].0);
+                let t1 = _mm512_unpackhi_ps(v[0].0, v[1].0);
+                let t2 = _mm512_unpacklo_ps(v[2].0, v[3].0);
+                let t3 = _mm512_unpackhi_ps(v[2].0, v[3].0);
+                let r = [
+                    _mm512_shuffle_ps::<0x44>(t0, t2),
+                    _mm512_shuffle_ps::<0xEE>(t0, t2),
+                    _mm512_shuffle_ps::<0x44>(t1, t3),
+                    _mm512_shuffle_ps::<0xEE>(t1, t3),
+                ];
+                for (l, r) in r.into_iter().enumerate() {
+                    _mm_storeu_ps(out[l].as_mut_ptr(), _mm512_extractf32x4_ps::<0>(r));
+                    _mm_storeu_ps(out[l + 4].as_mut_ptr(), _mm512_extractf32x4_ps::<1>(r));
+                    _mm_storeu_ps(out[l + 8].as_mut_ptr(), _mm512_extractf32x4_ps::<2>(r));
+                    _mm_storeu_ps(out[l + 12].as_mut_ptr(), _mm512_extractf32x4_ps::<3>(r));
+                }
+            }
+        }
+    }
+}
