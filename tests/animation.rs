@@ -724,6 +724,8 @@ fn batched_sampler_matches_the_one_slot_sampler() {
         shape_scene(Shape::Crowd, 3000).unwrap(),
         load("scenes/gltf/khronos/InterpolationTest/glTF/InterpolationTest.gltf"),
         load("scenes/gltf/khronos/Fox/glTF/Fox.gltf"),
+        load("scenes/gltf/khronos/BoxAnimated/glTF/BoxAnimated.gltf"),
+        load("scenes/robot_arm.ron"),
     ];
     let mut worst = 0.0f32;
     for s in &scenes {

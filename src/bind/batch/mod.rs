@@ -1,16 +1,17 @@
 //! The f32 CPU sampler, several animated slots at a time: the packed
-//! sampler's operations ([`pack::sample_packed`]) written over lanes of `N`
-//! slots, each operation a loop over the lanes that the compiler turns into
-//! one vector instruction (AVX-512, AVX2, or the baseline's SSE2, chosen at
-//! run time).
+//! sampler's operations ([`pack::sample_packed`]) over lanes of slots
+//! ([`simd::Simd`]: AVX-512 or AVX2 registers where the CPU has them,
+//! chosen at run time, else a portable array).
 //!
 //! Within each range of [`CHUNK`] slots (one parallel task's), records are
-//! grouped by *kind*, the packing code of each path, so a batch of `N`
-//! records runs one code's arithmetic. Each lane finds its own key and
-//! gathers its own operands ([`pack::operands`], scalar loads); the
-//! interpolation, the normalisation and `T·R·S` then run on all lanes at
-//! once, with polynomial sines and arctangents in place of libm's scalar
-//! calls (within 2 ulp of them; `tests::lane_sines_and_arctangents`).
+//! grouped by *kind*, the packing code of each path, so a batch runs one
+//! code's arithmetic. Per batch: each lane's placement clock is loaded and
+//! wrapped in lanes; each lane finds its own key and copies its operands
+//! ([`gather`]: scalar, the loads differ from lane to lane); then the
+//! interpolation, the normalisation and `T·R·S` run on all lanes at once,
+//! with polynomial sines and arctangents in place of libm's scalar calls
+//! (within 2 ulp of them; `tests::lane_sines_and_arctangents`), and the
+//! locals are transposed back and stored.
 
 mod simd;
 
@@ -31,9 +32,11 @@ const REST: u32 = u32::MAX;
 pub enum Lanes {
     /// 8 lanes in the target's baseline instructions (SSE2 on x86-64).
     Portable,
-    /// 8 lanes, one AVX2 register each; chosen where the CPU has AVX2.
+    /// 16 lanes in two AVX2 registers, whose operations interleave (the
+    /// kernel is latency-bound: one register's chain of square roots and
+    /// divisions leaves the units idle); chosen where the CPU has AVX2.
     Avx2,
-    /// 16 lanes, one AVX-512 register each; chosen where it has AVX-512F.
+    /// 32 lanes in two AVX-512 registers; chosen where it has AVX-512F.
     Avx512,
 }
 
@@ -146,7 +149,7 @@ mod x86 {
         base: usize,
         out: &mut [Affine32],
     ) {
-        run::<simd::x86::Avx2>(b, recs, kind, t, base, out)
+        run::<simd::Pair<simd::x86::Avx2>>(b, recs, kind, t, base, out)
     }
 
     #[target_feature(enable = "avx512f")]
@@ -158,12 +161,12 @@ mod x86 {
         base: usize,
         out: &mut [Affine32],
     ) {
-        run::<simd::x86::Avx512>(b, recs, kind, t, base, out)
+        run::<simd::Pair<simd::x86::Avx512>>(b, recs, kind, t, base, out)
     }
 }
 
 /// The widest batch.
-const MAX: usize = 16;
+const MAX: usize = 32;
 
 /// One batch's lane-major data: what the scalar loads gather, and what the
 /// vector code leaves to store.
@@ -183,9 +186,11 @@ struct Scratch {
 struct Gathered {
     /// Each lane's operands ([`pack::operands`]: four values, the arcs).
     ops: [[[f32; 4]; MAX]; 5],
-    /// Each lane's interval fraction, and 1 where it holds `ops[0]` (at a
-    /// key, past the last, a STEP, or the rest value).
+    /// Each lane's interval fraction `u / du` (divided in the vector code,
+    /// off the scalar loop's critical path), and 1 where it holds `ops[0]`
+    /// (past the last key, a STEP, or the rest value; also where `u = 0`).
     u: [f32; MAX],
+    du: [f32; MAX],
     hold: [f32; MAX],
 }
 
@@ -204,6 +209,7 @@ fn run<S: Simd>(
     let path = Gathered {
         ops: [[[0.0; 4]; MAX]; 5],
         u: [0.0; MAX],
+        du: [1.0; MAX],
         hold: [0.0; MAX],
     };
     let mut w = Scratch {
@@ -278,14 +284,14 @@ fn gather(b: &Binding, kind: [u32; 3], batch: &[u32], n: usize, w: &mut Scratch)
             let rotation = p == 1;
             let times = &b.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
             let values = &b.values[ch.value_start as usize..];
-            let (k, u) = sample::f32s::find_key_uniform(times, tc, ch.inv_dt);
-            if k + 1 >= times.len() || u == 0.0 || code & !code::COMPRESSED == code::STEP {
+            let (k, between) = find_key(times, tc, ch.inv_dt);
+            if !between || code & !code::COMPRESSED == code::STEP {
                 let h = pack::held(values, code, rotation, k).to_array();
                 for o in &mut g.ops[..4] {
                     o[l] = h;
                 }
                 g.ops[4][l] = [0.0; 4];
-                g.u[l] = 0.0;
+                (g.u[l], g.du[l]) = (0.0, 1.0);
                 continue;
             }
             let (ops, arc) = pack::operands(times, values, code, rotation, k);
@@ -293,10 +299,30 @@ fn gather(b: &Binding, kind: [u32; 3], batch: &[u32], n: usize, w: &mut Scratch)
                 o[l] = v.to_array();
             }
             g.ops[4][l] = arc.to_array();
-            g.u[l] = u;
+            (g.u[l], g.du[l]) = (tc - times[k], times[k + 1] - times[k]);
             g.hold[l] = 0.0;
         }
     }
+}
+
+/// The key [`sample::f32s::find_key_uniform`] finds, and whether `t` lies
+/// after it and before the next (else the channel holds key `k`'s value);
+/// without the loops where the keys are evenly spaced:
+/// [`sample::uniform_rate`] puts the first guess at most one key from the
+/// bracket, so one step, taken or not, finds it (the loops' branches are as
+/// good as random from lane to lane).
+#[inline(always)]
+fn find_key(times: &[f32], t: f32, inv_dt: f32) -> (usize, bool) {
+    let n = times.len();
+    if n >= 2 && inv_dt > 0.0 && t > times[0] {
+        let g = ((t - times[0]) * inv_dt).clamp(0.0, (n - 2) as f32) as usize;
+        let k = g - (g > 0 && times[g] > t) as usize + (g + 2 < n && t >= times[g + 1]) as usize;
+        if times[k] <= t && t < times[k + 1] {
+            return (k, true);
+        }
+    }
+    let (k, u) = sample::f32s::find_key_uniform(times, t, inv_dt);
+    (k, k + 1 < n && u != 0.0)
 }
 
 /// One path (0 translation, 1 rotation, 2 scale) of a batch from what
@@ -312,7 +338,8 @@ fn evaluate<S: Simd>(code: u32, p: usize, g: &Gathered) -> V<S> {
             v0
         };
     }
-    let u = S::load(&g.u);
+    let u = S::load(&g.u) / S::load(&g.du);
+    let hold = S::select(u.eq(c::<S>(0.0)), c::<S>(1.0), S::load(&g.hold));
     let v1 = V::load(&g.ops[1]);
     let out = match base {
         code::LERP => v0 + (v1 - v0) * u,
@@ -328,7 +355,7 @@ fn evaluate<S: Simd>(code: u32, p: usize, g: &Gathered) -> V<S> {
             slerp_arc(q, s, c::<S>(2.0) * u * (c::<S>(1.0) - u))
         }
     };
-    let out = V::select(S::load(&g.hold).eq(c::<S>(1.0)), v0, out);
+    let out = V::select(hold.eq(c::<S>(1.0)), v0, out);
     if p == 1 { out.normalize() } else { out }
 }
 
@@ -441,19 +468,29 @@ impl<S: Simd> std::ops::Mul<S> for V<S> {
 /// `pack::slerp_known` over lanes.
 #[inline(always)]
 fn slerp_known<S: Simd>(a: V<S>, b: V<S>, u: S, theta: S, inv: S) -> V<S> {
-    let lerp = (a + (b - a) * u).normalize();
     let arc = a * (sin((c::<S>(1.0) - u) * theta) * inv) + b * (sin(u * theta) * inv);
-    V::select(inv.eq(c::<S>(0.0)), lerp, arc)
+    nlerp_where(inv.eq(c::<S>(0.0)), a, b, u, arc)
+}
+
+/// `v`, with the normalised lerp from `a` to `b` in the lanes of `m`:
+/// computed only where a lane needs it (its square root and division are
+/// most of a slerp's cost).
+#[inline(always)]
+fn nlerp_where<S: Simd>(m: S::Mask, a: V<S>, b: V<S>, u: S, v: V<S>) -> V<S> {
+    if S::any(m) {
+        V::select(m, (a + (b - a) * u).normalize(), v)
+    } else {
+        v
+    }
 }
 
 /// `sample::f32s::slerp_arc` over lanes.
 #[inline(always)]
 fn slerp_arc<S: Simd>(a: V<S>, b: V<S>, u: S) -> V<S> {
     let theta = c::<S>(2.0) * atan2_positive((a - b).length(), (a + b).length());
-    let lerp = (a + (b - a) * u).normalize();
     let s = sin(theta);
     let arc = a * (sin((c::<S>(1.0) - u) * theta) / s) + b * (sin(u * theta) / s);
-    V::select(theta.lt(c::<S>(1e-6)), lerp, arc)
+    nlerp_where(theta.lt(c::<S>(1e-6)), a, b, u, arc)
 }
 
 /// `sample::f32s::hermite` over lanes.

@@ -29,6 +29,8 @@ pub(super) trait Simd:
     fn eq(self, b: Self) -> Self::Mask;
     /// `m ? a : b`, lane by lane.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether any lane of `m` is set.
+    fn any(m: Self::Mask) -> bool;
     /// The x, y, z and w lanes of the vec4s `a[..N]`, one per lane.
     fn transpose_in(a: &[[f32; 4]]) -> [Self; 4];
     /// The inverse: lane `l`'s vec4 into `out[l]`.
@@ -139,6 +141,10 @@ impl<const N: usize> Simd for Array<N> {
             }
         }
         b
+    }
+    #[inline(always)]
+    fn any(m: [bool; N]) -> bool {
+        m.contains(&true)
     }
     #[inline(always)]
     fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
@@ -279,6 +285,10 @@ pub(super) mod x86 {
             Avx2(unsafe { _mm256_blendv_ps(b.0, a.0, m) })
         }
         #[inline(always)]
+        fn any(m: __m256) -> bool {
+            unsafe { _mm256_movemask_ps(m) != 0 }
+        }
+        #[inline(always)]
         fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
             let a = &a[..8];
             unsafe {
@@ -378,6 +388,10 @@ pub(super) mod x86 {
             Avx512(unsafe { _mm512_mask_blend_ps(m, b.0, a.0) })
         }
         #[inline(always)]
+        fn any(m: __mmask16) -> bool {
+            m != 0
+        }
+        #[inline(always)]
         fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
             let a = &a[..16];
             unsafe {
@@ -431,5 +445,93 @@ pub(super) mod x86 {
                 }
             }
         }
+    }
+}
+
+/// Two registers' lanes, each operation issued on both: two independent
+/// dependency chains, so a latency-bound kernel keeps twice the work in
+/// flight.
+#[derive(Clone, Copy)]
+pub(super) struct Pair<S>(S, S);
+
+macro_rules! pair_op {
+    ($trait:ident, $f:ident) => {
+        impl<S: Simd> $trait for Pair<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, b: Self) -> Self {
+                Pair(self.0.$f(b.0), self.1.$f(b.1))
+            }
+        }
+    };
+}
+pair_op!(Add, add);
+pair_op!(Sub, sub);
+pair_op!(Mul, mul);
+pair_op!(Div, div);
+
+impl<S: Simd> Simd for Pair<S> {
+    const N: usize = 2 * S::N;
+    type Mask = (S::Mask, S::Mask);
+
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        Pair(S::splat(x), S::splat(x))
+    }
+    #[inline(always)]
+    fn load(a: &[f32]) -> Self {
+        Pair(S::load(a), S::load(&a[S::N..]))
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [f32]) {
+        self.0.store(a);
+        self.1.store(&mut a[S::N..]);
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pair(self.0.sqrt(), self.1.sqrt())
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        Pair(self.0.floor(), self.1.floor())
+    }
+    #[inline(always)]
+    fn round(self) -> Self {
+        Pair(self.0.round(), self.1.round())
+    }
+    #[inline(always)]
+    fn min(self, b: Self) -> Self {
+        Pair(self.0.min(b.0), self.1.min(b.1))
+    }
+    #[inline(always)]
+    fn max(self, b: Self) -> Self {
+        Pair(self.0.max(b.0), self.1.max(b.1))
+    }
+    #[inline(always)]
+    fn lt(self, b: Self) -> Self::Mask {
+        (self.0.lt(b.0), self.1.lt(b.1))
+    }
+    #[inline(always)]
+    fn eq(self, b: Self) -> Self::Mask {
+        (self.0.eq(b.0), self.1.eq(b.1))
+    }
+    #[inline(always)]
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+        Pair(S::select(m.0, a.0, b.0), S::select(m.1, a.1, b.1))
+    }
+    #[inline(always)]
+    fn any(m: Self::Mask) -> bool {
+        S::any(m.0) || S::any(m.1)
+    }
+    #[inline(always)]
+    fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
+        let [x0, y0, z0, w0] = S::transpose_in(a);
+        let [x1, y1, z1, w1] = S::transpose_in(&a[S::N..]);
+        [Pair(x0, x1), Pair(y0, y1), Pair(z0, z1), Pair(w0, w1)]
+    }
+    #[inline(always)]
+    fn transpose_out(v: [Self; 4], out: &mut [[f32; 4]]) {
+        S::transpose_out([v[0].0, v[1].0, v[2].0, v[3].0], out);
+        S::transpose_out([v[0].1, v[1].1, v[2].1, v[3].1], &mut out[S::N..]);
     }
 }
