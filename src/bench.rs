@@ -90,6 +90,9 @@ pub struct BenchReport {
     pub device: String,
     pub cpu: String,
     pub threads: usize,
+    /// The CPU sampler's lanes ([`crate::bind::Lanes`]) and propagation
+    /// kernel ([`crate::cpu::Kernel`]) on this CPU.
+    pub cpu_simd: String,
     pub frames: usize,
     pub draw_size: [u32; 2],
     /// MSAA samples of the drawing measurement.

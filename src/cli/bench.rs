@@ -103,6 +103,11 @@ fn bench(
         device: ctx.info.to_string(),
         cpu: bench::cpu_name(),
         threads: rayon::current_num_threads(),
+        cpu_simd: format!(
+            "sampler {:?}, propagation {:?}",
+            crate::bind::Lanes::best(),
+            crate::cpu::Kernel::best()
+        ),
         frames,
         draw_size: [draw_size.0, draw_size.1],
         draw_samples: ctx.info.samples(4),
@@ -134,8 +139,8 @@ fn bench(
 pub fn print_bench(r: &crate::bench::BenchReport) {
     println!("device: {}", r.device);
     println!(
-        "cpu: {} ({} threads); median of {} frames; draw at {}×{}, {}× MSAA",
-        r.cpu, r.threads, r.frames, r.draw_size[0], r.draw_size[1], r.draw_samples
+        "cpu: {} ({} threads; {}); median of {} frames; draw at {}×{}, {}× MSAA",
+        r.cpu, r.threads, r.cpu_simd, r.frames, r.draw_size[0], r.draw_size[1], r.draw_samples
     );
     let stages = crate::bench::STAGES;
     print!("{:<7} {:>9}", "shape", "nodes");
