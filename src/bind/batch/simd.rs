@@ -452,6 +452,10 @@ pub(super) mod x86 {
 /// dependency chains, so a latency-bound kernel keeps twice the work in
 /// flight.
 #[derive(Clone, Copy)]
+#[cfg_attr(
+    not(target_arch = "x86_64"),
+    allow(dead_code, reason = "only the x86-64 registers are paired")
+)]
 pub(super) struct Pair<S>(S, S);
 
 macro_rules! pair_op {
