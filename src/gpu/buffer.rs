@@ -206,18 +206,7 @@ impl Context {
             unsafe {
                 self.device
                     .cmd_copy_buffer(cmd, buffer.raw, staging.raw, &region);
-                let barrier = [vk::MemoryBarrier::default()
-                    .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                    .dst_access_mask(vk::AccessFlags::HOST_READ)];
-                self.device.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::HOST,
-                    vk::DependencyFlags::empty(),
-                    &barrier,
-                    &[],
-                    &[],
-                );
+                transfer_to_host_barrier(&self.device, cmd);
             }
         });
         let out = result.map(|_| {
@@ -275,4 +264,27 @@ impl Context {
         }
         Ok(out)
     }
+}
+
+/// Records a barrier that makes the transfers recorded before it visible to
+/// host reads once the command buffer's fence has signalled.
+///
+/// # Safety
+/// `cmd` must be a command buffer of `device` in the recording state.
+pub(crate) unsafe fn transfer_to_host_barrier(device: &ash::Device, cmd: vk::CommandBuffer) {
+    let barrier = [vk::MemoryBarrier::default()
+        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+        .dst_access_mask(vk::AccessFlags::HOST_READ)];
+    // SAFETY: the caller's contract.
+    unsafe {
+        device.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::HOST,
+            vk::DependencyFlags::empty(),
+            &barrier,
+            &[],
+            &[],
+        )
+    };
 }

@@ -181,23 +181,12 @@ impl Renderer {
     /// [`Self::record_cull`], whose last barrier covers transfers.
     pub fn record_counter_copy(&self, ctx: &Context, cmd: vk::CommandBuffer, dst: &Buffer) {
         let region = [vk::BufferCopy::default().size(self.counter_bytes())];
-        let barrier = [vk::MemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-            .dst_access_mask(vk::AccessFlags::HOST_READ)];
         // SAFETY: both buffers are alive and large enough (the caller's
-        // contract); the counters are TRANSFER_SRC.
+        // contract); the counters are TRANSFER_SRC; `cmd` is recording.
         unsafe {
             ctx.device
                 .cmd_copy_buffer(cmd, self.buffers[COUNTERS].raw, dst.raw, &region);
-            ctx.device.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::HOST,
-                vk::DependencyFlags::empty(),
-                &barrier,
-                &[],
-                &[],
-            );
+            crate::gpu::buffer::transfer_to_host_barrier(&ctx.device, cmd);
         }
     }
 
