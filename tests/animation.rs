@@ -715,13 +715,17 @@ fn normalised_short_rotation_outputs_are_converted() {
 /// same bits, on one thread and on all, and each slot the one-slot f32
 /// sampler's local (libm's sines) within a few ulp: every interpolation,
 /// full and compressed keys, each wrap mode, at key times, between them,
-/// before the clip and past its end.
+/// before the clip and past its end; in scenes of one chunk of slots and
+/// of several.
 #[test]
 fn batched_sampler_matches_the_one_slot_sampler() {
     use orrery::bench::{Shape, shape_scene};
     use orrery::bind::{Binding, Keys, Lanes};
     let scenes = [
         shape_scene(Shape::Crowd, 3000).unwrap(),
+        // Past 2¹⁶ slots: five of the sampler's 16,384-slot chunks, each
+        // a parallel task with its own runs of kinds.
+        shape_scene(Shape::Crowd, 70_000).unwrap(),
         load("scenes/gltf/khronos/InterpolationTest/glTF/InterpolationTest.gltf"),
         load("scenes/gltf/khronos/Fox/glTF/Fox.gltf"),
         load("scenes/gltf/khronos/BoxAnimated/glTF/BoxAnimated.gltf"),

@@ -22,39 +22,57 @@ macro_rules! sampler {
             }
 
             /// [`find_key`] in `O(1)` for keys about `1 / inv_dt` apart
-            /// (`inv_dt > 0`, see [`super::uniform_rate`]): the key a
-            /// uniform grid puts `t` after, moved to the exact bracket
-            /// `times[k] ≤ t < times[k + 1]`, so the answer is the binary
-            /// search's whatever the keys. `inv_dt = 0`: binary search.
+            /// (`inv_dt > 0`, see [`super::uniform_rate`]); `inv_dt = 0`:
+            /// binary search. The key is [`bracket`]'s.
             #[inline(always)]
             pub fn find_key_uniform(times: &[F], t: F, inv_dt: F) -> (usize, F) {
+                match bracket(times, t, inv_dt) {
+                    (k, true) => (k, (t - times[k]) / (times[k + 1] - times[k])),
+                    (k, false) => (k, 0.0),
+                }
+            }
+
+            /// The interval `k` with `times[k] ≤ t < times[k + 1]` and
+            /// `true`, or the key the channel holds outside its keys (0
+            /// before the first, the last from it on) and `false`; the
+            /// binary search's answer whatever the keys. For keys about
+            /// `1 / inv_dt` apart, the key a uniform grid puts `t` after,
+            /// moved to the bracket: [`super::uniform_rate`] puts that guess
+            /// at most one key off, so one branch-free step (taken or not)
+            /// finds it, and loops finish the rare rest. (A loop's branch is
+            /// as good as random from one channel or time to the next.)
+            #[inline(always)]
+            pub fn bracket(times: &[F], t: F, inv_dt: F) -> (usize, bool) {
                 let n = times.len();
                 if n == 1 || t <= times[0] {
-                    return (0, 0.0);
+                    return (0, false);
                 }
-                let k = if inv_dt > 0.0 {
+                if inv_dt > 0.0 {
                     // `t > times[0]`, so truncation is the shader's floor
                     // (and needs no libm call where the CPU has no round).
-                    let mut k = ((t - times[0]) * inv_dt).clamp(0.0, (n - 2) as F) as usize;
+                    let g = ((t - times[0]) * inv_dt).clamp(0.0, (n - 2) as F) as usize;
+                    let mut k = g - (g > 0 && times[g] > t) as usize
+                        + (g + 2 < n && t >= times[g + 1]) as usize;
+                    if times[k] <= t && t < times[k + 1] {
+                        return (k, true);
+                    }
                     while k > 0 && times[k] > t {
                         k -= 1;
                     }
                     while k + 2 < n && t >= times[k + 1] {
                         k += 1;
                     }
-                    if t >= times[k + 1] {
-                        return (n - 1, 0.0);
-                    }
-                    k
-                } else {
-                    if t >= times[n - 1] {
-                        return (n - 1, 0.0);
-                    }
-                    // First index whose time is > t, minus one.
-                    times.partition_point(|&x| x <= t) - 1
-                };
-                let u = (t - times[k]) / (times[k + 1] - times[k]);
-                (k, u)
+                    return if t >= times[k + 1] {
+                        (n - 1, false)
+                    } else {
+                        (k, true)
+                    };
+                }
+                if t >= times[n - 1] {
+                    return (n - 1, false);
+                }
+                // First index whose time is > t, minus one.
+                (times.partition_point(|&x| x <= t) - 1, true)
             }
 
             /// Spherical linear interpolation along the great arc from `a` to

@@ -284,7 +284,7 @@ fn gather(b: &Binding, kind: [u32; 3], batch: &[u32], n: usize, w: &mut Scratch)
             let rotation = p == 1;
             let times = &b.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
             let values = &b.values[ch.value_start as usize..];
-            let (k, between) = find_key(times, tc, ch.inv_dt);
+            let (k, between) = sample::f32s::bracket(times, tc, ch.inv_dt);
             if !between || code & !code::COMPRESSED == code::STEP {
                 let h = pack::held(values, code, rotation, k).to_array();
                 for o in &mut g.ops[..4] {
@@ -303,26 +303,6 @@ fn gather(b: &Binding, kind: [u32; 3], batch: &[u32], n: usize, w: &mut Scratch)
             g.hold[l] = 0.0;
         }
     }
-}
-
-/// The key [`sample::f32s::find_key_uniform`] finds, and whether `t` lies
-/// after it and before the next (else the channel holds key `k`'s value);
-/// without the loops where the keys are evenly spaced:
-/// [`sample::uniform_rate`] puts the first guess at most one key from the
-/// bracket, so one step, taken or not, finds it (the loops' branches are as
-/// good as random from lane to lane).
-#[inline(always)]
-fn find_key(times: &[f32], t: f32, inv_dt: f32) -> (usize, bool) {
-    let n = times.len();
-    if n >= 2 && inv_dt > 0.0 && t > times[0] {
-        let g = ((t - times[0]) * inv_dt).clamp(0.0, (n - 2) as f32) as usize;
-        let k = g - (g > 0 && times[g] > t) as usize + (g + 2 < n && t >= times[g + 1]) as usize;
-        if times[k] <= t && t < times[k + 1] {
-            return (k, true);
-        }
-    }
-    let (k, u) = sample::f32s::find_key_uniform(times, t, inv_dt);
-    (k, k + 1 < n && u != 0.0)
 }
 
 /// One path (0 translation, 1 rotation, 2 scale) of a batch from what
