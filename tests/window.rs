@@ -111,7 +111,11 @@ fn window_tests_run(test: &str) -> bool {
 /// An Xvfb server of `screen` (e.g. `800x600x24`) and its display name.
 /// Xvfb picks a free display itself and writes its number once it accepts
 /// connections (a fixed number can collide with a stale lock or socket
-/// left by an earlier server).
+/// left by an earlier server). `-noreset`: by default an X server resets
+/// when its last client disconnects, and a client connecting during the
+/// reset can be refused; `wait_for_window`'s polling `xdotool` is such a
+/// last client, so orrery's own connection, made at the same moment,
+/// failed now and then ("Failed to open connection to X server").
 fn xvfb(screen: &str) -> (Server, String) {
     // One window test at a time: with several Xvfb servers starting and
     // stopping side by side, a client now and then failed to connect.
@@ -127,28 +131,50 @@ fn xvfb(screen: &str) -> (Server, String) {
                 screen,
                 "-nolisten",
                 "tcp",
+                "-noreset",
             ])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
             .unwrap(),
     );
-    let mut line = String::new();
-    std::io::BufRead::read_line(
-        &mut std::io::BufReader::new(xvfb.0.stdout.as_mut().unwrap()),
-        &mut line,
-    )
-    .unwrap();
+    // The display number, read on a thread so that a server that never
+    // reports one fails the test instead of hanging it.
+    let stdout = xvfb.0.stdout.take().unwrap();
+    let (send, receive) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line);
+        let _ = send.send(line);
+    });
+    let line = receive
+        .recv_timeout(Duration::from_secs(30))
+        .expect("Xvfb reported no display in 30 s");
     let number: u32 = line
         .trim()
         .parse()
         .unwrap_or_else(|_| panic!("Xvfb did not report a display: {line:?}"));
+    let display = format!(":{number}");
+    // And it answers a client before the test starts one of its own.
+    let t0 = Instant::now();
+    while !Command::new("xdotool")
+        .arg("getdisplaygeometry")
+        .env("DISPLAY", &display)
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "Xvfb on {display} accepts no client"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
     (
         Server {
             _x: xvfb,
             _one: one,
         },
-        format!(":{number}"),
+        display,
     )
 }
 
