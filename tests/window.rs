@@ -651,9 +651,10 @@ fn a_click_selects_the_box_and_prints_it() {
 }
 
 /// The panels: a drag along the timeline seeks (and says where), a click
-/// on the scene between the panels still selects, a node chosen in the
-/// hierarchy is selected the same way, and `U` hides them (the picture
-/// changes) and shows them again.
+/// on the scene between the panels still selects (but not the one that
+/// closes an open combo box), a node chosen in the hierarchy is selected
+/// the same way, `U` hides them (the picture changes) and shows them
+/// again, and the selection's report follows the time as it plays.
 #[test]
 fn the_panels_scrub_the_timeline_select_and_hide() {
     if !window_tests_run("window panels") {
@@ -701,8 +702,15 @@ fn the_panels_scrub_the_timeline_select_and_hide() {
     }
     xdo(&["mouseup", "1"]);
     std::thread::sleep(Duration::from_secs(1));
-    // The Box in the middle of the scene, between the panels.
+    // The trackball's combo box (View panel) opened: the click on the
+    // scene that closes its list selects nothing.
+    at(180, 74);
+    xdo(&["click", "1"]);
+    std::thread::sleep(Duration::from_secs(1));
     at(640, 300);
+    xdo(&["click", "1"]);
+    std::thread::sleep(Duration::from_secs(1));
+    // The Box in the middle of the scene, between the panels.
     xdo(&["click", "1"]);
     std::thread::sleep(Duration::from_secs(2));
     // The hierarchy's first row (the root, slot 0), under its search field.
@@ -716,6 +724,9 @@ fn the_panels_scrub_the_timeline_select_and_hide() {
     let (_, _, hidden) = screenshot(&display);
     xdo(&["key", "u"]);
     std::thread::sleep(Duration::from_secs(1));
+    // Playing again: the selection's report follows the shown time.
+    xdo(&["key", "space"]);
+    std::thread::sleep(Duration::from_millis(1500));
     let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
     assert!(status.success(), "{status}\n{out}\n{err}");
     let seek: f64 = out
@@ -733,7 +744,16 @@ fn the_panels_scrub_the_timeline_select_and_hide() {
     assert_eq!(
         selected.len(),
         2,
-        "a click on the Box and one on the hierarchy's root:\n{out}"
+        "a click on the Box and one on the hierarchy's root (the click that closed the combo box selects nothing):\n{out}"
+    );
+    let refreshes: u64 = out
+        .lines()
+        .find_map(|l| l.strip_prefix("selection: its report recomputed "))
+        .and_then(|l| l.split(' ').next()?.parse().ok())
+        .unwrap_or_else(|| panic!("a `selection: its report recomputed` line:\n{out}"));
+    assert!(
+        refreshes >= 2,
+        "1.5 s of playback recomputed the selection's report {refreshes} times"
     );
     assert!(
         selected[0].starts_with("selected: #") && selected[1] == "selected: #3 (slot 0)",

@@ -113,6 +113,11 @@ pub(crate) fn view(
             "panels: {ms:.3} ms of CPU a frame to build, tessellate and upload them (mean of {frames} frames)"
         );
     }
+    if let Some((n, ms)) = summary.selection_refreshes {
+        println!(
+            "selection: its report recomputed {n} times for a new shown time ({ms:.2} ms each)"
+        );
+    }
     let b = summary.backdrop;
     if b.frames() > 0 {
         let times = |n: u64| match n {

@@ -116,6 +116,9 @@ pub struct ViewSummary {
     /// Mean CPU milliseconds a frame with the panels spent building,
     /// tessellating and uploading them, and over how many frames.
     pub ui_cpu: Option<(f64, u64)>,
+    /// How many times the selection's report was recomputed for a new
+    /// shown time (playback or a seek), and their mean milliseconds.
+    pub selection_refreshes: Option<(u64, f64)>,
 }
 
 struct Running {
@@ -148,6 +151,9 @@ struct App<'a> {
     // Selection.
     picker: Option<Picker>,
     selected: Option<Selected>,
+    /// The selection's recomputations for a new shown time: when the last
+    /// was, how many so far and their seconds in all.
+    refreshed: (Instant, u64, f64),
     // The panels: shown or not, their state and their CPU cost so far.
     ui: bool,
     panels: Panels,
@@ -212,6 +218,7 @@ pub fn run(
         pressed_at: None,
         picker: None,
         selected: None,
+        refreshed: (Instant::now(), 0, 0.0),
         ui,
         panels: Panels::new(),
         ui_cpu: (0.0, 0),
@@ -373,6 +380,12 @@ impl App<'_> {
                 backdrop,
                 ui_cpu: (self.ui_cpu.1 > 0)
                     .then(|| (self.ui_cpu.0 / self.ui_cpu.1 as f64, self.ui_cpu.1)),
+                selection_refreshes: (self.refreshed.1 > 0).then(|| {
+                    (
+                        self.refreshed.1,
+                        self.refreshed.2 * 1e3 / self.refreshed.1 as f64,
+                    )
+                }),
                 ..ViewSummary::default()
             },
         )
@@ -396,7 +409,7 @@ impl App<'_> {
             el.exit();
             return;
         }
-        if let Err(e) = self.refresh_heat() {
+        if let Err(e) = self.refresh_heat().and_then(|_| self.refresh_selection()) {
             return self.fail(el, e.into());
         }
         let frame_ms = (now - self.frame_at).as_secs_f64() * 1e3;

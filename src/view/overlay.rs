@@ -33,10 +33,12 @@ impl Overlay {
     }
 
     /// Whether a press at `p` (points) is egui's: on one of its popups or
-    /// windows (their places from the last frame), or while one of its
-    /// widgets is being dragged.
+    /// windows (their places from the last frame), while one of its
+    /// widgets is being dragged, or anywhere while a popup is open (a combo
+    /// box's list: the press that closes it does nothing else).
     pub fn takes_pointer_at(&self, p: egui::Pos2) -> bool {
         self.egui.egui_is_using_pointer()
+            || egui::Popup::is_any_open(&self.egui)
             || self
                 .egui
                 .layer_id_at(p)

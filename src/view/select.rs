@@ -175,36 +175,10 @@ impl App<'_> {
         worlds: Option<Vec<Affine32>>,
     ) -> Result<(), GpuError> {
         self.make_picker();
-        let Some(r) = self.running.as_mut() else {
-            return Ok(());
-        };
-        let Some(stage) = r.stage.as_mut() else {
-            return Ok(());
-        };
-        let time = self.time as f32;
         self.selected = match slot {
             Some(slot) => {
-                let worlds = match worlds {
-                    Some(w) => w,
-                    None => crate::headless::gpu_worlds_at(&r.ctx, stage, time)?,
-                };
-                let world = worlds[slot];
-                let (local, reference, errors) = crate::headless::slot_check(
-                    self.scene,
-                    self.flat,
-                    r.binding.as_ref(),
-                    f64::from(time),
-                    slot,
-                    &world,
-                );
-                let s = Selected {
-                    slot,
-                    path: self.flat.path(self.scene, slot),
-                    time: f64::from(time),
-                    local,
-                    gpu: world.to_daffine(),
-                    reference,
-                    errors,
+                let Some(s) = self.measure(slot, worlds)? else {
+                    return Ok(());
                 };
                 println!("selected: {} (slot {slot})", s.path);
                 println!("{}", report(&s));
@@ -216,6 +190,71 @@ impl App<'_> {
             }
         };
         self.recolor()
+    }
+
+    /// Slot `slot` at the shown time: its local, its world from the GPU
+    /// (`worlds`, or recomputed), the f64 reference's and the errors;
+    /// `None` before the GPU stage exists.
+    fn measure(
+        &mut self,
+        slot: usize,
+        worlds: Option<Vec<Affine32>>,
+    ) -> Result<Option<Selected>, GpuError> {
+        let Some(r) = self.running.as_mut() else {
+            return Ok(None);
+        };
+        let Some(stage) = r.stage.as_mut() else {
+            return Ok(None);
+        };
+        let time = self.time as f32;
+        let worlds = match worlds {
+            Some(w) => w,
+            None => crate::headless::gpu_worlds_at(&r.ctx, stage, time)?,
+        };
+        let world = worlds[slot];
+        let (local, reference, errors) = crate::headless::slot_check(
+            self.scene,
+            self.flat,
+            r.binding.as_ref(),
+            f64::from(time),
+            slot,
+            &world,
+        );
+        Ok(Some(Selected {
+            slot,
+            path: self.flat.path(self.scene, slot),
+            time: f64::from(time),
+            local,
+            gpu: world.to_daffine(),
+            reference,
+            errors,
+        }))
+    }
+
+    /// Keeps the selection's report (the panel's) at the shown time as it
+    /// plays or is scrubbed: recomputed when that time changed, at most as
+    /// often as the heat map ([`heat_interval`] of its own cost). Printed
+    /// only when selected; the count goes into the window's summary.
+    pub(super) fn refresh_selection(&mut self) -> Result<(), GpuError> {
+        let Some(slot) = self
+            .selected
+            .as_ref()
+            .filter(|s| s.time != f64::from(self.time as f32))
+            .map(|s| s.slot)
+        else {
+            return Ok(());
+        };
+        let (at, n, total) = self.refreshed;
+        let cost = if n == 0 { 0.0 } else { total / n as f64 };
+        if at.elapsed().as_secs_f64() < heat_interval(cost) {
+            return Ok(());
+        }
+        let clock = Instant::now();
+        if let Some(s) = self.measure(slot, None)? {
+            self.selected = Some(s);
+            self.refreshed = (Instant::now(), n + 1, total + clock.elapsed().as_secs_f64());
+        }
+        Ok(())
     }
 
     /// Builds the picker on first use; false (and says why) where the
