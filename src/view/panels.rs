@@ -772,4 +772,38 @@ mod tests {
         );
         assert_eq!(tree.scroll_to, Some(3), "row of slot 4");
     }
+
+    /// A crowd past 2¹⁶ slots (with_crowd(4000): 84,001): the tree holds
+    /// every slot once, and revealing the last one expands its chain and
+    /// lists only the roots and the expanded children.
+    #[test]
+    fn the_tree_of_a_crowd_past_two_to_the_sixteen_slots() {
+        let scene = crate::scene::builtin::load("crowd")
+            .unwrap()
+            .with_crowd(4000)
+            .unwrap();
+        let flat = crate::flat::flatten(&scene);
+        let n = flat.parent.len();
+        assert!(n > 1 << 16, "{n} slots");
+        let mut tree = Tree::default();
+        tree.build(&flat.parent);
+        assert_eq!(tree.children.len() + tree.roots.len(), n, "every slot once");
+        let last = n - 1;
+        tree.reveal(&flat.parent, last);
+        let mut chain = vec![last as u32];
+        while let Some(&p) = chain.last().map(|&s| &flat.parent[s as usize])
+            && p != ROOT
+        {
+            chain.push(p);
+        }
+        let expected = tree.roots.len()
+            + chain[1..]
+                .iter()
+                .map(|&p| tree.kids(p).len())
+                .sum::<usize>();
+        assert_eq!(tree.rows.len(), expected, "roots and the chain's children");
+        let row = tree.scroll_to.expect("the last slot is shown");
+        assert_eq!(tree.rows[row].0 as usize, last);
+        assert_eq!(tree.rows[row].1 as usize, chain.len() - 1, "its depth");
+    }
 }
