@@ -35,20 +35,20 @@ pub fn scene_bytes(scene: &Scene, flat: &Flat, binding: Option<&Binding>, draw: 
     }
     if draw {
         let levels: Vec<u64> = scene.meshes.iter().map(|m| m.levels() as u64).collect();
-        let placed = || {
-            flat.source
-                .iter()
-                .filter(|s| s.cell == crate::flat::NOT_A_CELL)
-                .map(|s| &scene.nodes[s.node as usize])
-                .filter_map(|n| Some((n.mesh?, n.skin)))
-        };
-        bytes += placed()
-            .map(|(m, _)| levels[m as usize] * DRAW_BYTES)
-            .sum::<u64>();
-        bytes += placed()
-            .filter_map(|(_, skin)| scene.skins.get(skin? as usize))
-            .map(|s| (s.joints.len() as u64 + 1) * PALETTE_BYTES + 16)
-            .sum::<u64>();
+        // Per drawn placement: its lists for each level, and its palette
+        // where it is skinned.
+        for s in flat
+            .source
+            .iter()
+            .filter(|s| s.cell == crate::flat::NOT_A_CELL)
+        {
+            let node = &scene.nodes[s.node as usize];
+            let Some(m) = node.mesh else { continue };
+            bytes += levels[m as usize] * DRAW_BYTES;
+            if let Some(skin) = node.skin.and_then(|k| scene.skins.get(k as usize)) {
+                bytes += (skin.joints.len() as u64 + 1) * PALETTE_BYTES + 16;
+            }
+        }
         bytes += scene
             .skins
             .iter()

@@ -152,8 +152,9 @@ struct App<'a> {
     picker: Option<Picker>,
     selected: Option<Selected>,
     /// The selection's recomputations for a new shown time: when the last
-    /// was, how many so far and their seconds in all.
-    refreshed: (Instant, u64, f64),
+    /// was, how many so far, their seconds in all, and the seconds of the
+    /// last that read the worlds back itself (what paces them).
+    refreshed: (Instant, u64, f64, f64),
     // The panels: shown or not, their state and their CPU cost so far.
     ui: bool,
     panels: Panels,
@@ -218,7 +219,7 @@ pub fn run(
         pressed_at: None,
         picker: None,
         selected: None,
-        refreshed: (Instant::now(), 0, 0.0),
+        refreshed: (Instant::now(), 0, 0.0, 0.0),
         ui,
         panels: Panels::new(),
         ui_cpu: (0.0, 0),

@@ -90,10 +90,11 @@ impl App<'_> {
         let Some(stage) = r.stage.as_mut() else {
             return Ok(());
         };
+        let mut heat_worlds = None;
         let ratios = match self.heat {
             Some(_) => {
                 let clock = Instant::now();
-                let (_, ratios) = crate::headless::gpu_error_ratios(
+                let (worlds, ratios) = crate::headless::gpu_error_ratios(
                     &r.ctx,
                     stage,
                     scene,
@@ -110,6 +111,7 @@ impl App<'_> {
                     );
                 }
                 self.heat = Some(Some((time, Instant::now(), cost)));
+                heat_worlds = Some(worlds);
                 Some(ratios)
             }
             None => None,
@@ -120,7 +122,13 @@ impl App<'_> {
             } else {
                 ratios.as_ref().map(|r| crate::gpu::draw::heat_tint(r[s]))
             }
-        })
+        })?;
+        // The heat map's worlds serve the selection's report too (with the
+        // heat map on, it is refreshed only here: one readback, not two).
+        if let (Some(worlds), Some(slot)) = (heat_worlds, self.selected.as_ref().map(|s| s.slot)) {
+            self.refresh_with(slot, Some(worlds))?;
+        }
+        Ok(())
     }
 
     /// With the heat map on: recomputes it if the shown time changed, at
@@ -233,26 +241,42 @@ impl App<'_> {
 
     /// Keeps the selection's report (the panel's) at the shown time as it
     /// plays or is scrubbed: recomputed when that time changed, at most as
-    /// often as the heat map ([`heat_interval`] of its own cost). Printed
+    /// often as the heat map ([`heat_interval`] of its own cost), or with
+    /// the heat map's worlds while it is on ([`Self::recolor`]). Printed
     /// only when selected; the count goes into the window's summary.
     pub(super) fn refresh_selection(&mut self) -> Result<(), GpuError> {
-        let Some(slot) = self
-            .selected
-            .as_ref()
-            .filter(|s| s.time != f64::from(self.time as f32))
-            .map(|s| s.slot)
-        else {
+        let Some(slot) = self.selected.as_ref().map(|s| s.slot) else {
             return Ok(());
         };
-        let (at, n, total) = self.refreshed;
-        let cost = if n == 0 { 0.0 } else { total / n as f64 };
-        if at.elapsed().as_secs_f64() < heat_interval(cost) {
+        let (at, .., cost) = self.refreshed;
+        if self.heat.is_some() || at.elapsed().as_secs_f64() < heat_interval(cost) {
+            return Ok(());
+        }
+        self.refresh_with(slot, None)
+    }
+
+    /// Remeasures the selected `slot` if the shown time moved since its
+    /// report, from `worlds` where the caller has them; counted.
+    fn refresh_with(&mut self, slot: usize, worlds: Option<Vec<Affine32>>) -> Result<(), GpuError> {
+        if self
+            .selected
+            .as_ref()
+            .is_none_or(|s| s.time == f64::from(self.time as f32))
+        {
             return Ok(());
         }
         let clock = Instant::now();
-        if let Some(s) = self.measure(slot, None)? {
+        let read_back = worlds.is_none();
+        if let Some(s) = self.measure(slot, worlds)? {
+            let (_, n, total, cost) = self.refreshed;
+            let took = clock.elapsed().as_secs_f64();
             self.selected = Some(s);
-            self.refreshed = (Instant::now(), n + 1, total + clock.elapsed().as_secs_f64());
+            self.refreshed = (
+                Instant::now(),
+                n + 1,
+                total + took,
+                if read_back { took } else { cost },
+            );
         }
         Ok(())
     }
