@@ -389,7 +389,7 @@ fn validate_checks_a_thousand_foxes_with_mixed_clips_against_f64() {
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{err}");
-    assert!(err.contains("validation: 0 errors"), "{err}");
+    assert!(common::validated(&err), "{err}");
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     let v = doc["vertices"].as_array().expect("vertex reports");
     for r in v {
@@ -425,7 +425,7 @@ fn ten_thousand_foxes_render_headless() {
         String::from_utf8_lossy(&o.stderr),
     );
     assert_eq!(o.status.code(), Some(0), "{err}");
-    assert!(err.contains("validation: 0 errors"), "{err}");
+    assert!(common::validated(&err), "{err}");
     assert!(text.contains("10000 mesh instances"), "{text}");
     assert!(out.exists());
 }

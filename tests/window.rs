@@ -4,6 +4,8 @@
 //! errors. Needs `Xvfb`, `xdotool` and ImageMagick's `import` (`.ci/run`
 //! installs them); `ORRERY_SKIP_WINDOW_TESTS=1` skips it explicitly.
 
+mod common;
+
 use std::{
     io::Write,
     process::{Child, Command, Stdio},
@@ -352,9 +354,9 @@ fn window_drag_rotates_the_view_and_escape_exits_cleanly() {
              should be rendered when the view rests and copied while it holds: {line}"
         );
     }
-    if std::env::var_os("CI").is_some() || err.contains("validation:") {
+    if !orrery::gpu::validation_layer_optional() || err.contains("validation:") {
         assert!(
-            err.contains("validation: 0 errors"),
+            common::validated(&err),
             "validation errors or layer missing:\n{err}"
         );
     }
@@ -423,7 +425,7 @@ fn the_window_survives_fifty_resizes_minimising_and_present_mode_changes() {
     assert!(out.contains("present mode:"), "V printed the mode: {out}");
     assert!(out.contains("closed after"), "{out}");
     assert!(
-        err.contains("validation: 0 errors"),
+        common::validated(&err),
         "validation errors or layer missing:\n{err}"
     );
 }
@@ -475,7 +477,7 @@ fn the_window_fails_cleanly_at_every_creation() {
         // Once the context exists (it prints the device), its end is
         // reported, with what the layer found alive at vkDestroyDevice.
         assert!(
-            !err.contains("device: ") || err.contains("validation: 0 errors"),
+            !err.contains("device: ") || common::validated(&err),
             "creation {k} failing: objects left alive or a validation error (status {status}):\n{err}"
         );
         if status.success() {
@@ -645,8 +647,8 @@ fn a_click_selects_the_box_and_prints_it() {
         heated * 100.0
     );
     assert!(out.contains("error heat map: on"), "{out}");
-    if std::env::var_os("CI").is_some() || err.contains("validation:") {
-        assert!(err.contains("validation: 0 errors"), "{err}");
+    if !orrery::gpu::validation_layer_optional() || err.contains("validation:") {
+        assert!(common::validated(&err), "{err}");
     }
 }
 
@@ -775,7 +777,7 @@ fn the_panels_scrub_the_timeline_select_and_hide() {
         out.contains("panels: ") && out.contains(" ms of CPU a frame"),
         "{out}"
     );
-    if std::env::var_os("CI").is_some() || err.contains("validation:") {
-        assert!(err.contains("validation: 0 errors"), "{err}");
+    if !orrery::gpu::validation_layer_optional() || err.contains("validation:") {
+        assert!(common::validated(&err), "{err}");
     }
 }

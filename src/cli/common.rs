@@ -405,6 +405,8 @@ pub(crate) fn finish_gpu(ctx: Context) -> Result<(), Failure> {
             )
             .into());
         }
+    } else if report.requested {
+        eprintln!("validation: layer not loaded");
     }
     Ok(())
 }

@@ -35,13 +35,26 @@ pub struct ContextDesc {
     pub surface_extensions: Vec<&'static CStr>,
 }
 
+/// The printed opt-out: with `ORRERY_SKIP_VALIDATION_LAYER=1`, validation
+/// that was asked for runs without the layer when it is missing (a warning
+/// names the variable) instead of failing.
+pub const SKIP_VALIDATION_LAYER_ENV: &str = "ORRERY_SKIP_VALIDATION_LAYER";
+
+/// Whether [`SKIP_VALIDATION_LAYER_ENV`] is set to 1.
+pub fn validation_layer_optional() -> bool {
+    std::env::var(SKIP_VALIDATION_LAYER_ENV).is_ok_and(|v| v == "1")
+}
+
 impl ContextDesc {
-    /// Validation on when `ORRERY_VALIDATION=1` is set or `flag` is true.
+    /// Validation on when `ORRERY_VALIDATION=1` is set or `flag` is true;
+    /// asked for, the layer is required (a missing one is an error) unless
+    /// [`SKIP_VALIDATION_LAYER_ENV`] opts out.
     pub fn from_env(validation_flag: bool, device: Option<String>) -> ContextDesc {
         let env = std::env::var("ORRERY_VALIDATION").is_ok_and(|v| v == "1");
+        let validation = validation_flag || env;
         ContextDesc {
-            validation: validation_flag || env,
-            require_validation: false,
+            validation,
+            require_validation: validation && !validation_layer_optional(),
             device,
             surface_extensions: Vec::new(),
         }
@@ -110,6 +123,8 @@ impl std::fmt::Display for DeviceInfo {
 /// What the validation layer said during a context's life so far.
 #[derive(Debug, Clone, Default)]
 pub struct ValidationReport {
+    /// Whether validation was asked for.
+    pub requested: bool,
     pub layer_loaded: bool,
     pub errors: u64,
     pub warnings: u64,
@@ -121,12 +136,14 @@ pub struct ValidationReport {
 #[derive(Clone)]
 pub struct ValidationWatch {
     messages: Arc<Messages>,
+    requested: bool,
     layer_loaded: bool,
 }
 
 impl ValidationWatch {
     pub fn report(&self) -> ValidationReport {
         ValidationReport {
+            requested: self.requested,
             layer_loaded: self.layer_loaded,
             errors: self.messages.errors.load(Ordering::Relaxed),
             warnings: self.messages.warnings.load(Ordering::Relaxed),
@@ -197,6 +214,7 @@ pub struct Context {
     command_pool: Mutex<vk::CommandPool>,
     pub(crate) allocator: ManuallyDrop<Mutex<Allocator>>,
     messages: Arc<Messages>,
+    validation_requested: bool,
     layer_loaded: bool,
     force_staging: AtomicBool,
     workgroups_x_cap: AtomicU32,
@@ -240,9 +258,14 @@ impl Context {
             if desc.require_validation {
                 return Err(GpuError::NoValidationLayer);
             }
-            log::warn!(
-                "validation requested but VK_LAYER_KHRONOS_validation is not installed \
-                 (`apt-get install vulkan-validationlayers`); running without it"
+            eprintln!(
+                "warning: running WITHOUT the validation layer: VK_LAYER_KHRONOS_validation is \
+                 not installed (`apt-get install vulkan-validationlayers`){}",
+                if validation_layer_optional() {
+                    format!("; {SKIP_VALIDATION_LAYER_ENV}=1 allows it")
+                } else {
+                    String::new()
+                }
             );
         }
         // SAFETY: as above.
@@ -446,6 +469,7 @@ impl Context {
             command_pool: Mutex::new(command_pool),
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             messages,
+            validation_requested: desc.validation,
             layer_loaded,
             force_staging: AtomicBool::new(false),
             workgroups_x_cap: AtomicU32::new(0),
@@ -482,6 +506,7 @@ impl Context {
     pub fn validation_watch(&self) -> ValidationWatch {
         ValidationWatch {
             messages: self.messages.clone(),
+            requested: self.validation_requested,
             layer_loaded: self.layer_loaded,
         }
     }

@@ -29,7 +29,10 @@ pub mod stage;
 pub mod window;
 
 pub use buffer::{Buffer, BufferDesc};
-pub use context::{Context, ContextDesc, DeviceInfo, ValidationReport, ValidationWatch};
+pub use context::{
+    Context, ContextDesc, DeviceInfo, SKIP_VALIDATION_LAYER_ENV, ValidationReport, ValidationWatch,
+    validation_layer_optional,
+};
 pub use propagate::Propagator;
 
 use ash::vk;
@@ -47,8 +50,9 @@ pub enum GpuError {
     #[error("no Vulkan device matches --device {filter:?}; devices: {available}")]
     NoMatchingDevice { filter: String, available: String },
     #[error(
-        "the validation layer VK_LAYER_KHRONOS_validation was required but is not installed; \
-         `apt-get install vulkan-validationlayers`"
+        "validation was asked for (--validation or ORRERY_VALIDATION=1) but the layer \
+         VK_LAYER_KHRONOS_validation is not installed: `apt-get install vulkan-validationlayers` \
+         (or set ORRERY_SKIP_VALIDATION_LAYER=1 to run without it)"
     )]
     NoValidationLayer,
     #[error(

@@ -40,12 +40,20 @@ pub fn gpu_skipped(test: &str) -> bool {
     false
 }
 
-/// In CI the validation layer must really load; elsewhere a missing layer
-/// is a warning (but a missing device always fails).
+/// The validation layer must really load, unless the printed opt-out
+/// `ORRERY_SKIP_VALIDATION_LAYER=1` is set (a missing device always fails).
 pub fn context_desc() -> ContextDesc {
+    let optional = orrery::gpu::validation_layer_optional();
+    if optional {
+        let _ = writeln!(
+            std::io::stderr(),
+            "NOTE: {}=1: GPU tests run without the validation layer where it is missing",
+            orrery::gpu::SKIP_VALIDATION_LAYER_ENV
+        );
+    }
     ContextDesc {
         validation: true,
-        require_validation: std::env::var_os("CI").is_some(),
+        require_validation: !optional,
         device: std::env::var("ORRERY_TEST_DEVICE").ok(),
         surface_extensions: Vec::new(),
     }
@@ -75,12 +83,12 @@ pub fn with_gpu<T>(test: &str, f: impl FnOnce(&Context) -> T) -> Option<T> {
     });
     let ctx = lock.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let before = ctx.validation_report();
-    if std::env::var_os("CI").is_some() {
-        assert!(
-            before.layer_loaded,
-            "CI must run GPU tests with VK_LAYER_KHRONOS_validation loaded"
-        );
-    }
+    assert!(
+        before.layer_loaded || orrery::gpu::validation_layer_optional(),
+        "GPU tests run with VK_LAYER_KHRONOS_validation loaded (`apt-get install \
+         vulkan-validationlayers`, or set {}=1 to run without it)",
+        orrery::gpu::SKIP_VALIDATION_LAYER_ENV
+    );
     let out = f(&ctx);
     let after = ctx.validation_report();
     assert_eq!(
@@ -458,4 +466,13 @@ pub fn animated_crowd(nx: u32, nz: u32, seed: u64) -> Scene {
     s.clips
         .push(Clip::new(Some("walk".into()), channels, Wrap::Loop));
     s
+}
+
+/// Whether a command's stderr says the validation layer ran and reported
+/// no error; with the opt-out `ORRERY_SKIP_VALIDATION_LAYER=1`, also a run
+/// that says the layer did not load.
+pub fn validated(stderr: &str) -> bool {
+    stderr.contains("validation: 0 errors")
+        || (orrery::gpu::validation_layer_optional()
+            && stderr.contains("validation: layer not loaded"))
 }
