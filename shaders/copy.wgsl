@@ -1,9 +1,11 @@
 // The GPU roofline of `orrery bench`: copies the bytes propagation reads and
 // writes per node (a 48-byte local in, a 48-byte world out), nothing else.
+// Both buffers are bound through one window per dispatch (src/gpu/window.rs):
+// the dispatch copies items `first .. count` of the window.
 
 struct Params {
     count: u32,
-    _pad: u32,
+    first: u32,
 }
 
 var<immediate> params: Params;
@@ -16,7 +18,7 @@ fn copy_vec4(
     @builtin(global_invocation_id) gid: vec3<u32>,
     @builtin(num_workgroups) groups: vec3<u32>,
 ) {
-    let i = gid.x + gid.y * groups.x * 64u;
+    let i = params.first + gid.x + gid.y * groups.x * 64u;
     if i < params.count {
         dst[i] = src[i];
     }

@@ -16,10 +16,13 @@
 // record starts at vec4 `rec`, for the placement whose palette starts at
 // `base`; `own` is the entry of the node's own world, used when every weight
 // is zero; influences 5-8 are read only where `eight` says the primitive has
-// any. Zero weights are skipped, in order. mode 0: linear blending;
-// mode 1: two-phase dual quaternions (Kavan et al. 2008): the stretches
-// blended linearly, the rigid parts as dual quaternions flipped to the first
-// influence's hemisphere, as src/skin.rs does on the CPU.
+// any. Both blends use the weights divided by their sum (summed left to
+// right, one reciprocal, one product each: src/skin.rs blend_weights_f32);
+// zero weights are skipped, in order. mode 0: linear blending; mode 1:
+// two-phase dual quaternions (Kavan et al. 2008): the stretches blended
+// linearly, the rigid parts as dual quaternions flipped to the hemisphere of
+// the heaviest influence (the first of equal weights: src/skin.rs heaviest),
+// as src/skin.rs does on the CPU.
 
 fn skin_quat_mul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(
@@ -35,7 +38,7 @@ struct SkinAcc {
     m0: vec4<f32>,
     m1: vec4<f32>,
     m2: vec4<f32>,
-    // Dual quaternions: the blended real and dual parts, and the first
+    // Dual quaternions: the blended real and dual parts, and the heaviest
     // influence's real part (the hemisphere the others are flipped to).
     real: vec4<f32>,
     dual: vec4<f32>,
@@ -66,9 +69,6 @@ fn skin_add_dq(a: SkinAcc, base: u32, w: f32, joint: u32) -> SkinAcc {
     r.m1 += rigid[k + 1u] * w;
     r.m2 += rigid[k + 2u] * w;
     let q = rigid[k + 3u];
-    if !r.any {
-        r.pivot = q;
-    }
     var s = w;
     if dot(r.pivot, q) < 0.0 {
         s = -w;
@@ -86,17 +86,50 @@ fn skin_add(a: SkinAcc, base: u32, w: f32, joint: u32, mode: u32) -> SkinAcc {
     return skin_add_linear(a, base, w, joint);
 }
 
+// The joint of the heaviest of the weights so far (`h`: weight, joint),
+// against weight `w` of `joint`: strictly heavier replaces it, so the first
+// of equal weights stays.
+fn skin_heavier(h: vec2<u32>, w: f32, joint: u32) -> vec2<u32> {
+    if w > bitcast<f32>(h.x) {
+        return vec2<u32>(bitcast<u32>(w), joint);
+    }
+    return h;
+}
+
 fn skin_matrix(base: u32, rec: u32, own: u32, mode: u32, eight: bool) -> Affine {
     let j = skin_records[rec + 1u];
-    let wa = bitcast<vec4<f32>>(skin_records[rec + 2u]);
+    var wa = bitcast<vec4<f32>>(skin_records[rec + 2u]);
+    var wb = vec4<f32>(0.0);
+    if eight {
+        wb = bitcast<vec4<f32>>(skin_records[rec + 3u]);
+    }
+    let sum = wa.x + wa.y + wa.z + wa.w + wb.x + wb.y + wb.z + wb.w;
+    var inv = 0.0;
+    if sum > 0.0 {
+        inv = 1.0 / sum;
+    }
     let zero = vec4<f32>(0.0);
     var a = SkinAcc(zero, zero, zero, zero, zero, zero, false);
+    // The pivot is chosen from the weights as stored (before the division).
+    if mode == 1u {
+        var h = vec2<u32>(0u, 0u);
+        h = skin_heavier(h, wa.x, j.x & 0xffffu);
+        h = skin_heavier(h, wa.y, j.x >> 16u);
+        h = skin_heavier(h, wa.z, j.y & 0xffffu);
+        h = skin_heavier(h, wa.w, j.y >> 16u);
+        h = skin_heavier(h, wb.x, j.z & 0xffffu);
+        h = skin_heavier(h, wb.y, j.z >> 16u);
+        h = skin_heavier(h, wb.z, j.w & 0xffffu);
+        h = skin_heavier(h, wb.w, j.w >> 16u);
+        a.pivot = rigid[(base + h.y) * 5u + 3u];
+    }
+    wa = wa * inv;
+    wb = wb * inv;
     a = skin_add(a, base, wa.x, j.x & 0xffffu, mode);
     a = skin_add(a, base, wa.y, j.x >> 16u, mode);
     a = skin_add(a, base, wa.z, j.y & 0xffffu, mode);
     a = skin_add(a, base, wa.w, j.y >> 16u, mode);
     if eight {
-        let wb = bitcast<vec4<f32>>(skin_records[rec + 3u]);
         a = skin_add(a, base, wb.x, j.z & 0xffffu, mode);
         a = skin_add(a, base, wb.y, j.z >> 16u, mode);
         a = skin_add(a, base, wb.z, j.w & 0xffffu, mode);

@@ -75,8 +75,9 @@ pub const SAMPLE_STAGES: [&str; 3] = ["cpu_sample_1t", "cpu_sample_mt", "cpu_fra
 pub const COMPRESSED_STAGES: [&str; 2] = ["gpu_sample_compressed", "cpu_sample_compressed_1t"];
 
 /// The skinned shape's own stages: GPU palette (per joint) and vertex pass
-/// (per vertex) beside a GPU copy of the vertex pass's bytes, CPU f32 linear
-/// skinning on one thread beside a CPU copy of its input bytes.
+/// (per vertex) beside a GPU copy of the vertex pass's bytes, CPU f32
+/// skinning on one thread beside a CPU copy of its input bytes (both in the
+/// `--skinning` blend).
 pub const SKIN_STAGES: [&str; 5] = [
     "gpu_skin_palette",
     "gpu_skin_vertices",
@@ -97,6 +98,11 @@ pub struct BenchReport {
     pub draw_size: [u32; 2],
     /// MSAA samples of the drawing measurement.
     pub draw_samples: u32,
+    /// The drawing options measured with (`--impostors-below`,
+    /// `--lod-error`, `--skinning`).
+    pub impostors_below: f32,
+    pub lod_error: f32,
+    pub skinning: String,
     pub results: Vec<Measurement>,
     /// With `--compress-keys`: per animated shape and size, how the
     /// compressed keys are stored.
@@ -202,6 +208,38 @@ pub enum BenchError {
     Gpu(#[from] GpuError),
 }
 
+/// How [`measure`] runs: frames per figure, and how it draws and skins
+/// (the command line's `--msaa`, `--impostors-below`, `--lod-error` and
+/// `--skinning`).
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// Measured frames per figure (at least 1).
+    pub frames: usize,
+    pub draw_size: (u32, u32),
+    /// Also sample with compressed keys (`*_compressed` stages).
+    pub compress_keys: bool,
+    /// MSAA samples asked for (the device's largest supported count not
+    /// above it is used).
+    pub msaa: u32,
+    pub impostors_below: f32,
+    pub lod_error: f32,
+    pub skinning: crate::skin::Skinning,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            frames: 25,
+            draw_size: (640, 360),
+            compress_keys: false,
+            msaa: 4,
+            impostors_below: crate::gpu::draw::IMPOSTOR_BELOW_PIXELS,
+            lod_error: crate::gpu::draw::LOD_PIXEL_ERROR,
+            skinning: crate::skin::Skinning::Linear,
+        }
+    }
+}
+
 /// Measures every stage for one shape and size. Drawing is measured in a
 /// context of its own made from `draw_desc`: on lavapipe (Mesa 22.3), once a
 /// context has drawn, its compute timestamps come out near zero, so compute
@@ -211,10 +249,9 @@ pub fn measure(
     draw_desc: Option<&crate::gpu::ContextDesc>,
     shape: Shape,
     nodes: usize,
-    frames: usize,
-    draw_size: (u32, u32),
-    compress_keys: bool,
+    opts: &Options,
 ) -> Result<(Vec<Measurement>, Option<KeySummary>), BenchError> {
+    let (frames, compress_keys) = (opts.frames.max(1), opts.compress_keys);
     let scene = shape_scene(shape, nodes)?;
     let flat: Flat = flat::flatten(&scene);
     let n = flat.len();
@@ -400,6 +437,7 @@ pub fn measure(
             &p,
             animator.as_ref(),
             frames,
+            opts.skinning,
         ))
     } else {
         None
@@ -439,8 +477,10 @@ pub fn measure(
             &scene,
             &flat,
             binding.as_ref(),
-            frames.min(5),
-            draw_size,
+            &Options {
+                frames: frames.min(5),
+                ..*opts
+            },
         );
         drop(dctx);
         let errors = watch.report().errors;
@@ -494,9 +534,9 @@ fn measure_draw(
     scene: &Scene,
     flat: &Flat,
     binding: Option<&Binding>,
-    frames: usize,
-    draw_size: (u32, u32),
+    opts: &Options,
 ) -> Result<Option<f64>, GpuError> {
+    let (frames, draw_size) = (opts.frames, opts.draw_size);
     let worlds = cpu::propagate_f64(&flat.parent, &flat.local);
     let bounds = crate::headless::scene_bounds(scene, flat, &worlds);
     let mut camera = Camera::new();
@@ -510,9 +550,9 @@ fn measure_draw(
         binding,
         &crate::gpu::stage::StageDesc {
             color_format: crate::gpu::draw::OFFSCREEN_FORMAT,
-            samples: ctx.info.samples(4),
+            samples: ctx.info.samples(opts.msaa),
             bounds,
-            skinning: crate::skin::Skinning::Linear,
+            skinning: opts.skinning,
         },
     )?;
     let off = match Offscreen::new(ctx, draw_size.0, draw_size.1, stage.renderer.samples) {
@@ -522,7 +562,11 @@ fn measure_draw(
             return Err(e);
         }
     };
-    let view = stage.view(&camera, draw_size.0 as f64 / draw_size.1 as f64);
+    let view = crate::gpu::draw::View {
+        impostors_below: opts.impostors_below,
+        lod_error: opts.lod_error,
+        ..stage.view(&camera, draw_size.0 as f64 / draw_size.1 as f64)
+    };
     let mut draws = Vec::new();
     let mut result = Ok(());
     for f in 0..frames + 1 {
@@ -557,18 +601,11 @@ fn measure_skinning(
     p: &Propagator,
     animator: Option<&Animator>,
     frames: usize,
+    mode: crate::skin::Skinning,
 ) -> Result<Vec<SkinStage>, BenchError> {
     use crate::{gpu::skin::Skinner, skin};
     let drawn = skin::drawn_primitives(scene, flat)?;
-    let Some(skinner) = Skinner::new(
-        ctx,
-        scene,
-        &drawn,
-        p.worlds_buffer(),
-        skin::Skinning::Linear,
-        true,
-    )?
-    else {
+    let Some(skinner) = Skinner::new(ctx, scene, &drawn, p.worlds_buffer(), mode, true)? else {
         return Ok(Vec::new());
     };
     let (entries, vertices) = skinner.counts();
@@ -641,12 +678,7 @@ fn measure_skinning(
             &mut || {
                 sink.clear();
                 for d in drawn.iter().filter(|d| d.skin.is_some()) {
-                    sink.extend(skin::positions_f32(
-                        scene,
-                        d,
-                        &worlds,
-                        skin::Skinning::Linear,
-                    ));
+                    sink.extend(skin::positions_f32(scene, d, &worlds, mode));
                 }
                 std::hint::black_box(&sink);
             },

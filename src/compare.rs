@@ -453,6 +453,7 @@ pub fn compare(
 }
 
 const GAMMA8: f64 = 8.0 * U / (1.0 - 8.0 * U);
+const GAMMA9: f64 = 9.0 * U / (1.0 - 9.0 * U);
 
 /// First-order bounds on the position error of every vertex of a skinned
 /// primitive, from the entrywise bounds `bounds` of the f32 worlds (see
@@ -522,23 +523,27 @@ pub fn skinned_vertex_bounds(
             if w.iter().all(|&x| x == 0.0) {
                 return apply(&own.0, &own.1, v);
             }
+            // The blends apply wₖ/Σw (`skin::blend_weights_f32`): each
+            // weight within γ₉ of its exact share.
+            let b = crate::skin::blend_weights_f64(w);
             if mode == crate::skin::Skinning::DualQuaternion {
+                let pivot =
+                    crate::skin::heaviest(w).map_or(0, |h| (0..h).filter(|&k| w[k] > 0.0).count());
                 let used: Vec<(f64, &DqEntry)> = (0..8)
                     .filter(|&k| w[k] > 0.0)
-                    .map(|k| (w[k] as f64, &rigid[j[k] as usize]))
+                    .map(|k| (b[k], &rigid[j[k] as usize]))
                     .collect();
                 let v = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
-                return dq_vertex_bound(&used, v);
+                return dq_vertex_bound(&used, pivot, v);
             }
             let (mut m, mut e, mut mag) = ([[0.0; 4]; 3], [[0.0; 4]; 3], [[0.0; 4]; 3]);
             for k in (0..8).filter(|&k| w[k] > 0.0) {
                 let (pk, ek) = &palette[j[k] as usize];
-                let wk = w[k] as f64;
-                m = add_rows(&m, pk, wk);
-                e = add_rows(&e, ek, wk);
-                mag = add_rows(&mag, &abs_rows(pk), wk);
+                m = add_rows(&m, pk, b[k]);
+                e = add_rows(&e, ek, b[k]);
+                mag = add_rows(&mag, &abs_rows(pk), b[k]);
             }
-            apply(&m, &add_rows(&e, &mag, GAMMA8), v)
+            apply(&m, &add_rows(&e, &mag, GAMMA8 + GAMMA9), v)
         })
         .collect()
 }
@@ -601,13 +606,13 @@ fn dq_entry(m: &Rows, e: &Rows) -> DqEntry {
 /// `t = 2·vec(D·b*)/|b|²` moves by `2|δD|/|b| + 6|D||δb|/|b|²`; and the
 /// vertex `R(q̂)·S·v + t` by `2|δq̂|·|S·v| + ‖δS‖·|v| + |δt|`, plus `γ₈` of
 /// its magnitude for building and applying the matrix in f32.
-fn dq_vertex_bound(used: &[(f64, &DqEntry)], v: DVec3) -> f64 {
+fn dq_vertex_bound(used: &[(f64, &DqEntry)], pivot: usize, v: DVec3) -> f64 {
     use glam::DQuat;
     let zero = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
     let (mut b, mut dual, mut s) = (zero, zero, DMat3::ZERO);
     let (mut db, mut dd, mut ds) = (0.0, 0.0, 0.0);
     let (mut sum_w, mut mag_d, mut mag_s) = (0.0, 0.0, 0.0);
-    let pivot = used[0].1.q;
+    let pivot = used[pivot].1.q;
     for &(w, k) in used {
         let sign = if pivot.dot(k.q) < 0.0 { -w } else { w };
         b += k.q * sign;
@@ -620,9 +625,10 @@ fn dq_vertex_bound(used: &[(f64, &DqEntry)], v: DVec3) -> f64 {
         mag_d += w * 0.5 * k.t.length();
         mag_s += w * k.stretch_norm;
     }
-    db += GAMMA8 * sum_w;
-    dd += GAMMA8 * mag_d;
-    ds += GAMMA8 * mag_s;
+    // The sums' rounding, and the weights' (each within γ₉ of wₖ/Σw).
+    db += (GAMMA8 + GAMMA9) * sum_w;
+    dd += (GAMMA8 + GAMMA9) * mag_d;
+    ds += (GAMMA8 + GAMMA9) * mag_s;
     let nb = b.length();
     let nd = dual.length();
     let dqh = db / nb + 4.0 * U;

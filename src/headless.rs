@@ -2,7 +2,10 @@
 //! instanced draws, in one command buffer — into an offscreen image, written
 //! to a PNG atomically (a temporary file in the same folder, then a rename).
 
-use std::path::{Path, PathBuf};
+use std::{
+    collections::HashMap,
+    path::{Path, PathBuf},
+};
 
 use glam::{DAffine3, DVec3};
 
@@ -20,13 +23,61 @@ use crate::{
 };
 
 /// Bounds of every drawn mesh instance (or of the node positions when
-/// nothing is drawn) in the given world transforms.
+/// nothing is drawn) in the given world transforms. A skinned mesh is
+/// bounded where its joints put it: each joint's world applied to the box
+/// of the vertices it weighs ([`crate::skin::joint_bind_points`]), which
+/// holds every linearly blended vertex.
 pub fn scene_bounds(scene: &Scene, flat: &Flat, worlds: &[DAffine3]) -> Option<(DVec3, DVec3)> {
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);
     let mut any = false;
+    let mut add_box = |w: &DAffine3, (a, b): (DVec3, DVec3)| {
+        for k in 0..8 {
+            let c = DVec3::new(
+                if k & 1 == 0 { a.x } else { b.x },
+                if k & 2 == 0 { a.y } else { b.y },
+                if k & 4 == 0 { a.z } else { b.z },
+            );
+            let p = w.transform_point3(c);
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        any = true;
+    };
     let mesh_bounds: Vec<Option<(DVec3, DVec3)>> = scene.meshes.iter().map(mesh_box).collect();
+    // Skinned slots: per joint (then the node's own frame) the box of the
+    // points it moves, per (mesh, skin).
+    let mut skinned = vec![false; flat.len()];
+    if !scene.skins.is_empty()
+        && let Ok(drawn) = crate::skin::drawn_primitives(scene, flat)
+    {
+        let mut boxes: HashMap<(u32, u32), Vec<Option<Box3>>> = HashMap::new();
+        for d in &drawn {
+            let Some((skin, joints)) = &d.skin else {
+                continue;
+            };
+            if std::mem::replace(&mut skinned[d.slot], true) {
+                continue;
+            }
+            let per_joint = boxes.entry((d.mesh, *skin)).or_insert_with(|| {
+                crate::skin::joint_bind_points(scene, d.mesh, *skin)
+                    .iter()
+                    .map(|pts| points_box(pts))
+                    .collect()
+            });
+            let frames = joints.iter().copied().chain([d.slot]);
+            for (slot, b) in frames.zip(per_joint.iter()) {
+                if let Some(b) = b {
+                    add_box(&worlds[slot], *b);
+                }
+            }
+        }
+    }
+    let draws_meshes = scene.meshes.iter().any(|m| !m.primitives.is_empty());
     for (slot, src) in flat.source.iter().enumerate() {
+        if skinned[slot] {
+            continue;
+        }
         let w = &worlds[slot];
         let mesh = if src.cell == NOT_A_CELL {
             scene.nodes[src.node as usize].mesh
@@ -34,28 +85,25 @@ pub fn scene_bounds(scene: &Scene, flat: &Flat, worlds: &[DAffine3]) -> Option<(
             None
         };
         match mesh.and_then(|m| mesh_bounds[m as usize]) {
-            Some((a, b)) => {
-                for k in 0..8 {
-                    let c = DVec3::new(
-                        if k & 1 == 0 { a.x } else { b.x },
-                        if k & 2 == 0 { a.y } else { b.y },
-                        if k & 4 == 0 { a.z } else { b.z },
-                    );
-                    let p = w.transform_point3(c);
-                    lo = lo.min(p);
-                    hi = hi.max(p);
-                }
-                any = true;
-            }
-            None if !scene.meshes.iter().any(|m| !m.primitives.is_empty()) => {
-                lo = lo.min(w.translation);
-                hi = hi.max(w.translation);
-                any = true;
-            }
+            Some(b) => add_box(w, b),
+            None if !draws_meshes => add_box(w, (DVec3::ZERO, DVec3::ZERO)),
             None => {}
         }
     }
     (any && lo.is_finite() && hi.is_finite()).then_some((lo, hi))
+}
+
+/// An axis-aligned box `(lo, hi)`.
+type Box3 = (DVec3, DVec3);
+
+/// The box of `points`; `None` when there are none.
+fn points_box(points: &[DVec3]) -> Option<Box3> {
+    (!points.is_empty()).then(|| {
+        points.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        )
+    })
 }
 
 fn mesh_box(m: &Mesh) -> Option<(DVec3, DVec3)> {

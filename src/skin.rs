@@ -9,15 +9,18 @@
 //!   applies the sum (normals would take its cofactor).
 //! - **Dual quaternions** (Kavan, Collins, Žára & O'Sullivan 2008) blend the
 //!   palettes' rigid parts as unit dual quaternions, each flipped to the
-//!   hemisphere of the vertex's first influence, so a twist keeps its
-//!   volume. A palette with scale or shear (`M = [A | t]`, `A = Q·P` by the
+//!   hemisphere of the vertex's heaviest influence (the first of equal
+//!   weights), so a twist keeps its volume and the choice does not depend on
+//!   the order the influences are listed in. A palette with scale or shear (`M = [A | t]`, `A = Q·P` by the
 //!   polar decomposition) is *two-phase*: the stretches `P` are blended
 //!   linearly and applied first, then the rigid parts `(Q, t)` by dual
 //!   quaternions. Where every palette is rigid this is plain dual-quaternion
 //!   skinning; where every influence of a vertex has the same palette both
 //!   modes give `M·v`.
 //!
-//! A vertex whose weights are all zero follows its node's own world
+//! Both blends use the weights divided by their sum, `wₖ/Σw` (one rule,
+//! whatever the sum: the loader only warns past 2⁻¹⁰), so neither scales the
+//! vertex. A vertex whose weights are all zero follows its node's own world
 //! transform (the loader warns about such vertices).
 
 use std::collections::HashMap;
@@ -136,6 +139,60 @@ pub fn drawn_primitives(scene: &Scene, flat: &Flat) -> Result<Vec<DrawnPrimitive
     Ok(out)
 }
 
+/// Where each joint's influence lies in its bind frame: per joint of
+/// `skin`, `IBMⱼ · v` for every vertex of `mesh` that joint `j` weighs, then
+/// (last) the vertices with no weight, in the node's own frame. A skinned
+/// vertex is a convex combination of its joints' `world(j) · IBMⱼ · v`, so
+/// the joints' worlds applied to these points bound the skinned mesh
+/// (exactly for linear blending).
+pub fn joint_bind_points(scene: &Scene, mesh: u32, skin: u32) -> Vec<Vec<DVec3>> {
+    let s = &scene.skins[skin as usize];
+    let joints = s.joints.len();
+    let ibm = |j: usize| s.inverse_bind.get(j).copied().unwrap_or(DAffine3::IDENTITY);
+    let mut points: Vec<Vec<DVec3>> = vec![Vec::new(); joints + 1];
+    for p in &scene.meshes[mesh as usize].primitives {
+        for ((v, j), w) in p.positions.iter().zip(&p.joints).zip(&p.weights) {
+            let v = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+            if w.iter().all(|&x| x == 0.0) {
+                points[joints].push(v);
+                continue;
+            }
+            for k in 0..8 {
+                if w[k] > 0.0 && (j[k] as usize) < joints {
+                    points[j[k] as usize].push(ibm(j[k] as usize).transform_point3(v));
+                }
+            }
+        }
+    }
+    points
+}
+
+/// The weights a blend applies: each divided by their sum, in f32 as the
+/// GPU computes them (`Σw` left to right, one reciprocal, one product per
+/// weight); all zero where they sum to zero.
+pub fn blend_weights_f32(w: &[f32; 8]) -> [f32; 8] {
+    let sum = w.iter().fold(0.0f32, |s, &x| s + x);
+    let inv = if sum > 0.0 { 1.0 / sum } else { 0.0 };
+    w.map(|x| x * inv)
+}
+
+/// [`blend_weights_f32`] exactly (in f64).
+pub fn blend_weights_f64(w: &[f32; 8]) -> [f64; 8] {
+    let sum: f64 = w.iter().map(|&x| x as f64).sum();
+    w.map(|x| if sum > 0.0 { x as f64 / sum } else { 0.0 })
+}
+
+/// The influence whose hemisphere dual-quaternion blending flips the others
+/// to: the heaviest, the first of equal weights; `None` without weight.
+pub fn heaviest(w: &[f32; 8]) -> Option<usize> {
+    (0..8)
+        .filter(|&k| w[k] > 0.0)
+        .fold(None, |best: Option<usize>, k| match best {
+            Some(b) if w[b] >= w[k] => Some(b),
+            _ => Some(k),
+        })
+}
+
 /// World positions of `d`'s vertices, in the primitive's own vertex order,
 /// from f64 worlds (the truth).
 pub fn positions_f64(
@@ -170,17 +227,18 @@ pub fn positions_f64(
         .zip(&p.weights)
         .map(|((v, j), w)| {
             let v = v64(v);
-            let used = (0..8).filter(|&k| w[k] > 0.0);
-            if w.iter().all(|&x| x == 0.0) {
+            let Some(h) = heaviest(w) else {
                 return own.transform_point3(v);
-            }
+            };
+            let b = blend_weights_f64(w);
+            let used = (0..8).filter(|&k| w[k] > 0.0);
             match mode {
                 Skinning::Linear => {
                     let mut m = DAffine3::ZERO;
                     for k in used {
                         let pk = &palette[j[k] as usize];
-                        m.matrix3 += pk.matrix3 * w[k] as f64;
-                        m.translation += pk.translation * w[k] as f64;
+                        m.matrix3 += pk.matrix3 * b[k];
+                        m.translation += pk.translation * b[k];
                     }
                     m.transform_point3(v)
                 }
@@ -190,12 +248,11 @@ pub fn positions_f64(
                         DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0),
                         DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0),
                     );
-                    let mut first: Option<DQuat> = None;
+                    let pivot = rigid[j[h] as usize].1;
                     for k in used {
                         let (p_k, q_k, t_k) = rigid[j[k] as usize];
-                        let wk = w[k] as f64;
+                        let wk = b[k];
                         stretch += p_k * wk;
-                        let pivot = *first.get_or_insert(q_k);
                         let sign = if pivot.dot(q_k) < 0.0 { -wk } else { wk };
                         // Dual part of the unit dual quaternion of (q, t): ½·t·q.
                         let d_k = DQuat::from_xyzw(t_k.x, t_k.y, t_k.z, 0.0) * q_k * 0.5;
@@ -267,9 +324,10 @@ pub fn positions_f32(
         .zip(&p.weights)
         .map(|((v, j), w)| {
             let v = Vec3::from_array(*v);
-            if w.iter().all(|&x| x == 0.0) {
+            let Some(h) = heaviest(w) else {
                 return apply(own, v);
-            }
+            };
+            let b = blend_weights_f32(w);
             let used = (0..8).filter(|&k| w[k] > 0.0);
             match mode {
                 Skinning::Linear => {
@@ -280,7 +338,7 @@ pub fn positions_f32(
                         let pk = &palette[j[k] as usize];
                         for r in 0..3 {
                             for c in 0..4 {
-                                m.rows[r][c] += pk.rows[r][c] * w[k];
+                                m.rows[r][c] += pk.rows[r][c] * b[k];
                             }
                         }
                     }
@@ -292,12 +350,11 @@ pub fn positions_f32(
                         Quat::from_xyzw(0.0, 0.0, 0.0, 0.0),
                         Quat::from_xyzw(0.0, 0.0, 0.0, 0.0),
                     );
-                    let mut first: Option<Quat> = None;
+                    let pivot = rigid[j[h] as usize].1;
                     for k in used {
                         let (p_k, q_k, t_k) = rigid[j[k] as usize];
-                        stretch += p_k * w[k];
-                        let pivot = *first.get_or_insert(q_k);
-                        let sign = if pivot.dot(q_k) < 0.0 { -w[k] } else { w[k] };
+                        stretch += p_k * b[k];
+                        let sign = if pivot.dot(q_k) < 0.0 { -b[k] } else { b[k] };
                         let d_k = Quat::from_xyzw(t_k.x, t_k.y, t_k.z, 0.0) * q_k * 0.5;
                         real += q_k * sign;
                         dual += d_k * sign;

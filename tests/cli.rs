@@ -103,7 +103,7 @@ fn dump_json_lists_gltf_nodes_by_index_with_column_major_worlds() {
         ]);
         let (out, err) = expect_status(&o, 0, &format!("dump --backend {backend}"));
         if backend == "gpu" {
-            assert!(err.contains("validation: 0 errors"), "{err}");
+            assert!(common::validated(&err), "{err}");
         }
         let doc: serde_json::Value =
             serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}:\n{out}"));
@@ -167,10 +167,7 @@ fn validate_passes_and_a_tiny_tolerance_fails_with_status_1() {
         out.contains("gpu: PASS") && out.contains("cpu-f32: PASS"),
         "{out}"
     );
-    assert!(
-        err.contains("device: ") && err.contains("validation: 0 errors"),
-        "{err}"
-    );
+    assert!(err.contains("device: ") && common::validated(&err), "{err}");
     let o = orrery(&["validate", "builtin:robot_arm", "--tolerance-scale", "1e-9"]);
     let (out, _) = expect_status(&o, 1, "validate with a tiny tolerance");
     assert!(out.contains("gpu: FAIL"), "{out}");
@@ -331,7 +328,7 @@ fn animation_options_choose_clip_time_and_frames() {
         out.contains("sample") && out.contains("propagate"),
         "GPU times of both passes: {out}"
     );
-    assert!(err.contains("validation: 0 errors"), "{err}");
+    assert!(common::validated(&err), "{err}");
     let o = orrery(&["dump", "builtin:robot_arm", "--time", "1.25"]);
     let (gpu, _) = expect_status(&o, 0, "dump --backend gpu --time");
     let o = orrery(&[
@@ -412,7 +409,7 @@ fn render_writes_a_png_and_bad_arguments_exit_2() {
         stdout.contains("wrote") && stdout.contains("200×150"),
         "{stdout}"
     );
-    assert!(err.contains("validation: 0 errors"), "{err}");
+    assert!(common::validated(&err), "{err}");
     let bytes = std::fs::read(&out).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
     let o = orrery(&[
@@ -456,10 +453,7 @@ fn no_arguments_without_a_display_renders_the_default_scene_headless() {
             && out.contains("mesh instances"),
         "{out}"
     );
-    assert!(
-        err.contains("device: ") && err.contains("validation: 0 errors"),
-        "{err}"
-    );
+    assert!(err.contains("device: ") && common::validated(&err), "{err}");
     assert!(dir.join("orrery-default.png").exists());
 }
 
@@ -624,7 +618,7 @@ fn commands_split_scenes_past_one_storage_binding() {
             args.push(png.to_str().unwrap());
             args.extend_from_slice(extra);
             let (_, err) = expect_status(&run(cap, &args), 0, what);
-            assert!(err.contains("validation: 0 errors"), "{what}: {err}");
+            assert!(common::validated(&err), "{what}: {err}");
             pixels.push(std::fs::read(&png).unwrap());
         }
         assert!(
@@ -897,4 +891,149 @@ fn decode_png(path: &std::path::Path) -> Vec<u8> {
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     reader.next_frame(&mut buf).unwrap();
     buf
+}
+
+/// `--validation` never runs silently without the layer: with the layer
+/// hidden from the loader (`VK_LAYER_PATH` pointing nowhere) it exits 3
+/// with the install hint, and only the printed opt-out
+/// `ORRERY_SKIP_VALIDATION_LAYER=1` runs on, saying so.
+#[test]
+fn validation_without_the_layer_exits_3_unless_opted_out() {
+    if common::gpu_skipped("validation layer missing") {
+        return;
+    }
+    let run = |skip: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_orrery"));
+        c.args(["--validation", "validate", "builtin:robot_arm"])
+            .env("VK_LAYER_PATH", "/nonexistent-orrery-layers")
+            .env_remove("VK_ADD_LAYER_PATH")
+            .env_remove("VK_INSTANCE_LAYERS")
+            .env_remove(orrery::gpu::SKIP_VALIDATION_LAYER_ENV)
+            .current_dir(env!("CARGO_MANIFEST_DIR"));
+        if skip {
+            c.env(orrery::gpu::SKIP_VALIDATION_LAYER_ENV, "1");
+        }
+        c.output().expect("run orrery")
+    };
+    let (_, err) = expect_status(&run(false), 3, "--validation without the layer");
+    assert!(
+        err.contains("VK_LAYER_KHRONOS_validation")
+            && err.contains("apt-get install vulkan-validationlayers")
+            && err.contains("ORRERY_SKIP_VALIDATION_LAYER=1"),
+        "the error should name the layer, the package and the opt-out:\n{err}"
+    );
+    let (out, err) = expect_status(&run(true), 0, "--validation opted out");
+    assert!(
+        err.contains("WITHOUT the validation layer")
+            && err.contains("validation: layer not loaded"),
+        "an opted-out run should say it ran without the layer:\n{err}"
+    );
+    assert!(out.contains("PASS"), "{out}");
+}
+
+/// `bench --shapes skinned` runs through windows where its copy kernels and
+/// the skinned output pass one storage binding (here a binding capped at
+/// 1 MiB by `ORRERY_MAX_STORAGE_RANGE`, as 100k and 1M nodes pass
+/// lavapipe's 128 MiB), with the validation layer on; it draws and skins
+/// with the global options (recorded in its JSON), and refuses
+/// `--frames 0`.
+#[test]
+fn bench_skinned_runs_through_windows_with_the_global_drawing_options() {
+    if common::gpu_skipped("bench skinned windows") {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("orrery-bench-skin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("b.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_orrery"))
+        .args([
+            "--msaa",
+            "1",
+            "--skinning",
+            "dual-quaternion",
+            "--lod-error",
+            "0",
+            "--impostors-below",
+            "0",
+            "bench",
+            "--shapes",
+            "skinned",
+            "--sizes",
+            "2k",
+            "--frames",
+            "1",
+            "--json",
+            json.to_str().unwrap(),
+        ])
+        .env("ORRERY_VALIDATION", "1")
+        .env("ORRERY_MAX_STORAGE_RANGE", (1u64 << 20).to_string())
+        .output()
+        .expect("run orrery");
+    let (out, err) = expect_status(&o, 0, "bench --shapes skinned under a 1 MiB binding");
+    assert!(common::validated(&err), "{err}");
+    assert!(
+        out.contains("1× MSAA, impostors below 0 px, LOD error 0 px, dual-quaternion skinning"),
+        "{out}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["draw_samples"], 1);
+    assert_eq!(report["skinning"], "dual-quaternion");
+    let results = report["results"].as_array().unwrap();
+    for stage in [
+        "gpu_copy",
+        "gpu_skin_vertices",
+        "gpu_skin_copy",
+        "cpu_skin_1t",
+        "gpu_draw",
+    ] {
+        assert!(
+            results.iter().any(|r| r["stage"] == stage),
+            "{stage} measured:\n{out}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    let o = orrery(&[
+        "bench", "--shapes", "crowd", "--sizes", "1k", "--frames", "0",
+    ]);
+    let (_, err) = expect_status(&o, 2, "bench --frames 0");
+    assert!(err.contains("--frames must be at least 1"), "{err}");
+}
+
+/// The skinned vertices `validate` reads back through windows of their
+/// output (a 4 MiB binding holds a sixth of the 1,000 foxes' vertices)
+/// match f64 in both blends, with the validation layer on.
+#[test]
+fn validate_checks_skinned_vertices_written_through_windows() {
+    if common::gpu_skipped("validate skinned windows") {
+        return;
+    }
+    for mode in ["linear", "dual-quaternion"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_orrery"))
+            .args([
+                "--skinning",
+                mode,
+                "validate",
+                "scenes/foxes.ron",
+                "--time",
+                "0.7",
+                "--json",
+            ])
+            .env("ORRERY_VALIDATION", "1")
+            .env("ORRERY_MAX_STORAGE_RANGE", (4u64 << 20).to_string())
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("run orrery");
+        let (out, err) = expect_status(&o, 0, "validate foxes.ron under a 4 MiB binding");
+        assert!(common::validated(&err), "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let verts = v["vertices"].as_array().unwrap();
+        assert!(
+            verts
+                .iter()
+                .all(|r| r["pass"] == true && r["vertices"].as_u64() > Some(1_000_000)),
+            "{mode}: {verts:?}"
+        );
+        assert_eq!(v["pass"], true, "{mode}");
+    }
 }

@@ -30,6 +30,18 @@ fn scene_from(arg: &str) -> Scene {
 
 /// Renders `arg` at time `t` with the default fitted camera, or `camera`.
 fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
+    render_in(ctx, s, t, camera, None)
+}
+
+/// As [`render`], with the ground grid laid for `grid` (the scene's own
+/// bounds when `None`).
+fn render_in(
+    ctx: &Context,
+    s: &Scene,
+    t: f64,
+    camera: Option<Camera>,
+    grid: Option<(glam::DVec3, glam::DVec3)>,
+) -> Vec<u8> {
     let f = flat::flatten(s);
     let binding = (!s.clips.is_empty()).then(|| Binding::new(s, &f, 0, None).unwrap().0);
     let locals = match &binding {
@@ -37,7 +49,7 @@ fn render(ctx: &Context, s: &Scene, t: f64, camera: Option<Camera>) -> Vec<u8> {
         None => f.local.clone(),
     };
     let worlds = cpu::propagate_f64(&f.parent, &locals);
-    let bounds = headless::scene_bounds(s, &f, &worlds);
+    let bounds = grid.or_else(|| headless::scene_bounds(s, &f, &worlds));
     let camera = camera.unwrap_or_else(|| {
         let mut c = Camera::new();
         if let Some((lo, hi)) = bounds {
@@ -592,5 +604,79 @@ fn culling_across_the_2d_grid_boundary_draws_the_same_frame() {
             .filter(|(a, b)| a != b)
             .count();
         assert_eq!(differing, 0, "pixels differing between the two grids");
+    });
+}
+
+/// A mesh that a skinned node and a rigid node share is drawn skinned for
+/// the one and rigid for the other: SimpleSkin at t = 1 (its upper half
+/// bent by its joint) with a rigid copy of its mesh placed beside it draws
+/// the skinned half exactly as SimpleSkin alone does, and the copy where
+/// its own node puts the unbent mesh.
+#[test]
+fn a_mesh_shared_by_skinned_and_rigid_nodes_is_drawn_both_ways() {
+    with_gpu("shared skinned and rigid mesh", |ctx| {
+        let alone = scene_from("scenes/gltf/khronos/SimpleSkin/glTF/SimpleSkin.gltf");
+        let mut shared = alone.clone();
+        let mut copy = orrery::scene::Node::new(
+            Some("rigid copy".into()),
+            orrery::scene::Local::Trs {
+                translation: glam::DVec3::new(3.0, 0.0, 0.0),
+                rotation: glam::DQuat::IDENTITY,
+                scale: glam::DVec3::ONE,
+            },
+        );
+        copy.mesh = Some(0);
+        shared.nodes.push(copy);
+        shared.roots.push(shared.nodes.len() as u32 - 1);
+        let mut camera = Camera::new();
+        camera.target = glam::DVec3::new(2.0, 1.0, 0.0);
+        camera.distance = 7.0;
+        camera.orientation = glam::DQuat::IDENTITY;
+        let grid = Some((
+            glam::DVec3::new(-1.0, 0.0, -1.0),
+            glam::DVec3::new(5.0, 2.0, 1.0),
+        ));
+        let a = render_in(ctx, &alone, 1.0, Some(camera), grid);
+        let b = render_in(ctx, &shared, 1.0, Some(camera), grid);
+        let rest = render_in(ctx, &alone, 0.0, Some(camera), grid);
+        // The left part of the frame holds the skinned strip alone.
+        let (w, h) = SIZE;
+        let left = |img: &[u8]| -> Vec<u8> {
+            (0..h)
+                .flat_map(|y| {
+                    let row = (y * w * 4) as usize;
+                    img[row..row + (w as usize * 4 * 45 / 100)].to_vec()
+                })
+                .collect()
+        };
+        let (share, _, _) = difference(&left(&a), &left(&b));
+        assert!(
+            share < 0.002,
+            "the skinned strip beside a rigid copy of its mesh differs from the strip alone in {:.2} % of its pixels",
+            share * 100.0
+        );
+        // The bend is visible: t = 1 is not the rest pose there.
+        let (bent, _, _) = difference(&left(&a), &left(&rest));
+        assert!(
+            bent > 0.01,
+            "t = 1 differs from t = 0 in only {:.2} %",
+            bent * 100.0
+        );
+        // And the rigid copy is drawn on the right, where the strip alone
+        // leaves the background.
+        let right = |img: &[u8]| -> Vec<u8> {
+            (0..h)
+                .flat_map(|y| {
+                    let row = (y * w * 4) as usize;
+                    img[row + (w as usize * 4 * 60 / 100)..row + w as usize * 4].to_vec()
+                })
+                .collect()
+        };
+        let (drawn, _, _) = difference(&right(&a), &right(&b));
+        assert!(
+            drawn > 0.01,
+            "the rigid copy covers only {:.2} % of the right part",
+            drawn * 100.0
+        );
     });
 }

@@ -373,7 +373,7 @@ fn validate_skinned(file: &str, extra: &[&str], instances: Option<&str>) -> serd
         "{args:?}: {err}\n{}",
         String::from_utf8_lossy(&o.stdout)
     );
-    assert!(err.contains("validation: 0 errors"), "{args:?}: {err}");
+    assert!(common::validated(&err), "{args:?}: {err}");
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     let v = doc["vertices"]
         .as_array()
@@ -566,9 +566,11 @@ fn bench_measures_the_skinning_stages() {
             None,
             orrery::bench::Shape::Skinned,
             300,
-            2,
-            (64, 64),
-            false,
+            &orrery::bench::Options {
+                frames: 2,
+                draw_size: (64, 64),
+                ..Default::default()
+            },
         )
         .expect("bench the skinned shape")
         .0;
@@ -592,4 +594,231 @@ fn bench_measures_the_skinning_stages() {
         // cell, and the grid's root.
         assert_eq!(m[0].nodes, 11 * 28 + 1, "nodes of eleven placed foxes");
     });
+}
+
+/// A skinned node whose mesh has one vertex per `(joints, weights)` list,
+/// each at `v`; joint `k` is a root at the origin turned by `rotations[k]`
+/// (inverse binds the identity, so each palette is that rotation).
+fn influence_scene(rotations: &[DQuat], v: [f32; 3], lists: &[([u32; 8], [f32; 8])]) -> Scene {
+    let n = rotations.len() as u32;
+    let mut skinned = Node::new(Some("skinned".into()), Local::IDENTITY);
+    skinned.mesh = Some(0);
+    skinned.skin = Some(0);
+    let mut nodes = vec![skinned];
+    for (k, r) in rotations.iter().enumerate() {
+        nodes.push(Node::new(
+            Some(format!("joint{k}")),
+            common::trs(DVec3::ZERO, *r, DVec3::ONE),
+        ));
+    }
+    let mut s = common::scene(nodes, (0..=n).collect());
+    s.meshes = vec![Mesh {
+        name: Some("points".into()),
+        primitives: vec![Primitive {
+            indices: (0..lists.len() as u32).collect(),
+            positions: vec![v; lists.len()],
+            joints: lists.iter().map(|l| l.0).collect(),
+            weights: lists.iter().map(|l| l.1).collect(),
+            ..Default::default()
+        }],
+        solid: None,
+    }];
+    s.skins = vec![Skin {
+        name: None,
+        joints: (1..=n).collect(),
+        inverse_bind: vec![DAffine3::IDENTITY; n as usize],
+        skeleton: None,
+    }];
+    s
+}
+
+/// Every vertex of `s` in f64, f32 and (unless GPU tests are skipped) from
+/// the GPU's compute mirror of the drawn blend, in `mode`.
+fn three_backends(s: &Scene, mode: Skinning) -> Vec<(&'static str, Vec<DVec3>)> {
+    let f = flat::flatten(s);
+    let drawn = skin::drawn_primitives(s, &f).unwrap();
+    let w64 = cpu::propagate_f64(&f.parent, &f.local);
+    let rest = cpu::locals_f32(&f.local);
+    let w32 = cpu::propagate_f32(&f.parent, &rest);
+    let mut out = vec![
+        ("f64", skin::positions_f64(s, &drawn[0], &w64, mode)),
+        (
+            "cpu-f32",
+            skin::positions_f32(s, &drawn[0], &w32, mode)
+                .iter()
+                .map(|v| v.as_dvec3())
+                .collect(),
+        ),
+    ];
+    if let Some(g) = common::with_gpu("skinning rules", |ctx| {
+        orrery::gpu::skin::vertices_once(ctx, s, &f, &rest, None, &drawn, mode).unwrap()
+    }) {
+        out.push(("gpu", g[0].iter().map(|v| v.as_dvec3()).collect()));
+    }
+    out
+}
+
+/// Dual quaternions flip every influence into the hemisphere of the
+/// heaviest one, so the blend does not depend on the order the influences
+/// are listed in, and f64, f32 and the GPU agree: here the first-listed
+/// influence (−89° about z) is in the other hemisphere from the third
+/// (170°), while the heaviest (the identity) shares one with both, so a
+/// pivot on the first influence would flip the third for one order and not
+/// for another. A near-antipodal pair (179° and −179° about z, quaternions
+/// nearly opposite) blends to the rotation between them.
+#[test]
+fn dual_quaternions_pivot_on_the_heaviest_influence_in_every_backend() {
+    let rot = |deg: f64| DQuat::from_rotation_z(deg.to_radians());
+    let (q0, q1, q2) = (rot(-89.0), rot(0.0), rot(170.0));
+    assert!(q0.dot(q2) < 0.0 && q0.dot(q1) > 0.0 && q1.dot(q2) > 0.0);
+    let list = |j: [u32; 3], w: [f32; 3]| {
+        (
+            [j[0], j[1], j[2], 0, 0, 0, 0, 0],
+            [w[0], w[1], w[2], 0.0, 0.0, 0.0, 0.0, 0.0],
+        )
+    };
+    let v = [1.0f32, 0.5, 0.25];
+    let s = influence_scene(
+        &[q0, q1, q2],
+        v,
+        &[
+            list([0, 1, 2], [0.2, 0.5, 0.3]),
+            list([1, 2, 0], [0.5, 0.3, 0.2]),
+            list([2, 0, 1], [0.3, 0.2, 0.5]),
+        ],
+    );
+    // By hand: no influence is flipped against the identity (weights as
+    // the file stores them, in f32).
+    let w = |x: f32| x as f64;
+    let b = (q0 * w(0.2) + q1 * w(0.5) + q2 * w(0.3)).normalize();
+    let want = b * DVec3::new(1.0, 0.5, 0.25);
+    for (backend, got) in three_backends(&s, Skinning::DualQuaternion) {
+        let tol = if backend == "f64" { 1e-12 } else { 2e-6 };
+        for (i, g) in got.iter().enumerate() {
+            assert!(
+                g.distance(want) < tol,
+                "{backend}, influence order {i}: expected {want}, actual {g} (off by {:.3e})",
+                g.distance(want)
+            );
+        }
+    }
+    // The near-antipodal pair: 0.4 of 179°, 0.6 of −179° (the pivot).
+    let (a, c) = (rot(179.0), rot(-179.0));
+    assert!(a.dot(c) < -0.999);
+    let s = influence_scene(
+        &[a, c],
+        [1.0, 0.0, 0.0],
+        &[
+            list([0, 1, 0], [0.4, 0.6, 0.0]),
+            list([1, 0, 0], [0.6, 0.4, 0.0]),
+        ],
+    );
+    let want = (c * w(0.6) - a * w(0.4)).normalize() * DVec3::X;
+    assert!((want.x + 1.0).abs() < 1e-4, "{want}");
+    for (backend, got) in three_backends(&s, Skinning::DualQuaternion) {
+        let tol = if backend == "f64" { 1e-12 } else { 2e-6 };
+        for (i, g) in got.iter().enumerate() {
+            assert!(
+                g.distance(want) < tol,
+                "{backend}, antipodal pair order {i}: expected {want}, actual {g}"
+            );
+        }
+    }
+}
+
+/// Both blends divide the weights by their sum, whatever it is: weights
+/// summing to 0.9995 (within the loader's 2⁻¹⁰ warning threshold) or to 1.5
+/// on two influences of the same transform give `M·v` in linear and
+/// dual-quaternion blending alike, in f64, f32 and on the GPU; linear
+/// blending no longer scales the vertex by the sum.
+#[test]
+fn both_blends_divide_the_weights_by_their_sum() {
+    let r = DQuat::from_rotation_y(0.3) * DQuat::from_rotation_x(-0.7);
+    let v = [0.5f32, 1.5, -0.25];
+    let w = |a: f32, b: f32| {
+        (
+            [0, 1, 0, 0, 0, 0, 0, 0],
+            [a, b, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        )
+    };
+    let s = influence_scene(&[r, r], v, &[w(0.4995, 0.5), w(0.75, 0.75), w(0.5, 0.5)]);
+    let want = r * DVec3::new(0.5, 1.5, -0.25);
+    for mode in [Skinning::Linear, Skinning::DualQuaternion] {
+        for (backend, got) in three_backends(&s, mode) {
+            let tol = if backend == "f64" { 1e-12 } else { 2e-6 };
+            for (i, g) in got.iter().enumerate() {
+                assert!(
+                    g.distance(want) < tol,
+                    "{mode:?} {backend}, weights {:?}: expected {want}, actual {g} (off by {:.3e})",
+                    s.meshes[0].primitives[0].weights[i],
+                    g.distance(want)
+                );
+            }
+        }
+    }
+}
+
+/// The fitted camera frames where the joints put a skinned mesh, not its
+/// node's own world: every skinned vertex (f64, linear blending) lies in
+/// `headless::scene_bounds` and inside the view `fit_view` makes of it, on
+/// a skeleton carried 20 units away from its skinned node (as in
+/// RecursiveSkeletons, whose stalks stand far from the nodes that hold
+/// their meshes), and on the skinned samples at several times.
+#[test]
+fn the_fitted_camera_holds_every_skinned_vertex() {
+    let mut far = twisted_cylinder(PI * 0.6);
+    far.nodes[1].local = common::trs(
+        DVec3::new(20.0, 3.0, -4.0),
+        DQuat::from_rotation_z(0.7),
+        DVec3::ONE,
+    );
+    let mut cases: Vec<(String, Scene, Option<f64>)> = vec![("far skeleton".into(), far, None)];
+    for (file, times) in [
+        (FOX, &[0.3, 1.1, 2.0][..]),
+        (SIMPLE_SKIN, &[1.0, 3.0][..]),
+        (
+            "scenes/gltf/khronos/RiggedFigure/glTF/RiggedFigure.gltf",
+            &[0.5][..],
+        ),
+    ] {
+        for &t in times {
+            cases.push((format!("{file} at {t}"), load(file), Some(t)));
+        }
+    }
+    for (what, s, t) in cases {
+        let f = flat::flatten(&s);
+        let locals = match t {
+            Some(t) => {
+                let (b, _) = orrery::bind::Binding::new(&s, &f, 0, Some(Wrap::Loop)).expect("bind");
+                b.locals_f64(&s.clips, &f, t)
+            }
+            None => f.local.clone(),
+        };
+        let worlds = cpu::propagate_f64(&f.parent, &locals);
+        let (lo, hi) = orrery::headless::scene_bounds(&s, &f, &worlds).expect("bounds");
+        let mut camera = orrery::camera::Camera::new();
+        let aspect = 16.0 / 9.0;
+        camera.fit_view(lo, hi, aspect);
+        let clip = camera.projection(aspect) * camera.view();
+        let slack = 1e-9 * (hi - lo).length();
+        for d in skin::drawn_primitives(&s, &f).unwrap() {
+            for (i, v) in skin::positions_f64(&s, &d, &worlds, Skinning::Linear)
+                .iter()
+                .enumerate()
+            {
+                assert!(
+                    v.cmpge(lo - slack).all() && v.cmple(hi + slack).all(),
+                    "{what}: node {} vertex {i} at {v} is outside the scene bounds {lo}..{hi}",
+                    d.node
+                );
+                let p = clip * v.extend(1.0);
+                let ndc = p.truncate() / p.w;
+                assert!(
+                    p.w > 0.0 && ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0,
+                    "{what}: node {} vertex {i} at {v} is outside the fitted view (NDC {ndc})",
+                    d.node
+                );
+            }
+        }
+    }
 }

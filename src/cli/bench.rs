@@ -7,7 +7,7 @@ use anyhow::Context as _;
 
 use super::{
     Failure,
-    common::{finish_gpu, open_gpu, usage},
+    common::{Drawing, finish_gpu, open_gpu, usage},
 };
 use crate::gpu::ContextDesc;
 
@@ -27,8 +27,8 @@ pub struct Args {
     )]
     /// (`skinned`: Fox placements, with the skinning stages.)
     shapes: Vec<crate::bench::Shape>,
-    /// Measured frames per figure (the median is reported; on a noisy
-    /// machine fewer than ~25 let the CPU figures stray).
+    /// Measured frames per figure, at least 1 (the median is reported; on
+    /// a noisy machine fewer than ~25 let the CPU figures stray).
     #[arg(long, default_value_t = 25)]
     frames: usize,
     /// Also write the results as JSON.
@@ -45,16 +45,32 @@ pub struct Args {
     compress_keys: bool,
 }
 
-pub fn exec(desc: &ContextDesc, args: Args) -> Result<ExitCode, Failure> {
+pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
     let sizes = crate::bench::parse_sizes(&args.sizes).map_err(usage)?;
+    if args.frames == 0 {
+        return Err(usage(
+            "--frames must be at least 1 (each figure is the median of that many frames)".into(),
+        ));
+    }
+    if drawing.color_by_error {
+        return Err(usage("bench does not draw the error heat map".into()));
+    }
+    let opts = crate::bench::Options {
+        frames: args.frames,
+        draw_size: (640, 360),
+        compress_keys: args.compress_keys,
+        msaa: drawing.msaa.unwrap_or(4),
+        impostors_below: drawing.impostors_below,
+        lod_error: drawing.lod_error,
+        skinning: drawing.skinning,
+    };
     bench(
         desc,
         &args.shapes,
         &sizes,
-        args.frames.max(1),
+        &opts,
         args.json.as_deref(),
         args.plot.as_deref(),
-        args.compress_keys,
     )?;
     Ok(ExitCode::SUCCESS)
 }
@@ -63,14 +79,13 @@ fn bench(
     desc: &ContextDesc,
     shapes: &[crate::bench::Shape],
     sizes: &[usize],
-    frames: usize,
+    opts: &crate::bench::Options,
     json: Option<&std::path::Path>,
     plot: Option<&std::path::Path>,
-    compress_keys: bool,
 ) -> Result<(), Failure> {
     use crate::bench;
     let ctx = open_gpu(desc)?;
-    let draw_size = (640u32, 360u32);
+    let (frames, draw_size) = (opts.frames, opts.draw_size);
     let bar = indicatif::ProgressBar::new((shapes.len() * sizes.len()) as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
@@ -83,7 +98,7 @@ fn bench(
     'all: for &shape in shapes {
         for &n in sizes {
             bar.set_message(format!("{shape:?} {n}"));
-            match bench::measure(&ctx, Some(desc), shape, n, frames, draw_size, compress_keys) {
+            match bench::measure(&ctx, Some(desc), shape, n, opts) {
                 Ok((m, k)) => {
                     if let (Some(k), Some(first)) = (k, m.first()) {
                         keys.push((shape, first.nodes, k));
@@ -110,7 +125,10 @@ fn bench(
         ),
         frames,
         draw_size: [draw_size.0, draw_size.1],
-        draw_samples: ctx.info.samples(4),
+        draw_samples: ctx.info.samples(opts.msaa),
+        impostors_below: opts.impostors_below,
+        lod_error: opts.lod_error,
+        skinning: opts.skinning.name().into(),
         results,
         keys,
     };
@@ -139,8 +157,17 @@ fn bench(
 pub fn print_bench(r: &crate::bench::BenchReport) {
     println!("device: {}", r.device);
     println!(
-        "cpu: {} ({} threads; {}); median of {} frames; draw at {}×{}, {}× MSAA",
-        r.cpu, r.threads, r.cpu_simd, r.frames, r.draw_size[0], r.draw_size[1], r.draw_samples
+        "cpu: {} ({} threads; {}); median of {} frames; draw at {}×{}, {}× MSAA, impostors below {} px, LOD error {} px, {} skinning",
+        r.cpu,
+        r.threads,
+        r.cpu_simd,
+        r.frames,
+        r.draw_size[0],
+        r.draw_size[1],
+        r.draw_samples,
+        r.impostors_below,
+        r.lod_error,
+        r.skinning
     );
     let stages = crate::bench::STAGES;
     print!("{:<7} {:>9}", "shape", "nodes");

@@ -123,7 +123,7 @@ pub fn run(cli: Cli) -> Result<ExitCode, Failure> {
         Some(Command::View(a)) => view::exec(&desc, drawing, a),
         Some(Command::Info(a)) => info::exec(a),
         Some(Command::Dump(a)) => dump::exec(&desc, drawing, a),
-        Some(Command::Bench(a)) => bench::exec(&desc, a),
+        Some(Command::Bench(a)) => bench::exec(&desc, drawing, a),
         Some(Command::Render(a)) => render::exec(&desc, drawing, a),
         Some(Command::Validate(a)) => validate::exec(&desc, drawing, a),
     }

@@ -1,12 +1,15 @@
 //! A compute kernel that only copies the bytes propagation moves (48 bytes
 //! in, 48 out per node): the measured ceiling `orrery bench` compares the
-//! propagation pass with, on the same device in the same run.
+//! propagation pass with, on the same device in the same run. Past one
+//! storage binding it copies window by window (`super::window`), one
+//! dispatch each, as the passes it is compared with do.
 
 use ash::vk;
 
 use super::{
     Buffer, Context, GpuError, VkCall, fault,
-    pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
+    pipeline::{Bound, ComputeLayout, StorageSet, dispatch_grid, spirv},
+    window::Window,
 };
 
 pub struct CopyKernel {
@@ -17,27 +20,28 @@ pub struct CopyKernel {
     src: Buffer,
     dst: Buffer,
     queries: vk::QueryPool,
-    vec4s: u32,
+    /// The vec4s copied, through windows of this many.
+    window: Window,
 }
 
 impl CopyKernel {
     pub fn new(ctx: &Context, nodes: usize) -> Result<CopyKernel, GpuError> {
-        let (bytes, limit) = (nodes as u64 * 48, ctx.max_storage_range());
-        if bytes > limit {
+        let vec4s = nodes as u64 * 3;
+        if vec4s > (u32::MAX / 2) as u64 {
             return Err(GpuError::TooLarge {
                 buffer: "copy src",
                 unit: "nodes",
                 nodes,
                 per_node: 48,
-                bytes,
-                limit,
-                max_nodes: limit / 48,
+                bytes: vec4s * 16,
+                limit: (u32::MAX / 2) as u64 * 16,
+                max_nodes: (u32::MAX / 2) as u64 / 3,
             });
         }
-        let vec4s = (nodes * 3) as u32;
+        let window = Window::new(vec4s as u32, 16, ctx.max_storage_range());
         let mut bufs = ctx.create_storage_buffers(&[
-            ("copy src", vec4s as u64 * 16, None),
-            ("copy dst", vec4s as u64 * 16, None),
+            ("copy src", window.buffer_bytes(), None),
+            ("copy dst", window.buffer_bytes(), None),
         ])?;
         let (dst, src) = (bufs.pop().unwrap(), bufs.pop().unwrap());
         // Each object is stored as soon as it exists, so one `destroy`
@@ -50,13 +54,15 @@ impl CopyKernel {
             src,
             dst,
             queries: vk::QueryPool::null(),
-            vec4s,
+            window,
         };
         let made = (|| {
-            k.layout = ctx.create_compute_layout("copy", 2, 8)?;
+            k.layout = ctx.create_windowed_layout("copy", 2, &[0, 1], 8)?;
             k.pipeline = ctx.create_compute_pipeline(&k.layout, spirv!("copy", "copy_vec4"))?;
-            let StorageSet { pool, set } =
-                ctx.create_storage_set(k.layout.set_layout, &[&k.src, &k.dst])?;
+            let StorageSet { pool, set } = ctx.create_windowed_set(
+                k.layout.set_layout,
+                &[Bound::Window(&k.src, window), Bound::Window(&k.dst, window)],
+            )?;
             (k.pool, k.set) = (pool, set);
             fault::check("vkCreateQueryPool")?;
             // SAFETY: valid device and create info; destroyed in `destroy`.
@@ -82,7 +88,13 @@ impl CopyKernel {
 
     /// Runs the copy once; GPU milliseconds (None without timestamps).
     pub fn run(&self, ctx: &Context) -> Result<Option<f64>, GpuError> {
-        let [x, y, z] = dispatch_grid(ctx, self.vec4s);
+        let w = self.window;
+        // Window-sized pieces `lo .. hi`, each copied through the window
+        // holding it (the kernel indexes relative to the window's base).
+        let pieces: Vec<(u32, u32)> = (0..w.count)
+            .step_by(w.span().max(1) as usize)
+            .map(|lo| (lo, (lo + w.span()).min(w.count)))
+            .collect();
         ctx.submit_and_wait("copy roofline", |cmd| {
             // SAFETY: handles owned by `self`; push constants match the layout.
             unsafe {
@@ -90,22 +102,27 @@ impl CopyKernel {
                 d.cmd_reset_query_pool(cmd, self.queries, 0, 2);
                 d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, self.queries, 0);
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
-                d.cmd_bind_descriptor_sets(
-                    cmd,
-                    vk::PipelineBindPoint::COMPUTE,
-                    self.layout.layout,
-                    0,
-                    &[self.set],
-                    &[],
-                );
-                d.cmd_push_constants(
-                    cmd,
-                    self.layout.layout,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    bytemuck::cast_slice(&[self.vec4s, 0]),
-                );
-                d.cmd_dispatch(cmd, x, y, z);
+                for &(lo, hi) in &pieces {
+                    let base = w.base(lo, hi);
+                    let offset = w.offset(base);
+                    d.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::COMPUTE,
+                        self.layout.layout,
+                        0,
+                        &[self.set],
+                        &[offset, offset],
+                    );
+                    d.cmd_push_constants(
+                        cmd,
+                        self.layout.layout,
+                        vk::ShaderStageFlags::COMPUTE,
+                        0,
+                        bytemuck::cast_slice(&[hi - base, lo - base]),
+                    );
+                    let [x, y, z] = dispatch_grid(ctx, hi - lo);
+                    d.cmd_dispatch(cmd, x, y, z);
+                }
                 d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, self.queries, 1);
             }
         })?;

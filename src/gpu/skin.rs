@@ -29,8 +29,9 @@ use glam::DVec3;
 
 use super::{
     Buffer, Context, GpuError, VkCall, fault,
-    pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
+    pipeline::{Bound, ComputeLayout, StorageSet, dispatch_grid, spirv},
     propagate::Windowed,
+    window::Window,
 };
 use crate::{
     math::Affine32,
@@ -88,9 +89,12 @@ pub struct Skinner {
     palettes: u32,
     /// 0 linear, 1 dual quaternions (`Params::mode`).
     mode: u32,
-    /// Readback only: one `skin_vertices` dispatch per skinned (mesh,
-    /// primitive).
-    steps: Vec<Params>,
+    /// Readback only: `skin_vertices` dispatches, per skinned (mesh,
+    /// primitive) as many as the `skinned` window needs, each with the
+    /// window's first vertex (`e` counts from it).
+    steps: Vec<(Params, u32)>,
+    /// The window the `skinned` output is bound through.
+    skinned_window: Window,
     /// Per skinned (mesh, primitive): its first vertex record, joints and
     /// whether it has influences 5-8.
     records: HashMap<(u32, usize), (u32, u32, bool)>,
@@ -110,25 +114,20 @@ type JointSpheres = (Vec<[f32; 4]>, f32);
 
 /// The bind-pose spheres of one (mesh, skin): per joint, then the node's own
 /// frame (zero-weight vertices), `(centre, radius)` with radius −1 where no
-/// vertex is moved; and the largest `|Σw − 1|` of a weighted vertex.
+/// vertex is moved; and the largest `|Σw − 1|` of a weighted vertex's
+/// blended (divided) weights.
 fn joint_spheres(scene: &Scene, mesh: u32, skin: u32, joints: usize) -> JointSpheres {
-    let ibm = &scene.skins[skin as usize].inverse_bind;
-    let mut points: Vec<Vec<DVec3>> = vec![Vec::new(); joints + 1];
+    let points = crate::skin::joint_bind_points(scene, mesh, skin);
+    debug_assert_eq!(points.len(), joints + 1);
+    // What the f32 division by the sum leaves of `Σw − 1`.
     let mut slack = 0.0f64;
     for p in &scene.meshes[mesh as usize].primitives {
-        for ((v, j), w) in p.positions.iter().zip(&p.joints).zip(&p.weights) {
-            let v = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
-            let sum: f64 = w.iter().map(|&x| x as f64).sum();
-            if w.iter().all(|&x| x == 0.0) {
-                points[joints].push(v);
-                continue;
-            }
+        for w in p.weights.iter().filter(|w| w.iter().any(|&x| x != 0.0)) {
+            let sum: f64 = crate::skin::blend_weights_f32(w)
+                .iter()
+                .map(|&x| x as f64)
+                .sum();
             slack = slack.max((sum - 1.0).abs());
-            for k in 0..8 {
-                if w[k] > 0.0 && (j[k] as usize) < joints {
-                    points[j[k] as usize].push(ibm[j[k] as usize].transform_point3(v));
-                }
-            }
         }
     }
     let spheres = points
@@ -149,6 +148,45 @@ fn joint_spheres(scene: &Scene, mesh: u32, skin: u32, joints: usize) -> JointSph
         })
         .collect();
     (spheres, (slack * 1.01) as f32)
+}
+
+/// Splits each vertex dispatch (`b` vertices for each of `d` placements,
+/// written from `e` on) into dispatches whose writes fit one window of
+/// `out`, each with that window's first vertex and `e` counted from it.
+fn split_vertex_steps(steps: &[Params], out: Window) -> Result<Vec<(Params, u32)>, GpuError> {
+    let span = out.span();
+    let mut split = Vec::new();
+    for p in steps {
+        if p.b > span {
+            return Err(GpuError::TooLarge {
+                buffer: "skinned (one placement's vertices)",
+                unit: "vertices",
+                nodes: p.b as usize,
+                per_node: 16,
+                bytes: p.b as u64 * 16,
+                limit: span as u64 * 16,
+                max_nodes: span as u64,
+            });
+        }
+        let per = (span / p.b).max(1);
+        let mut first = 0;
+        while first < p.d {
+            let count = per.min(p.d - first);
+            let lo = p.e + first * p.b;
+            let base = out.base(lo, lo + count * p.b);
+            split.push((
+                Params {
+                    c: p.c + first,
+                    d: count,
+                    e: lo - base,
+                    ..*p
+                },
+                base,
+            ));
+            first += count;
+        }
+    }
+    Ok(split)
 }
 
 impl Skinner {
@@ -278,10 +316,13 @@ impl Skinner {
             outputs.iter_mut().for_each(|o| *o = None);
             out_base = 0;
         }
-        // Each buffer is one storage binding: refuse what does not fit one.
+        // The output is bound through a window: each primitive's
+        // placements are split so that a dispatch writes within one.
+        let skinned_window = Window::new(out_base, 16, ctx.max_storage_range());
+        let steps = split_vertex_steps(&steps, skinned_window)?;
+        // Every other buffer is one storage binding: refuse what does not fit one.
         let limit = ctx.max_storage_range();
         for (buffer, unit, items, per) in [
-            ("skinned", "skinned vertices", out_base as u64, 16u64),
             (
                 "palette rigid parts",
                 "palette entries",
@@ -315,7 +356,10 @@ impl Skinner {
             ("palette", bytes(&vec![0u8; palette_src.len() * 48])),
             ("skin_records", bytes(bytemuck::cast_slice(&records_data))),
             ("skin_placements", bytes(bytemuck::cast_slice(&placements))),
-            ("skinned", bytes(&vec![0u8; out_base as usize * 16])),
+            (
+                "skinned",
+                (skinned_window.buffer_bytes().max(16), Vec::new()),
+            ),
             ("joint_spheres", bytes(bytemuck::cast_slice(&spheres))),
             (
                 "palette rigid parts",
@@ -340,6 +384,7 @@ impl Skinner {
             palettes: bound_src.len() as u32,
             mode,
             steps,
+            skinned_window,
             records,
             palette_of,
             outputs,
@@ -349,18 +394,27 @@ impl Skinner {
         // Each object is stored in `s` as soon as it exists, so one
         // `destroy` cleans up after a failure (null handles are ignored).
         let made = (|| {
-            s.layout =
-                ctx.create_compute_layout("skin", 11, std::mem::size_of::<Params>() as u32)?;
+            s.layout = ctx.create_windowed_layout(
+                "skin",
+                11,
+                &[SKINNED as u32 + 1],
+                std::mem::size_of::<Params>() as u32,
+            )?;
             s.palette_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_palette"))?;
             s.bounds_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_bounds"))?;
             s.vertex_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_vertices"))?;
-            let b = &s.buffers;
-            let mut set: Vec<&Buffer> = vec![worlds];
-            set.extend(b.iter());
-            s.set = ctx.create_storage_set(s.layout.set_layout, &set)?;
+            let mut set: Vec<Bound> = vec![Bound::Whole(worlds)];
+            set.extend(s.buffers.iter().enumerate().map(|(i, b)| {
+                if i == SKINNED {
+                    Bound::Window(b, s.skinned_window)
+                } else {
+                    Bound::Whole(b)
+                }
+            }));
+            s.set = ctx.create_windowed_set(s.layout.set_layout, &set)?;
             Ok(())
         })();
         match made {
@@ -488,17 +542,21 @@ impl Skinner {
             vk::PipelineStageFlags::COMPUTE_SHADER,
             vk::AccessFlags::SHADER_READ,
         );
-        // SAFETY: the set is alive and matches the layout.
-        unsafe {
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                self.layout.layout,
-                0,
-                &[self.set.set],
-                &[],
-            )
+        let bind = |skinned_base: u32| {
+            // SAFETY: the set is alive and matches the layout; one dynamic
+            // offset, the `skinned` window's.
+            unsafe {
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::COMPUTE,
+                    self.layout.layout,
+                    0,
+                    &[self.set.set],
+                    &[self.skinned_window.offset(skinned_base)],
+                )
+            };
         };
+        bind(0);
         let palette = Params {
             a: self.entries,
             mode: self.mode,
@@ -517,7 +575,8 @@ impl Skinner {
             vk::AccessFlags::SHADER_READ,
         );
         stamp(1);
-        for step in &self.steps {
+        for (step, base) in &self.steps {
+            bind(*base);
             dispatch(self.vertex_pipeline, step, step.b * step.d);
         }
         barrier(

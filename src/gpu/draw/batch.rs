@@ -143,9 +143,9 @@ impl Batches {
     /// fixes it ([`crate::flat::world_det_signs`]), picks the face each
     /// mesh culls. `skinned` says where the skinning pass keeps a skinned
     /// (mesh, primitive) and `palette` the palette of a skinned slot
-    /// ([`crate::gpu::skin::Skinner`]); a mesh all of whose placements are
-    /// skinned draws their blends, is culled by its placements' skinned
-    /// bounds and culls no faces.
+    /// ([`crate::gpu::skin::Skinner`]); a mesh's skinned placements (those
+    /// with a palette) draw their blends, are culled by their skinned
+    /// bounds and cull no faces, and its rigid placements are drawn rigid.
     pub fn build(
         scene: &Scene,
         flat: &Flat,
@@ -156,18 +156,20 @@ impl Batches {
         let meshes: &[Mesh] = &scene.meshes;
         let det_sign = crate::flat::world_det_signs(scene, flat);
         // Per placement: (slot, RGBA8 tint), grouped by mesh.
-        let mut per_mesh: Vec<Vec<[u32; 2]>> = vec![Vec::new(); meshes.len()];
-        let mut sign: Vec<Option<i8>> = vec![None; meshes.len()];
-        let mut all_skinned = vec![true; meshes.len()];
+        // A mesh's placements fall in two classes, drawn apart: rigid (0)
+        // and skinned (1: the slot has a palette), so a mesh that a skinned
+        // node and a rigid node share is drawn skinned and rigid.
+        let mut per_mesh: Vec<[Vec<[u32; 2]>; 2]> = vec![[Vec::new(), Vec::new()]; meshes.len()];
+        let mut sign: Vec<[Option<i8>; 2]> = vec![[None; 2]; meshes.len()];
         for_each_placement(scene, flat, |m, slot| {
-            all_skinned[m] &= palette(slot).is_some();
+            let class = palette(slot).is_some() as usize;
             let tint = flat
                 .placement_tint
                 .get(flat.source[slot].placement as usize)
                 .copied()
                 .unwrap_or(u32::MAX);
-            per_mesh[m].push([slot as u32, tint]);
-            let s = &mut sign[m];
+            per_mesh[m][class].push([slot as u32, tint]);
+            let s = &mut sign[m][class];
             *s = Some(match *s {
                 None => det_sign[slot],
                 Some(prev) if prev == det_sign[slot] => prev,
@@ -180,177 +182,180 @@ impl Batches {
         let mut triangle_count = 0u64;
         let mut next_counter = 0u32;
         for (m, mesh) in meshes.iter().enumerate() {
-            let slots = &per_mesh[m];
-            let Some((centre, radius)) = mesh.bounding_sphere() else {
-                continue;
-            };
-            if slots.is_empty() {
-                continue;
-            }
-            let skin_at = |k: usize| skinned(m as u32, k).filter(|_| all_skinned[m]);
-            let is_skinned = skin_at(0).is_some();
-            let levels = mesh.levels();
-            let mut lods = [0.0f32; 4];
-            for (l, t) in lods.iter_mut().enumerate().take(levels - 1) {
-                let error = mesh
-                    .primitives
-                    .iter()
-                    .filter_map(|p| p.lod(l + 1))
-                    .map(|lod| lod.error)
-                    .fold(0.0f32, f32::max);
-                // Exact levels (error 0) count as a tiny error: still
-                // ordered after the finer ones.
-                *t = (error / radius.max(f32::MIN_POSITIVE)).max(1e-12);
-            }
-            // A closed mesh culls the faces that point away: back faces,
-            // or front faces where every placement is mirrored (det < 0).
-            let facing = match sign[m] {
-                Some(1) => vk::CullModeFlags::BACK,
-                Some(-1) => vk::CullModeFlags::FRONT,
-                _ => vk::CullModeFlags::NONE,
-            };
-            // The mesh's draws, once: each group below draws them from its
-            // own entries with its own counters (`first`: the level).
-            let mut templates = Vec::new();
-            for (k, p) in mesh.primitives.iter().enumerate() {
-                let skin = skin_at(k);
-                for level in 0..levels {
-                    let geometry = level_geometry(p, level);
-                    let (p, sources) = (&geometry.0, &geometry.1);
-                    let uvs = if p.texture.is_some() && p.uvs.len() == p.positions.len() {
-                        p.uvs.clone()
-                    } else {
-                        vec![[0.0; 2]; p.positions.len()]
-                    };
-                    let vertex_offset = vertices.len() as i32;
-                    let first_index = indices.len() as u32;
-                    let copies = batch_copies(p.positions.len(), slots.len());
-                    for copy in 0..copies as u32 {
-                        vertices.extend(
-                            p.positions
-                                .iter()
-                                .zip(&p.normals)
-                                .zip(&p.colors)
-                                .zip(sources)
-                                .zip(&uvs)
-                                .map(|((((&position, &normal), &color), &source), &uv)| Vertex {
-                                    position,
-                                    normal,
-                                    color,
-                                    copy,
-                                    source,
-                                    uv,
-                                }),
-                        );
-                        let base = copy * p.positions.len() as u32;
-                        indices.extend(p.indices.iter().map(|&i| i + base));
-                    }
-                    if level == 0 {
-                        triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
-                    }
-                    templates.push(Draw {
-                        pipeline: if skin.is_some() {
-                            Pass::Skinned
-                        } else {
-                            Pass::Mesh
-                        },
-                        first_index,
-                        index_count: (p.indices.len() * copies) as u32,
-                        copies: copies as u32,
-                        vertex_offset,
-                        first: level as u32,
-                        end: 0,
-                        counter: level as u32,
-                        window: 0,
-                        cull: if p.double_sided || skin.is_some() {
-                            vk::CullModeFlags::NONE
-                        } else {
-                            facing
-                        },
-                        color: p.base_color,
-                        texture: p.texture.filter(|_| uvs.len() == p.positions.len()),
-                        solid: match skin {
-                            Some(d) => [
-                                f32::from_bits(d.first_record),
-                                f32::from_bits(d.joints),
-                                f32::from_bits(d.mode),
-                                f32::from_bits(d.eight as u32),
-                            ],
-                            None => [0.0; 4],
-                        },
-                    });
-                }
-            }
-            // Groups of placements that fit the windows: their entries (all
-            // levels) one window of the visible list, and their slots one
-            // window of the worlds (skinned placements are found by palette).
-            let groups = chunks(
-                slots.len() as u32,
-                1,
-                (limits.entry_span / levels as u32).max(1),
-                |k| k,
-                |k| k + 1,
-                limits.worlds.span(),
-                |k| Some(slots[k as usize][0]).filter(|_| !is_skinned),
-            );
-            for c in groups {
-                let group = &slots[c.start as usize..c.end as usize];
-                let count = group.len() as u32;
-                // A group starts at a window start.
-                instance_slots.resize(
-                    instance_slots.len().next_multiple_of(ALIGN as usize),
-                    [0; 2],
-                );
-                entry_slots.resize(instance_slots.len(), u32::MAX);
-                entry_slots.extend(group.iter().map(|&[slot, _]| slot));
-                let first = instance_slots.len() as u32;
-                // Skinned groups have no keys: they read no worlds.
-                let worlds_base = c.keys.map_or(0, |(lo, hi)| limits.worlds.base(lo, hi));
-                if is_skinned {
-                    // A skinned placement is found by its palette.
-                    instance_slots.extend(
-                        group.iter().map(|&[slot, tint]| {
-                            [palette(slot as usize).unwrap_or_default(), tint]
-                        }),
-                    );
-                } else {
-                    instance_slots
-                        .extend(group.iter().map(|&[slot, tint]| [slot - worlds_base, tint]));
-                }
-                // Padding for the shared ranges: one block per level.
-                instance_slots.extend(std::iter::repeat_n([0u32; 2], group.len() * (levels - 1)));
-                entry_slots.resize(instance_slots.len(), u32::MAX);
-                let counter = next_counter;
-                let cull = MeshCull {
-                    first,
-                    count,
-                    sphere: [centre[0], centre[1], centre[2], radius],
-                    solid: mesh.solid.map(|s| s.centre),
-                    counter,
-                    levels: levels as u32,
-                    lods,
-                    skinned: match skin_at(0) {
-                        Some(d) => 1 + d.mode,
-                        None => 0,
-                    },
-                    worlds_base,
-                    window: 0,
+            for class in 0..2 {
+                let slots = &per_mesh[m][class];
+                let Some((centre, radius)) = mesh.bounding_sphere() else {
+                    continue;
                 };
-                next_counter += cull.counters();
-                culls.push(cull);
-                draws.extend(templates.iter().map(|t| Draw {
-                    first: first + t.first * count,
-                    counter: counter + t.counter,
-                    ..*t
-                }));
-                if let Some(solid) = &mesh.solid {
-                    draws.push(impostor::quad_draw(
-                        solid,
-                        group.len(),
+                if slots.is_empty() {
+                    continue;
+                }
+                let skin_at = |k: usize| skinned(m as u32, k).filter(|_| class == 1);
+                let is_skinned = skin_at(0).is_some();
+                let levels = mesh.levels();
+                let mut lods = [0.0f32; 4];
+                for (l, t) in lods.iter_mut().enumerate().take(levels - 1) {
+                    let error = mesh
+                        .primitives
+                        .iter()
+                        .filter_map(|p| p.lod(l + 1))
+                        .map(|lod| lod.error)
+                        .fold(0.0f32, f32::max);
+                    // Exact levels (error 0) count as a tiny error: still
+                    // ordered after the finer ones.
+                    *t = (error / radius.max(f32::MIN_POSITIVE)).max(1e-12);
+                }
+                // A closed mesh culls the faces that point away: back faces,
+                // or front faces where every placement is mirrored (det < 0).
+                let facing = match sign[m][class] {
+                    Some(1) => vk::CullModeFlags::BACK,
+                    Some(-1) => vk::CullModeFlags::FRONT,
+                    _ => vk::CullModeFlags::NONE,
+                };
+                // The mesh's draws, once: each group below draws them from its
+                // own entries with its own counters (`first`: the level).
+                let mut templates = Vec::new();
+                for (k, p) in mesh.primitives.iter().enumerate() {
+                    let skin = skin_at(k);
+                    for level in 0..levels {
+                        let geometry = level_geometry(p, level);
+                        let (p, sources) = (&geometry.0, &geometry.1);
+                        let uvs = if p.texture.is_some() && p.uvs.len() == p.positions.len() {
+                            p.uvs.clone()
+                        } else {
+                            vec![[0.0; 2]; p.positions.len()]
+                        };
+                        let vertex_offset = vertices.len() as i32;
+                        let first_index = indices.len() as u32;
+                        let copies = batch_copies(p.positions.len(), slots.len());
+                        for copy in 0..copies as u32 {
+                            vertices.extend(
+                                p.positions
+                                    .iter()
+                                    .zip(&p.normals)
+                                    .zip(&p.colors)
+                                    .zip(sources)
+                                    .zip(&uvs)
+                                    .map(|((((&position, &normal), &color), &source), &uv)| {
+                                        Vertex {
+                                            position,
+                                            normal,
+                                            color,
+                                            copy,
+                                            source,
+                                            uv,
+                                        }
+                                    }),
+                            );
+                            let base = copy * p.positions.len() as u32;
+                            indices.extend(p.indices.iter().map(|&i| i + base));
+                        }
+                        if level == 0 {
+                            triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
+                        }
+                        templates.push(Draw {
+                            pipeline: if skin.is_some() {
+                                Pass::Skinned
+                            } else {
+                                Pass::Mesh
+                            },
+                            first_index,
+                            index_count: (p.indices.len() * copies) as u32,
+                            copies: copies as u32,
+                            vertex_offset,
+                            first: level as u32,
+                            end: 0,
+                            counter: level as u32,
+                            window: 0,
+                            cull: if p.double_sided || skin.is_some() {
+                                vk::CullModeFlags::NONE
+                            } else {
+                                facing
+                            },
+                            color: p.base_color,
+                            texture: p.texture.filter(|_| uvs.len() == p.positions.len()),
+                            solid: match skin {
+                                Some(d) => [
+                                    f32::from_bits(d.first_record),
+                                    f32::from_bits(d.joints),
+                                    f32::from_bits(d.mode),
+                                    f32::from_bits(d.eight as u32),
+                                ],
+                                None => [0.0; 4],
+                            },
+                        });
+                    }
+                }
+                // Groups of placements that fit the windows: their entries (all
+                // levels) one window of the visible list, and their slots one
+                // window of the worlds (skinned placements are found by palette).
+                let groups = chunks(
+                    slots.len() as u32,
+                    1,
+                    (limits.entry_span / levels as u32).max(1),
+                    |k| k,
+                    |k| k + 1,
+                    limits.worlds.span(),
+                    |k| Some(slots[k as usize][0]).filter(|_| !is_skinned),
+                );
+                for c in groups {
+                    let group = &slots[c.start as usize..c.end as usize];
+                    let count = group.len() as u32;
+                    // A group starts at a window start.
+                    instance_slots.resize(
+                        instance_slots.len().next_multiple_of(ALIGN as usize),
+                        [0; 2],
+                    );
+                    entry_slots.resize(instance_slots.len(), u32::MAX);
+                    entry_slots.extend(group.iter().map(|&[slot, _]| slot));
+                    let first = instance_slots.len() as u32;
+                    // Skinned groups have no keys: they read no worlds.
+                    let worlds_base = c.keys.map_or(0, |(lo, hi)| limits.worlds.base(lo, hi));
+                    if is_skinned {
+                        // A skinned placement is found by its palette.
+                        instance_slots.extend(group.iter().map(|&[slot, tint]| {
+                            [palette(slot as usize).unwrap_or_default(), tint]
+                        }));
+                    } else {
+                        instance_slots
+                            .extend(group.iter().map(|&[slot, tint]| [slot - worlds_base, tint]));
+                    }
+                    // Padding for the shared ranges: one block per level.
+                    instance_slots
+                        .extend(std::iter::repeat_n([0u32; 2], group.len() * (levels - 1)));
+                    entry_slots.resize(instance_slots.len(), u32::MAX);
+                    let counter = next_counter;
+                    let cull = MeshCull {
                         first,
-                        counter + levels as u32,
-                        &mut indices,
-                    ));
+                        count,
+                        sphere: [centre[0], centre[1], centre[2], radius],
+                        solid: mesh.solid.map(|s| s.centre),
+                        counter,
+                        levels: levels as u32,
+                        lods,
+                        skinned: match skin_at(0) {
+                            Some(d) => 1 + d.mode,
+                            None => 0,
+                        },
+                        worlds_base,
+                        window: 0,
+                    };
+                    next_counter += cull.counters();
+                    culls.push(cull);
+                    draws.extend(templates.iter().map(|t| Draw {
+                        first: first + t.first * count,
+                        counter: counter + t.counter,
+                        ..*t
+                    }));
+                    if let Some(solid) = &mesh.solid {
+                        draws.push(impostor::quad_draw(
+                            solid,
+                            group.len(),
+                            first,
+                            counter + levels as u32,
+                            &mut indices,
+                        ));
+                    }
                 }
             }
         }

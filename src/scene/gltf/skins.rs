@@ -127,9 +127,10 @@ pub(super) fn read_skins(
 
 /// What a skinned node of the scene needs: its mesh's primitives carry
 /// joints and weights whose indices are within the skin, and every joint
-/// is a node of the scene. Weights whose sum is off 1 by more than 2⁻¹⁰
-/// are renormalised (one warning per file); all-zero weights keep the
-/// vertex on the skinned node's own world transform (one warning).
+/// is a node of the scene. Weights are kept as stored: the blends divide
+/// them by their sum ([`crate::skin::blend_weights_f32`]), so a sum off 1
+/// by more than 2⁻¹⁰ only earns one warning per file; all-zero weights keep
+/// the vertex on the skinned node's own world transform (one warning).
 pub(super) fn check_skins(scene: &mut Scene) -> Result<(), SceneError> {
     let file = scene.file.clone();
     let mut in_scene = vec![false; scene.nodes.len()];
@@ -139,7 +140,7 @@ pub(super) fn check_skins(scene: &mut Scene) -> Result<(), SceneError> {
             stack.extend(&scene.nodes[n as usize].children);
         }
     }
-    let (mut renormalised, mut zero) = (0usize, 0usize);
+    let (mut unnormalised, mut zero) = (0usize, 0usize);
     let mut checked = vec![false; scene.meshes.len()];
     for (id, node) in scene.nodes.iter().enumerate() {
         let (Some(skin), Some(mesh), true) = (node.skin, node.mesh, in_scene[id]) else {
@@ -176,25 +177,25 @@ pub(super) fn check_skins(scene: &mut Scene) -> Result<(), SceneError> {
         }
         checked[mesh as usize] = true;
     }
-    for (m, mesh) in scene.meshes.iter_mut().enumerate() {
+    for (m, mesh) in scene.meshes.iter().enumerate() {
         if !checked[m] {
             continue;
         }
-        for p in &mut mesh.primitives {
-            for w in &mut p.weights {
+        for p in &mesh.primitives {
+            for w in &p.weights {
                 let sum: f32 = w.iter().sum();
                 if sum == 0.0 {
                     zero += 1;
                 } else if (sum - 1.0).abs() > 1.0 / 1024.0 {
-                    renormalised += 1;
-                    w.iter_mut().for_each(|x| *x /= sum);
+                    unnormalised += 1;
                 }
             }
         }
     }
-    if renormalised > 0 {
+    if unnormalised > 0 {
         scene.warnings.push(format!(
-            "{}: {renormalised} skinned vertices had weights not summing to 1; renormalised",
+            "{}: {unnormalised} skinned vertices have weights not summing to 1; they are blended \
+             divided by their sum",
             file.display()
         ));
     }
