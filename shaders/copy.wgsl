@@ -1,7 +1,7 @@
 // The GPU roofline of `orrery bench`: copies the bytes propagation reads and
 // writes per node (a 48-byte local in, a 48-byte world out), nothing else.
-// Both buffers are bound through one window per dispatch (src/gpu/window.rs):
-// the dispatch copies items `first .. count` of the window.
+// Past one binding the copy is dispatched in binding-sized pieces over the
+// same pair of buffers (src/gpu/roofline.rs): items `first .. count`.
 
 struct Params {
     count: u32,

@@ -1,14 +1,16 @@
 //! A compute kernel that only copies the bytes propagation moves (48 bytes
 //! in, 48 out per node): the measured ceiling `orrery bench` compares the
 //! propagation pass with, on the same device in the same run. Past one
-//! storage binding it copies window by window (`super::window`), one
-//! dispatch each, as the passes it is compared with do.
+//! storage binding it copies binding-sized pieces, one dispatch each, as the
+//! passes it is compared with do, through one binding-sized pair of buffers
+//! (so a copy of gigabytes fits lavapipe's 2 GiB heap; each piece, of
+//! `maxStorageBufferRange` bytes, is far larger than any cache).
 
 use ash::vk;
 
 use super::{
     Buffer, Context, GpuError, VkCall, fault,
-    pipeline::{Bound, ComputeLayout, StorageSet, dispatch_grid, spirv},
+    pipeline::{ComputeLayout, StorageSet, dispatch_grid, spirv},
     window::Window,
 };
 
@@ -20,7 +22,7 @@ pub struct CopyKernel {
     src: Buffer,
     dst: Buffer,
     queries: vk::QueryPool,
-    /// The vec4s copied, through windows of this many.
+    /// The vec4s copied (`count`), in pieces of `items`.
     window: Window,
 }
 
@@ -40,8 +42,8 @@ impl CopyKernel {
         }
         let window = Window::new(vec4s as u32, 16, ctx.max_storage_range());
         let mut bufs = ctx.create_storage_buffers(&[
-            ("copy src", window.buffer_bytes(), None),
-            ("copy dst", window.buffer_bytes(), None),
+            ("copy src", window.range(), None),
+            ("copy dst", window.range(), None),
         ])?;
         let (dst, src) = (bufs.pop().unwrap(), bufs.pop().unwrap());
         // Each object is stored as soon as it exists, so one `destroy`
@@ -57,12 +59,10 @@ impl CopyKernel {
             window,
         };
         let made = (|| {
-            k.layout = ctx.create_windowed_layout("copy", 2, &[0, 1], 8)?;
+            k.layout = ctx.create_compute_layout("copy", 2, 8)?;
             k.pipeline = ctx.create_compute_pipeline(&k.layout, spirv!("copy", "copy_vec4"))?;
-            let StorageSet { pool, set } = ctx.create_windowed_set(
-                k.layout.set_layout,
-                &[Bound::Window(&k.src, window), Bound::Window(&k.dst, window)],
-            )?;
+            let StorageSet { pool, set } =
+                ctx.create_storage_set(k.layout.set_layout, &[&k.src, &k.dst])?;
             (k.pool, k.set) = (pool, set);
             fault::check("vkCreateQueryPool")?;
             // SAFETY: valid device and create info; destroyed in `destroy`.
@@ -89,11 +89,10 @@ impl CopyKernel {
     /// Runs the copy once; GPU milliseconds (None without timestamps).
     pub fn run(&self, ctx: &Context) -> Result<Option<f64>, GpuError> {
         let w = self.window;
-        // Window-sized pieces `lo .. hi`, each copied through the window
-        // holding it (the kernel indexes relative to the window's base).
-        let pieces: Vec<(u32, u32)> = (0..w.count)
-            .step_by(w.span().max(1) as usize)
-            .map(|lo| (lo, (lo + w.span()).min(w.count)))
+        // Binding-sized pieces, each copied through the one pair of buffers.
+        let pieces: Vec<u32> = (0..w.count)
+            .step_by(w.items as usize)
+            .map(|lo| w.items.min(w.count - lo))
             .collect();
         ctx.submit_and_wait("copy roofline", |cmd| {
             // SAFETY: handles owned by `self`; push constants match the layout.
@@ -102,25 +101,23 @@ impl CopyKernel {
                 d.cmd_reset_query_pool(cmd, self.queries, 0, 2);
                 d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, self.queries, 0);
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
-                for &(lo, hi) in &pieces {
-                    let base = w.base(lo, hi);
-                    let offset = w.offset(base);
-                    d.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::COMPUTE,
-                        self.layout.layout,
-                        0,
-                        &[self.set],
-                        &[offset, offset],
-                    );
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::COMPUTE,
+                    self.layout.layout,
+                    0,
+                    &[self.set],
+                    &[],
+                );
+                for &count in &pieces {
                     d.cmd_push_constants(
                         cmd,
                         self.layout.layout,
                         vk::ShaderStageFlags::COMPUTE,
                         0,
-                        bytemuck::cast_slice(&[hi - base, lo - base]),
+                        bytemuck::cast_slice(&[count, 0]),
                     );
-                    let [x, y, z] = dispatch_grid(ctx, hi - lo);
+                    let [x, y, z] = dispatch_grid(ctx, count);
                     d.cmd_dispatch(cmd, x, y, z);
                 }
                 d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, self.queries, 1);
