@@ -20,7 +20,8 @@
 //           per placement (clock offset, clock speed, its clip's duration,
 //           wrap code) at params.placements_base (a multiple of 4); bound
 //           twice, as floats and as vec4
-//   locals: the propagation pass's local transforms (written here)
+//   locals: the propagation pass's local transforms (written here), or a
+//           blended layer's poses (params.trs_out: t, q, s per record)
 //
 // A scene larger than one binding is sampled in chunks (src/gpu/window.rs):
 // slots is bound at a window of records and locals at a window of slots, so
@@ -45,6 +46,10 @@ struct Params {
     placements_base: u32,
     first: u32,
     locals_base: u32,
+    // 1: write the sampled translation, rotation and scale (one vec4 each,
+    // in the place of the matrix's rows) for the blend (shaders/mix.wgsl)
+    // instead of T·R·S.
+    trs_out: u32,
 }
 
 const WORKGROUP: u32 = 64u;
@@ -314,7 +319,11 @@ fn sample_slot(i: u32, paths: u32, rotation_code: u32) {
     } else {
         s = poses4[r + 2u].xyz;
     }
-    locals[a.x - params.locals_base] = trs_to_affine(t, q, s);
+    if params.trs_out != 0u {
+        locals[a.x - params.locals_base] = Affine(vec4<f32>(t, 0.0), q, vec4<f32>(s, 0.0));
+    } else {
+        locals[a.x - params.locals_base] = trs_to_affine(t, q, s);
+    }
 }
 
 fn index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {

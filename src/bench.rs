@@ -74,6 +74,14 @@ pub const SAMPLE_STAGES: [&str; 3] = ["cpu_sample_1t", "cpu_sample_mt", "cpu_fra
 /// clip with compressed keys, timed beside the others.
 pub const COMPRESSED_STAGES: [&str; 2] = ["gpu_sample_compressed", "cpu_sample_compressed_1t"];
 
+/// Animated shapes: the same clip as [`BLEND_LAYERS`] blended layers, each
+/// on its own clock (`--blend`): the GPU's sample-and-blend pass, and the
+/// CPU's f32 blend on one thread.
+pub const BLEND_STAGES: [&str; 2] = ["gpu_blend", "cpu_blend_1t"];
+
+/// Layers of the [`BLEND_STAGES`] figures.
+pub const BLEND_LAYERS: usize = 4;
+
 /// The skinned shape's own stages: GPU palette (per joint) and vertex pass
 /// (per vertex) beside a GPU copy of the vertex pass's bytes, CPU f32
 /// skinning on one thread beside a CPU copy of its input bytes (both in the
@@ -263,6 +271,31 @@ pub fn measure(
             .map(|b| b.map(|b| b.0))
     };
     let binding = bind(Keys::Full)?;
+    // The clip as four blended layers, a quarter of a cycle apart.
+    let blended = match &binding {
+        Some(b) => {
+            let layers = (0..BLEND_LAYERS)
+                .map(|k| crate::bind::mix::LayerSpec {
+                    clip: 0,
+                    weight: crate::anim::blend::Weight::constant(1.0 / BLEND_LAYERS as f64),
+                    clock: crate::anim::blend::Clock::From(
+                        -(k as f64) * b.duration / BLEND_LAYERS as f64,
+                    ),
+                    additive: None,
+                    mask: None,
+                    joint_weights: Vec::new(),
+                    placement_weights: None,
+                    placement_maps: None,
+                })
+                .collect();
+            let spec = crate::bind::mix::MixSpec {
+                layers,
+                mode: crate::anim::blend::BlendMode::Slerp,
+            };
+            Some(Binding::mixed(&scene, &flat, &spec, None, Keys::Full)?.0)
+        }
+        None => None,
+    };
     // With `--compress-keys`, the same clip with compressed keys, sampled
     // beside it (`*_compressed` stages).
     let compressed = if compress_keys {
@@ -320,7 +353,8 @@ pub fn measure(
             time.get()
         };
         let packed = std::cell::RefCell::new(rest.clone());
-        let [one, all, frame, one_compressed] = time_interleaved(
+        let mixed = std::cell::RefCell::new(rest.clone());
+        let [one, all, frame, one_compressed, one_blend] = time_interleaved(
             frames,
             [
                 &mut || {
@@ -343,6 +377,12 @@ pub fn measure(
                         std::hint::black_box(&packed);
                     }
                 },
+                &mut || {
+                    if let Some(m) = &blended {
+                        m.sample_into(&mut mixed.borrow_mut(), tick(), false);
+                        std::hint::black_box(&mixed);
+                    }
+                },
             ],
         );
         let per_slot = |ms: f64| Some(("animated slot", ms * 1e6 / b.slots.len().max(1) as f64));
@@ -355,6 +395,9 @@ pub fn measure(
                 one_compressed,
                 per_slot(one_compressed),
             );
+        }
+        if blended.is_some() {
+            push("cpu_blend_1t", one_blend, per_slot(one_blend));
         }
     }
 
@@ -371,27 +414,31 @@ pub fn measure(
             return Err(e.into());
         }
     };
-    let packed_animator = compressed
-        .as_ref()
-        .map(|b| Animator::new(ctx, b, p.locals_buffer()))
-        .transpose();
-    let destroy_animators = |a: Option<Animator>, b: Option<Animator>| {
-        for x in [a, b].into_iter().flatten() {
+    // The compressed-key and the blended bindings' animators, sampled
+    // beside the first.
+    let destroy_animators = |a: Option<Animator>, extra: Vec<Option<Animator>>| {
+        for x in std::iter::once(a).chain(extra).flatten() {
             x.destroy(ctx);
         }
     };
-    let packed_animator = match packed_animator {
-        Ok(a) => a,
-        Err(e) => {
-            destroy_animators(animator, None);
-            p.destroy(ctx);
-            return Err(e.into());
+    let mut extra: Vec<Option<Animator>> = Vec::new();
+    for b in [compressed.as_ref(), blended.as_ref()] {
+        match b
+            .map(|b| Animator::new(ctx, b, p.locals_buffer()))
+            .transpose()
+        {
+            Ok(a) => extra.push(a),
+            Err(e) => {
+                destroy_animators(animator, extra);
+                p.destroy(ctx);
+                return Err(e.into());
+            }
         }
-    };
+    }
     let copy = match CopyKernel::new(ctx, n) {
         Ok(c) => c,
         Err(e) => {
-            destroy_animators(animator, packed_animator);
+            destroy_animators(animator, extra);
             p.destroy(ctx);
             return Err(e.into());
         }
@@ -399,7 +446,7 @@ pub fn measure(
     // Propagation and the copy kernel take turns frame by frame, as the CPU
     // stages do (see `time_interleaved`).
     let (mut sample, mut prop, mut copies) = (Vec::new(), Vec::new(), Vec::new());
-    let mut sample_compressed = Vec::new();
+    let mut extra_samples: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     let mut failure = None;
     for f in 0..frames + 1 {
         let t = f as f32 / 30.0;
@@ -407,18 +454,22 @@ pub fn measure(
             .run_frame(ctx, animator.as_ref().map(|a| (a, t)))
             .and_then(|times| Ok((times, copy.run(ctx)?)))
             .and_then(|(times, c)| {
-                let packed = match &packed_animator {
-                    Some(a) => p.run_frame(ctx, Some((a, t)))?.sample_ns,
-                    None => None,
-                };
-                Ok((times, c, packed))
+                let mut others = [None, None];
+                for (o, a) in others.iter_mut().zip(&extra) {
+                    if let Some(a) = a {
+                        *o = p.run_frame(ctx, Some((a, t)))?.sample_ns;
+                    }
+                }
+                Ok((times, c, others))
             });
         match times {
-            Ok((t, c, packed)) if f > 0 => {
+            Ok((t, c, others)) if f > 0 => {
                 sample.extend(t.sample_ns.map(|ns| ns / 1e6));
                 prop.extend(t.propagate_ns.map(|ns| ns / 1e6));
                 copies.extend(c);
-                sample_compressed.extend(packed.map(|ns| ns / 1e6));
+                for (v, o) in extra_samples.iter_mut().zip(others) {
+                    v.extend(o.map(|ns| ns / 1e6));
+                }
             }
             Ok(_) => {}
             Err(e) => {
@@ -443,7 +494,7 @@ pub fn measure(
         None
     };
     copy.destroy(ctx);
-    destroy_animators(animator, packed_animator);
+    destroy_animators(animator, extra);
     p.destroy(ctx);
     if let Some(e) = failure {
         return Err(e.into());
@@ -452,8 +503,12 @@ pub fn measure(
     if binding.is_some() && !sample.is_empty() {
         push("gpu_sample", median(sample), None);
     }
+    let [sample_compressed, sample_blended] = extra_samples;
     if !sample_compressed.is_empty() {
         push("gpu_sample_compressed", median(sample_compressed), None);
+    }
+    if !sample_blended.is_empty() {
+        push("gpu_blend", median(sample_blended), None);
     }
     if !prop.is_empty() {
         push("gpu_propagate", median(prop), None);

@@ -378,19 +378,21 @@ pub fn slot_check(
     let parent: Vec<u32> = (0..chain.len() as u32)
         .map(|i| i.checked_sub(1).unwrap_or(crate::flat::ROOT))
         .collect();
-    let record = |s: usize| binding.and_then(|b| b.record(s).map(|a| (b, a)));
     let locals: Vec<DAffine3> = chain
         .iter()
-        .map(|&s| match record(s) {
-            Some((b, a)) => b.local_f64(&scene.clips, flat, a, time),
-            None => flat.local[s],
+        .map(|&s| {
+            binding
+                .and_then(|b| b.slot_local_f64(&scene.clips, flat, s, time))
+                .unwrap_or(flat.local[s])
         })
         .collect();
     let sampled: Vec<(usize, crate::bind::LocalError)> = chain
         .iter()
         .enumerate()
         .filter_map(|(i, &s)| {
-            record(s).map(|(b, a)| (i, b.local_error(&scene.clips, flat, a, time)))
+            binding
+                .and_then(|b| b.slot_local_error(&scene.clips, flat, s, time))
+                .map(|e| (i, e))
         })
         .collect();
     let reference = crate::cpu::propagate_f64(&parent, &locals);

@@ -506,6 +506,17 @@ fn bench_prints_the_table_and_writes_json_and_a_plot() {
             .count();
         assert_eq!(found, 2, "crowd results for {stage} (two sizes)");
     }
+    // The animated shape's four blended layers, on the GPU and the CPU.
+    for stage in orrery::bench::BLEND_STAGES {
+        let on = |shape: &str| {
+            results
+                .iter()
+                .filter(|r| r["stage"] == stage && r["shape"] == shape)
+                .count()
+        };
+        assert_eq!((on("crowd"), on("chain")), (2, 0), "{stage}");
+    }
+    assert!(out.contains("4 blended layers: gpu_blend"), "{out}");
     // --compress-keys: the animated shape's compressed samplers, and how
     // its keys were stored; the unanimated chain has neither.
     for stage in ["gpu_sample_compressed", "cpu_sample_compressed_1t"] {

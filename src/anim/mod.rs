@@ -13,6 +13,7 @@
 //! unused), `xyzw` for rotation quaternions. How many values a key has
 //! depends on the interpolation (see [`Interpolation`]).
 
+pub mod blend;
 pub mod sample;
 pub mod spline;
 

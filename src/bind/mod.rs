@@ -18,7 +18,10 @@ use glam::{DAffine3, DQuat, DVec3, DVec4, Quat, Vec3, Vec4};
 use rayon::prelude::*;
 
 mod batch;
+pub mod mix;
 mod pack;
+pub mod stride;
+pub mod travel;
 pub use batch::Lanes;
 pub use pack::{Keys, Packed, code};
 
@@ -159,6 +162,15 @@ pub struct Binding {
     placement_clip: Vec<(u32, f64, Wrap)>,
     /// The records in the CPU sampler's batch order.
     batches: batch::Batches,
+    /// Blended layers ([`mix`]): then `slots` are the union of the layers'
+    /// animated slots, and the layers hold the keys.
+    pub mix: Option<Box<mix::Mix>>,
+    /// Placements that travel ([`travel`]): their slots' locals, written
+    /// after the sampling and the blend.
+    pub travel: Option<Box<travel::Travel>>,
+    /// The placements' clip-time maps where they are not the flattened
+    /// scene's (a locomotion layer's).
+    maps: Option<Vec<TimeMap>>,
 }
 
 impl Binding {
@@ -184,11 +196,26 @@ impl Binding {
         wrap: Option<Wrap>,
         keys: Keys,
     ) -> Result<(Binding, Vec<String>), SceneError> {
+        Self::bind(scene, flat, clip, wrap, keys, false, None)
+    }
+
+    /// With `every_placement`, every placement plays `clip`, whatever it
+    /// chooses for itself (a blended layer); `maps` replaces the
+    /// placements' clip-time maps.
+    fn bind(
+        scene: &Scene,
+        flat: &Flat,
+        clip: usize,
+        wrap: Option<Wrap>,
+        keys: Keys,
+        every_placement: bool,
+        maps: Option<&[TimeMap]>,
+    ) -> Result<(Binding, Vec<String>), SceneError> {
         let mut warnings = Vec::new();
         let mut clips = vec![clip];
         let mut placement_clip = Vec::with_capacity(flat.placement_clip.len());
         for (p, c) in flat.placement_clip.iter().enumerate() {
-            let c = c.map_or(clip, |c| c as usize);
+            let c = c.filter(|_| !every_placement).map_or(clip, |c| c as usize);
             let Some(sc) = scene.clips.get(c) else {
                 return Err(SceneError::Scene {
                     file: scene.file.clone(),
@@ -315,8 +342,8 @@ impl Binding {
                 channels,
             });
         }
-        let placements = flat
-            .placement_time
+        let placements = maps
+            .unwrap_or(&flat.placement_time)
             .iter()
             .zip(&placement_clip)
             .map(|(m, &(_, d, w))| [m.offset as f32, m.speed as f32, d as f32, w.code() as f32])
@@ -341,6 +368,9 @@ impl Binding {
                 placements,
                 placement_clip,
                 batches,
+                mix: None,
+                travel: None,
+                maps: maps.map(<[TimeMap]>::to_vec),
             },
             warnings,
         ))
@@ -355,20 +385,62 @@ impl Binding {
     /// animated slot resampled in f64.
     /// `clips` is the scene's clip list.
     pub fn locals_f64(&self, clips: &[Clip], flat: &Flat, t: f64) -> Vec<DAffine3> {
-        let mut local = flat.local.clone();
-        let sampled: Vec<(usize, DAffine3)> = self
-            .slots
-            .par_iter()
-            .with_min_len(1024)
-            .map(|a| (a.slot as usize, self.local_f64(clips, flat, a, t)))
-            .collect();
-        for (slot, l) in sampled {
-            local[slot] = l;
+        let mut local = match &self.mix {
+            Some(m) => m.locals_f64(self, clips, flat, t),
+            None => {
+                let mut local = flat.local.clone();
+                let sampled: Vec<(usize, DAffine3)> = self
+                    .slots
+                    .par_iter()
+                    .with_min_len(1024)
+                    .map(|a| (a.slot as usize, self.local_f64(clips, flat, a, t)))
+                    .collect();
+                for (slot, l) in sampled {
+                    local[slot] = l;
+                }
+                local
+            }
+        };
+        if let Some(tr) = &self.travel {
+            for x in &tr.travellers {
+                local[x.slot as usize] = x.local_f64(t);
+            }
         }
         local
     }
 
+    /// The f64 local of `slot` at global time `t` where this binding moves
+    /// it (an animated or travelling slot); `None` elsewhere.
+    pub fn slot_local_f64(
+        &self,
+        clips: &[Clip],
+        flat: &Flat,
+        slot: usize,
+        t: f64,
+    ) -> Option<DAffine3> {
+        if let Some(x) = self.travel.as_ref().and_then(|tr| tr.at(slot)) {
+            return Some(x.local_f64(t));
+        }
+        self.record(slot).map(|a| self.local_f64(clips, flat, a, t))
+    }
+
+    /// [`local_errors`](Self::local_errors) of one slot this binding moves.
+    pub fn slot_local_error(
+        &self,
+        clips: &[Clip],
+        flat: &Flat,
+        slot: usize,
+        t: f64,
+    ) -> Option<LocalError> {
+        if let Some(x) = self.travel.as_ref().and_then(|tr| tr.at(slot)) {
+            return Some(x.error(t));
+        }
+        self.record(slot)
+            .map(|a| self.local_error(clips, flat, a, t))
+    }
+
     fn clip_time(&self, maps: &[TimeMap], a: &AnimSlot, t: f64) -> f64 {
+        let maps = self.maps.as_deref().unwrap_or(maps);
         let (_, duration, wrap) = self.placement_clip[a.placement as usize];
         wrap_time(maps[a.placement as usize].apply(t), duration, wrap)
     }
@@ -421,6 +493,18 @@ impl Binding {
     /// gives the same bits. Panics if this CPU lacks `lanes`
     /// ([`Lanes::available`]).
     pub fn sample_into_with(&self, locals: &mut [Affine32], t: f32, parallel: bool, lanes: Lanes) {
+        match &self.mix {
+            Some(m) => m.sample_into(self, locals, t, parallel),
+            None => self.sample_slots(locals, t, parallel, lanes),
+        }
+        if let Some(tr) = &self.travel {
+            for g in &tr.gpu {
+                locals[g.head[0] as usize] = travel::Traveller::local_f32(g, t);
+            }
+        }
+    }
+
+    fn sample_slots(&self, locals: &mut [Affine32], t: f32, parallel: bool, lanes: Lanes) {
         assert!(lanes.available(), "{lanes:?} sampling on a CPU without it");
         let chunk =
             |(c, out): (usize, &mut [Affine32])| self.batches.sample(self, c, out, t, lanes);
@@ -445,6 +529,14 @@ impl Binding {
     /// a time with libm's sines ([`pack::sample_packed`]): the reference
     /// the batched sampler of [`Binding::sample_into`] is tested against.
     pub fn sample_slot_f32(&self, a: &AnimSlot, t: f32) -> Affine32 {
+        let (tr, q, s) = self.sample_trs_f32(a, t);
+        trs_to_affine32(tr.truncate(), Quat::from_vec4(q), s.truncate())
+    }
+
+    /// [`sample_slot_f32`](Self::sample_slot_f32)'s translation, rotation
+    /// and scale, before they are composed (the rest pose where no channel
+    /// animates a path).
+    pub fn sample_trs_f32(&self, a: &AnimSlot, t: f32) -> (Vec4, Vec4, Vec4) {
         let tc = self.clip_time_f32(a, t);
         let rest = &self.rest[a.rest as usize];
         let mut tr = Vec4::from_array(rest.t);
@@ -462,18 +554,26 @@ impl Binding {
                 _ => s = v,
             }
         }
-        trs_to_affine32(tr.truncate(), Quat::from_vec4(q), s.truncate())
+        (tr, q, s)
     }
 
     /// Per-slot bound on the error of the f32 sampled local (see
     /// [`crate::compare`]): the f32 evaluation of the interpolant, and the
     /// f32 rounding of the clip time times the channel's rate of change.
     pub fn local_errors(&self, clips: &[Clip], flat: &Flat, t: f64) -> Vec<(usize, LocalError)> {
-        self.slots
-            .par_iter()
-            .with_min_len(1024)
-            .map(|a| (a.slot as usize, self.local_error(clips, flat, a, t)))
-            .collect()
+        let mut errors = match &self.mix {
+            Some(m) => m.local_errors(self, clips, flat, t),
+            None => self
+                .slots
+                .par_iter()
+                .with_min_len(1024)
+                .map(|a| (a.slot as usize, self.local_error(clips, flat, a, t)))
+                .collect(),
+        };
+        if let Some(tr) = &self.travel {
+            errors.extend(tr.travellers.iter().map(|x| (x.slot as usize, x.error(t))));
+        }
+        errors
     }
 
     /// The record animating `slot`, if it is animated.
@@ -484,19 +584,45 @@ impl Binding {
 
     /// The f64 reference local of animated record `a` at global time `t`.
     pub fn local_f64(&self, clips: &[Clip], flat: &Flat, a: &AnimSlot, t: f64) -> DAffine3 {
+        if let Some(m) = &self.mix {
+            return m.local_f64(self, clips, flat, a, t);
+        }
         let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
         DAffine3::from_scale_rotation_translation(s, q, tr)
     }
 
     /// [`local_errors`](Self::local_errors) of one animated record.
     pub fn local_error(&self, clips: &[Clip], flat: &Flat, a: &AnimSlot, t: f64) -> LocalError {
+        if let Some(m) = &self.mix {
+            return m.local_error(self, clips, flat, a, t);
+        }
+        let (_, _, s) = self.sample_f64(clips, &flat.placement_time, a, t);
+        let e = self.path_errors(clips, flat, a, t, 0.0);
+        LocalError {
+            translation: e[0],
+            linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
+        }
+    }
+
+    /// Per path (translation, rotation angle, scale) the error bound of
+    /// [`local_error`](Self::local_error) on the f32 sampled values; a clip
+    /// time `t` already rounded by up to `time_err` more seconds (a blended
+    /// layer's clock) adds that times the rate of change.
+    pub fn path_errors(
+        &self,
+        clips: &[Clip],
+        flat: &Flat,
+        a: &AnimSlot,
+        t: f64,
+        time_err: f64,
+    ) -> [f64; 3] {
         const U: f64 = 1.0 / (1u64 << 24) as f64;
-        let m = flat.placement_time[a.placement as usize];
+        let m = self.maps.as_deref().unwrap_or(&flat.placement_time)[a.placement as usize];
         let (_, duration, wrap) = self.placement_clip[a.placement as usize];
         let tp = m.apply(t);
-        let time_err = 4.0 * U * (m.offset.abs() + (m.speed * t).abs() + duration);
+        let time_err =
+            4.0 * U * (m.offset.abs() + (m.speed * t).abs() + duration) + m.speed.abs() * time_err;
         let tc = wrap_time(tp, duration, wrap);
-        let (_, _, s) = self.sample_f64(clips, &flat.placement_time, a, t);
         let mut e = [0.0f64; 3];
         for (p, ci) in a.paths() {
             let ch = self.source(clips, ci);
@@ -547,10 +673,7 @@ impl Binding {
             }
             e[p] = eval + rate * time_err + jump + self.key_error[ci as usize];
         }
-        LocalError {
-            translation: e[0],
-            linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
-        }
+        e
     }
 }
 

@@ -232,6 +232,19 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
                 ratio("cpu_sample_mt", "cpu_sample_1t")
             );
         }
+        // Blended layers beside one clip.
+        if get("gpu_blend").is_some() {
+            println!(
+                "{:<7} {:>9}  {} blended layers: gpu_blend {}, gpu_blend/gpu_sample {}, cpu_blend_1t {}, cpu_blend_1t/cpu_sample_1t {}",
+                "",
+                "",
+                crate::bench::BLEND_LAYERS,
+                get("gpu_blend").map_or("—".into(), |m| format!("{:.2} ms", m.ms_per_frame)),
+                ratio("gpu_blend", "gpu_sample"),
+                get("cpu_blend_1t").map_or("—".into(), |m| format!("{:.2} ms", m.ms_per_frame)),
+                ratio("cpu_blend_1t", "cpu_sample_1t")
+            );
+        }
         // Compressed keys beside the keys as authored.
         if let Some((_, _, k)) = r.keys.iter().find(|k| k.0 == shape && k.1 == nodes) {
             let (bytes, full) = k.bytes_per_key();

@@ -34,6 +34,263 @@ pub struct AnimArgs {
     /// key error.
     #[arg(long)]
     pub compress_keys: bool,
+    #[command(flatten)]
+    pub layers: LayerArgs,
+}
+
+/// Blended layers instead of one clip ([`mix_spec`]).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct LayerArgs {
+    /// Blend clips as weighted layers (at most 8 in all), each on its own
+    /// clock: CLIP is a name or an index, `@START` starts that layer's
+    /// clock at global time START (default 0). Replaces --animation.
+    #[arg(long, value_name = "CLIP:WEIGHT[@START][,…]")]
+    pub blend: Option<String>,
+    /// Additive layers, applied after the others: each clip's pose less its
+    /// reference pose (by default its own first key; or REF at its clip
+    /// time TIME), times WEIGHT. Without --blend or --crossfade they go on
+    /// top of --animation's clip.
+    #[arg(long, value_name = "CLIP:WEIGHT[:REF[@TIME]][,…]")]
+    pub additive: Option<String>,
+    /// How weighted layers combine: slerp (three.js, Bevy: successive
+    /// slerps by w/Σw, the rest pose filling below a total weight of 1) or
+    /// nlerp (ozz: the normalised weighted sum, the rest pose filling below
+    /// a total weight of 0.1).
+    #[arg(long, value_enum, default_value = "slerp")]
+    pub blend_mode: crate::anim::blend::BlendMode,
+    /// Fade from clip FROM to clip TO over DURATION seconds from global time
+    /// START: TO's clock starts at START, the weights go linearly from (1, 0)
+    /// to (0, 1). With `sync`, TO starts at FROM's normalised phase and both
+    /// play at a rate going from FROM's natural one to TO's, so strides stay
+    /// matched.
+    #[arg(long, value_name = "FROM:TO:START:DURATION[:sync]")]
+    pub crossfade: Option<String>,
+    /// Limit layers to subtrees: layer LAYER (from 0, in the order --blend,
+    /// --crossfade, --additive) moves only node NODE (a name or an index)
+    /// and what is below it, in every placement.
+    #[arg(long, value_name = "LAYER:NODE[,…]")]
+    pub mask: Option<String>,
+    /// Per-joint weights (ozz's joint_weights): layer LAYER's weight is
+    /// multiplied by W in node NODE's subtree; later entries override
+    /// earlier ones, e.g. `1:b_Spine01_02=0.5,1:b_Head_05=1`.
+    #[arg(long, value_name = "LAYER:NODE=W[,…]")]
+    pub joint_weights: Option<String>,
+}
+
+impl LayerArgs {
+    /// Whether any layer option is given.
+    pub fn blends(&self) -> bool {
+        self.blend.is_some() || self.additive.is_some() || self.crossfade.is_some()
+    }
+}
+
+/// The layers `--blend`, `--crossfade` and `--additive` ask for, in that
+/// order (additive ones last); `None` without them.
+pub(crate) fn mix_spec(
+    scene: &Scene,
+    animation: Option<&str>,
+    args: &LayerArgs,
+) -> Result<Option<crate::bind::mix::MixSpec>, Failure> {
+    use crate::anim::blend::{Clock, MAX_LAYERS, Weight};
+    use crate::bind::mix::{LayerSpec, MixSpec};
+    if !args.blends() {
+        if args.mask.is_some() || args.joint_weights.is_some() {
+            return Err(usage(
+                "--mask and --joint-weights limit layers of --blend, --crossfade or --additive; none is given"
+                    .into(),
+            ));
+        }
+        return Ok(None);
+    }
+    if animation.is_some() && (args.blend.is_some() || args.crossfade.is_some()) {
+        return Err(usage(
+            "--animation and --blend/--crossfade both choose what plays; give the clips as layers"
+                .into(),
+        ));
+    }
+    let clip = |flag: &str, name: &str| -> Result<usize, Failure> {
+        match choose_clip_for(scene, flag, Some(name.trim()))? {
+            Some(c) => Ok(c),
+            None => Err(usage(format!("{flag}: `none` is not a clip"))),
+        }
+    };
+    let number = |flag: &str, what: &str, v: &str| -> Result<f64, Failure> {
+        match v.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(usage(format!(
+                "{flag}: {what} {v:?} is not a finite number"
+            ))),
+        }
+    };
+    let weight = |flag: &str, v: &str| -> Result<f64, Failure> {
+        let w = number(flag, "weight", v)?;
+        if w < 0.0 {
+            return Err(usage(format!("{flag}: weight {w} is negative")));
+        }
+        Ok(w)
+    };
+    let mut layers = Vec::new();
+    if let Some(spec) = &args.blend {
+        for part in spec.split(',') {
+            let (head, start) = match part.rsplit_once('@') {
+                Some((h, s)) => (h, number("--blend", "start", s)?),
+                None => (part, 0.0),
+            };
+            let (name, w) = head.rsplit_once(':').ok_or_else(|| {
+                usage(format!(
+                    "--blend {part:?}: expected CLIP:WEIGHT[@START], such as Walk:0.5@1.2"
+                ))
+            })?;
+            layers.push(LayerSpec {
+                clip: clip("--blend", name)?,
+                weight: Weight::constant(weight("--blend", w)?),
+                clock: Clock::From(start),
+                additive: None,
+                mask: None,
+                joint_weights: Vec::new(),
+                placement_weights: None,
+                placement_maps: None,
+            });
+        }
+    }
+    if let Some(spec) = &args.crossfade {
+        let parts: Vec<&str> = spec.split(':').collect();
+        let sync = match parts.get(4).map(|s| s.trim()) {
+            None => false,
+            Some("sync") if parts.len() == 5 => true,
+            _ => {
+                return Err(usage(format!(
+                    "--crossfade {spec:?}: expected FROM:TO:START:DURATION[:sync]"
+                )));
+            }
+        };
+        if parts.len() < 4 {
+            return Err(usage(format!(
+                "--crossfade {spec:?}: expected FROM:TO:START:DURATION[:sync]"
+            )));
+        }
+        let (a, b) = (
+            clip("--crossfade", parts[0])?,
+            clip("--crossfade", parts[1])?,
+        );
+        let start = number("--crossfade", "start", parts[2])?;
+        let length = number("--crossfade", "duration", parts[3])?;
+        if length < 0.0 {
+            return Err(usage(format!("--crossfade: duration {length} is negative")));
+        }
+        let (da, db) = (scene.clips[a].duration, scene.clips[b].duration);
+        layers.extend(LayerSpec::crossfade((a, da), (b, db), start, length, sync));
+    }
+    if let Some(spec) = &args.additive {
+        if layers.is_empty() {
+            match choose_clip(scene, None)? {
+                Some(base) => layers.push(LayerSpec::clip(base)),
+                None => return Err(usage("--additive: the scene has no animation".into())),
+            }
+            if let Some(a) = animation {
+                match choose_clip(scene, Some(a))? {
+                    Some(c) => layers[0].clip = c,
+                    None => layers.clear(),
+                }
+            }
+        }
+        for part in spec.split(',') {
+            let mut fields = part.splitn(3, ':');
+            let (Some(name), Some(w)) = (fields.next(), fields.next()) else {
+                return Err(usage(format!(
+                    "--additive {part:?}: expected CLIP:WEIGHT[:REF[@TIME]]"
+                )));
+            };
+            let c = clip("--additive", name)?;
+            let reference = match fields.next() {
+                None => (c, 0.0),
+                Some(r) => match r.rsplit_once('@') {
+                    Some((rc, time)) => (
+                        clip("--additive", rc)?,
+                        number("--additive", "reference time", time)?,
+                    ),
+                    None => (clip("--additive", r)?, 0.0),
+                },
+            };
+            layers.push(LayerSpec {
+                clip: c,
+                weight: Weight::constant(weight("--additive", w)?),
+                clock: Clock::From(0.0),
+                additive: Some(reference),
+                mask: None,
+                joint_weights: Vec::new(),
+                placement_weights: None,
+                placement_maps: None,
+            });
+        }
+    }
+    if layers.len() > MAX_LAYERS {
+        return Err(usage(format!(
+            "{} animation layers; at most {MAX_LAYERS} can be blended",
+            layers.len()
+        )));
+    }
+    let layer_node = |flag: &str, part: &str, spec: &str| -> Result<(usize, u32), Failure> {
+        let bad = || {
+            usage(format!(
+                "{flag} {part:?}: expected {spec} (LAYER counts from 0 in the order --blend, --crossfade, --additive)"
+            ))
+        };
+        let (l, node) = part.split_once(':').ok_or_else(bad)?;
+        let l: usize = l.trim().parse().map_err(|_| bad())?;
+        if l >= layers.len() {
+            return Err(usage(format!(
+                "{flag} {part:?}: no layer {l}; the layers are 0 to {}",
+                layers.len() - 1
+            )));
+        }
+        let node = node.trim();
+        let found = scene
+            .nodes
+            .iter()
+            .position(|n| n.name.as_deref() == Some(node))
+            .or_else(|| {
+                node.parse::<usize>()
+                    .ok()
+                    .filter(|&i| i < scene.nodes.len())
+            });
+        match found {
+            Some(n) => Ok((l, n as u32)),
+            None => Err(usage(format!(
+                "{flag} {part:?}: {} has no node named {node:?}",
+                scene.file.display()
+            ))),
+        }
+    };
+    let mut masks = Vec::new();
+    if let Some(spec) = &args.mask {
+        for part in spec.split(',') {
+            masks.push(layer_node("--mask", part, "LAYER:NODE")?);
+        }
+    }
+    let mut joint = Vec::new();
+    if let Some(spec) = &args.joint_weights {
+        for part in spec.split(',') {
+            let Some((head, w)) = part.rsplit_once('=') else {
+                return Err(usage(format!(
+                    "--joint-weights {part:?}: expected LAYER:NODE=W, such as 1:b_Spine01_02=0.5"
+                )));
+            };
+            let w = weight("--joint-weights", w)? as f32;
+            let (l, n) = layer_node("--joint-weights", head, "LAYER:NODE=W")?;
+            joint.push((l, n, w));
+        }
+    }
+    for (l, n) in masks {
+        layers[l].mask = Some(n);
+    }
+    for (l, n, w) in joint {
+        layers[l].joint_weights.push((n, w));
+    }
+    Ok(Some(MixSpec {
+        layers,
+        mode: args.blend_mode,
+    }))
 }
 
 /// A failed command and the exit status it maps to.
@@ -187,6 +444,15 @@ pub(crate) fn frames_bar(frames: usize, prefix: &'static str) -> indicatif::Prog
 
 /// The clip `--animation` asks for (default: the first, if any).
 pub(crate) fn choose_clip(scene: &Scene, arg: Option<&str>) -> Result<Option<usize>, Failure> {
+    choose_clip_for(scene, "--animation", arg)
+}
+
+/// [`choose_clip`] for option `flag`, named in the messages.
+pub(crate) fn choose_clip_for(
+    scene: &Scene,
+    flag: &str,
+    arg: Option<&str>,
+) -> Result<Option<usize>, Failure> {
     let n = scene.clips.len();
     match arg {
         None => Ok((n > 0).then_some(0)),
@@ -197,7 +463,7 @@ pub(crate) fn choose_clip(scene: &Scene, arg: Option<&str>) -> Result<Option<usi
                     Ok(Some(i))
                 } else {
                     Err(usage(format!(
-                        "--animation {i} is out of range: {} has {n} animations",
+                        "{flag} {i} is out of range: {} has {n} animations",
                         scene.file.display()
                     )))
                 };
@@ -215,7 +481,7 @@ pub(crate) fn choose_clip(scene: &Scene, arg: Option<&str>) -> Result<Option<usi
                         .map(|(i, c)| format!("{i}: {}", c.name.as_deref().unwrap_or("(unnamed)")))
                         .collect();
                     usage(format!(
-                        "--animation {a:?}: {} has no animation of that name (animations: {})",
+                        "{flag} {a:?}: {} has no animation of that name (animations: {})",
                         scene.file.display(),
                         if names.is_empty() {
                             "none".into()
@@ -282,21 +548,30 @@ impl<'a> Setup<'a> {
         check_host_memory(scene, HOST_BYTES_PER_NODE)?;
         let flat = flat::flatten(scene);
         let rest32 = cpu::locals_f32(&flat.local);
-        let anim = match choose_clip(scene, args.animation.as_deref())? {
-            Some(i) => {
+        let mix = mix_spec(scene, args.animation.as_deref(), &args.layers)?;
+        let keys = if args.compress_keys {
+            Keys::Compressed
+        } else {
+            Keys::Full
+        };
+        let anim = match (mix, choose_clip(scene, args.animation.as_deref())?) {
+            (Some(m), _) => {
+                let (binding, warnings) = Binding::mixed(scene, &flat, &m, args.wrap, keys)?;
+                for w in warnings {
+                    eprintln!("warning: {w}");
+                }
+                let clip = &scene.clips[binding.clip];
+                Some((binding, clip))
+            }
+            (None, Some(i)) => {
                 let clip = &scene.clips[i];
-                let keys = if args.compress_keys {
-                    Keys::Compressed
-                } else {
-                    Keys::Full
-                };
                 let (binding, warnings) = Binding::with_keys(scene, &flat, i, args.wrap, keys)?;
                 for w in warnings {
                     eprintln!("warning: {w}");
                 }
                 Some((binding, clip))
             }
-            None => None,
+            (None, None) => None,
         };
         Ok(Setup {
             scene,
@@ -321,6 +596,47 @@ impl<'a> Setup<'a> {
     }
 
     pub fn describe(&self) -> String {
+        if let Some((b, _)) = &self.anim
+            && let Some(m) = &b.mix
+        {
+            let layers: Vec<String> = m
+                .layers
+                .iter()
+                .map(|l| {
+                    let name = self.scene.clips[l.spec.clip]
+                        .name
+                        .as_deref()
+                        .unwrap_or("(unnamed)");
+                    format!(
+                        "{}{} {name:?} weight {}",
+                        if l.spec.additive.is_some() {
+                            "additive "
+                        } else {
+                            ""
+                        },
+                        l.spec.clip,
+                        if l.spec.weight.from == l.spec.weight.to {
+                            format!("{}", l.spec.weight.from)
+                        } else {
+                            format!(
+                                "{}→{} over {}..{} s",
+                                l.spec.weight.from,
+                                l.spec.weight.to,
+                                l.spec.weight.start,
+                                l.spec.weight.end
+                            )
+                        }
+                    )
+                })
+                .collect();
+            return format!(
+                "{} blended layers ({:?}: {}; {} animated slots)",
+                m.layers.len(),
+                m.mode,
+                layers.join(", "),
+                b.slots.len()
+            );
+        }
         match &self.anim {
             Some((b, clip)) => format!(
                 "animation {} {:?} ({:.3} s, wrap {:?}, {} animated slots)",

@@ -21,7 +21,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
         return view(
             desc,
             &scene,
-            None,
+            (None, None),
             None,
             Default::default(),
             Default::default(),
@@ -36,6 +36,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
         time: 2.0,
         wrap: None,
         compress_keys: false,
+        layers: Default::default(),
     };
     let output = PathBuf::from("orrery-default.png");
     println!(

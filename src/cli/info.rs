@@ -51,12 +51,16 @@ pub struct Shape {
 
 impl Shape {
     pub fn of(scene: &Scene) -> Shape {
-        let flat = flat::flatten(scene);
+        Shape::of_flat(scene, &flat::flatten(scene))
+    }
+
+    /// [`Shape::of`] a scene already flattened.
+    pub fn of_flat(scene: &Scene, flat: &flat::Flat) -> Shape {
         let widths = (0..flat.levels())
             .map(|l| flat.level_range(l).len())
             .collect();
         let (animation_record_bytes, key_bytes) = match (!scene.clips.is_empty())
-            .then(|| Binding::new(scene, &flat, 0, None))
+            .then(|| Binding::new(scene, flat, 0, None))
             .and_then(Result::ok)
         {
             Some((b, _)) => (
@@ -69,7 +73,7 @@ impl Shape {
             ),
             None => (0, 0),
         };
-        let (placement_list_bytes, mesh_bytes) = crate::gpu::draw::device_bytes(scene, &flat);
+        let (placement_list_bytes, mesh_bytes) = crate::gpu::draw::device_bytes(scene, flat);
         Shape {
             source_nodes: scene.nodes.len(),
             roots: scene.roots.len(),
@@ -97,7 +101,8 @@ impl Shape {
 
 /// Writes the report of `scene` to `out`.
 pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
-    let shape = Shape::of(scene);
+    let flat = flat::flatten(scene);
+    let shape = Shape::of_flat(scene, &flat);
     writeln!(out, "scene: {}", scene.file.display())?;
     if let Some((i, n)) = scene.scene_index {
         writeln!(out, "glTF scene: {i} of {n} (0-based)")?;
@@ -153,6 +158,23 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
             },
             c.wrap
         )?;
+        if let Some(st) = crate::bind::stride::measure(scene, &flat, i) {
+            let feet: Vec<String> = st
+                .feet
+                .iter()
+                .map(|f| format!("{} {:.3}", f.name, f.skate))
+                .collect();
+            writeln!(
+                out,
+                "    stride: ground speed {:.4} units/s heading ({:.3}, {:.3}) in x, z; \
+                 foot skate {:.3} (planted feet's speed / body speed: {})",
+                st.speed,
+                st.heading.x,
+                st.heading.z,
+                st.skate(),
+                feet.join(", ")
+            )?;
+        }
         for ch in &c.channels {
             if ch.path == crate::anim::Path::Rotation
                 && matches!(

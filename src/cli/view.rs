@@ -25,6 +25,8 @@ pub struct Args {
     animation: Option<String>,
     #[arg(long, value_enum)]
     wrap: Option<Wrap>,
+    #[command(flatten)]
+    layers: super::common::LayerArgs,
     #[arg(long, value_enum, default_value = "fifo")]
     present_mode: crate::gpu::present::PresentMode,
     #[arg(long, value_enum, default_value = "seed")]
@@ -47,10 +49,11 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
         Some(s) => load(s, args.scene_index)?,
         None => edit_scene(builtin::load(builtin::default_name())?)?,
     };
+    let mix = super::common::mix_spec(&scene, args.animation.as_deref(), &args.layers)?;
     view(
         desc,
         &scene,
-        args.animation.as_deref(),
+        (args.animation.as_deref(), mix),
         args.wrap,
         args.present_mode,
         args.trackball,
@@ -65,7 +68,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
 pub(crate) fn view(
     desc: &ContextDesc,
     scene: &Scene,
-    animation: Option<&str>,
+    (animation, mix): (Option<&str>, Option<crate::bind::mix::MixSpec>),
     wrap: Option<Wrap>,
     present_mode: crate::gpu::present::PresentMode,
     trackball: crate::camera::TrackballMode,
@@ -74,7 +77,10 @@ pub(crate) fn view(
     ui: bool,
     drawing: Drawing,
 ) -> Result<ExitCode, Failure> {
-    let clip = choose_clip(scene, animation)?;
+    let clip = match &mix {
+        Some(m) => m.layers.first().map(|l| l.clip),
+        None => choose_clip(scene, animation)?,
+    };
     super::common::check_host_memory(scene, super::common::HOST_BYTES_PER_NODE)?;
     let flat = flat::flatten(scene);
     let options = crate::view::ViewOptions {
@@ -82,6 +88,7 @@ pub(crate) fn view(
         trackball,
         size,
         animation: clip,
+        mix,
         wrap,
         quit_after,
         samples: drawing.msaa,

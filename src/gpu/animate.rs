@@ -26,6 +26,8 @@ struct Params {
     placements_base: u32,
     first: u32,
     locals_base: u32,
+    /// 1: write translation, rotation and scale for the blend pass.
+    trs_out: u32,
 }
 
 /// One sampling dispatch: records `first .. first + count` of a window of
@@ -67,7 +69,8 @@ const ENTRIES: [((u32, u32), (&str, &[u8])); 19] = [
     ((7, 4), spirv!("sample", "sample_7_4")),
 ];
 
-pub struct Animator {
+/// One binding's sampler: its key data and dispatches.
+struct Sampler {
     layout: ComputeLayout,
     /// Per entry of [`ENTRIES`], null where no record is of its kind.
     pipelines: [vk::Pipeline; ENTRIES.len()],
@@ -84,9 +87,15 @@ pub struct Animator {
 
 const RECORD_BYTES: u64 = std::mem::size_of::<AnimSlot>() as u64;
 
-impl Animator {
-    /// Uploads the binding; `locals` is the propagation pass's locals buffer.
-    pub fn new(ctx: &Context, binding: &Binding, locals: Windowed) -> Result<Animator, GpuError> {
+impl Sampler {
+    /// Uploads the binding, whose records write `locals` (the propagation
+    /// pass's locals, or with `trs_out` a blended layer's poses).
+    fn new(
+        ctx: &Context,
+        binding: &Binding,
+        locals: Windowed,
+        trs_out: bool,
+    ) -> Result<Sampler, GpuError> {
         let mut clip: Vec<u32> = Vec::new();
         // A channel header is one vec4: key times' start, key count with the
         // interpolation in the top 4 bits, values' start, keys per second.
@@ -190,7 +199,7 @@ impl Animator {
         let clip_buf = bufs.pop().unwrap();
         let slots = bufs.pop().unwrap();
 
-        let mut a = Animator {
+        let mut a = Sampler {
             layout: ComputeLayout::null(),
             pipelines: [vk::Pipeline::null(); ENTRIES.len()],
             pool: vk::DescriptorPool::null(),
@@ -206,6 +215,7 @@ impl Animator {
                 placements_base,
                 first: 0,
                 locals_base: 0,
+                trs_out: trs_out as u32,
             },
             records,
             locals: lw,
@@ -249,7 +259,7 @@ impl Animator {
     }
 
     /// Records the sampling dispatch for global time `time` (seconds).
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
+    fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
         if self.params.count == 0 {
             return;
         }
@@ -296,7 +306,7 @@ impl Animator {
         }
     }
 
-    pub fn destroy(self, ctx: &Context) {
+    fn destroy(self, ctx: &Context) {
         ctx.destroy_storage_set(StorageSet {
             pool: self.pool,
             set: self.set,
@@ -308,5 +318,266 @@ impl Animator {
         ctx.destroy_buffer(self.poses);
         ctx.destroy_buffer(self.clip);
         ctx.destroy_buffer(self.slots);
+    }
+}
+
+/// The GPU animation pass of one [`Binding`]: its sampler, or for blended
+/// layers ([`crate::bind::mix`]) each layer's sampler writing its poses,
+/// then the blend pass ([`MixPass`]) writing the locals.
+pub struct Animator {
+    sampler: Option<Sampler>,
+    mix: Option<MixPass>,
+}
+
+impl Animator {
+    /// Uploads the binding; `locals` is the propagation pass's locals buffer.
+    pub fn new(ctx: &Context, binding: &Binding, locals: Windowed) -> Result<Animator, GpuError> {
+        Ok(match &binding.mix {
+            None => Animator {
+                sampler: Some(Sampler::new(ctx, binding, locals, false)?),
+                mix: None,
+            },
+            Some(m) => Animator {
+                sampler: None,
+                mix: Some(MixPass::new(ctx, binding, m, locals)?),
+            },
+        })
+    }
+
+    /// Records the animation pass for global time `time` (seconds).
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
+        if let Some(s) = &self.sampler {
+            s.record(ctx, cmd, time);
+        }
+        if let Some(m) = &self.mix {
+            m.record(ctx, cmd, time);
+        }
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        if let Some(s) = self.sampler {
+            s.destroy(ctx);
+        }
+        if let Some(m) = self.mix {
+            m.destroy(ctx);
+        }
+    }
+}
+
+/// Push constants of `mix_layers` (`shaders/mix.wgsl`), in WGSL order.
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct MixParams {
+    count: u32,
+    layers: u32,
+    mode: u32,
+    additive: u32,
+    union_count: u32,
+    pad: [u32; 3],
+    weights: [f32; 8],
+}
+
+/// Blended layers on the GPU: per layer a sampler writing its poses into
+/// a buffer of its own, then one invocation per animated slot blending
+/// them into the locals (`shaders/mix.wgsl`). Every buffer is one storage
+/// binding.
+struct MixPass {
+    samplers: Vec<Sampler>,
+    /// Per layer its poses; then the union records, rest poses, reference
+    /// poses, joint-weight groups.
+    buffers: Vec<Buffer>,
+    layout: ComputeLayout,
+    pipeline: vk::Pipeline,
+    set: StorageSet,
+    params: MixParams,
+    /// Per layer: its weight and clock.
+    layers: Vec<(crate::anim::blend::Weight, crate::anim::blend::Clock)>,
+}
+
+impl MixPass {
+    fn new(
+        ctx: &Context,
+        top: &Binding,
+        mix: &crate::bind::mix::Mix,
+        locals: Windowed,
+    ) -> Result<MixPass, GpuError> {
+        let n = top.slots.len();
+        let range = ctx.max_storage_range();
+        let too_large = |buffer: &'static str, per: u64, items: u64| GpuError::TooLarge {
+            buffer,
+            unit: "animated slots",
+            nodes: items as usize,
+            per_node: per,
+            bytes: items * per,
+            limit: range,
+            max_nodes: range / per,
+        };
+        if !locals.window.whole() {
+            let w = locals.window;
+            return Err(too_large(
+                "locals (of a blended scene)",
+                w.item_bytes,
+                w.count as u64,
+            ));
+        }
+        let window = Window::new(n as u32, 48, range);
+        if !window.whole() {
+            return Err(too_large("blended layer poses", 48, n as u64));
+        }
+        let pose_bytes = window.buffer_bytes();
+        let records: Vec<[u32; 4]> = top
+            .slots
+            .iter()
+            .zip(mix.masks.iter().zip(&mix.group_of))
+            .map(|(a, (&m, &g))| [a.slot, a.rest, m, g])
+            .collect();
+        let rest: Vec<f32> = top
+            .rest
+            .iter()
+            .flat_map(|r| [r.t, r.q, r.s])
+            .flatten()
+            .collect();
+        let refs: Vec<f32> = mix
+            .refs
+            .iter()
+            .flat_map(|r| [r.t, r.q, r.s])
+            .flatten()
+            .collect();
+        let groups: Vec<f32> = mix.groups.iter().flatten().copied().collect();
+        let bytes = |b: &[u8]| b.len().max(16) as u64;
+        let (records, rest, refs, groups) = (
+            bytemuck::cast_slice::<[u32; 4], u8>(&records),
+            bytemuck::cast_slice::<f32, u8>(&rest),
+            bytemuck::cast_slice::<f32, u8>(&refs),
+            bytemuck::cast_slice::<f32, u8>(&groups),
+        );
+        let mut specs: Vec<(&str, u64, Option<&[u8]>)> =
+            vec![("mix layer poses", pose_bytes, None); mix.layers.len()];
+        specs.extend([
+            ("mix_slots", bytes(records), Some(records)),
+            ("mix rest", bytes(rest), Some(rest)),
+            ("mix refs", bytes(refs), Some(refs)),
+            ("mix joint weights", bytes(groups), Some(groups)),
+        ]);
+        let buffers = ctx.create_storage_buffers(&specs)?;
+        let mut additive = 0u32;
+        for l in 0..mix.layers.len() {
+            if mix.is_additive(l) {
+                additive |= 1 << l;
+            }
+        }
+        let mut m = MixPass {
+            samplers: Vec::new(),
+            buffers,
+            layout: ComputeLayout::null(),
+            pipeline: vk::Pipeline::null(),
+            set: StorageSet::null(),
+            params: MixParams {
+                count: n as u32,
+                layers: mix.layers.len() as u32,
+                mode: mix.mode.code(),
+                additive,
+                union_count: n as u32,
+                ..Default::default()
+            },
+            layers: mix
+                .layers
+                .iter()
+                .map(|l| (l.spec.weight, l.spec.clock))
+                .collect(),
+        };
+        // Each object is stored in `m` as soon as it exists, so one
+        // `destroy` cleans up after a failure (null handles are ignored).
+        let made = (|| {
+            for (l, layer) in mix.layers.iter().enumerate() {
+                let poses = Windowed {
+                    buffer: &m.buffers[l],
+                    window,
+                };
+                let s = Sampler::new(ctx, &layer.binding, poses, true)?;
+                m.samplers.push(s);
+            }
+            m.layout =
+                ctx.create_compute_layout("mix", 13, std::mem::size_of::<MixParams>() as u32)?;
+            m.pipeline = ctx.create_compute_pipeline(&m.layout, spirv!("mix", "mix_layers"))?;
+            let k = mix.layers.len();
+            let mut bound: Vec<Bound> = vec![
+                Bound::Whole(&m.buffers[k]),
+                Bound::Whole(&m.buffers[k + 1]),
+                Bound::Whole(&m.buffers[k + 2]),
+                Bound::Whole(locals.buffer),
+            ];
+            // Layers past the last are never read: bound to the first's.
+            bound.extend((0..8).map(|l| Bound::Whole(&m.buffers[l.min(k - 1)])));
+            bound.push(Bound::Whole(&m.buffers[k + 3]));
+            m.set = ctx.create_windowed_set(m.layout.set_layout, &bound)?;
+            Ok(())
+        })();
+        match made {
+            Ok(()) => Ok(m),
+            Err(e) => {
+                m.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
+        for (s, (_, clock)) in self.samplers.iter().zip(&self.layers) {
+            s.record(ctx, cmd, clock.at(time as f64) as f32);
+        }
+        let mut params = self.params;
+        for (l, (w, _)) in self.layers.iter().enumerate() {
+            params.weights[l] = w.at(time as f64) as f32;
+        }
+        let d = &ctx.device;
+        let barrier = [vk::MemoryBarrier::default()
+            .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+            .dst_access_mask(vk::AccessFlags::SHADER_READ)];
+        // SAFETY: handles owned by `self`; push constants match the layout;
+        // the barrier orders the layers' pose writes before the blend reads.
+        unsafe {
+            d.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            );
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.layout.layout,
+                0,
+                &[self.set.set],
+                &[],
+            );
+            d.cmd_push_constants(
+                cmd,
+                self.layout.layout,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&params),
+            );
+            let [x, y, z] = dispatch_grid(ctx, params.count);
+            if params.count > 0 {
+                d.cmd_dispatch(cmd, x, y, z);
+            }
+        }
+    }
+
+    fn destroy(self, ctx: &Context) {
+        ctx.destroy_storage_set(self.set);
+        ctx.destroy_pipeline(self.pipeline);
+        ctx.destroy_compute_layout(self.layout);
+        for s in self.samplers {
+            s.destroy(ctx);
+        }
+        for b in self.buffers.into_iter().rev() {
+            ctx.destroy_buffer(b);
+        }
     }
 }

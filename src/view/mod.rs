@@ -85,6 +85,8 @@ pub struct ViewOptions {
     pub trackball: TrackballMode,
     pub size: (u32, u32),
     pub animation: Option<usize>,
+    /// Blended layers instead of `animation`, until another clip is chosen.
+    pub mix: Option<crate::bind::mix::MixSpec>,
     pub wrap: Option<Wrap>,
     /// Quit after this many seconds (for tests and demos).
     pub quit_after: Option<f64>,
@@ -329,8 +331,17 @@ impl App<'_> {
             r.ctx.wait_idle()?;
             old.destroy(&r.ctx);
         }
-        r.binding = match self.clip {
-            Some(c) if c < self.scene.clips.len() => {
+        r.binding = match (&self.options.mix, self.clip) {
+            (Some(m), Some(_)) => Binding::mixed(
+                self.scene,
+                self.flat,
+                m,
+                self.options.wrap,
+                crate::bind::Keys::Full,
+            )
+            .ok()
+            .map(|b| b.0),
+            (None, Some(c)) if c < self.scene.clips.len() => {
                 Binding::new(self.scene, self.flat, c, self.options.wrap)
                     .ok()
                     .map(|b| b.0)
@@ -578,6 +589,7 @@ impl App<'_> {
             return Ok(());
         }
         self.clip = Some(n);
+        self.options.mix = None;
         self.time = 0.0;
         self.restage()?;
         println!(
@@ -585,6 +597,64 @@ impl App<'_> {
             self.scene.clips[n].name.as_deref().unwrap_or("(unnamed)")
         );
         Ok(())
+    }
+
+    /// Crossfades from what plays now to clip `to` over
+    /// [`panels::FADE_SECONDS`] from the shown time: from the one clip, or
+    /// from the heaviest normal layer of a blend, which keeps its clock.
+    /// `sync` matches strides (from one clip on the global clock only).
+    fn crossfade(&mut self, to: usize, sync: bool) -> Result<(), GpuError> {
+        use crate::bind::mix::{LayerSpec, MixSpec};
+        let clips = &self.scene.clips;
+        if to >= clips.len() {
+            return Ok(());
+        }
+        let now = self.time;
+        let (from, mode) = match &self.options.mix {
+            None => match self.clip {
+                Some(c) => (LayerSpec::clip(c), crate::anim::blend::BlendMode::Slerp),
+                None => return self.choose_clip(to),
+            },
+            Some(m) => {
+                let heaviest = m
+                    .layers
+                    .iter()
+                    .filter(|l| l.additive.is_none())
+                    .max_by(|a, b| a.weight.at(now).total_cmp(&b.weight.at(now)));
+                match heaviest {
+                    Some(l) => (l.clone(), m.mode),
+                    None => return self.choose_clip(to),
+                }
+            }
+        };
+        let global = from.clock == crate::anim::blend::Clock::From(0.0);
+        let sync = sync && global && self.options.mix.is_none();
+        let [mut a, b] = LayerSpec::crossfade(
+            (from.clip, clips[from.clip].duration),
+            (to, clips[to].duration),
+            now,
+            panels::FADE_SECONDS,
+            sync,
+        );
+        if !sync {
+            a.clock = from.clock;
+        }
+        a.mask = from.mask;
+        a.joint_weights = from.joint_weights.clone();
+        let name = |c: usize| clips[c].name.clone().unwrap_or_else(|| format!("{c}"));
+        println!(
+            "crossfade: {} → {} over {} s from t = {now:.3} s{}",
+            name(from.clip),
+            name(to),
+            panels::FADE_SECONDS,
+            if sync { ", strides matched" } else { "" }
+        );
+        self.clip = Some(from.clip);
+        self.options.mix = Some(MixSpec {
+            layers: vec![a, b],
+            mode,
+        });
+        self.restage()
     }
 
     /// Rebuilds the GPU stage (clip, wrap, samples or skinning changed)
@@ -636,6 +706,7 @@ impl App<'_> {
             drawn: presenter.last_drawn,
             instances: stage.renderer.instance_count,
             selected: self.selected.as_ref(),
+            mix: self.options.mix.as_ref(),
             ui_cpu_ms: self.ui_cpu.0 / self.ui_cpu.1.max(1) as f64,
         };
         let clock = Instant::now();
@@ -668,6 +739,7 @@ impl App<'_> {
                 self.restage()?;
             }
             Action::Clip(n) => self.choose_clip(n)?,
+            Action::Crossfade { to, sync } => self.crossfade(to, sync)?,
             Action::Trackball(mode) => {
                 if let Some(r) = self.running.as_mut() {
                     r.trackball.mode = mode;

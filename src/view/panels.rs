@@ -60,6 +60,8 @@ pub(super) struct Model<'a> {
     /// Placements with a mesh (drawn, as impostors or culled).
     pub instances: u64,
     pub selected: Option<&'a Selected>,
+    /// The blended layers playing, if any.
+    pub mix: Option<&'a crate::bind::mix::MixSpec>,
     /// CPU milliseconds the last UI frame took to build, tessellate and
     /// upload.
     pub ui_cpu_ms: f64,
@@ -77,6 +79,12 @@ pub(super) enum Action {
     Speed(f64),
     Wrap(Wrap),
     Clip(usize),
+    /// Crossfade from what plays to a clip over [`FADE_SECONDS`]; `sync`:
+    /// matching strides.
+    Crossfade {
+        to: usize,
+        sync: bool,
+    },
     Trackball(TrackballMode),
     Samples(u32),
     Impostors(f32),
@@ -200,7 +208,12 @@ impl Tree {
     }
 }
 
+/// How long the Clips panel's crossfades take.
+pub(super) const FADE_SECONDS: f64 = 0.5;
+
 pub(super) struct Panels {
+    /// Whether the Clips panel's crossfades synchronise strides.
+    fade_sync: bool,
     /// (seconds since the window opened, frame milliseconds).
     frame_ms: VecDeque<(f64, f64)>,
     /// Frames per second the timeline counts frames at.
@@ -219,6 +232,7 @@ pub(super) struct Panels {
 impl Panels {
     pub fn new() -> Panels {
         Panels {
+            fade_sync: false,
             frame_ms: VecDeque::new(),
             frame_rate: 30.0,
             repr: Repr::Quaternion,
@@ -266,7 +280,10 @@ impl Panels {
             .show(ui, |ui| {
                 egui::CollapsingHeader::new("Clips")
                     .default_open(true)
-                    .show(ui, |ui| clips(ui, m, &mut actions));
+                    .show(ui, |ui| clips(ui, m, &mut self.fade_sync, &mut actions));
+                egui::CollapsingHeader::new("Layers")
+                    .default_open(m.mix.is_some())
+                    .show(ui, |ui| layers(ui, m));
                 egui::CollapsingHeader::new("View")
                     .default_open(true)
                     .show(ui, |ui| controls(ui, m, &mut actions));
@@ -549,7 +566,7 @@ impl Panels {
     }
 }
 
-fn clips(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
+fn clips(ui: &mut egui::Ui, m: &Model, sync: &mut bool, actions: &mut Vec<Action>) {
     if m.scene.clips.is_empty() {
         ui.label("no animations");
         return;
@@ -563,10 +580,85 @@ fn clips(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
             c.duration,
             interps.join(", ")
         );
-        if ui.selectable_label(m.clip == Some(i), text).clicked() && m.clip != Some(i) {
-            actions.push(Action::Clip(i));
-        }
+        ui.horizontal(|ui| {
+            let fade = ui
+                .small_button("fade")
+                .on_hover_text(format!("crossfade to this clip over {FADE_SECONDS} s"));
+            if fade.clicked() {
+                actions.push(Action::Crossfade { to: i, sync: *sync });
+            }
+            if ui.selectable_label(m.clip == Some(i), text).clicked()
+                && (m.clip != Some(i) || m.mix.is_some())
+            {
+                actions.push(Action::Clip(i));
+            }
+        });
     }
+    ui.checkbox(sync, "fades match strides (sync)");
+}
+
+/// The blended layers: clip, weight and clock time now, mask and joint
+/// weights.
+fn layers(ui: &mut egui::Ui, m: &Model) {
+    use crate::anim::blend::Clock;
+    let Some(mix) = m.mix else {
+        ui.label("one clip per placement");
+        return;
+    };
+    ui.label(format!("blend mode: {:?}", mix.mode).to_lowercase());
+    let node = |n: u32| {
+        m.scene.nodes[n as usize]
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("node {n}"))
+    };
+    egui::Grid::new("layers").num_columns(4).show(ui, |ui| {
+        ui.strong("layer");
+        ui.strong("weight");
+        ui.strong("clock");
+        ui.strong("limits");
+        ui.end_row();
+        for (i, l) in mix.layers.iter().enumerate() {
+            let clip = &m.scene.clips[l.clip];
+            let kind = match l.additive {
+                Some((r, at)) => format!(
+                    " + (ref {} @ {at:.2})",
+                    m.scene.clips[r].name.as_deref().unwrap_or("?")
+                ),
+                None => String::new(),
+            };
+            mono(
+                ui,
+                format!("{i}. {}{kind}", clip.name.as_deref().unwrap_or("(unnamed)")),
+            );
+            mono(ui, format!("{:.3}", l.weight.at(m.time)));
+            let sync = if matches!(l.clock, Clock::Sync { .. }) {
+                " sync"
+            } else {
+                ""
+            };
+            mono(ui, format!("{:.3} s{sync}", l.clock.at(m.time)));
+            let mut limits: Vec<String> = l
+                .mask
+                .map(|n| format!("mask {}", node(n)))
+                .into_iter()
+                .collect();
+            limits.extend(
+                l.joint_weights
+                    .iter()
+                    .map(|&(n, w)| format!("{}×{w}", node(n))),
+            );
+            mono(
+                ui,
+                if limits.is_empty() {
+                    "—".into()
+                } else {
+                    limits.join(", ")
+                },
+            );
+            ui.end_row();
+        }
+    });
 }
 
 fn controls(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {

@@ -1,0 +1,925 @@
+//! Blended layers bound to a flattened scene: each layer a [`Binding`] of
+//! one clip that every placement plays on the layer's clock, the union of
+//! their animated slots, and the reference poses of the additive layers.
+//! The blend itself is [`crate::anim::blend`]'s, per channel; this module
+//! runs it per slot in f64 (the reference) and in f32 (the GPU's formula,
+//! `shaders/mix.wgsl`), and bounds the f32 result's error.
+
+use glam::{DAffine3, DQuat, DVec3, Quat, Vec3, Vec4};
+use rayon::prelude::*;
+
+use super::{AnimSlot, Binding, GpuTrs, KeySummary, Keys, LocalError, trs_to_affine32};
+use crate::{
+    anim::{
+        Clip, Wrap,
+        blend::{self, BlendMode, Clock, MAX_LAYERS, Weight},
+        sample,
+    },
+    flat::Flat,
+    math::Affine32,
+    scene::{Local, Scene, SceneError},
+};
+
+const U: f64 = 1.0 / (1u64 << 24) as f64;
+
+fn gamma(n: f64) -> f64 {
+    n * U / (1.0 - n * U)
+}
+
+/// What a layer plays, how much, and when.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LayerSpec {
+    /// Index into `Scene::clips`.
+    pub clip: usize,
+    pub weight: Weight,
+    pub clock: Clock,
+    /// An additive layer's reference: a clip (index) and its clip time.
+    pub additive: Option<(usize, f64)>,
+    /// Limits the layer to the subtree of this node (itself included), in
+    /// every placement; `None`: the whole scene.
+    pub mask: Option<u32>,
+    /// Per-joint weights, as ozz's `joint_weights`: each `(node, w)` in
+    /// order sets the factor of the layer's weight in that node's subtree
+    /// (later ones override); 1 elsewhere.
+    pub joint_weights: Vec<(u32, f32)>,
+    /// Per placement (index of `Flat::placement_time`), a factor of the
+    /// layer's weight (a locomotion blend's); `None`: 1.
+    pub placement_weights: Option<Vec<f32>>,
+    /// Per placement, its clip-time map for this layer, replacing the
+    /// flattened scene's (a locomotion blend's shared phase).
+    pub placement_maps: Option<Vec<crate::anim::TimeMap>>,
+}
+
+impl LayerSpec {
+    /// A whole-scene, full-weight layer of `clip` on the global clock.
+    pub fn clip(clip: usize) -> LayerSpec {
+        LayerSpec {
+            clip,
+            weight: Weight::constant(1.0),
+            clock: Clock::From(0.0),
+            additive: None,
+            mask: None,
+            joint_weights: Vec::new(),
+            placement_weights: None,
+            placement_maps: None,
+        }
+    }
+
+    /// A crossfade from clip `a` (duration `da`, on the global clock) to
+    /// clip `b` (duration `db`) over `start .. start + length`: `b`'s clock
+    /// starts at `start` and the weights go linearly from (1, 0) to (0, 1);
+    /// with `sync` both play one normalised phase ([`Clock::Sync`]).
+    pub fn crossfade(
+        (a, da): (usize, f64),
+        (b, db): (usize, f64),
+        start: f64,
+        length: f64,
+        sync: bool,
+    ) -> [LayerSpec; 2] {
+        let ramp = |from: f64, to: f64| Weight {
+            from,
+            to,
+            start,
+            end: start + length,
+        };
+        let clock = |which: u8| {
+            if sync {
+                Clock::Sync {
+                    from: da,
+                    to: db,
+                    start,
+                    length,
+                    which,
+                }
+            } else if which == 0 {
+                Clock::From(0.0)
+            } else {
+                Clock::From(start)
+            }
+        };
+        [
+            LayerSpec {
+                weight: ramp(1.0, 0.0),
+                clock: clock(0),
+                ..LayerSpec::clip(a)
+            },
+            LayerSpec {
+                weight: ramp(0.0, 1.0),
+                clock: clock(1),
+                ..LayerSpec::clip(b)
+            },
+        ]
+    }
+}
+
+/// Layers (normal ones in order, additive ones after) and the blend mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MixSpec {
+    pub layers: Vec<LayerSpec>,
+    pub mode: BlendMode,
+}
+
+/// One bound layer.
+#[derive(Debug, Clone)]
+pub struct MixLayer {
+    pub spec: LayerSpec,
+    /// Its clip bound for every placement; each record's `slot` is its
+    /// union index (where the GPU sampler writes its pose).
+    pub binding: Binding,
+    /// Per union entry: the index of its record in `binding.slots`, or
+    /// `u32::MAX` where the layer does not animate it.
+    pub record_of: Vec<u32>,
+}
+
+/// Bound layers: see the [module](self).
+#[derive(Debug, Clone)]
+pub struct Mix {
+    pub mode: BlendMode,
+    pub layers: Vec<MixLayer>,
+    /// Per union entry: bit `8·path + layer` set where the layer animates
+    /// that path (0 translation, 1 rotation, 2 scale).
+    pub masks: Vec<u32>,
+    /// Per additive layer, per union entry: its reference pose, f32 (as
+    /// the GPU reads it) and f64.
+    pub refs: Vec<GpuTrs>,
+    refs64: Vec<(DVec3, DQuat, DVec3)>,
+    /// Distinct per-layer weight factors, joint times placement (group 0:
+    /// all 1), and each union entry's group.
+    pub groups: Vec<[f32; MAX_LAYERS]>,
+    pub group_of: Vec<u32>,
+}
+
+/// One layer's value of one union entry: weight, and per path the value
+/// where the layer animates it.
+struct Input<T> {
+    layer: usize,
+    weight: T,
+    paths: [bool; 3],
+}
+
+impl Binding {
+    /// Binds the layers of `spec` (at most [`MAX_LAYERS`]) to `flat`: every
+    /// placement plays every layer's clip on that layer's clock.
+    pub fn mixed(
+        scene: &Scene,
+        flat: &Flat,
+        spec: &MixSpec,
+        wrap: Option<Wrap>,
+        keys: Keys,
+    ) -> Result<(Binding, Vec<String>), SceneError> {
+        let bad = |problem: String| SceneError::Scene {
+            file: scene.file.clone(),
+            problem,
+        };
+        if spec.layers.is_empty() || spec.layers.len() > MAX_LAYERS {
+            return Err(bad(format!(
+                "{} animation layers; 1 to {MAX_LAYERS} can be blended",
+                spec.layers.len()
+            )));
+        }
+        let mut warnings = Vec::new();
+        let mut bound: Vec<Binding> = Vec::with_capacity(spec.layers.len());
+        for l in &spec.layers {
+            if l.clip >= scene.clips.len() {
+                return Err(bad(format!(
+                    "layer clip {} is out of range: the scene has {} clips",
+                    l.clip,
+                    scene.clips.len()
+                )));
+            }
+            let (b, w) = Binding::bind(
+                scene,
+                flat,
+                l.clip,
+                wrap,
+                keys,
+                true,
+                l.placement_maps.as_deref(),
+            )?;
+            warnings.extend(w);
+            bound.push(b);
+        }
+        // A masked layer keeps only the records of its subtree's nodes.
+        for (b, l) in bound.iter_mut().zip(&spec.layers) {
+            if let Some(root) = l.mask {
+                if root as usize >= scene.nodes.len() {
+                    return Err(bad(format!("mask node {root} is out of range")));
+                }
+                let inside = subtree(scene, root);
+                b.slots
+                    .retain(|a| inside[flat.source[a.slot as usize].node as usize]);
+            }
+        }
+        // Joint-weight factors per layer, per scene node.
+        let mut factors: Vec<Option<Vec<f32>>> = Vec::with_capacity(spec.layers.len());
+        for l in &spec.layers {
+            if l.joint_weights.is_empty() {
+                factors.push(None);
+                continue;
+            }
+            let mut f = vec![1.0f32; scene.nodes.len()];
+            for &(root, w) in &l.joint_weights {
+                if root as usize >= scene.nodes.len() {
+                    return Err(bad(format!("joint-weight node {root} is out of range")));
+                }
+                if !(w.is_finite() && w >= 0.0) {
+                    return Err(bad(format!(
+                        "joint weight {w} of node {root} is not a finite number of at least 0"
+                    )));
+                }
+                for (n, inside) in subtree(scene, root).into_iter().enumerate() {
+                    if inside {
+                        f[n] = w;
+                    }
+                }
+            }
+            factors.push(Some(f));
+        }
+        // The union of the layers' animated slots, in slot order.
+        let mut union: Vec<AnimSlot> = bound.iter().flat_map(|b| b.slots.iter().copied()).collect();
+        union.sort_by_key(|a| a.slot);
+        union.dedup_by_key(|a| a.slot);
+        let index_of = |slot: u32| union.partition_point(|a| a.slot < slot) as u32;
+        let mut masks = vec![0u32; union.len()];
+        let mut layers = Vec::with_capacity(bound.len());
+        for (l, (mut b, s)) in bound.into_iter().zip(&spec.layers).enumerate() {
+            let mut record_of = vec![u32::MAX; union.len()];
+            for (r, a) in b.slots.iter_mut().enumerate() {
+                let u = index_of(a.slot);
+                record_of[u as usize] = r as u32;
+                for (p, _) in a.paths() {
+                    masks[u as usize] |= 1 << (8 * p + l);
+                }
+                a.slot = u;
+            }
+            layers.push(MixLayer {
+                spec: s.clone(),
+                binding: b,
+                record_of,
+            });
+        }
+        // Each union entry's group of joint-weight factors.
+        let mut groups = vec![[1.0f32; MAX_LAYERS]];
+        let mut group_index = std::collections::HashMap::new();
+        group_index.insert([1.0f32.to_bits(); MAX_LAYERS], 0u32);
+        for l in &spec.layers {
+            if let Some(w) = &l.placement_weights
+                && (w.len() != flat.placement_time.len()
+                    || w.iter().any(|w| !(w.is_finite() && *w >= 0.0)))
+            {
+                return Err(bad(format!(
+                    "a layer's placement weights are not {} finite numbers of at least 0",
+                    flat.placement_time.len()
+                )));
+            }
+            if let Some(m) = &l.placement_maps
+                && m.len() != flat.placement_time.len()
+            {
+                return Err(bad(format!(
+                    "a layer has {} placement clocks for {} placements",
+                    m.len(),
+                    flat.placement_time.len()
+                )));
+            }
+        }
+        let group_of: Vec<u32> = union
+            .iter()
+            .map(|a| {
+                let src = flat.source[a.slot as usize];
+                let mut g = [1.0f32; MAX_LAYERS];
+                for (l, f) in factors.iter().enumerate() {
+                    if let Some(f) = f {
+                        g[l] = f[src.node as usize];
+                    }
+                    if let Some(w) = &spec.layers[l].placement_weights {
+                        g[l] *= w[src.placement as usize];
+                    }
+                }
+                *group_index.entry(g.map(f32::to_bits)).or_insert_with(|| {
+                    groups.push(g);
+                    (groups.len() - 1) as u32
+                })
+            })
+            .collect();
+        // The union's rest poses: one per node.
+        let mut rest_index = std::collections::HashMap::new();
+        let (mut rest, mut rest64) = (Vec::new(), Vec::new());
+        for a in &mut union {
+            let node = flat.source[a.slot as usize].node;
+            a.rest = *rest_index.entry(node).or_insert_with(|| {
+                let (t, q, s) = trs_of(scene, node);
+                rest.push(gpu_trs(t, q, s));
+                rest64.push((t, q, s));
+                (rest.len() - 1) as u32
+            });
+            a.channels = 0;
+        }
+        // Additive layers' reference poses: the reference clip at its time,
+        // the rest pose where it does not animate a path.
+        let (mut refs, mut refs64) = (Vec::new(), Vec::new());
+        for l in spec.layers.iter().filter_map(|l| l.additive) {
+            let (clip, time) = l;
+            let Some(c) = scene.clips.get(clip) else {
+                return Err(bad(format!(
+                    "additive reference clip {clip} is out of range: the scene has {} clips",
+                    scene.clips.len()
+                )));
+            };
+            for a in &union {
+                let node = flat.source[a.slot as usize].node;
+                let (mut t, mut q, mut s) = rest64[a.rest as usize];
+                for ch in c.channels.iter().filter(|ch| ch.node == node) {
+                    let v = sample::sample_f64(ch, time);
+                    match ch.path.index() {
+                        0 => t = v.truncate(),
+                        1 => q = DQuat::from_vec4(v).normalize(),
+                        _ => s = v.truncate(),
+                    }
+                }
+                refs.push(gpu_trs(t, q, s));
+                refs64.push((t, q, s));
+            }
+        }
+        let first = &layers[0].binding;
+        let mut summary = KeySummary {
+            keys: first.keys.keys,
+            ..Default::default()
+        };
+        let mut clips = Vec::new();
+        for l in &layers {
+            let k = &l.binding.keys;
+            summary.channels += k.channels;
+            summary.compressed += k.compressed;
+            summary.key_count += k.key_count;
+            summary.bytes += k.bytes;
+            summary.full_bytes += k.full_bytes;
+            summary.rotation_error = summary.rotation_error.max(k.rotation_error);
+            summary.translation_error = summary.translation_error.max(k.translation_error);
+            if !clips.contains(&l.spec.clip) {
+                clips.push(l.spec.clip);
+            }
+        }
+        let binding = Binding {
+            clip: first.clip,
+            duration: first.duration,
+            wrap: first.wrap,
+            clips,
+            slots: union,
+            channels: Vec::new(),
+            times: Vec::new(),
+            values: Vec::new(),
+            key_error: Vec::new(),
+            keys: summary,
+            rest,
+            rest64,
+            sources: Vec::new(),
+            placements: first.placements.clone(),
+            placement_clip: first.placement_clip.clone(),
+            batches: super::batch::Batches::new(&[], &[]),
+            travel: None,
+            maps: None,
+            mix: Some(Box::new(Mix {
+                mode: spec.mode,
+                layers,
+                masks,
+                refs,
+                refs64,
+                groups,
+                group_of,
+            })),
+        };
+        Ok((binding, warnings))
+    }
+}
+
+/// Per scene node, whether it is `root` or below it (children, instance
+/// targets, grid prototypes), without recursion.
+fn subtree(scene: &Scene, root: u32) -> Vec<bool> {
+    let mut inside = vec![false; scene.nodes.len()];
+    let mut stack = vec![root];
+    while let Some(n) = stack.pop() {
+        if !std::mem::replace(&mut inside[n as usize], true) {
+            stack.extend(scene.nodes[n as usize].targets());
+        }
+    }
+    inside
+}
+
+fn trs_of(scene: &Scene, node: u32) -> (DVec3, DQuat, DVec3) {
+    match scene.nodes[node as usize].local {
+        Local::Trs {
+            translation,
+            rotation,
+            scale,
+        } => (translation, rotation, scale),
+        // Matrix nodes are refused when a layer binds a channel to them,
+        // and only animated nodes are in the union.
+        Local::Matrix(_) => unreachable!("an animated node is TRS"),
+    }
+}
+
+fn gpu_trs(t: DVec3, q: DQuat, s: DVec3) -> GpuTrs {
+    GpuTrs {
+        t: t.as_vec3().extend(0.0).to_array(),
+        q: q.as_quat().to_array(),
+        s: s.as_vec3().extend(0.0).to_array(),
+    }
+}
+
+impl Mix {
+    /// Index of `a` (a record of the union) in the union.
+    fn union_index(&self, top: &Binding, a: &AnimSlot) -> usize {
+        top.slots.partition_point(|x| x.slot < a.slot)
+    }
+
+    /// Additive layers' index among the additive layers, per layer.
+    fn additive_index(&self, layer: usize) -> Option<usize> {
+        self.layers[layer].spec.additive?;
+        Some(
+            self.layers[..layer]
+                .iter()
+                .filter(|l| l.spec.additive.is_some())
+                .count(),
+        )
+    }
+
+    /// The layers playing union entry `u` at global time `t` with a
+    /// non-zero weight, in order.
+    /// Layer `l`'s joint-weight factor at union entry `u`.
+    fn factor(&self, l: usize, u: usize) -> f32 {
+        self.groups[self.group_of[u] as usize][l]
+    }
+
+    /// The f64 weight of layer `l` at union entry `u`, global time `t`.
+    fn weight_f64(&self, l: usize, u: usize, t: f64) -> f64 {
+        self.layers[l].spec.weight.at(t) * self.factor(l, u) as f64
+    }
+
+    /// The f32 weight, as the GPU forms it: the layer's weight rounded to
+    /// f32, times the factor in f32.
+    fn weight_f32(&self, l: usize, u: usize, t: f32) -> f32 {
+        self.layers[l].spec.weight.at(t as f64) as f32 * self.factor(l, u)
+    }
+
+    fn inputs(&self, u: usize, weight: impl Fn(usize) -> f64) -> Vec<Input<f64>> {
+        let mask = self.masks[u];
+        self.layers
+            .iter()
+            .enumerate()
+            .filter_map(|(l, layer)| {
+                let w = weight(l);
+                let paths = std::array::from_fn(|p| mask & (1 << (8 * p + l)) != 0);
+                (w != 0.0 && layer.record_of[u] != u32::MAX).then_some(Input {
+                    layer: l,
+                    weight: w,
+                    paths,
+                })
+            })
+            .collect()
+    }
+
+    /// The f64 blended translation, rotation and scale of union entry `u`.
+    fn trs_f64(
+        &self,
+        top: &Binding,
+        clips: &[Clip],
+        flat: &Flat,
+        u: usize,
+        t: f64,
+    ) -> (DVec3, DQuat, DVec3) {
+        let (rt, rq, rs) = top.rest64[top.slots[u].rest as usize];
+        let inputs = self.inputs(u, |l| self.weight_f64(l, u, t));
+        let values: Vec<(DVec3, DQuat, DVec3)> = inputs
+            .iter()
+            .map(|i| {
+                let layer = &self.layers[i.layer];
+                let a = &layer.binding.slots[layer.record_of[u] as usize];
+                layer
+                    .binding
+                    .sample_f64(clips, &flat.placement_time, a, layer.spec.clock.at(t))
+            })
+            .collect();
+        let normal = |p: usize| {
+            inputs
+                .iter()
+                .zip(&values)
+                .filter(move |(i, _)| i.paths[p] && self.layers[i.layer].spec.additive.is_none())
+        };
+        let mut tr = blend::blend_vector_f64(
+            self.mode,
+            &normal(0).map(|(i, v)| (i.weight, v.0)).collect::<Vec<_>>(),
+            rt,
+        );
+        let mut q = blend::blend_rotation_f64(
+            self.mode,
+            &normal(1).map(|(i, v)| (i.weight, v.1)).collect::<Vec<_>>(),
+            rq,
+        );
+        let mut s = blend::blend_vector_f64(
+            self.mode,
+            &normal(2).map(|(i, v)| (i.weight, v.2)).collect::<Vec<_>>(),
+            rs,
+        );
+        for (i, v) in inputs.iter().zip(&values) {
+            let Some(k) = self.additive_index(i.layer) else {
+                continue;
+            };
+            let (ft, fq, fs) = self.refs64[k * top.slots.len() + u];
+            if i.paths[0] {
+                tr = blend::add_translation_f64(tr, i.weight, ft, v.0);
+            }
+            if i.paths[1] {
+                q = blend::add_rotation_f64(q, i.weight, fq, v.1);
+            }
+            if i.paths[2] {
+                s = blend::add_scale_f64(s, i.weight, fs, v.2);
+            }
+        }
+        (tr, q, s)
+    }
+
+    /// The f32 blended pose of union entry `u` at global time `t`, as
+    /// `shaders/mix.wgsl` computes it from the layers' f32 samples.
+    fn trs_f32(&self, top: &Binding, u: usize, t: f32) -> (Vec3, Vec4, Vec3) {
+        let rest = &top.rest[top.slots[u].rest as usize];
+        let (rt, rq, rs) = (
+            Vec4::from_array(rest.t).truncate(),
+            Vec4::from_array(rest.q),
+            Vec4::from_array(rest.s).truncate(),
+        );
+        let inputs = self.inputs(u, |l| self.weight_f32(l, u, t) as f64);
+        let values: Vec<(Vec4, Vec4, Vec4)> = inputs
+            .iter()
+            .map(|i| {
+                let layer = &self.layers[i.layer];
+                let a = &layer.binding.slots[layer.record_of[u] as usize];
+                layer
+                    .binding
+                    .sample_trs_f32(a, layer.spec.clock.at(t as f64) as f32)
+            })
+            .collect();
+        let normal = |p: usize| {
+            inputs
+                .iter()
+                .zip(&values)
+                .filter(move |(i, _)| i.paths[p] && self.layers[i.layer].spec.additive.is_none())
+        };
+        let w32 = |i: &Input<f64>| i.weight as f32;
+        let mut tr = blend::blend_vector_f32(
+            self.mode,
+            &normal(0)
+                .map(|(i, v)| (w32(i), v.0.truncate()))
+                .collect::<Vec<_>>(),
+            rt,
+        );
+        let mut q = blend::blend_rotation_f32(
+            self.mode,
+            &normal(1).map(|(i, v)| (w32(i), v.1)).collect::<Vec<_>>(),
+            rq,
+        );
+        let mut s = blend::blend_vector_f32(
+            self.mode,
+            &normal(2)
+                .map(|(i, v)| (w32(i), v.2.truncate()))
+                .collect::<Vec<_>>(),
+            rs,
+        );
+        for (i, v) in inputs.iter().zip(&values) {
+            let Some(k) = self.additive_index(i.layer) else {
+                continue;
+            };
+            let r = &self.refs[k * top.slots.len() + u];
+            let w = w32(i);
+            if i.paths[0] {
+                tr = blend::add_translation_f32(
+                    tr,
+                    w,
+                    Vec4::from_array(r.t).truncate(),
+                    v.0.truncate(),
+                );
+            }
+            if i.paths[1] {
+                q = blend::add_rotation_f32(q, w, Vec4::from_array(r.q), v.1);
+            }
+            if i.paths[2] {
+                s = blend::add_scale_f32(s, w, Vec4::from_array(r.s).truncate(), v.2.truncate());
+            }
+        }
+        (tr, q, s)
+    }
+
+    pub(super) fn locals_f64(
+        &self,
+        top: &Binding,
+        clips: &[Clip],
+        flat: &Flat,
+        t: f64,
+    ) -> Vec<DAffine3> {
+        let mut local = flat.local.clone();
+        let sampled: Vec<(usize, DAffine3)> = (0..top.slots.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|u| {
+                let (tr, q, s) = self.trs_f64(top, clips, flat, u, t);
+                (
+                    top.slots[u].slot as usize,
+                    DAffine3::from_scale_rotation_translation(s, q, tr),
+                )
+            })
+            .collect();
+        for (slot, l) in sampled {
+            local[slot] = l;
+        }
+        local
+    }
+
+    pub(super) fn local_f64(
+        &self,
+        top: &Binding,
+        clips: &[Clip],
+        flat: &Flat,
+        a: &AnimSlot,
+        t: f64,
+    ) -> DAffine3 {
+        let (tr, q, s) = self.trs_f64(top, clips, flat, self.union_index(top, a), t);
+        DAffine3::from_scale_rotation_translation(s, q, tr)
+    }
+
+    pub(super) fn sample_into(
+        &self,
+        top: &Binding,
+        locals: &mut [Affine32],
+        t: f32,
+        parallel: bool,
+    ) {
+        let one = |u: usize| {
+            let (tr, q, s) = self.trs_f32(top, u, t);
+            (
+                top.slots[u].slot as usize,
+                trs_to_affine32(tr, Quat::from_vec4(q), s),
+            )
+        };
+        let out: Vec<(usize, Affine32)> = if parallel {
+            (0..top.slots.len()).into_par_iter().map(one).collect()
+        } else {
+            (0..top.slots.len()).map(one).collect()
+        };
+        for (slot, l) in out {
+            locals[slot] = l;
+        }
+    }
+
+    pub(super) fn local_errors(
+        &self,
+        top: &Binding,
+        clips: &[Clip],
+        flat: &Flat,
+        t: f64,
+    ) -> Vec<(usize, LocalError)> {
+        (0..top.slots.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|u| {
+                (
+                    top.slots[u].slot as usize,
+                    self.error(top, clips, flat, u, t),
+                )
+            })
+            .collect()
+    }
+
+    pub(super) fn local_error(
+        &self,
+        top: &Binding,
+        clips: &[Clip],
+        flat: &Flat,
+        a: &AnimSlot,
+        t: f64,
+    ) -> LocalError {
+        self.error(top, clips, flat, self.union_index(top, a), t)
+    }
+
+    /// First-order bound on the error of [`trs_f32`](Self::trs_f32)'s
+    /// result against [`trs_f64`](Self::trs_f64)'s, per path, from each
+    /// layer's sampling error ([`Binding::path_errors`], at its clock with
+    /// the clock's own rounding), through the blend:
+    /// - successive slerps / lerps: each step moves its result by at most
+    ///   its operands' errors (a shortest-arc slerp's endpoint factors are
+    ///   at most 1), so the errors add, plus per step the interpolant's own
+    ///   rounding and that of its factor `w/Σw` (`γ₉`, times the arc);
+    /// - normalised sums: `(Σ wₖ eₖ + γ₂ₙ Σ wₖ) / |Σ ±wₖ qₖ|` in angle,
+    ///   `(Σ wₖ eₖ + γₙ₊₁ Σ wₖ |vₖ|) / Σw` for vectors;
+    /// - additive layers: the delta's error (its sample's, scaled by
+    ///   `max(|w|, 1)`) adds to the base's, plus the product's rounding.
+    fn error(&self, top: &Binding, clips: &[Clip], flat: &Flat, u: usize, t: f64) -> LocalError {
+        let (rt, rq, rs) = top.rest64[top.slots[u].rest as usize];
+        let inputs = self.inputs(u, |l| self.weight_f64(l, u, t));
+        // Each layer's clock at t, rounded to f32 from an f32 t: the
+        // clock's rate (at most the sync ratio) times u·|t|, and u·|τ|.
+        let per: Vec<PathErrors> = inputs
+            .iter()
+            .map(|i| {
+                let layer = &self.layers[i.layer];
+                let a = &layer.binding.slots[layer.record_of[u] as usize];
+                let clock = layer.spec.clock;
+                let tau = clock.at(t);
+                let rate = match clock {
+                    Clock::From(_) => 1.0,
+                    Clock::Sync { from, to, .. } => (from / to).max(to / from),
+                };
+                let time_err = 2.0 * U * (rate * t.abs() + tau.abs());
+                (
+                    layer.binding.path_errors(clips, flat, a, tau, time_err),
+                    layer
+                        .binding
+                        .sample_f64(clips, &flat.placement_time, a, tau),
+                )
+            })
+            .collect();
+        let rest_mag = [rt.length(), 1.0, rs.length()];
+        let mut e = [0.0f64; 3];
+        for (p, e_p) in e.iter_mut().enumerate() {
+            let normal: Vec<(f64, f64, f64)> = inputs
+                .iter()
+                .zip(&per)
+                .filter(|(i, _)| i.paths[p] && self.layers[i.layer].spec.additive.is_none())
+                .map(|(i, (err, v))| {
+                    let m = match p {
+                        0 => v.0.length(),
+                        1 => 1.0,
+                        _ => v.2.length(),
+                    };
+                    (i.weight, err[p], m)
+                })
+                .collect();
+            if normal.is_empty() {
+                continue;
+            }
+            let n = normal.len() as f64;
+            let vmax = normal.iter().map(|x| x.2).fold(rest_mag[p], f64::max);
+            *e_p = match (self.mode, p) {
+                (BlendMode::Slerp, 1) => {
+                    normal.iter().map(|x| x.1).sum::<f64>()
+                        + (n + 1.0) * (64.0 * U + gamma(11.0) * std::f64::consts::PI)
+                }
+                (BlendMode::Slerp, _) => {
+                    normal.iter().map(|x| x.1).sum::<f64>()
+                        + (n + 1.0) * (gamma(4.0) + gamma(11.0) * 2.0) * vmax
+                }
+                (BlendMode::Nlerp, 1) => {
+                    // |Σ ±wₖqₖ| in f64, from the f64 samples.
+                    let first = per
+                        .iter()
+                        .zip(&inputs)
+                        .find(|(_, i)| i.paths[1] && self.layers[i.layer].spec.additive.is_none())
+                        .map(|(v, _)| v.1.1);
+                    let mut acc = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+                    let mut cw = 0.0;
+                    for (i, (_, v)) in inputs.iter().zip(&per) {
+                        if i.paths[1] && self.layers[i.layer].spec.additive.is_none() {
+                            let f = first.unwrap_or(v.1);
+                            acc += v.1
+                                * if f.dot(v.1) < 0.0 {
+                                    -i.weight
+                                } else {
+                                    i.weight
+                                };
+                            cw += i.weight;
+                        }
+                    }
+                    if cw < blend::NLERP_THRESHOLD {
+                        acc += rq * (blend::NLERP_THRESHOLD - cw);
+                        cw = blend::NLERP_THRESHOLD;
+                    }
+                    let sum_we: f64 = normal.iter().map(|x| x.0 * x.1).sum();
+                    // Angle ≈ 2 × the unit quaternion's displacement.
+                    2.0 * (sum_we + gamma(2.0 * n + 4.0) * cw) / acc.length().max(1e-300) + 16.0 * U
+                }
+                (BlendMode::Nlerp, _) => {
+                    let cw = normal
+                        .iter()
+                        .map(|x| x.0)
+                        .sum::<f64>()
+                        .max(blend::NLERP_THRESHOLD);
+                    let sum_we: f64 = normal.iter().map(|x| x.0 * x.1).sum();
+                    let sum_wm: f64 = normal.iter().map(|x| x.0 * x.2).sum::<f64>()
+                        + blend::NLERP_THRESHOLD * rest_mag[p];
+                    (sum_we + gamma(n + 5.0) * sum_wm) / cw
+                }
+            };
+        }
+        // Additive layers on top, in order.
+        let (mut bt, _, mut bs) = self.trs_f64_base(&inputs, &per, (rt, rq, rs));
+        for (i, (err, v)) in inputs.iter().zip(&per) {
+            let Some(k) = self.additive_index(i.layer) else {
+                continue;
+            };
+            let (ft, fq, fs) = self.refs64[k * top.slots.len() + u];
+            let w = i.weight;
+            let wa = w.abs();
+            if i.paths[0] {
+                let d = v.0 - ft;
+                e[0] += wa * (err[0] + U * ft.length())
+                    + U * wa * d.length()
+                    + gamma(3.0) * (bt.length() + wa * d.length());
+                bt += d * w;
+            }
+            if i.paths[1] {
+                let delta = (fq.conjugate() * v.1).normalize();
+                let angle = 2.0 * delta.xyz().length().atan2(delta.w.abs());
+                e[1] += wa.max(1.0) * (err[1] + 8.0 * U) + U * wa * angle + 96.0 * U;
+            }
+            if i.paths[2] {
+                let ratio = DVec3::new(
+                    safe_ratio(v.2.x, fs.x),
+                    safe_ratio(v.2.y, fs.y),
+                    safe_ratio(v.2.z, fs.z),
+                );
+                let factor = DVec3::new(
+                    ratio.x.abs().powf(w),
+                    ratio.y.abs().powf(w),
+                    ratio.z.abs().powf(w),
+                );
+                let next = bs * factor;
+                // The ratio's relative error (its sample's, the reference's
+                // and the division's rounding) times |w|, and the power's
+                // own rounding (log2 and exp2 within a few ulps).
+                let log = ratio.abs().max_element().log2().abs();
+                let rel = wa * (err[2] / v.2.abs().min_element().max(1e-300) + 2.0 * U)
+                    + 8.0 * U * (1.0 + wa * log);
+                e[2] = e[2] * factor.max_element() + next.length() * rel;
+                bs = next;
+            }
+        }
+        let (_, _, s) = self.trs_f64(top, clips, flat, u, t);
+        LocalError {
+            translation: e[0],
+            linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
+        }
+    }
+
+    /// The f64 normal-layer blend of translation and scale (before the
+    /// additive layers), from the layers' f64 samples.
+    fn trs_f64_base(
+        &self,
+        inputs: &[Input<f64>],
+        per: &[PathErrors],
+        rest: (DVec3, DQuat, DVec3),
+    ) -> (DVec3, DQuat, DVec3) {
+        let normal = |p: usize| {
+            inputs
+                .iter()
+                .zip(per)
+                .filter(move |(i, _)| i.paths[p] && self.layers[i.layer].spec.additive.is_none())
+        };
+        (
+            blend::blend_vector_f64(
+                self.mode,
+                &normal(0)
+                    .map(|(i, v)| (i.weight, v.1.0))
+                    .collect::<Vec<_>>(),
+                rest.0,
+            ),
+            blend::blend_rotation_f64(
+                self.mode,
+                &normal(1)
+                    .map(|(i, v)| (i.weight, v.1.1))
+                    .collect::<Vec<_>>(),
+                rest.1,
+            ),
+            blend::blend_vector_f64(
+                self.mode,
+                &normal(2)
+                    .map(|(i, v)| (i.weight, v.1.2))
+                    .collect::<Vec<_>>(),
+                rest.2,
+            ),
+        )
+    }
+
+    /// Each layer's weight and clock time at global time `t`, in f32, as
+    /// the GPU pass is given them.
+    pub fn frame(&self, t: f32) -> Vec<(f32, f32)> {
+        self.layers
+            .iter()
+            .map(|l| {
+                (
+                    l.spec.weight.at(t as f64) as f32,
+                    l.spec.clock.at(t as f64) as f32,
+                )
+            })
+            .collect()
+    }
+
+    /// Whether layer `l` is additive.
+    pub fn is_additive(&self, l: usize) -> bool {
+        self.layers[l].spec.additive.is_some()
+    }
+}
+
+/// One layer's per-path sampling error bounds and its f64 sample.
+type PathErrors = ([f64; 3], (DVec3, DQuat, DVec3));
+
+fn safe_ratio(a: f64, r: f64) -> f64 {
+    if r == 0.0 { 1.0 } else { a / r }
+}
