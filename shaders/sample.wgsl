@@ -32,11 +32,7 @@
 // for a vec4 as for a word), so each datum is read whole and rest-pose parts
 // only where no channel replaces them.
 
-struct Affine {
-    r0: vec4<f32>,
-    r1: vec4<f32>,
-    r2: vec4<f32>,
-}
+//!include trs.inc
 
 struct Params {
     time: f32,
@@ -265,21 +261,6 @@ fn sample(channel: u32, t: f32, rotation: bool, base_code: u32) -> vec4<f32> {
         return normalize(out);
     }
     return out;
-}
-
-fn trs_to_affine(t: vec3<f32>, q: vec4<f32>, s: vec3<f32>) -> Affine {
-    let x = q.x;
-    let y = q.y;
-    let z = q.z;
-    let w = q.w;
-    let c0 = vec3<f32>(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)) * s.x;
-    let c1 = vec3<f32>(2.0 * (x * y - w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + w * x)) * s.y;
-    let c2 = vec3<f32>(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)) * s.z;
-    return Affine(
-        vec4<f32>(c0.x, c1.x, c2.x, t.x),
-        vec4<f32>(c0.y, c1.y, c2.y, t.y),
-        vec4<f32>(c0.z, c1.z, c2.z, t.z),
-    );
 }
 
 // One animated slot whose channels are `paths` (1 translation, 2 rotation,

@@ -7,11 +7,7 @@
 //               s₀.xyz_
 //   locals:     the propagation pass's local transforms (written here)
 
-struct Affine {
-    r0: vec4<f32>,
-    r1: vec4<f32>,
-    r2: vec4<f32>,
-}
+//!include trs.inc
 
 struct Params {
     time: f32,
@@ -24,21 +20,6 @@ const PI: f32 = 3.14159265358979323846;
 
 @group(0) @binding(0) var<storage, read> travellers: array<vec4<u32>>;
 @group(0) @binding(1) var<storage, read_write> locals: array<Affine>;
-
-fn trs_to_affine(t: vec3<f32>, q: vec4<f32>, s: vec3<f32>) -> Affine {
-    let x = q.x;
-    let y = q.y;
-    let z = q.z;
-    let w = q.w;
-    let c0 = vec3<f32>(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)) * s.x;
-    let c1 = vec3<f32>(2.0 * (x * y - w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + w * x)) * s.y;
-    let c2 = vec3<f32>(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)) * s.z;
-    return Affine(
-        vec4<f32>(c0.x, c1.x, c2.x, t.x),
-        vec4<f32>(c0.y, c1.y, c2.y, t.y),
-        vec4<f32>(c0.z, c1.z, c2.z, t.z),
-    );
-}
 
 @compute @workgroup_size(64)
 fn travel(
@@ -68,4 +49,47 @@ fn travel(
     let sb = 2.0 * s * c;
     let t = vec3<f32>(t0.x * cb + t0.z * sb, t0.y, -t0.x * sb + t0.z * cb);
     locals[head.x] = trs_to_affine(t, q, s0);
+}
+
+// Root motion (src/bind/root_motion.rs): per root, (slot, clock offset,
+// speed and duration as f32 bits), then (ψ, Δx, Δz, 0); its local, as the
+// sampler wrote it, becomes Dⁿ · L with n = ⌊(offset + speed·t)/d⌋ (the
+// sampler's loop count), Dⁿ = (R_y(nψ), Sₙ·Δ). Same operations, in the same
+// order, as RootMotion::apply_f32.
+@compute @workgroup_size(64)
+fn root_motion(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    let i = gid.x + gid.y * groups.x * 64u;
+    if i >= params.count {
+        return;
+    }
+    let head = travellers[2u * i];
+    let m = bitcast<vec4<f32>>(travellers[2u * i + 1u]);
+    let offset = bitcast<f32>(head.y);
+    let speed = bitcast<f32>(head.z);
+    let duration = bitcast<f32>(head.w);
+    let yaw = m.x;
+    let n = floor((offset + speed * params.time) / duration);
+    let a = n * yaw;
+    let sa = sin(a);
+    let ca = cos(a);
+    var s = n;
+    if abs(yaw) >= 1e-6 {
+        s = sin(0.5 * n * yaw) / sin(0.5 * yaw);
+    }
+    let mid = 0.5 * (n - 1.0) * yaw;
+    let sm = sin(mid);
+    let cm = cos(mid);
+    let tx = s * (m.y * cm + m.z * sm);
+    let tz = s * (-m.y * sm + m.z * cm);
+    var l = locals[head.x];
+    let r0 = l.r0;
+    let r2 = l.r2;
+    l.r0 = r0 * ca + r2 * sa;
+    l.r2 = -r0 * sa + r2 * ca;
+    l.r0.w = l.r0.w + tx;
+    l.r2.w = l.r2.w + tz;
+    locals[head.x] = l;
 }

@@ -291,6 +291,7 @@ pub fn measure(
             let spec = crate::bind::mix::MixSpec {
                 layers,
                 mode: crate::anim::blend::BlendMode::Slerp,
+                locomotion: false,
             };
             Some(Binding::mixed(&scene, &flat, &spec, None, Keys::Full)?.0)
         }

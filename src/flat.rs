@@ -114,6 +114,18 @@ impl Flat {
         parts.join("/")
     }
 
+    /// The slots from the root down to `slot`, `slot` last.
+    pub fn ancestry(&self, slot: usize) -> Vec<usize> {
+        let mut up = vec![slot];
+        let mut s = slot;
+        while self.parent[s] != ROOT {
+            s = self.parent[s] as usize;
+            up.push(s);
+        }
+        up.reverse();
+        up
+    }
+
     /// `/`-separated names from the root down to `slot` (its length is the
     /// slot's depth: see [`short_path`](Self::short_path)).
     pub fn path(&self, scene: &Scene, slot: usize) -> String {

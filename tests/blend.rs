@@ -141,9 +141,19 @@ fn layer(clip: usize, w: f64) -> LayerSpec {
 
 fn mixed(s: &Scene, layers: Vec<LayerSpec>, mode: BlendMode) -> Binding {
     let f = flat::flatten(s);
-    Binding::mixed(s, &f, &MixSpec { layers, mode }, None, Keys::Full)
-        .expect("bind the layers")
-        .0
+    Binding::mixed(
+        s,
+        &f,
+        &MixSpec {
+            layers,
+            mode,
+            locomotion: false,
+        },
+        None,
+        Keys::Full,
+    )
+    .expect("bind the layers")
+    .0
 }
 
 fn trs(t: DVec3, q: DQuat, s: DVec3) -> DAffine3 {

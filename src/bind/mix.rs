@@ -112,11 +112,14 @@ impl LayerSpec {
     }
 }
 
-/// Layers (normal ones in order, additive ones after) and the blend mode.
+/// Layers (normal ones in order, additive ones after) and the blend mode;
+/// or, with `locomotion`, the layers and travel of the scene's locomotion
+/// grid ([`super::locomotion`]) in place of `layers`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MixSpec {
     pub layers: Vec<LayerSpec>,
     pub mode: BlendMode,
+    pub locomotion: bool,
 }
 
 /// One bound layer.
@@ -171,6 +174,14 @@ impl Binding {
             file: scene.file.clone(),
             problem,
         };
+        if spec.locomotion {
+            let Some((inner, travellers)) = super::locomotion::spec(scene, flat, spec.mode)? else {
+                return Err(bad("the scene has no grid with locomotion".into()));
+            };
+            let (mut b, w) = Binding::mixed(scene, flat, &inner, wrap, keys)?;
+            b.travel = Some(Box::new(super::travel::Travel::new(travellers)));
+            return Ok((b, w));
+        }
         if spec.layers.is_empty() || spec.layers.len() > MAX_LAYERS {
             return Err(bad(format!(
                 "{} animation layers; 1 to {MAX_LAYERS} can be blended",
@@ -377,6 +388,7 @@ impl Binding {
             placement_clip: first.placement_clip.clone(),
             batches: super::batch::Batches::new(&[], &[]),
             travel: None,
+            root_motion: None,
             maps: None,
             mix: Some(Box::new(Mix {
                 mode: spec.mode,

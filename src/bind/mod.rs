@@ -18,8 +18,10 @@ use glam::{DAffine3, DQuat, DVec3, DVec4, Quat, Vec3, Vec4};
 use rayon::prelude::*;
 
 mod batch;
+pub mod locomotion;
 pub mod mix;
 mod pack;
+pub mod root_motion;
 pub mod stride;
 pub mod travel;
 pub use batch::Lanes;
@@ -168,6 +170,9 @@ pub struct Binding {
     /// Placements that travel ([`travel`]): their slots' locals, written
     /// after the sampling and the blend.
     pub travel: Option<Box<travel::Travel>>,
+    /// Roots that move on loop after loop ([`root_motion`]), one clip a
+    /// placement (not with `mix`).
+    pub root_motion: Option<Box<root_motion::RootMotion>>,
     /// The placements' clip-time maps where they are not the flattened
     /// scene's (a locomotion layer's).
     maps: Option<Vec<TimeMap>>,
@@ -370,6 +375,7 @@ impl Binding {
                 batches,
                 mix: None,
                 travel: None,
+                root_motion: None,
                 maps: maps.map(<[TimeMap]>::to_vec),
             },
             warnings,
@@ -497,6 +503,12 @@ impl Binding {
             Some(m) => m.sample_into(self, locals, t, parallel),
             None => self.sample_slots(locals, t, parallel, lanes),
         }
+        if let Some(rm) = &self.root_motion {
+            for g in &rm.gpu {
+                let s = g.head[0] as usize;
+                locals[s] = root_motion::RootMotion::apply_f32(g, t, &locals[s]);
+            }
+        }
         if let Some(tr) = &self.travel {
             for g in &tr.gpu {
                 locals[g.head[0] as usize] = travel::Traveller::local_f32(g, t);
@@ -588,7 +600,15 @@ impl Binding {
             return m.local_f64(self, clips, flat, a, t);
         }
         let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
-        DAffine3::from_scale_rotation_translation(s, q, tr)
+        let local = DAffine3::from_scale_rotation_translation(s, q, tr);
+        match self
+            .root_motion
+            .as_ref()
+            .and_then(|r| r.at(a.slot as usize))
+        {
+            Some(r) => r.apply_f64(self, flat, t, local),
+            None => local,
+        }
     }
 
     /// [`local_errors`](Self::local_errors) of one animated record.
@@ -596,12 +616,25 @@ impl Binding {
         if let Some(m) = &self.mix {
             return m.local_error(self, clips, flat, a, t);
         }
-        let (_, _, s) = self.sample_f64(clips, &flat.placement_time, a, t);
+        let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
         let e = self.path_errors(clips, flat, a, t, 0.0);
-        LocalError {
+        let mut err = LocalError {
             translation: e[0],
             linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
+        };
+        if let Some(r) = self
+            .root_motion
+            .as_ref()
+            .and_then(|r| r.at(a.slot as usize))
+        {
+            let local = DAffine3::from_scale_rotation_translation(s, q, tr);
+            let more = r.error(self, flat, t, &local);
+            err.translation += more.translation;
+            for j in 0..3 {
+                err.linear[j] += more.linear[j];
+            }
         }
+        err
     }
 
     /// Per path (translation, rotation angle, scale) the error bound of

@@ -5,7 +5,8 @@
 //! The skeleton is the flattened subtree of the lowest common ancestor of
 //! the clip's animated slots in its first placement; its feet are the leaves of that
 //! subtree that come within a tenth of the skeleton's height of its lowest
-//! point. "Up" is +Y (glTF's), so the ground is the XZ plane of the world.
+//! point. "Up" is +Y (glTF's), so the ground is the XZ plane of the model (the
+//! frame of its placement, or the scene's outside any).
 //! Over one cycle, sampled at [`SAMPLES_PER_SECOND`] (at least
 //! [`MIN_SAMPLES`] frames), a foot is *planted* in the frames where its
 //! height is within [`PLANTED`] of its own vertical range above its lowest.
@@ -87,15 +88,7 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
     // The skeleton's root: the lowest common ancestor of the first
     // placement's animated slots (or the parent of a lone one).
     let placement = flat.source[first].placement;
-    let chain = |mut s: usize| {
-        let mut up = vec![s];
-        while flat.parent[s] != u32::MAX {
-            s = flat.parent[s] as usize;
-            up.push(s);
-        }
-        up.reverse();
-        up
-    };
+    let chain = |s: usize| flat.ancestry(s);
     let mut common = chain(first);
     for s in first + 1..flat.len() {
         let src = flat.source[s];
@@ -131,11 +124,20 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
             slots.push(s);
         }
     }
-    // The root's parent world, once (nothing above the root is animated by
-    // this clip).
+    // The root's parent world within its placement (up to, not including,
+    // the placement's own slot: a grid cell or an instance), once: nothing
+    // above the root is animated by this clip. So the figures are in the
+    // model's frame, wherever the placement stands.
     let mut above = DAffine3::IDENTITY;
     let mut p = flat.parent[root];
     while p != u32::MAX {
+        let src = flat.source[p as usize];
+        if src.placement != placement
+            || src.cell != crate::flat::NOT_A_CELL
+            || is_placement_slot(flat, p as usize)
+        {
+            break;
+        }
         above = flat.local[p as usize] * above;
         p = flat.parent[p as usize];
     }
@@ -277,4 +279,88 @@ fn local_at(scene: &Scene, c: &Clip, flat: &Flat, s: usize, t: f64) -> DAffine3 
         }
     }
     DAffine3::from_scale_rotation_translation(sc, q, tr)
+}
+
+/// Whether `slot` is a placement's own slot: its placement differs from
+/// its parent's.
+fn is_placement_slot(flat: &Flat, slot: usize) -> bool {
+    let p = flat.parent[slot];
+    p != u32::MAX && flat.source[p as usize].placement != flat.source[slot].placement
+}
+
+/// The foot skate of what is drawn: placement `placement`'s feet (the
+/// leaves of its skeleton, as in [`measure`], that come within
+/// [`FOOT_REACH`] of its height of its lowest point) in world space over
+/// `frames` frames `dt` apart from `t0`, their worlds from `worlds(t)`.
+/// Per foot: its mean horizontal world speed over its planted frames
+/// (within [`PLANTED`] of its own vertical range above its lowest) over
+/// the mean horizontal speed of the placement's own slot. `None` if the
+/// placement has no animated slot or no foot, or does not move.
+pub fn placement_skate(
+    flat: &Flat,
+    animated: &dyn Fn(usize) -> bool,
+    placement: u32,
+    (t0, dt, frames): (f64, f64, usize),
+    worlds: &dyn Fn(f64) -> Vec<DAffine3>,
+) -> Option<(f64, Vec<(usize, f64)>)> {
+    let slots: Vec<usize> = (0..flat.len())
+        .filter(|&s| flat.source[s].placement == placement)
+        .collect();
+    let top = *slots.first()?;
+    if !slots.iter().any(|&s| animated(s)) || frames < 3 {
+        return None;
+    }
+    let inside: std::collections::HashSet<usize> = slots.iter().copied().collect();
+    let has_child: std::collections::HashSet<usize> = slots
+        .iter()
+        .filter_map(|&s| {
+            let p = flat.parent[s];
+            (p != u32::MAX && inside.contains(&(p as usize))).then_some(p as usize)
+        })
+        .collect();
+    let leaves: Vec<usize> = slots
+        .iter()
+        .copied()
+        .filter(|s| !has_child.contains(s))
+        .collect();
+    let track: Vec<usize> = std::iter::once(top).chain(leaves.iter().copied()).collect();
+    let positions: Vec<Vec<DVec3>> = (0..frames)
+        .map(|f| {
+            let w = worlds(t0 + f as f64 * dt);
+            track.iter().map(|&s| w[s].translation).collect()
+        })
+        .collect();
+    let xz = |v: DVec3| DVec3::new(v.x, 0.0, v.z);
+    let speed = |i: usize, f: usize| {
+        let (a, b) = (f.saturating_sub(1), (f + 1).min(frames - 1));
+        xz(positions[b][i] - positions[a][i]).length() / ((b - a) as f64 * dt)
+    };
+    let body = (0..frames).map(|f| speed(0, f)).sum::<f64>() / frames as f64;
+    if body <= 0.0 {
+        return None;
+    }
+    let positions = &positions;
+    let heights = |i: usize| (0..frames).map(move |f| positions[f][i].y);
+    let lowest = (1..track.len())
+        .flat_map(heights)
+        .fold(f64::INFINITY, f64::min);
+    let highest = (0..track.len())
+        .flat_map(heights)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let reach = FOOT_REACH * (highest - lowest);
+    let mut feet = Vec::new();
+    for i in 1..track.len() {
+        let (lo, hi) = heights(i).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
+            (l.min(y), h.max(y))
+        });
+        if lo > lowest + reach || hi <= lo {
+            continue;
+        }
+        let planted: Vec<usize> = (0..frames)
+            .filter(|&f| positions[f][i].y <= lo + PLANTED * (hi - lo))
+            .collect();
+        let slide = planted.iter().map(|&f| speed(i, f)).sum::<f64>() / planted.len() as f64;
+        feet.push((track[i], slide / body));
+    }
+    (!feet.is_empty()).then_some((body, feet))
 }

@@ -75,6 +75,13 @@ pub struct LayerArgs {
     /// earlier ones, e.g. `1:b_Spine01_02=0.5,1:b_Head_05=1`.
     #[arg(long, value_name = "LAYER:NODE=W[,…]")]
     pub joint_weights: Option<String>,
+    /// Root motion: a looping clip whose root travels moves on loop after
+    /// loop (each placement's root, the common ancestor of its animated
+    /// joints, accumulates the clip's horizontal translation and yaw per
+    /// loop) instead of snapping back. One clip a placement: not with
+    /// blended layers or locomotion.
+    #[arg(long)]
+    pub root_motion: bool,
 }
 
 impl LayerArgs {
@@ -99,6 +106,13 @@ pub(crate) fn mix_spec(
                 "--mask and --joint-weights limit layers of --blend, --crossfade or --additive; none is given"
                     .into(),
             ));
+        }
+        if animation.is_none() && crate::bind::locomotion::has_locomotion(scene) {
+            return Ok(Some(MixSpec {
+                layers: Vec::new(),
+                mode: args.blend_mode,
+                locomotion: true,
+            }));
         }
         return Ok(None);
     }
@@ -290,7 +304,31 @@ pub(crate) fn mix_spec(
     Ok(Some(MixSpec {
         layers,
         mode: args.blend_mode,
+        locomotion: false,
     }))
+}
+
+/// Gives `binding` root motion (`--root-motion`): exits 2 for blended
+/// layers, warns when no clip moves its root.
+pub(crate) fn add_root_motion(
+    scene: &Scene,
+    flat: &flat::Flat,
+    binding: &mut Binding,
+) -> Result<(), Failure> {
+    match crate::bind::root_motion::RootMotion::new(scene, flat, binding) {
+        Err(problem) => Err(usage(format!("--root-motion: {problem}"))),
+        Ok(None) => {
+            eprintln!(
+                "warning: --root-motion: no looping clip of {} moves its root; nothing accumulates",
+                scene.file.display()
+            );
+            Ok(())
+        }
+        Ok(Some(rm)) => {
+            binding.root_motion = Some(Box::new(rm));
+            Ok(())
+        }
+    }
 }
 
 /// A failed command and the exit status it maps to.
@@ -573,6 +611,15 @@ impl<'a> Setup<'a> {
             }
             (None, None) => None,
         };
+        let mut anim = anim;
+        if args.layers.root_motion {
+            match anim.as_mut() {
+                Some((b, _)) => add_root_motion(scene, &flat, b)?,
+                None => {
+                    return Err(usage("--root-motion: the scene plays no animation".into()));
+                }
+            }
+        }
         Ok(Setup {
             scene,
             flat,

@@ -21,7 +21,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
         return view(
             desc,
             &scene,
-            (None, None),
+            (None, None, false),
             None,
             Default::default(),
             Default::default(),

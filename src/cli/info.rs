@@ -186,6 +186,123 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
             }
         }
     }
+    if crate::bind::locomotion::has_locomotion(scene) {
+        write_locomotion(out, scene, &flat)?;
+    }
+    Ok(())
+}
+
+/// A locomotion grid's gaits (each clip's measured ground speed) and the
+/// foot skate of what is drawn: for the rings whose path speeds come
+/// nearest each gait's speed and each midpoint between two, the feet's mean
+/// horizontal world speed while planted over the body's, over 2 s at 60 fps.
+fn write_locomotion(out: &mut dyn Write, scene: &Scene, flat: &flat::Flat) -> anyhow::Result<()> {
+    use crate::bind::{locomotion, mix::MixSpec, stride};
+    let gaits = locomotion::gaits(scene, flat)?;
+    let name = |c: usize| {
+        scene.clips[c]
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("clip {c}"))
+    };
+    let listed: Vec<String> = gaits
+        .iter()
+        .map(|g| {
+            format!(
+                "{} {:.1} units/s ({:.3} s)",
+                name(g.clip),
+                g.speed,
+                g.duration
+            )
+        })
+        .collect();
+    writeln!(
+        out,
+        "locomotion: {} gaits by ground speed: {}",
+        gaits.len(),
+        listed.join(", ")
+    )?;
+    let spec = MixSpec {
+        layers: Vec::new(),
+        mode: crate::anim::blend::BlendMode::Slerp,
+        locomotion: true,
+    };
+    let (binding, _) = Binding::mixed(scene, flat, &spec, None, crate::bind::Keys::Full)?;
+    let Some(travel) = &binding.travel else {
+        return Ok(());
+    };
+    // Speeds to sample: each gait's, and each midpoint.
+    let mut targets: Vec<f64> = gaits.iter().map(|g| g.speed).collect();
+    for w in gaits.windows(2) {
+        targets.push(0.5 * (w[0].speed + w[1].speed));
+    }
+    targets.sort_by(f64::total_cmp);
+    let speed_of = |x: &crate::bind::travel::Traveller| {
+        x.turns.abs()
+            * std::f64::consts::TAU
+            * glam::DVec2::new(x.translation.x, x.translation.z).length()
+    };
+    for v in targets {
+        let Some(x) = travel
+            .travellers
+            .iter()
+            .min_by(|a, b| (speed_of(a) - v).abs().total_cmp(&(speed_of(b) - v).abs()))
+        else {
+            continue;
+        };
+        let placement = flat.source[x.slot as usize].placement;
+        // The placement's slots and the chain above it, in level order.
+        let mut chain: Vec<usize> = (0..flat.len())
+            .filter(|&s| flat.source[s].placement == placement)
+            .collect();
+        let mut up = flat.parent[chain[0]];
+        while up != u32::MAX {
+            chain.push(up as usize);
+            up = flat.parent[up as usize];
+        }
+        chain.sort_unstable();
+        let worlds = |t: f64| {
+            let mut w = vec![glam::DAffine3::IDENTITY; flat.len()];
+            for &s in &chain {
+                let local = binding
+                    .slot_local_f64(&scene.clips, flat, s, t)
+                    .unwrap_or(flat.local[s]);
+                let p = flat.parent[s];
+                w[s] = if p == u32::MAX {
+                    local
+                } else {
+                    w[p as usize] * local
+                };
+            }
+            w
+        };
+        let animated = |s: usize| binding.record(s).is_some();
+        let path_speed = speed_of(x);
+        let blend = locomotion::blend_at(&gaits, path_speed);
+        let mix: Vec<String> = gaits
+            .iter()
+            .zip(&blend.weights)
+            .filter(|(_, w)| **w > 0.0)
+            .map(|(g, w)| format!("{} {w:.2}", name(g.clip)))
+            .collect();
+        match stride::placement_skate(flat, &animated, placement, (0.0, 1.0 / 60.0, 120), &worlds) {
+            Some((body, feet)) => {
+                let mean = feet.iter().map(|f| f.1).sum::<f64>() / feet.len() as f64;
+                writeln!(
+                    out,
+                    "  at {path_speed:.1} units/s ({}; rate {:.3}): body {body:.1} units/s, foot skate {mean:.3} over {} feet",
+                    mix.join(" + "),
+                    blend.rate,
+                    feet.len()
+                )?;
+            }
+            None => writeln!(
+                out,
+                "  at {path_speed:.1} units/s ({}): no planted foot moves",
+                mix.join(" + ")
+            )?,
+        }
+    }
     Ok(())
 }
 

@@ -53,7 +53,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
     view(
         desc,
         &scene,
-        (args.animation.as_deref(), mix),
+        (args.animation.as_deref(), mix, args.layers.root_motion),
         args.wrap,
         args.present_mode,
         args.trackball,
@@ -68,7 +68,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
 pub(crate) fn view(
     desc: &ContextDesc,
     scene: &Scene,
-    (animation, mix): (Option<&str>, Option<crate::bind::mix::MixSpec>),
+    (animation, mix, root_motion): (Option<&str>, Option<crate::bind::mix::MixSpec>, bool),
     wrap: Option<Wrap>,
     present_mode: crate::gpu::present::PresentMode,
     trackball: crate::camera::TrackballMode,
@@ -78,7 +78,11 @@ pub(crate) fn view(
     drawing: Drawing,
 ) -> Result<ExitCode, Failure> {
     let clip = match &mix {
-        Some(m) => m.layers.first().map(|l| l.clip),
+        Some(m) => m
+            .layers
+            .first()
+            .map(|l| l.clip)
+            .or_else(|| crate::bind::locomotion::first_clip(scene)),
         None => choose_clip(scene, animation)?,
     };
     super::common::check_host_memory(scene, super::common::HOST_BYTES_PER_NODE)?;
@@ -89,6 +93,7 @@ pub(crate) fn view(
         size,
         animation: clip,
         mix,
+        root_motion,
         wrap,
         quit_after,
         samples: drawing.msaa,

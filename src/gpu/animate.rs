@@ -327,21 +327,59 @@ impl Sampler {
 pub struct Animator {
     sampler: Option<Sampler>,
     mix: Option<MixPass>,
+    root_motion: Option<SlotPass>,
+    travel: Option<SlotPass>,
 }
 
 impl Animator {
     /// Uploads the binding; `locals` is the propagation pass's locals buffer.
     pub fn new(ctx: &Context, binding: &Binding, locals: Windowed) -> Result<Animator, GpuError> {
-        Ok(match &binding.mix {
+        let mut a = match &binding.mix {
             None => Animator {
                 sampler: Some(Sampler::new(ctx, binding, locals, false)?),
                 mix: None,
+                root_motion: None,
+                travel: None,
             },
             Some(m) => Animator {
                 sampler: None,
                 mix: Some(MixPass::new(ctx, binding, m, locals)?),
+                root_motion: None,
+                travel: None,
             },
-        })
+        };
+        let made = (|| {
+            if let Some(r) = &binding.root_motion {
+                a.root_motion = Some(SlotPass::new(
+                    ctx,
+                    "root motion",
+                    spirv!("travel", "root_motion"),
+                    bytemuck::cast_slice(&r.gpu),
+                    r.gpu.len() as u32,
+                    locals,
+                    true,
+                )?);
+            }
+            if let Some(t) = &binding.travel {
+                a.travel = Some(SlotPass::new(
+                    ctx,
+                    "travellers",
+                    spirv!("travel", "travel"),
+                    bytemuck::cast_slice(&t.gpu),
+                    t.gpu.len() as u32,
+                    locals,
+                    false,
+                )?);
+            }
+            Ok(())
+        })();
+        match made {
+            Ok(()) => Ok(a),
+            Err(e) => {
+                a.destroy(ctx);
+                Err(e)
+            }
+        }
     }
 
     /// Records the animation pass for global time `time` (seconds).
@@ -352,6 +390,12 @@ impl Animator {
         if let Some(m) = &self.mix {
             m.record(ctx, cmd, time);
         }
+        if let Some(r) = &self.root_motion {
+            r.record(ctx, cmd, time);
+        }
+        if let Some(t) = &self.travel {
+            t.record(ctx, cmd, time);
+        }
     }
 
     pub fn destroy(self, ctx: &Context) {
@@ -361,6 +405,126 @@ impl Animator {
         if let Some(m) = self.mix {
             m.destroy(ctx);
         }
+        if let Some(r) = self.root_motion {
+            r.destroy(ctx);
+        }
+        if let Some(t) = self.travel {
+            t.destroy(ctx);
+        }
+    }
+}
+
+/// Push constants of `travel` and `root_motion` (`shaders/travel.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct TravelParams {
+    time: f32,
+    count: u32,
+}
+
+/// A pass over some slots' locals after the sampling and the blend
+/// (`shaders/travel.wgsl`): travelling placements (writing their slots'
+/// locals: no barrier, those slots are not animated) or root motion
+/// (rewriting the roots' sampled locals: a barrier first).
+struct SlotPass {
+    buffer: Buffer,
+    layout: ComputeLayout,
+    pipeline: vk::Pipeline,
+    set: StorageSet,
+    count: u32,
+    barrier: bool,
+}
+
+impl SlotPass {
+    fn new(
+        ctx: &Context,
+        what: &'static str,
+        code: (&str, &[u8]),
+        bytes: &[u8],
+        count: u32,
+        locals: Windowed,
+        barrier: bool,
+    ) -> Result<SlotPass, GpuError> {
+        let range = ctx.max_storage_range();
+        if !locals.window.whole() {
+            let w = locals.window;
+            return Err(GpuError::TooLarge {
+                buffer: "locals (of a travelling or root-motion scene)",
+                unit: "nodes",
+                nodes: w.count as usize,
+                per_node: w.item_bytes,
+                bytes: w.count as u64 * w.item_bytes,
+                limit: range,
+                max_nodes: range / w.item_bytes,
+            });
+        }
+        if bytes.len() as u64 > range {
+            let per = (bytes.len() / count.max(1) as usize) as u64;
+            return Err(GpuError::TooLarge {
+                buffer: what,
+                unit: "placements",
+                nodes: count as usize,
+                per_node: per,
+                bytes: bytes.len() as u64,
+                limit: range,
+                max_nodes: range / per.max(1),
+            });
+        }
+        let mut buffers =
+            ctx.create_storage_buffers(&[(what, bytes.len().max(16) as u64, Some(bytes))])?;
+        let mut p = SlotPass {
+            buffer: buffers.remove(0),
+            layout: ComputeLayout::null(),
+            pipeline: vk::Pipeline::null(),
+            set: StorageSet::null(),
+            count,
+            barrier,
+        };
+        let made = (|| {
+            p.layout =
+                ctx.create_compute_layout("travel", 2, std::mem::size_of::<TravelParams>() as u32)?;
+            p.pipeline = ctx.create_compute_pipeline(&p.layout, code)?;
+            p.set = ctx.create_windowed_set(
+                p.layout.set_layout,
+                &[Bound::Whole(&p.buffer), Bound::Whole(locals.buffer)],
+            )?;
+            Ok(())
+        })();
+        match made {
+            Ok(()) => Ok(p),
+            Err(e) => {
+                p.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
+        let params = TravelParams {
+            time,
+            count: self.count,
+        };
+        // A pass that rewrites sampled locals waits for the sampler's
+        // writes; the travellers' slots are not animated, so their writes
+        // race no other pass's. The propagation pass's barrier orders both
+        // before its reads.
+        if self.barrier && self.count > 0 {
+            compute_barrier(ctx, cmd);
+        }
+        dispatch(
+            ctx,
+            cmd,
+            (self.pipeline, &self.layout, &self.set),
+            bytemuck::bytes_of(&params),
+            self.count,
+        );
+    }
+
+    fn destroy(self, ctx: &Context) {
+        ctx.destroy_storage_set(self.set);
+        ctx.destroy_pipeline(self.pipeline);
+        ctx.destroy_compute_layout(self.layout);
+        ctx.destroy_buffer(self.buffer);
     }
 }
 
@@ -530,43 +694,15 @@ impl MixPass {
         for (l, (w, _)) in self.layers.iter().enumerate() {
             params.weights[l] = w.at(time as f64) as f32;
         }
-        let d = &ctx.device;
-        let barrier = [vk::MemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-            .dst_access_mask(vk::AccessFlags::SHADER_READ)];
-        // SAFETY: handles owned by `self`; push constants match the layout;
-        // the barrier orders the layers' pose writes before the blend reads.
-        unsafe {
-            d.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::DependencyFlags::empty(),
-                &barrier,
-                &[],
-                &[],
-            );
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                self.layout.layout,
-                0,
-                &[self.set.set],
-                &[],
-            );
-            d.cmd_push_constants(
-                cmd,
-                self.layout.layout,
-                vk::ShaderStageFlags::COMPUTE,
-                0,
-                bytemuck::bytes_of(&params),
-            );
-            let [x, y, z] = dispatch_grid(ctx, params.count);
-            if params.count > 0 {
-                d.cmd_dispatch(cmd, x, y, z);
-            }
-        }
+        // The layers' pose writes before the blend's reads.
+        compute_barrier(ctx, cmd);
+        dispatch(
+            ctx,
+            cmd,
+            (self.pipeline, &self.layout, &self.set),
+            bytemuck::bytes_of(&params),
+            params.count,
+        );
     }
 
     fn destroy(self, ctx: &Context) {
@@ -579,5 +715,55 @@ impl MixPass {
         for b in self.buffers.into_iter().rev() {
             ctx.destroy_buffer(b);
         }
+    }
+}
+
+/// Orders earlier compute writes before later compute reads and writes.
+fn compute_barrier(ctx: &Context, cmd: vk::CommandBuffer) {
+    let barrier = [vk::MemoryBarrier::default()
+        .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)];
+    // SAFETY: a plain execution and memory dependency in a recording buffer.
+    unsafe {
+        ctx.device.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::DependencyFlags::empty(),
+            &barrier,
+            &[],
+            &[],
+        )
+    };
+}
+
+/// Binds `pipeline` with its one set, pushes `params` and dispatches
+/// `count` invocations (none when 0).
+fn dispatch(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    (pipeline, layout, set): (vk::Pipeline, &ComputeLayout, &StorageSet),
+    params: &[u8],
+    count: u32,
+) {
+    if count == 0 {
+        return;
+    }
+    let d = &ctx.device;
+    // SAFETY: the caller's handles are alive and match; `params` is the
+    // layout's push-constant block.
+    unsafe {
+        d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+        d.cmd_bind_descriptor_sets(
+            cmd,
+            vk::PipelineBindPoint::COMPUTE,
+            layout.layout,
+            0,
+            &[set.set],
+            &[],
+        );
+        d.cmd_push_constants(cmd, layout.layout, vk::ShaderStageFlags::COMPUTE, 0, params);
+        let [x, y, z] = dispatch_grid(ctx, count);
+        d.cmd_dispatch(cmd, x, y, z);
     }
 }

@@ -78,6 +78,20 @@ pub struct Grid {
     /// picked by a hash of `(seed, cell)`; empty: the clip of the placement
     /// around the grid, or the default one.
     pub clips: Vec<u32>,
+    /// The cells walk along their rings, blending clips by speed.
+    pub locomotion: Option<Locomotion>,
+}
+
+/// A ring grid's cells travelling along their rings, each at its own speed,
+/// blending a 1-D blend space of clips by it (`bind::locomotion`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Locomotion {
+    /// The clips (indices into [`Scene::clips`]), at least one; each one's
+    /// natural ground speed is measured from its stride.
+    pub clips: Vec<u32>,
+    /// Each ring's path speed (scene units a second) is drawn uniformly
+    /// from this range by a hash of `(seed, ring)`.
+    pub speed: [f64; 2],
 }
 
 /// How a [`Grid`] lays out its cells.
@@ -182,6 +196,17 @@ impl Grid {
             let pick = (unit_hash(self.seed ^ 0xC11F, k) * n as f64) as u64;
             self.clips[pick.min(n - 1) as usize]
         })
+    }
+
+    /// Path speed of cell `k` of a locomotion grid: one per ring (drawn
+    /// by a hash of the ring), so the cells of a ring keep their spacing.
+    pub fn cell_travel_speed(&self, k: u64) -> f64 {
+        let range = self.locomotion.as_ref().map_or([0.0, 0.0], |l| l.speed);
+        let key = match self.layout {
+            Layout::Rings => self.ring_of(k).0,
+            Layout::Rectangle => k,
+        };
+        range[0] + (range[1] - range[0]) * unit_hash(self.seed ^ 0x7EA7_E1ED, key)
     }
 
     /// Clip-time map of cell `k`.
@@ -523,6 +548,7 @@ impl Scene {
             limit: Some(n),
             layout: Layout::Rectangle,
             clips: Vec::new(),
+            locomotion: None,
         });
         self.nodes.push(root);
         self.roots = vec![proto + 1];

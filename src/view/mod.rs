@@ -87,6 +87,8 @@ pub struct ViewOptions {
     pub animation: Option<usize>,
     /// Blended layers instead of `animation`, until another clip is chosen.
     pub mix: Option<crate::bind::mix::MixSpec>,
+    /// Root motion for one clip a placement (`--root-motion`).
+    pub root_motion: bool,
     pub wrap: Option<Wrap>,
     /// Quit after this many seconds (for tests and demos).
     pub quit_after: Option<f64>,
@@ -348,6 +350,15 @@ impl App<'_> {
             }
             _ => None,
         };
+        if self.options.root_motion
+            && let Some(b) = r.binding.as_mut()
+            && b.mix.is_none()
+        {
+            match crate::bind::root_motion::RootMotion::new(self.scene, self.flat, b) {
+                Ok(rm) => b.root_motion = rm.map(Box::new),
+                Err(e) => println!("root motion: {e}"),
+            }
+        }
         let locals = match (&r.binding, self.clip) {
             (Some(b), Some(_)) => b.locals_f64(&self.scene.clips, self.flat, self.time),
             _ => self.flat.local.clone(),
@@ -653,6 +664,7 @@ impl App<'_> {
         self.options.mix = Some(MixSpec {
             layers: vec![a, b],
             mode,
+            locomotion: false,
         });
         self.restage()
     }

@@ -606,6 +606,10 @@ fn layers(ui: &mut egui::Ui, m: &Model) {
         return;
     };
     ui.label(format!("blend mode: {:?}", mix.mode).to_lowercase());
+    if mix.locomotion {
+        ui.label("locomotion: each ring walks at its own speed, blending its grid's clips by it (`orrery info` lists the gaits)");
+        return;
+    }
     let node = |n: u32| {
         m.scene.nodes[n as usize]
             .name

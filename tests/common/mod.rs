@@ -223,6 +223,7 @@ pub fn dag_crowd(nx: u32, nz: u32, seed: u64) -> Scene {
         limit: None,
         layout: orrery::scene::Layout::Rectangle,
         clips: Vec::new(),
+        locomotion: None,
     });
     // Prototype: pelvis (1) → spine chain of 4, two legs of 3, two arms of 4.
     let mut add = |nodes: &mut Vec<Node>, parent: usize, name: String| {
@@ -475,4 +476,19 @@ pub fn validated(stderr: &str) -> bool {
     stderr.contains("validation: 0 errors")
         || (orrery::gpu::validation_layer_optional()
             && stderr.contains("validation: layer not loaded"))
+}
+
+/// Runs the `orrery` binary with `args` in the crate's root: its exit
+/// status, stdout and stderr.
+pub fn orrery(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_orrery"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run orrery");
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }

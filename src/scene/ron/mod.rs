@@ -507,6 +507,17 @@ struct GridSpec {
     /// Clips the cells play, one per cell picked by a hash of `(seed, cell)`.
     #[serde(default)]
     clips: Vec<Ref>,
+    /// The cells walk along their rings, blending these clips by speed.
+    #[serde(default)]
+    locomotion: Option<LocomotionSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LocomotionSpec {
+    clips: Vec<Ref>,
+    /// Range `(lo, hi)` of each cell's path speed, scene units a second.
+    speed: [f64; 2],
 }
 
 #[derive(Debug, Deserialize)]
@@ -698,7 +709,38 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
                 limit: g.limit,
                 layout: g.layout,
                 clips: Vec::new(),
+                locomotion: None,
             });
+            if let Some(l) = &g.locomotion {
+                let speed = l.speed;
+                if !(speed[0].is_finite()
+                    && speed[1].is_finite()
+                    && 0.0 <= speed[0]
+                    && speed[0] <= speed[1])
+                {
+                    return Err(err(format!(
+                        "locomotion speed {speed:?} is not a range (lo, hi) of finite speeds with 0 <= lo <= hi"
+                    )));
+                }
+                if g.layout != super::Layout::Rings {
+                    return Err(err(
+                        "locomotion needs `layout: Rings`: the cells walk along their rings".into(),
+                    ));
+                }
+                if g.random_yaw {
+                    return Err(err("locomotion needs the cells to face along their rings: leave random_yaw out".into()));
+                }
+                if g.speed.is_some() {
+                    return Err(err("with locomotion the playback rate follows each cell's path speed: leave `speed` out".into()));
+                }
+                if l.clips.is_empty() || l.clips.len() > crate::anim::blend::MAX_LAYERS {
+                    return Err(err(format!(
+                        "locomotion blends 1 to {} clips; {} given",
+                        crate::anim::blend::MAX_LAYERS,
+                        l.clips.len()
+                    )));
+                }
+            }
             if g.layout == super::Layout::Rings && !(g.spacing[0] > 0.0 && g.spacing[1] > 0.0) {
                 return Err(err(format!(
                     "a ring layout needs positive spacing (along the ring, between rings); got {:?}",
@@ -811,6 +853,16 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
         if let (Some(g), Some(grid)) = (&rn.grid, nodes[index].grid.as_mut()) {
             for c in &g.clips {
                 grid.clips.push(resolve_clip(c, &clips).map_err(err)?);
+            }
+            if let Some(l) = &g.locomotion {
+                let mut chosen = Vec::new();
+                for c in &l.clips {
+                    chosen.push(resolve_clip(c, &clips).map_err(err)?);
+                }
+                grid.locomotion = Some(super::Locomotion {
+                    clips: chosen,
+                    speed: l.speed,
+                });
             }
         }
     }

@@ -1,0 +1,274 @@
+//! Locomotion by speed (`orrery::bind::locomotion`, `bind::travel`): the
+//! blend space's weights and phase rate against hand computations; a
+//! travelling cell's local in f64 and in the GPU's f32 formula with its
+//! bound; `scenes/fox_locomotion.ron`'s cells walking forward at their path
+//! speeds with the blend of that speed; `validate` on it through the command
+//! line; and bad locomotion grids refused, naming the problem.
+
+mod common;
+
+use glam::{DAffine3, DQuat, DVec3};
+use orrery::{
+    bind::{
+        Binding, Keys,
+        locomotion::{self, Gait},
+        mix::MixSpec,
+        travel::Traveller,
+    },
+    cpu, flat,
+    scene::{LoadOptions, ron::load_ron_str},
+};
+
+fn gait(clip: usize, speed: f64, duration: f64) -> Gait {
+    Gait {
+        clip,
+        speed,
+        heading: DVec3::Z,
+        duration,
+    }
+}
+
+#[track_caller]
+fn near(what: &str, expected: f64, actual: f64) {
+    assert!(
+        (expected - actual).abs() < 1e-12,
+        "{what}: expected {expected}, actual {actual}"
+    );
+}
+
+#[test]
+fn the_blend_space_brackets_the_speed_and_matches_the_stride() {
+    let gaits = [gait(0, 0.0, 3.4), gait(1, 100.0, 0.7), gait(2, 260.0, 1.2)];
+    // Between idle and walk: weights by speed; the phase is the walk's, at
+    // its natural rate (S = w·s = v).
+    let b = locomotion::blend_at(&gaits, 25.0);
+    near("idle weight at 25", 0.75, b.weights[0]);
+    near("walk weight at 25", 0.25, b.weights[1]);
+    near("run weight at 25", 0.0, b.weights[2]);
+    near("rate at 25", 1.0, b.rate);
+    near("cycle at 25", 0.7, b.cycle);
+    // Walk to run: w = (180 − 100) / 160 = 0.5; D = 0.95, S = 180.
+    let b = locomotion::blend_at(&gaits, 180.0);
+    near("walk weight at 180", 0.5, b.weights[1]);
+    near("run weight at 180", 0.5, b.weights[2]);
+    near("cycle at 180", 0.95, b.cycle);
+    near("rate at 180", 1.0, b.rate);
+    // Past the fastest: the run alone, played faster.
+    let b = locomotion::blend_at(&gaits, 390.0);
+    near("run weight at 390", 1.0, b.weights[2]);
+    near("rate at 390", 1.5, b.rate);
+    // Standing: the idle alone.
+    let b = locomotion::blend_at(&gaits, 0.0);
+    near("idle weight at 0", 1.0, b.weights[0]);
+}
+
+#[test]
+fn a_traveller_turns_about_the_centre_in_f64_and_f32_within_its_bound() {
+    let x = Traveller {
+        slot: 0,
+        turns: 0.25,
+        translation: DVec3::new(120.0, 0.0, 0.0),
+        rotation: DQuat::IDENTITY,
+        scale: DVec3::ONE,
+    };
+    // A quarter turn a second: at t = 1, R_y(π/2) maps +X to −Z.
+    let l = x.local_f64(1.0);
+    let want = DAffine3::from_rotation_translation(
+        DQuat::from_rotation_y(std::f64::consts::FRAC_PI_2),
+        DVec3::new(0.0, 0.0, -120.0),
+    );
+    let d = (l.translation - want.translation).length();
+    assert!(d < 1e-12, "at t = 1: expected {want:?}, actual {l:?}");
+    let g = x.gpu();
+    for t in [0.5f32, 1.0, 7.3, 100.0, 1000.25] {
+        let got = Traveller::local_f32(&g, t).to_daffine();
+        let want = x.local_f64(t as f64);
+        let e = x.error(t as f64);
+        let dt = (got.translation - want.translation).abs().max_element();
+        assert!(
+            dt <= e.translation,
+            "t = {t}: translation off by {dt:.3e}, bound {:.3e}",
+            e.translation
+        );
+        for j in 0..3 {
+            let dc = (got.matrix3.col(j) - want.matrix3.col(j))
+                .abs()
+                .max_element();
+            assert!(
+                dc <= e.linear[j],
+                "t = {t}: column {j} off by {dc:.3e}, bound {:.3e}",
+                e.linear[j]
+            );
+        }
+    }
+}
+
+fn fox_locomotion() -> orrery::scene::Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fox_locomotion.ron");
+    orrery::scene::load(&path, &LoadOptions::default()).expect("load fox_locomotion.ron")
+}
+
+/// Every cell walks forward (the way it faces) at its ring's path speed,
+/// and its layers' weights are the blend of that speed.
+#[test]
+fn fox_locomotion_cells_walk_forward_at_their_speed_with_its_blend() {
+    let scene = fox_locomotion();
+    let f = flat::flatten(&scene);
+    let gaits = locomotion::gaits(&scene, &f).expect("gaits");
+    let names: Vec<&str> = gaits
+        .iter()
+        .map(|g| scene.clips[g.clip].name.as_deref().unwrap())
+        .collect();
+    assert_eq!(names, ["fox/Survey", "fox/Walk", "fox/Run"]);
+    assert_eq!(gaits[0].speed, 0.0, "Survey stands");
+    assert!(
+        gaits[1].speed > 50.0 && gaits[2].speed > 1.5 * gaits[1].speed,
+        "{gaits:?}"
+    );
+    let spec = MixSpec {
+        layers: Vec::new(),
+        mode: orrery::anim::blend::BlendMode::Slerp,
+        locomotion: true,
+    };
+    let (b, _) = Binding::mixed(&scene, &f, &spec, None, Keys::Full).expect("bind");
+    let travel = b.travel.as_ref().expect("travellers");
+    assert_eq!(travel.travellers.len(), 1000);
+    let dt = 1e-3;
+    for x in &travel.travellers {
+        let (a, c) = (x.local_f64(2.0), x.local_f64(2.0 + dt));
+        let step = (c.translation - a.translation) / dt;
+        let facing = a.matrix3 * DVec3::Z;
+        let r = DVec3::new(x.translation.x, 0.0, x.translation.z).length();
+        let v = x.turns.abs() * std::f64::consts::TAU * r;
+        assert!(
+            step.dot(facing) >= 0.999 * v,
+            "slot {}: moves {step:?} at {v} units/s, facing {facing:?}",
+            x.slot
+        );
+    }
+    // A cell's layers carry its speed's blend.
+    let m = b.mix.as_ref().expect("layers");
+    for x in travel.travellers.iter().step_by(97) {
+        let p = f.source[x.slot as usize].placement as usize;
+        let r = DVec3::new(x.translation.x, 0.0, x.translation.z).length();
+        let v = x.turns.abs() * std::f64::consts::TAU * r;
+        let want = locomotion::blend_at(&gaits, v);
+        for (l, layer) in m.layers.iter().enumerate() {
+            let got = layer.spec.placement_weights.as_ref().unwrap()[p];
+            assert!(
+                (got as f64 - want.weights[l]).abs() < 1e-6,
+                "placement {p} at {v}: layer {l} weight {got}, expected {}",
+                want.weights[l]
+            );
+        }
+    }
+    // The f32 CPU locals of the cells are the travellers' f32 formula.
+    let rest = cpu::locals_f32(&f.local);
+    let l32 = b.locals_f32(&rest, 2.0);
+    let x = &travel.travellers[5];
+    let want = Traveller::local_f32(&travel.gpu[5], 2.0);
+    assert_eq!(l32[x.slot as usize], want, "slot {}", x.slot);
+}
+
+/// `validate` checks the travelling, blended foxes (slots and skinned
+/// vertices) on the GPU and the CPU against f64, in both blend modes and
+/// with dual quaternions.
+#[test]
+fn validate_checks_fox_locomotion_through_the_command_line() {
+    if common::gpu_skipped("validate fox_locomotion") {
+        return;
+    }
+    for extra in [
+        &["--blend-mode", "nlerp"][..],
+        &["--skinning", "dual-quaternion"][..],
+    ] {
+        let mut args = vec![
+            "--validation",
+            "validate",
+            "scenes/fox_locomotion.ron",
+            "--frames",
+            "0..3",
+            "--fps",
+            "2",
+        ];
+        args.extend(extra);
+        let (code, out, err) = common::orrery(&args);
+        assert_eq!(code, Some(0), "{extra:?}:\n{out}\n{err}");
+        assert!(common::validated(&err), "{extra:?}: {err}");
+        for line in ["gpu: PASS", "gpu vertices: PASS"] {
+            assert!(out.contains(line), "{extra:?}: no {line:?}:\n{out}");
+        }
+        assert!(out.contains("3 blended layers"), "{out}");
+    }
+}
+
+/// `info` reports the gaits and the foot skate of what is drawn.
+#[test]
+fn info_reports_the_gaits_and_the_drawn_foot_skate() {
+    let (code, out, err) = common::orrery(&["info", "scenes/fox_locomotion.ron"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        out.contains("locomotion: 3 gaits by ground speed: fox/Survey 0.0 units/s"),
+        "{out}"
+    );
+    let skates: Vec<f64> = out
+        .lines()
+        .filter_map(|l| l.split("foot skate ").nth(1))
+        .filter_map(|r| r.split(' ').next()?.parse().ok())
+        .collect();
+    assert!(skates.len() >= 3, "{out}");
+    assert!(
+        skates.iter().all(|s| s.is_finite() && *s >= 0.0),
+        "{skates:?}"
+    );
+}
+
+fn grid(extra: &str) -> String {
+    format!(
+        r#"(
+    nodes: [
+        (name: "body"),
+        (name: "crowd", grid: (prototype: "body", count: (10, 1), spacing: (2, 2), {extra})),
+    ],
+    roots: ["crowd"],
+)"#
+    )
+}
+
+/// A locomotion grid that cannot walk its rings is refused, naming the
+/// file, the node and the problem.
+#[test]
+fn bad_locomotion_grids_are_refused() {
+    for (extra, says) in [
+        (
+            "locomotion: (clips: [0], speed: (1, 2))",
+            "locomotion needs `layout: Rings`",
+        ),
+        (
+            "layout: Rings, random_yaw: true, locomotion: (clips: [0], speed: (1, 2))",
+            "leave random_yaw out",
+        ),
+        (
+            "layout: Rings, speed: (1, 2), locomotion: (clips: [0], speed: (1, 2))",
+            "leave `speed` out",
+        ),
+        (
+            "layout: Rings, locomotion: (clips: [0], speed: (3, 2))",
+            "is not a range",
+        ),
+        (
+            "layout: Rings, locomotion: (clips: [], speed: (1, 2))",
+            "locomotion blends 1 to 8 clips; 0 given",
+        ),
+    ] {
+        let text = grid(extra);
+        let e = load_ron_str("test.ron", &text)
+            .err()
+            .unwrap_or_else(|| panic!("{extra}: loaded"))
+            .to_string();
+        assert!(
+            e.starts_with("test.ron: ") && e.contains("crowd") && e.contains(says),
+            "{extra}: expected {says:?}, got {e:?}"
+        );
+    }
+}
