@@ -24,11 +24,7 @@
 // draw that reads the list (one per primitive of the mesh, or its impostor
 // draw), divided by the copies of the primitive one instance draws.
 
-struct Affine {
-    r0: vec4<f32>,
-    r1: vec4<f32>,
-    r2: vec4<f32>,
-}
+//!include affine.inc
 
 struct Push {
     view_proj: mat4x4<f32>,

@@ -18,11 +18,7 @@
 // instead of tens: lavapipe pays ~0.2-0.3 us to set up and bin each one.
 // vs_grid/fs_grid: an anti-aliased ground grid, alpha-blended.
 
-struct Affine {
-    r0: vec4<f32>,
-    r1: vec4<f32>,
-    r2: vec4<f32>,
-}
+//!include affine.inc
 
 struct Push {
     view_proj: mat4x4<f32>,

@@ -17,6 +17,7 @@
 // Layers are visited by straight-line calls with constant indices (each
 // layer's poses are their own binding), so nothing is indexed dynamically.
 
+//!include affine.inc
 //!include trs.inc
 
 struct Params {

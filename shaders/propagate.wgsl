@@ -20,11 +20,7 @@
 // An affine transform is three rows of [L | t] (src/math/affine.rs); the
 // composition below is the same operation sequence as Affine32::compose.
 
-struct Affine {
-    r0: vec4<f32>,
-    r1: vec4<f32>,
-    r2: vec4<f32>,
-}
+//!include affine.inc
 
 struct Params {
     // propagate_level:   first slot, slot count.

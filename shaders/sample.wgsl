@@ -2,7 +2,7 @@
 // every placement at that placement's own clip time, before propagation.
 //
 // The same operations, in the same order, as the CPU f32 sampler
-// (src/anim/sample.rs, f32s; src/anim/bind.rs, Binding::locals_f32).
+// (src/anim/sample.rs, f32s; src/bind/mod.rs, Binding::locals_f32).
 // Key lookup is O(1) where the keys are evenly spaced (a guess from the
 // channel's keys per second, moved to the exact bracket: the same key as a
 // binary search), a binary search otherwise.
@@ -11,7 +11,7 @@
 //   slots:  one AnimSlot per animated slot: (slot, placement, rest pose,
 //           first channel << 3 | mask of translation 1, rotation 2, scale 4)
 //   clip:   u32 words: channel table at 0, one vec4 each (key times' start,
-//           key count | packing code << 28 (src/bind.rs, mod code), values' start, keys per second
+//           key count | packing code << 28 (src/bind/pack.rs, mod code), values' start, keys per second
 //           as f32 bits, 0 where uneven), key times (f32 bits)
 //           at params.times_base, key values (4 words each) at
 //           params.values_base (a multiple of 4); bound twice, as words and
@@ -32,6 +32,7 @@
 // for a vec4 as for a word), so each datum is read whole and rest-pose parts
 // only where no channel replaces them.
 
+//!include affine.inc
 //!include trs.inc
 
 struct Params {
@@ -52,7 +53,7 @@ const WORKGROUP: u32 = 64u;
 
 var<immediate> params: Params;
 
-// AnimSlot (src/bind.rs).
+// AnimSlot (src/bind/mod.rs).
 @group(0) @binding(0) var<storage, read> slots: array<vec4<u32>>;
 @group(0) @binding(1) var<storage, read> clip: array<u32>;
 @group(0) @binding(2) var<storage, read> poses: array<f32>;
@@ -141,7 +142,7 @@ fn fetch(vstart: u32, i: u32, packed: bool, rotation: bool) -> vec4<f32> {
 }
 
 // Slerp along an arc measured at bind time: (theta, 1 / sin theta), 0 for
-// the latter below the normalised-lerp threshold (src/bind.rs, arc).
+// the latter below the normalised-lerp threshold (src/bind/pack.rs, arc).
 fn slerp_known(a: vec4<f32>, b: vec4<f32>, u: f32, theta: f32, inv_sin: f32) -> vec4<f32> {
     if inv_sin == 0.0 {
         return normalize(a + (b - a) * u);

@@ -19,11 +19,7 @@
 //   (`dump --vertices`, `validate`): one invocation per (placement, vertex)
 //   of one skinned primitive, the same skin_matrix() (skin_blend.inc).
 
-struct Affine {
-    r0: vec4<f32>,
-    r1: vec4<f32>,
-    r2: vec4<f32>,
-}
+//!include affine.inc
 
 struct Params {
     // skin_palette: a = entries. skin_bounds: a = skinned placements.

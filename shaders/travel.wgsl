@@ -7,6 +7,7 @@
 //               s₀.xyz_
 //   locals:     the propagation pass's local transforms (written here)
 
+//!include affine.inc
 //!include trs.inc
 
 struct Params {

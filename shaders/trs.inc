@@ -1,12 +1,7 @@
 // The local transform T·R·S as the three rows of a 3×4 affine matrix, from
 // a unit quaternion (the same operations as src/bind/mod.rs,
-// trs_to_affine32). Shared by the sampler, the blend and the travel pass.
-
-struct Affine {
-    r0: vec4<f32>,
-    r1: vec4<f32>,
-    r2: vec4<f32>,
-}
+// trs_to_affine32). Shared by the sampler, the blend and the travel pass;
+// include affine.inc first.
 
 fn trs_to_affine(t: vec3<f32>, q: vec4<f32>, s: vec3<f32>) -> Affine {
     let x = q.x;

@@ -18,9 +18,7 @@ use orrery::{
     scene::{self, LoadOptions, Scene},
 };
 
-fn load(path: &str) -> Scene {
-    scene::load(&repo(path), &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"))
-}
+use common::load;
 
 /// The glTF specification's sampler, written independently of orrery's:
 /// glam's slerp for LINEAR rotations, the Hermite basis for CUBICSPLINE.

@@ -8,13 +8,8 @@ use std::process::{Command, Output};
 
 use common::repo;
 
-fn orrery(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_orrery"))
-        .args(args)
-        .env("ORRERY_VALIDATION", "1")
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run orrery")
+fn orrery(args: &[&str]) -> std::process::Output {
+    common::orrery_output(args, true)
 }
 
 fn text(o: &Output) -> (String, String) {

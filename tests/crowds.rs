@@ -5,7 +5,7 @@
 
 mod common;
 
-use std::{path::PathBuf, process::Command};
+use std::path::PathBuf;
 
 use glam::DVec3;
 use orrery::{
@@ -20,16 +20,10 @@ use orrery::{
 const FOX: &str = "scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb";
 const FOXES: &str = "scenes/foxes.ron";
 
-fn load(path: &str) -> Scene {
-    scene::load(&common::repo(path), &LoadOptions::default()).expect("load")
-}
+use common::load;
 
 fn orrery(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_orrery"))
-        .args(args)
-        .env("ORRERY_VALIDATION", "1")
-        .output()
-        .expect("run orrery")
+    common::orrery_output(args, true)
 }
 
 /// A RON scene in a fresh temporary directory, with `FOX` at its absolute

@@ -14,7 +14,6 @@ use orrery::{
     cpu, flat,
     gpu::{Context, fault, propagate, roofline::CopyKernel},
     headless,
-    scene::{self, LoadOptions, Scene},
 };
 
 /// What one run did: its error, if any, and the validation layer's errors
@@ -78,9 +77,7 @@ fn fail_at_every_creation(what: &str, work: &dyn Fn(&Context) -> Result<(), Stri
     eprintln!("{what}: each of {creations} creations failed in turn, cleanly");
 }
 
-fn load(path: &str) -> Scene {
-    scene::load(&common::repo(path), &LoadOptions::default()).unwrap()
-}
+use common::load;
 
 #[test]
 fn a_render_fails_cleanly_at_every_creation() {

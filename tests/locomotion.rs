@@ -186,10 +186,12 @@ fn validate_checks_fox_locomotion_through_the_command_line() {
             "--validation",
             "validate",
             "scenes/fox_locomotion.ron",
+            // Near 9.6 s: the travel's f32 error grows with time (this
+            // frame failed while the travellers' bounds went unread).
             "--frames",
-            "0..3",
+            "286..289",
             "--fps",
-            "2",
+            "30",
         ];
         args.extend(extra);
         let (code, out, err) = common::orrery(&args);

@@ -5,20 +5,18 @@
 
 mod common;
 
-use std::{f64::consts::PI, process::Command};
+use std::f64::consts::PI;
 
 use glam::{DAffine3, DQuat, DVec3};
 use orrery::{
     anim::Wrap,
     cpu, flat,
     mesh::{Mesh, Primitive},
-    scene::{self, LoadOptions, Local, Node, Scene, Skin},
+    scene::{Local, Node, Scene, Skin},
     skin::{self, Skinning},
 };
 
-fn load(path: &str) -> Scene {
-    scene::load(&common::repo(path), &LoadOptions::default()).expect("load")
-}
+use common::load;
 
 const SIMPLE_SKIN: &str = "scenes/gltf/khronos/SimpleSkin/glTF/SimpleSkin.gltf";
 const FOX: &str = "scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb";
@@ -246,11 +244,7 @@ fn f32_skinning_follows_f64_on_every_fox_clip() {
 }
 
 fn orrery(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_orrery"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run orrery")
+    common::orrery_output(args, false)
 }
 
 #[test]

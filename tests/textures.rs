@@ -5,16 +5,9 @@
 
 mod common;
 
-use orrery::{
-    camera::Camera,
-    flat, headless,
-    mesh::TexWrap,
-    scene::{self, LoadOptions, Scene},
-};
+use orrery::{camera::Camera, flat, headless, mesh::TexWrap};
 
-fn load(path: &str) -> Scene {
-    scene::load(&common::repo(path), &LoadOptions::default()).expect("load")
-}
+use common::load;
 
 /// The 2×2 checker of the test files: red, green / blue, white.
 const CHECKER: [u8; 16] = [

@@ -569,7 +569,7 @@ impl Binding {
         (tr, q, s)
     }
 
-    /// Per-slot bound on the error of the f32 sampled local (see
+    /// Per-slot bound on the error of the f32 sampled local, in slot order (see
     /// [`crate::compare`]): the f32 evaluation of the interpolant, and the
     /// f32 rounding of the clip time times the channel's rate of change.
     pub fn local_errors(&self, clips: &[Clip], flat: &Flat, t: f64) -> Vec<(usize, LocalError)> {
@@ -584,6 +584,8 @@ impl Binding {
         };
         if let Some(tr) = &self.travel {
             errors.extend(tr.travellers.iter().map(|x| (x.slot as usize, x.error(t))));
+            // In slot order, as `compare::error_bounds` walks them.
+            errors.sort_unstable_by_key(|e| e.0);
         }
         errors
     }

@@ -573,10 +573,20 @@ impl Context {
     }
 
     /// Runs `f` with the context's command pool, held for the call (the
-    /// window's overlay UI uploads its textures with buffers from it).
+    /// window's overlay UI uploads its textures with buffers from it, and
+    /// submits them to the queue: the held mutex synchronises that too).
     pub(crate) fn with_command_pool<R>(&self, f: impl FnOnce(vk::CommandPool) -> R) -> R {
         let pool = self.command_pool.lock().expect("command pool lock");
         f(*pool)
+    }
+
+    /// Runs `f` with the queue, externally synchronised as `vkQueueSubmit`
+    /// and `vkQueuePresentKHR` require: every use of the queue holds the
+    /// command pool's mutex (here, in [`with_command_pool`](Self::with_command_pool)
+    /// and in [`submit_and_wait`](Self::submit_and_wait)).
+    pub(crate) fn with_queue<R>(&self, f: impl FnOnce(vk::Queue) -> R) -> R {
+        let _held = self.command_pool.lock().expect("command pool lock");
+        f(self.queue)
     }
 
     /// Records commands with `record`, submits them and waits for completion.
@@ -622,8 +632,9 @@ impl Context {
         .call("vkCreateFence")?;
         let cmds = [cmd];
         let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
-        // SAFETY: the command buffer is recorded; the queue is used from one
-        // thread at a time (the pool mutex is held by the caller).
+        // SAFETY: the command buffer is recorded; the queue is externally
+        // synchronised by the command pool's mutex, which the caller
+        // (`submit_and_wait`) holds, as every use of the queue does.
         let result = unsafe { self.device.queue_submit(self.queue, &submit, fence) }
             .call("vkQueueSubmit")
             .and_then(|_| {

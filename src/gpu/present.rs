@@ -119,7 +119,13 @@ pub fn surface_extensions(
 }
 
 impl Presenter {
-    pub fn new(
+    /// A swapchain presenter for the window behind `display` and `window`.
+    ///
+    /// # Safety
+    /// `display` and `window` must be the handles of a live window that
+    /// outlives the presenter (destroy the presenter first): the surface
+    /// made from them is used until [`Presenter::destroy`].
+    pub unsafe fn new(
         ctx: &Context,
         display: RawDisplayHandle,
         window: RawWindowHandle,
@@ -131,7 +137,8 @@ impl Presenter {
         }
         let surface_loader = ash::khr::surface::Instance::new(ctx.entry(), &ctx.instance);
         fault::check("vkCreateSurfaceKHR")?;
-        // SAFETY: the handles come from a live winit window that outlives the presenter.
+        // SAFETY: the caller's contract: the handles are a live window's that
+        // outlives the presenter.
         let surface = unsafe {
             ash_window::create_surface(ctx.entry(), &ctx.instance, display, window, None)
         }
@@ -653,14 +660,15 @@ impl Presenter {
             .wait_dst_stage_mask(&stages)
             .command_buffers(&cmds)
             .signal_semaphores(&signals)];
-        // SAFETY: recorded buffer, semaphores and fence as required by the spec.
+        // SAFETY: recorded buffer, semaphores and fence as required by the
+        // spec; the queue is externally synchronised by `with_queue`.
         unsafe {
             if let Some(q) = queries {
                 let last = if overlaid { 4 } else { 3 };
                 d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, last);
             }
             d.end_command_buffer(cmd).call("vkEndCommandBuffer")?;
-            d.queue_submit(ctx.queue, &submit, frame.fence)
+            ctx.with_queue(|queue| d.queue_submit(queue, &submit, frame.fence))
                 .call("vkQueueSubmit")?;
         }
         self.frames[self.current].submitted = true;
@@ -671,8 +679,10 @@ impl Presenter {
             .wait_semaphores(&signals)
             .swapchains(&swapchains)
             .image_indices(&indices);
-        // SAFETY: the image was acquired and its rendering is signalled.
-        let presented = unsafe { self.swapchain_loader.queue_present(ctx.queue, &present) };
+        // SAFETY: the image was acquired and its rendering is signalled; the
+        // queue is externally synchronised by `with_queue`.
+        let presented =
+            ctx.with_queue(|queue| unsafe { self.swapchain_loader.queue_present(queue, &present) });
         self.current = (self.current + 1) % FRAMES_IN_FLIGHT;
         match presented {
             Ok(false) => Ok(times),

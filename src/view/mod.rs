@@ -291,14 +291,17 @@ impl App<'_> {
             None => ctx.info.default_samples(true),
         };
         eprintln!("drawing with {samples}× MSAA (--msaa N to change)");
-        let presenter =
-            match Presenter::new(&ctx, display, handle, self.options.present_mode, samples) {
-                Ok(p) => p,
-                Err(e) => {
-                    self.summary = close(ctx, ViewSummary::default());
-                    return Err(e.into());
-                }
-            };
+        // SAFETY: the handles are `window`'s, which `Running` owns; its
+        // teardown destroys the presenter before the window is dropped.
+        let made =
+            unsafe { Presenter::new(&ctx, display, handle, self.options.present_mode, samples) };
+        let presenter = match made {
+            Ok(p) => p,
+            Err(e) => {
+                self.summary = close(ctx, ViewSummary::default());
+                return Err(e.into());
+            }
+        };
         let size = window.inner_size();
         let mut running = Running {
             window,

@@ -478,17 +478,31 @@ pub fn validated(stderr: &str) -> bool {
             && stderr.contains("validation: layer not loaded"))
 }
 
-/// Runs the `orrery` binary with `args` in the crate's root: its exit
-/// status, stdout and stderr.
+/// Runs the `orrery` binary with `args` in the crate's root, with the
+/// validation layer required when `validation` (`ORRERY_VALIDATION=1`).
+pub fn orrery_output(args: &[&str], validation: bool) -> std::process::Output {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_orrery"));
+    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    if validation {
+        c.env("ORRERY_VALIDATION", "1");
+    }
+    c.output().expect("run orrery")
+}
+
+/// [`orrery_output`] without the layer required: its exit status, stdout
+/// and stderr.
 pub fn orrery(args: &[&str]) -> (Option<i32>, String, String) {
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_orrery"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run orrery");
+    let o = orrery_output(args, false);
     (
         o.status.code(),
         String::from_utf8_lossy(&o.stdout).into_owned(),
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
+}
+
+/// Loads a scene of the repository (a path from its root), panicking with
+/// the loader's message.
+pub fn load(path: &str) -> orrery::scene::Scene {
+    orrery::scene::load(&repo(path), &orrery::scene::LoadOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"))
 }

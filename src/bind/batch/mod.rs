@@ -130,7 +130,8 @@ impl Batches {
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: as above, for AVX-512F.
                 Lanes::Avx512 => unsafe { x86::avx512(b, recs, r.kind, t, base, out) },
-                _ => run::<simd::Array<8>>(b, recs, r.kind, t, base, out),
+                // SAFETY: the portable lanes need no instruction set.
+                _ => unsafe { run::<simd::Array<8>>(b, recs, r.kind, t, base, out) },
             }
         }
     }
@@ -149,7 +150,9 @@ mod x86 {
         base: usize,
         out: &mut [Affine32],
     ) {
-        run::<simd::Pair<simd::x86::Avx2>>(b, recs, kind, t, base, out)
+        // SAFETY: compiled for AVX2 and, by its callers' checks, run where
+        // the CPU has it.
+        unsafe { run::<simd::Pair<simd::x86::Avx2>>(b, recs, kind, t, base, out) }
     }
 
     #[target_feature(enable = "avx512f")]
@@ -161,7 +164,8 @@ mod x86 {
         base: usize,
         out: &mut [Affine32],
     ) {
-        run::<simd::Pair<simd::x86::Avx512>>(b, recs, kind, t, base, out)
+        // SAFETY: as above, for AVX-512F.
+        unsafe { run::<simd::Pair<simd::x86::Avx512>>(b, recs, kind, t, base, out) }
     }
 }
 
@@ -197,8 +201,12 @@ struct Gathered {
 /// Samples records `recs` (of one kind) `S::N` at a time into `out`, the
 /// locals of slots `base ..`. The last batch repeats its last record in
 /// the spare lanes and stores only the real ones.
+///
+/// # Safety
+/// The CPU has `S`'s instruction set: `run` makes the kernel's first lanes,
+/// which every later lane operation takes as its proof.
 #[inline(always)]
-fn run<S: Simd>(
+unsafe fn run<S: Simd>(
     b: &Binding,
     recs: &[u32],
     kind: [u32; 3],
@@ -218,13 +226,15 @@ fn run<S: Simd>(
         paths: [path; 3],
         rows: [[[0.0; 4]; MAX]; 3],
     };
+    // SAFETY: the caller's contract.
+    let proof = unsafe { S::splat(0.0) };
     for batch in recs.chunks(S::N) {
         clocks(b, batch, S::N, &mut w.clock);
-        clip_times(S::transpose_in(&w.clock), t).store(&mut w.tc);
+        clip_times(proof.transpose_in_as(&w.clock), t).store(&mut w.tc);
         gather(b, kind, batch, S::N, &mut w);
-        let tr = evaluate::<S>(kind[0], 0, &w.paths[0]);
-        let q = evaluate::<S>(kind[1], 1, &w.paths[1]);
-        let s = evaluate::<S>(kind[2], 2, &w.paths[2]);
+        let tr = evaluate(proof, kind[0], 0, &w.paths[0]);
+        let q = evaluate(proof, kind[1], 1, &w.paths[1]);
+        let s = evaluate(proof, kind[2], 2, &w.paths[2]);
         let m = trs(&tr, &q, &s);
         S::transpose_out([m[0], m[1], m[2], m[3]], &mut w.rows[0]);
         S::transpose_out([m[4], m[5], m[6], m[7]], &mut w.rows[1]);
@@ -308,8 +318,8 @@ fn gather(b: &Binding, kind: [u32; 3], batch: &[u32], n: usize, w: &mut Scratch)
 /// One path (0 translation, 1 rotation, 2 scale) of a batch from what
 /// [`gather`] found; the rest value where `code` is [`REST`].
 #[inline(always)]
-fn evaluate<S: Simd>(code: u32, p: usize, g: &Gathered) -> V<S> {
-    let v0 = V::<S>::load(&g.ops[0]);
+fn evaluate<S: Simd>(proof: S, code: u32, p: usize, g: &Gathered) -> V<S> {
+    let v0 = V::load(proof, &g.ops[0]);
     let base = code & !code::COMPRESSED;
     if code == REST || base == code::STEP {
         return if code != REST && p == 1 {
@@ -318,49 +328,62 @@ fn evaluate<S: Simd>(code: u32, p: usize, g: &Gathered) -> V<S> {
             v0
         };
     }
-    let u = S::load(&g.u) / S::load(&g.du);
-    let hold = S::select(u.eq(c::<S>(0.0)), c::<S>(1.0), S::load(&g.hold));
-    let v1 = V::load(&g.ops[1]);
+    let u = proof.load_as(&g.u) / proof.load_as(&g.du);
+    let hold = S::select(u.eq(c(proof, 0.0)), c(proof, 1.0), proof.load_as(&g.hold));
+    let v1 = V::load(proof, &g.ops[1]);
     let out = match base {
         code::LERP => v0 + (v1 - v0) * u,
-        code::CUBIC => hermite(v0, v1, V::load(&g.ops[2]), V::load(&g.ops[3]), u),
+        code::CUBIC => hermite(
+            v0,
+            v1,
+            V::load(proof, &g.ops[2]),
+            V::load(proof, &g.ops[3]),
+            u,
+        ),
         code::SLERP => {
-            let arc = V::<S>::load(&g.ops[4]);
+            let arc = V::load(proof, &g.ops[4]);
             slerp_known(v0, v1, u, arc.x, arc.y)
         }
         _ => {
-            let arc = V::<S>::load(&g.ops[4]);
+            let arc = V::load(proof, &g.ops[4]);
             let q = slerp_known(v0, v1, u, arc.x, arc.y);
-            let s = slerp_known(V::load(&g.ops[2]), V::load(&g.ops[3]), u, arc.z, arc.w);
-            slerp_arc(q, s, c::<S>(2.0) * u * (c::<S>(1.0) - u))
+            let s = slerp_known(
+                V::load(proof, &g.ops[2]),
+                V::load(proof, &g.ops[3]),
+                u,
+                arc.z,
+                arc.w,
+            );
+            slerp_arc(q, s, c(proof, 2.0) * u * (c(proof, 1.0) - u))
         }
     };
-    let out = V::select(hold.eq(c::<S>(1.0)), v0, out);
+    let out = V::select(hold.eq(c(proof, 1.0)), v0, out);
     if p == 1 { out.normalize() } else { out }
 }
 
-/// A constant in every lane.
+/// A constant in every lane (`proof`: any lanes of the type, which prove
+/// the CPU has their features).
 #[inline(always)]
-fn c<S: Simd>(x: f32) -> S {
-    S::splat(x)
+fn c<S: Simd>(proof: S, x: f32) -> S {
+    proof.splat_as(x)
 }
 
 /// [`super::wrap_f32`] over lanes, each with its own duration and wrap
 /// mode: `clock` is offset, speed, duration and wrap code.
 #[inline(always)]
 fn clip_times<S: Simd>([offset, speed, d, wrap]: [S; 4], t: f32) -> S {
-    let t = offset + speed * c::<S>(t);
+    let t = offset + speed * c(offset, t);
     let looped = t - (t / d).floor() * d;
-    let clamped = t.max(c::<S>(0.0)).min(d);
-    let d2 = c::<S>(2.0) * d;
+    let clamped = t.max(c(offset, 0.0)).min(d);
+    let d2 = c(offset, 2.0) * d;
     let m = t - (t / d2).floor() * d2;
     let ping = S::select(d.lt(m), d2 - m, m);
     let wrapped = S::select(
-        wrap.eq(c::<S>(0.0)),
+        wrap.eq(c(offset, 0.0)),
         looped,
-        S::select(wrap.eq(c::<S>(1.0)), clamped, ping),
+        S::select(wrap.eq(c(offset, 1.0)), clamped, ping),
     );
-    S::select(c::<S>(0.0).lt(d), wrapped, c::<S>(0.0))
+    S::select(c(offset, 0.0).lt(d), wrapped, c(offset, 0.0))
 }
 
 /// A vec4 in each lane.
@@ -374,8 +397,8 @@ struct V<S> {
 
 impl<S: Simd> V<S> {
     #[inline(always)]
-    fn load(a: &[[f32; 4]]) -> V<S> {
-        let [x, y, z, w] = S::transpose_in(a);
+    fn load(proof: S, a: &[[f32; 4]]) -> V<S> {
+        let [x, y, z, w] = proof.transpose_in_as(a);
         V { x, y, z, w }
     }
 
@@ -392,7 +415,7 @@ impl<S: Simd> V<S> {
     /// glam's `normalize`: times the reciprocal of the length.
     #[inline(always)]
     fn normalize(self) -> V<S> {
-        self * (c::<S>(1.0) / self.length())
+        self * (c(self.x, 1.0) / self.length())
     }
 
     #[inline(always)]
@@ -448,8 +471,8 @@ impl<S: Simd> std::ops::Mul<S> for V<S> {
 /// `pack::slerp_known` over lanes.
 #[inline(always)]
 fn slerp_known<S: Simd>(a: V<S>, b: V<S>, u: S, theta: S, inv: S) -> V<S> {
-    let arc = a * (sin((c::<S>(1.0) - u) * theta) * inv) + b * (sin(u * theta) * inv);
-    nlerp_where(inv.eq(c::<S>(0.0)), a, b, u, arc)
+    let arc = a * (sin((c(u, 1.0) - u) * theta) * inv) + b * (sin(u * theta) * inv);
+    nlerp_where(inv.eq(c(u, 0.0)), a, b, u, arc)
 }
 
 /// `v`, with the normalised lerp from `a` to `b` in the lanes of `m`:
@@ -467,10 +490,10 @@ fn nlerp_where<S: Simd>(m: S::Mask, a: V<S>, b: V<S>, u: S, v: V<S>) -> V<S> {
 /// `sample::f32s::slerp_arc` over lanes.
 #[inline(always)]
 fn slerp_arc<S: Simd>(a: V<S>, b: V<S>, u: S) -> V<S> {
-    let theta = c::<S>(2.0) * atan2_positive((a - b).length(), (a + b).length());
+    let theta = c(u, 2.0) * atan2_positive((a - b).length(), (a + b).length());
     let s = sin(theta);
-    let arc = a * (sin((c::<S>(1.0) - u) * theta) / s) + b * (sin(u * theta) / s);
-    nlerp_where(theta.lt(c::<S>(1e-6)), a, b, u, arc)
+    let arc = a * (sin((c(u, 1.0) - u) * theta) / s) + b * (sin(u * theta) / s);
+    nlerp_where(theta.lt(c(u, 1e-6)), a, b, u, arc)
 }
 
 /// `sample::f32s::hermite` over lanes.
@@ -478,9 +501,9 @@ fn slerp_arc<S: Simd>(a: V<S>, b: V<S>, u: S) -> V<S> {
 fn hermite<S: Simd>(v0: V<S>, m0: V<S>, v1: V<S>, m1: V<S>, u: S) -> V<S> {
     let u2 = u * u;
     let u3 = u2 * u;
-    v0 * (c::<S>(2.0) * u3 - c::<S>(3.0) * u2 + c::<S>(1.0))
-        + m0 * (u3 - c::<S>(2.0) * u2 + u)
-        + v1 * (c::<S>(-2.0) * u3 + c::<S>(3.0) * u2)
+    v0 * (c(u, 2.0) * u3 - c(u, 3.0) * u2 + c(u, 1.0))
+        + m0 * (u3 - c(u, 2.0) * u2 + u)
+        + v1 * (c(u, -2.0) * u3 + c(u, 3.0) * u2)
         + m1 * (u3 - u2)
 }
 
@@ -488,7 +511,7 @@ fn hermite<S: Simd>(v0: V<S>, m0: V<S>, v1: V<S>, m1: V<S>, u: S) -> V<S> {
 #[inline(always)]
 fn trs<S: Simd>(t: &V<S>, q: &V<S>, s: &V<S>) -> [S; 12] {
     let (x, y, z, w) = (q.x, q.y, q.z, q.w);
-    let (one, two) = (c::<S>(1.0), c::<S>(2.0));
+    let (one, two) = (c(t.x, 1.0), c(t.x, 2.0));
     let c0 = [
         (one - two * (y * y + z * z)) * s.x,
         (two * (x * y + w * z)) * s.x,
@@ -518,13 +541,13 @@ fn sin<S: Simd>(x: S) -> S {
     const PI_B: f32 = 9.675_026e-4;
     const PI_C: f32 = 1.509_958e-7;
     const P: [f32; 4] = [-0.166_666_58, 8.333_05e-3, -1.980_901_7e-4, 2.605_107_6e-6];
-    let k = (x * c::<S>(std::f32::consts::FRAC_1_PI)).round();
-    let r = ((x - k * c::<S>(PI_A)) - k * c::<S>(PI_B)) - k * c::<S>(PI_C);
+    let k = (x * c(x, std::f32::consts::FRAC_1_PI)).round();
+    let r = ((x - k * c(x, PI_A)) - k * c(x, PI_B)) - k * c(x, PI_C);
     let z = r * r;
-    let p = r + r * z * (c::<S>(P[0]) + z * (c::<S>(P[1]) + z * (c::<S>(P[2]) + z * c::<S>(P[3]))));
+    let p = r + r * z * (c(x, P[0]) + z * (c(x, P[1]) + z * (c(x, P[2]) + z * c(x, P[3]))));
     // (−1)ᵏ
-    let odd = k - c::<S>(2.0) * (c::<S>(0.5) * k).floor();
-    p * (c::<S>(1.0) - c::<S>(2.0) * odd)
+    let odd = k - c(x, 2.0) * (c(x, 0.5) * k).floor();
+    p * (c(x, 1.0) - c(x, 2.0) * odd)
 }
 
 /// `atan2(y, x)` for `y, x ≥ 0` (lengths), in `[0, π/2]`: the smaller over
@@ -537,13 +560,13 @@ fn atan2_positive<S: Simd>(y: S, x: S) -> S {
     const P: [f32; 4] = [-0.333_327_86, 0.199_740_82, -0.138_484_9, 0.079_762_92];
     let steep = x.lt(y);
     let (lo, hi) = (S::select(steep, x, y), S::select(steep, y, x));
-    let r = S::select(c::<S>(0.0).lt(hi), lo / hi, c::<S>(0.0));
-    let big = c::<S>(TAN_PI_8).lt(r);
-    let r = S::select(big, (r - c::<S>(1.0)) / (r + c::<S>(1.0)), r);
+    let r = S::select(c(y, 0.0).lt(hi), lo / hi, c(y, 0.0));
+    let big = c(y, TAN_PI_8).lt(r);
+    let r = S::select(big, (r - c(y, 1.0)) / (r + c(y, 1.0)), r);
     let z = r * r;
-    let a = r + r * z * (c::<S>(P[0]) + z * (c::<S>(P[1]) + z * (c::<S>(P[2]) + z * c::<S>(P[3]))));
-    let a = S::select(big, a + c::<S>(FRAC_PI_4), a);
-    S::select(steep, c::<S>(FRAC_PI_2) - a, a)
+    let a = r + r * z * (c(y, P[0]) + z * (c(y, P[1]) + z * (c(y, P[2]) + z * c(y, P[3]))));
+    let a = S::select(big, a + c(y, FRAC_PI_4), a);
+    S::select(steep, c(y, FRAC_PI_2) - a, a)
 }
 
 #[cfg(test)]
@@ -551,6 +574,11 @@ mod tests {
     use super::*;
 
     type One = simd::Array<1>;
+
+    fn splat1(x: f32) -> One {
+        // SAFETY: the portable lanes need no instruction set.
+        unsafe { One::splat(x) }
+    }
 
     fn one(x: One) -> f32 {
         let mut o = [0.0];
@@ -570,7 +598,7 @@ mod tests {
         let mut worst = (0.0f32, 0.0f32);
         for i in 0..=200_000 {
             let x = -0.5 + 4.2 * i as f32 / 200_000.0;
-            let (got, want) = (one(sin(One::splat(x))), x.sin());
+            let (got, want) = (one(sin(splat1(x))), x.sin());
             assert!(
                 (got - want).abs() <= 1e-7 || ulps(got, want) <= 2.0,
                 "sin {x}: {got} against libm's {want}"
@@ -578,10 +606,7 @@ mod tests {
             worst.0 = worst.0.max((got - want).abs());
             let (y, w) = (i as f32 / 200_000.0, 1.0 - i as f32 / 200_000.0);
             for (y, x) in [(y, w), (w, y), (y * 1e-5, 1.0), (1.0, y * 1e-5)] {
-                let (got, want) = (
-                    one(atan2_positive(One::splat(y), One::splat(x))),
-                    y.atan2(x),
-                );
+                let (got, want) = (one(atan2_positive(splat1(y), splat1(x))), y.atan2(x));
                 assert!(
                     (got - want).abs() <= 1e-9 || ulps(got, want) <= 2.0,
                     "atan2({y}, {x}): {got} against libm's {want}"
@@ -589,7 +614,7 @@ mod tests {
                 worst.1 = worst.1.max((got - want).abs());
             }
         }
-        assert_eq!(one(atan2_positive(One::splat(0.0), One::splat(0.0))), 0.0);
+        assert_eq!(one(atan2_positive(splat1(0.0), splat1(0.0))), 0.0);
         assert!(worst.0 < 2e-7 && worst.1 < 3e-7, "{worst:?}");
     }
 }

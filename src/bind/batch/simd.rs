@@ -13,9 +13,29 @@ pub(super) trait Simd:
 {
     const N: usize;
     type Mask: Copy;
-    fn splat(x: f32) -> Self;
+    /// `x` in every lane.
+    ///
+    /// # Safety
+    /// The CPU has the lanes' instruction set (none for [`Array`]). The
+    /// constructors (this, [`load`](Self::load), [`transpose_in`](Self::transpose_in))
+    /// are the only ways to make lanes, so a value of the type proves it,
+    /// and every other operation is safe.
+    unsafe fn splat(x: f32) -> Self;
+    /// `x` in every lane, on the proof of `self`.
+    fn splat_as(self, x: f32) -> Self {
+        // SAFETY: `self` exists, so the CPU has the lanes' features.
+        unsafe { Self::splat(x) }
+    }
     /// Lanes from `a[..N]`.
-    fn load(a: &[f32]) -> Self;
+    ///
+    /// # Safety
+    /// As [`splat`](Self::splat).
+    unsafe fn load(a: &[f32]) -> Self;
+    /// Lanes from `a[..N]`, on the proof of `self`.
+    fn load_as(self, a: &[f32]) -> Self {
+        // SAFETY: `self` exists, so the CPU has the lanes' features.
+        unsafe { Self::load(a) }
+    }
     /// Lanes into `a[..N]`.
     fn store(self, a: &mut [f32]);
     fn sqrt(self) -> Self;
@@ -32,7 +52,15 @@ pub(super) trait Simd:
     /// Whether any lane of `m` is set.
     fn any(m: Self::Mask) -> bool;
     /// The x, y, z and w lanes of the vec4s `a[..N]`, one per lane.
-    fn transpose_in(a: &[[f32; 4]]) -> [Self; 4];
+    ///
+    /// # Safety
+    /// As [`splat`](Self::splat).
+    unsafe fn transpose_in(a: &[[f32; 4]]) -> [Self; 4];
+    /// [`transpose_in`](Self::transpose_in), on the proof of `self`.
+    fn transpose_in_as(self, a: &[[f32; 4]]) -> [Self; 4] {
+        // SAFETY: `self` exists, so the CPU has the lanes' features.
+        unsafe { Self::transpose_in(a) }
+    }
     /// The inverse: lane `l`'s vec4 into `out[l]`.
     fn transpose_out(v: [Self; 4], out: &mut [[f32; 4]]);
 }
@@ -92,11 +120,11 @@ impl<const N: usize> Simd for Array<N> {
     type Mask = [bool; N];
 
     #[inline(always)]
-    fn splat(x: f32) -> Self {
+    unsafe fn splat(x: f32) -> Self {
         Array([x; N])
     }
     #[inline(always)]
-    fn load(a: &[f32]) -> Self {
+    unsafe fn load(a: &[f32]) -> Self {
         let mut l = [0.0; N];
         l.copy_from_slice(&a[..N]);
         Array(l)
@@ -147,7 +175,7 @@ impl<const N: usize> Simd for Array<N> {
         m.contains(&true)
     }
     #[inline(always)]
-    fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
+    unsafe fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
         let mut v = [Array([0.0; N]); 4];
         for (l, a) in a[..N].iter().enumerate() {
             for (v, &a) in v.iter_mut().zip(a) {
@@ -238,11 +266,11 @@ pub(super) mod x86 {
         type Mask = __m256;
 
         #[inline(always)]
-        fn splat(x: f32) -> Self {
+        unsafe fn splat(x: f32) -> Self {
             Avx2(unsafe { _mm256_set1_ps(x) })
         }
         #[inline(always)]
-        fn load(a: &[f32]) -> Self {
+        unsafe fn load(a: &[f32]) -> Self {
             let a = &a[..8];
             Avx2(unsafe { _mm256_loadu_ps(a.as_ptr()) })
         }
@@ -289,7 +317,7 @@ pub(super) mod x86 {
             unsafe { _mm256_movemask_ps(m) != 0 }
         }
         #[inline(always)]
-        fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
+        unsafe fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
             let a = &a[..8];
             unsafe {
                 // Lanes l and l + 4 in the halves of r[l]. (No closures
@@ -342,11 +370,11 @@ pub(super) mod x86 {
         type Mask = __mmask16;
 
         #[inline(always)]
-        fn splat(x: f32) -> Self {
+        unsafe fn splat(x: f32) -> Self {
             Avx512(unsafe { _mm512_set1_ps(x) })
         }
         #[inline(always)]
-        fn load(a: &[f32]) -> Self {
+        unsafe fn load(a: &[f32]) -> Self {
             let a = &a[..16];
             Avx512(unsafe { _mm512_loadu_ps(a.as_ptr()) })
         }
@@ -392,7 +420,7 @@ pub(super) mod x86 {
             m != 0
         }
         #[inline(always)]
-        fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
+        unsafe fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
             let a = &a[..16];
             unsafe {
                 // Lanes l, l + 4, l + 8, l + 12 in the quarters of r[l].
@@ -479,12 +507,14 @@ impl<S: Simd> Simd for Pair<S> {
     type Mask = (S::Mask, S::Mask);
 
     #[inline(always)]
-    fn splat(x: f32) -> Self {
-        Pair(S::splat(x), S::splat(x))
+    unsafe fn splat(x: f32) -> Self {
+        // SAFETY: the caller's contract, for both halves.
+        unsafe { Pair(S::splat(x), S::splat(x)) }
     }
     #[inline(always)]
-    fn load(a: &[f32]) -> Self {
-        Pair(S::load(a), S::load(&a[S::N..]))
+    unsafe fn load(a: &[f32]) -> Self {
+        // SAFETY: the caller's contract, for both halves.
+        unsafe { Pair(S::load(a), S::load(&a[S::N..])) }
     }
     #[inline(always)]
     fn store(self, a: &mut [f32]) {
@@ -528,9 +558,10 @@ impl<S: Simd> Simd for Pair<S> {
         S::any(m.0) || S::any(m.1)
     }
     #[inline(always)]
-    fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
-        let [x0, y0, z0, w0] = S::transpose_in(a);
-        let [x1, y1, z1, w1] = S::transpose_in(&a[S::N..]);
+    unsafe fn transpose_in(a: &[[f32; 4]]) -> [Self; 4] {
+        // SAFETY: the caller's contract, for both halves.
+        let [x0, y0, z0, w0] = unsafe { S::transpose_in(a) };
+        let [x1, y1, z1, w1] = unsafe { S::transpose_in(&a[S::N..]) };
         [Pair(x0, x1), Pair(y0, y1), Pair(z0, z1), Pair(w0, w1)]
     }
     #[inline(always)]
