@@ -66,9 +66,18 @@ pub struct Stride {
     pub feet: Vec<Foot>,
     /// Frames sampled over the cycle.
     pub frames: usize,
+    /// The skeleton's height range over the cycle (lowest to highest
+    /// point), scene units.
+    pub height: f64,
 }
 
 impl Stride {
+    /// Whether the clip stands (an idle): its ground speed is under 1 % of
+    /// its skeleton's height a second.
+    pub fn stands(&self) -> bool {
+        self.speed < 0.01 * self.height
+    }
+
     /// The mean of the feet's skate figures.
     pub fn skate(&self) -> f64 {
         self.feet.iter().map(|f| f.skate).sum::<f64>() / self.feet.len().max(1) as f64
@@ -251,6 +260,7 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
         root,
         feet,
         frames,
+        height: highest - lowest,
     })
 }
 

@@ -158,22 +158,30 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
             },
             c.wrap
         )?;
-        if let Some(st) = crate::bind::stride::measure(scene, &flat, i) {
-            let feet: Vec<String> = st
-                .feet
-                .iter()
-                .map(|f| format!("{} {:.3}", f.name, f.skate))
-                .collect();
-            writeln!(
+        match crate::bind::stride::measure(scene, &flat, i) {
+            Some(st) if st.stands() => writeln!(
                 out,
-                "    stride: ground speed {:.4} units/s heading ({:.3}, {:.3}) in x, z; \
-                 foot skate {:.3} (planted feet's speed / body speed: {})",
-                st.speed,
-                st.heading.x,
-                st.heading.z,
-                st.skate(),
-                feet.join(", ")
-            )?;
+                "    stride: stands (ground speed {:.4} units/s, under 1 % of its height a second)",
+                st.speed
+            )?,
+            Some(st) => {
+                let feet: Vec<String> = st
+                    .feet
+                    .iter()
+                    .map(|f| format!("{} {:.3}", f.name, f.skate))
+                    .collect();
+                writeln!(
+                    out,
+                    "    stride: ground speed {:.4} units/s heading ({:.3}, {:.3}) in x, z; \
+                     foot skate {:.3} (planted feet's speed / body speed: {})",
+                    st.speed,
+                    st.heading.x,
+                    st.heading.z,
+                    st.skate(),
+                    feet.join(", ")
+                )?;
+            }
+            None => {}
         }
         for ch in &c.channels {
             if ch.path == crate::anim::Path::Rotation
