@@ -128,14 +128,8 @@ fn chain() -> Scene {
 
 fn layer(clip: usize, w: f64) -> LayerSpec {
     LayerSpec {
-        clip,
         weight: Weight::constant(w),
-        clock: Clock::From(0.0),
-        additive: None,
-        mask: None,
-        joint_weights: Vec::new(),
-        placement_weights: None,
-        placement_maps: None,
+        ..LayerSpec::clip(clip)
     }
 }
 

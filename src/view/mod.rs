@@ -23,6 +23,8 @@ use winit::{
     window::{Window, WindowId},
 };
 
+mod clips_panel;
+mod fade;
 mod overlay;
 mod panels;
 mod select;
@@ -611,65 +613,6 @@ impl App<'_> {
             self.scene.clips[n].name.as_deref().unwrap_or("(unnamed)")
         );
         Ok(())
-    }
-
-    /// Crossfades from what plays now to clip `to` over
-    /// [`panels::FADE_SECONDS`] from the shown time: from the one clip, or
-    /// from the heaviest normal layer of a blend, which keeps its clock.
-    /// `sync` matches strides (from one clip on the global clock only).
-    fn crossfade(&mut self, to: usize, sync: bool) -> Result<(), GpuError> {
-        use crate::bind::mix::{LayerSpec, MixSpec};
-        let clips = &self.scene.clips;
-        if to >= clips.len() {
-            return Ok(());
-        }
-        let now = self.time;
-        let (from, mode) = match &self.options.mix {
-            None => match self.clip {
-                Some(c) => (LayerSpec::clip(c), crate::anim::blend::BlendMode::Slerp),
-                None => return self.choose_clip(to),
-            },
-            Some(m) => {
-                let heaviest = m
-                    .layers
-                    .iter()
-                    .filter(|l| l.additive.is_none())
-                    .max_by(|a, b| a.weight.at(now).total_cmp(&b.weight.at(now)));
-                match heaviest {
-                    Some(l) => (l.clone(), m.mode),
-                    None => return self.choose_clip(to),
-                }
-            }
-        };
-        let global = from.clock == crate::anim::blend::Clock::From(0.0);
-        let sync = sync && global && self.options.mix.is_none();
-        let [mut a, b] = LayerSpec::crossfade(
-            (from.clip, clips[from.clip].duration),
-            (to, clips[to].duration),
-            now,
-            panels::FADE_SECONDS,
-            sync,
-        );
-        if !sync {
-            a.clock = from.clock;
-        }
-        a.mask = from.mask;
-        a.joint_weights = from.joint_weights.clone();
-        let name = |c: usize| clips[c].name.clone().unwrap_or_else(|| format!("{c}"));
-        println!(
-            "crossfade: {} → {} over {} s from t = {now:.3} s{}",
-            name(from.clip),
-            name(to),
-            panels::FADE_SECONDS,
-            if sync { ", strides matched" } else { "" }
-        );
-        self.clip = Some(from.clip);
-        self.options.mix = Some(MixSpec {
-            layers: vec![a, b],
-            mode,
-            locomotion: false,
-        });
-        self.restage()
     }
 
     /// Rebuilds the GPU stage (clip, wrap, samples or skinning changed)

@@ -280,10 +280,12 @@ impl Panels {
             .show(ui, |ui| {
                 egui::CollapsingHeader::new("Clips")
                     .default_open(true)
-                    .show(ui, |ui| clips(ui, m, &mut self.fade_sync, &mut actions));
+                    .show(ui, |ui| {
+                        super::clips_panel::clips(ui, m, &mut self.fade_sync, &mut actions)
+                    });
                 egui::CollapsingHeader::new("Layers")
                     .default_open(m.mix.is_some())
-                    .show(ui, |ui| layers(ui, m));
+                    .show(ui, |ui| super::clips_panel::layers(ui, m));
                 egui::CollapsingHeader::new("View")
                     .default_open(true)
                     .show(ui, |ui| controls(ui, m, &mut actions));
@@ -566,105 +568,6 @@ impl Panels {
     }
 }
 
-fn clips(ui: &mut egui::Ui, m: &Model, sync: &mut bool, actions: &mut Vec<Action>) {
-    if m.scene.clips.is_empty() {
-        ui.label("no animations");
-        return;
-    }
-    for (i, c) in m.scene.clips.iter().enumerate() {
-        let interps: Vec<&str> = c.interpolations().iter().map(|i| i.name()).collect();
-        let text = format!(
-            "{}. {} — {:.2} s — {}",
-            i + 1,
-            c.name.as_deref().unwrap_or("(unnamed)"),
-            c.duration,
-            interps.join(", ")
-        );
-        ui.horizontal(|ui| {
-            let fade = ui
-                .small_button("fade")
-                .on_hover_text(format!("crossfade to this clip over {FADE_SECONDS} s"));
-            if fade.clicked() {
-                actions.push(Action::Crossfade { to: i, sync: *sync });
-            }
-            if ui.selectable_label(m.clip == Some(i), text).clicked()
-                && (m.clip != Some(i) || m.mix.is_some())
-            {
-                actions.push(Action::Clip(i));
-            }
-        });
-    }
-    ui.checkbox(sync, "fades match strides (sync)");
-}
-
-/// The blended layers: clip, weight and clock time now, mask and joint
-/// weights.
-fn layers(ui: &mut egui::Ui, m: &Model) {
-    use crate::anim::blend::Clock;
-    let Some(mix) = m.mix else {
-        ui.label("one clip per placement");
-        return;
-    };
-    ui.label(format!("blend mode: {:?}", mix.mode).to_lowercase());
-    if mix.locomotion {
-        ui.label("locomotion: each ring walks at its own speed, blending its grid's clips by it (`orrery info` lists the gaits)");
-        return;
-    }
-    let node = |n: u32| {
-        m.scene.nodes[n as usize]
-            .name
-            .clone()
-            .unwrap_or_else(|| format!("node {n}"))
-    };
-    egui::Grid::new("layers").num_columns(4).show(ui, |ui| {
-        ui.strong("layer");
-        ui.strong("weight");
-        ui.strong("clock");
-        ui.strong("limits");
-        ui.end_row();
-        for (i, l) in mix.layers.iter().enumerate() {
-            let clip = &m.scene.clips[l.clip];
-            let kind = match l.additive {
-                Some((r, at)) => format!(
-                    " + (ref {} @ {at:.2})",
-                    m.scene.clips[r].name.as_deref().unwrap_or("?")
-                ),
-                None => String::new(),
-            };
-            mono(
-                ui,
-                format!("{i}. {}{kind}", clip.name.as_deref().unwrap_or("(unnamed)")),
-            );
-            mono(ui, format!("{:.3}", l.weight.at(m.time)));
-            let sync = if matches!(l.clock, Clock::Sync { .. }) {
-                " sync"
-            } else {
-                ""
-            };
-            mono(ui, format!("{:.3} s{sync}", l.clock.at(m.time)));
-            let mut limits: Vec<String> = l
-                .mask
-                .map(|n| format!("mask {}", node(n)))
-                .into_iter()
-                .collect();
-            limits.extend(
-                l.joint_weights
-                    .iter()
-                    .map(|&(n, w)| format!("{}×{w}", node(n))),
-            );
-            mono(
-                ui,
-                if limits.is_empty() {
-                    "—".into()
-                } else {
-                    limits.join(", ")
-                },
-            );
-            ui.end_row();
-        }
-    });
-}
-
 fn controls(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
     egui::Grid::new("controls").num_columns(2).show(ui, |ui| {
         ui.label("trackball");
@@ -797,7 +700,7 @@ fn frame_graph(ui: &mut egui::Ui, samples: &VecDeque<(f64, f64)>) {
 }
 
 /// Monospaced text that keeps its lines (a matrix row is not wrapped).
-fn mono(ui: &mut egui::Ui, text: impl Into<String>) {
+pub(super) fn mono(ui: &mut egui::Ui, text: impl Into<String>) {
     ui.add(
         egui::Label::new(RichText::new(text.into()).monospace())
             .wrap_mode(egui::TextWrapMode::Extend),

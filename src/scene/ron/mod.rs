@@ -10,6 +10,7 @@ use std::{collections::HashMap, path::Path};
 use glam::{DMat3, DQuat, DVec3};
 use serde::Deserialize;
 
+mod locomotion;
 mod prototypes;
 
 use prototypes::{load_prototype, merge, resolve_clip};
@@ -509,15 +510,7 @@ struct GridSpec {
     clips: Vec<Ref>,
     /// The cells walk along their rings, blending these clips by speed.
     #[serde(default)]
-    locomotion: Option<LocomotionSpec>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LocomotionSpec {
-    clips: Vec<Ref>,
-    /// Range `(lo, hi)` of each cell's path speed, scene units a second.
-    speed: [f64; 2],
+    locomotion: Option<locomotion::LocomotionSpec>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -712,34 +705,8 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
                 locomotion: None,
             });
             if let Some(l) = &g.locomotion {
-                let speed = l.speed;
-                if !(speed[0].is_finite()
-                    && speed[1].is_finite()
-                    && 0.0 <= speed[0]
-                    && speed[0] <= speed[1])
-                {
-                    return Err(err(format!(
-                        "locomotion speed {speed:?} is not a range (lo, hi) of finite speeds with 0 <= lo <= hi"
-                    )));
-                }
-                if g.layout != super::Layout::Rings {
-                    return Err(err(
-                        "locomotion needs `layout: Rings`: the cells walk along their rings".into(),
-                    ));
-                }
-                if g.random_yaw {
-                    return Err(err("locomotion needs the cells to face along their rings: leave random_yaw out".into()));
-                }
-                if g.speed.is_some() {
-                    return Err(err("with locomotion the playback rate follows each cell's path speed: leave `speed` out".into()));
-                }
-                if l.clips.is_empty() || l.clips.len() > crate::anim::blend::MAX_LAYERS {
-                    return Err(err(format!(
-                        "locomotion blends 1 to {} clips; {} given",
-                        crate::anim::blend::MAX_LAYERS,
-                        l.clips.len()
-                    )));
-                }
+                l.check(g.layout, g.random_yaw, g.speed.is_some())
+                    .map_err(err)?;
             }
             if g.layout == super::Layout::Rings && !(g.spacing[0] > 0.0 && g.spacing[1] > 0.0) {
                 return Err(err(format!(

@@ -1,0 +1,103 @@
+//! The Clips and Layers panels: every clip (play it, or crossfade to it),
+//! and the blended layers with their weights, clocks and limits.
+
+use super::panels::{Action, FADE_SECONDS, Model, mono};
+
+pub(super) fn clips(ui: &mut egui::Ui, m: &Model, sync: &mut bool, actions: &mut Vec<Action>) {
+    if m.scene.clips.is_empty() {
+        ui.label("no animations");
+        return;
+    }
+    for (i, c) in m.scene.clips.iter().enumerate() {
+        let interps: Vec<&str> = c.interpolations().iter().map(|i| i.name()).collect();
+        let text = format!(
+            "{}. {} — {:.2} s — {}",
+            i + 1,
+            c.name.as_deref().unwrap_or("(unnamed)"),
+            c.duration,
+            interps.join(", ")
+        );
+        ui.horizontal(|ui| {
+            let fade = ui
+                .small_button("fade")
+                .on_hover_text(format!("crossfade to this clip over {FADE_SECONDS} s"));
+            if fade.clicked() {
+                actions.push(Action::Crossfade { to: i, sync: *sync });
+            }
+            if ui.selectable_label(m.clip == Some(i), text).clicked()
+                && (m.clip != Some(i) || m.mix.is_some())
+            {
+                actions.push(Action::Clip(i));
+            }
+        });
+    }
+    ui.checkbox(sync, "fades match strides (sync)");
+}
+
+/// The blended layers: clip, weight and clock time now, mask and joint
+/// weights.
+pub(super) fn layers(ui: &mut egui::Ui, m: &Model) {
+    use crate::anim::blend::Clock;
+    let Some(mix) = m.mix else {
+        ui.label("one clip per placement");
+        return;
+    };
+    ui.label(format!("blend mode: {:?}", mix.mode).to_lowercase());
+    if mix.locomotion {
+        ui.label("locomotion: each ring walks at its own speed, blending its grid's clips by it (`orrery info` lists the gaits)");
+        return;
+    }
+    let node = |n: u32| {
+        m.scene.nodes[n as usize]
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("node {n}"))
+    };
+    egui::Grid::new("layers").num_columns(4).show(ui, |ui| {
+        ui.strong("layer");
+        ui.strong("weight");
+        ui.strong("clock");
+        ui.strong("limits");
+        ui.end_row();
+        for (i, l) in mix.layers.iter().enumerate() {
+            let clip = &m.scene.clips[l.clip];
+            let kind = match l.additive {
+                Some((r, at)) => format!(
+                    " + (ref {} @ {at:.2})",
+                    m.scene.clips[r].name.as_deref().unwrap_or("?")
+                ),
+                None => String::new(),
+            };
+            mono(
+                ui,
+                format!("{i}. {}{kind}", clip.name.as_deref().unwrap_or("(unnamed)")),
+            );
+            mono(ui, format!("{:.3}", l.weight.at(m.time)));
+            let sync = if matches!(l.clock, Clock::Sync { .. }) {
+                " sync"
+            } else {
+                ""
+            };
+            mono(ui, format!("{:.3} s{sync}", l.clock.at(m.time)));
+            let mut limits: Vec<String> = l
+                .mask
+                .map(|n| format!("mask {}", node(n)))
+                .into_iter()
+                .collect();
+            limits.extend(
+                l.joint_weights
+                    .iter()
+                    .map(|&(n, w)| format!("{}×{w}", node(n))),
+            );
+            mono(
+                ui,
+                if limits.is_empty() {
+                    "—".into()
+                } else {
+                    limits.join(", ")
+                },
+            );
+            ui.end_row();
+        }
+    });
+}
