@@ -781,3 +781,62 @@ fn the_panels_scrub_the_timeline_select_and_hide() {
         assert!(common::validated(&err), "{err}");
     }
 }
+
+/// A scene without meshes (two bones walking, with blended layers and
+/// root motion) plays in the window: it exits by itself after 3 s with
+/// no validation error (the cull's counter copy was a zero-sized
+/// `vkCmdCopyBuffer` before, one error a frame).
+#[test]
+fn a_scene_without_meshes_plays_blended_root_motion() {
+    if !window_tests_run("window without meshes") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("640x480x24");
+    let dir = std::env::temp_dir().join(format!("orrery-bones-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("walker.ron");
+    std::fs::write(
+        &file,
+        r#"(
+    nodes: [
+        (name: "body", children: ["leg"]),
+        (name: "leg", translation: (0, -1, 0)),
+    ],
+    roots: ["body"],
+    clips: [(
+        name: "stride",
+        wrap: Loop,
+        channels: [
+            (node: "body", translation: Linear([(0, (0, 0, 0)), (1, (0, 0, 2))])),
+            (node: "leg", rotation: Linear([
+                (0, AxisAngle(axis: (1, 0, 0), degrees: -20)),
+                (0.5, AxisAngle(axis: (1, 0, 0), degrees: 20)),
+                (1, AxisAngle(axis: (1, 0, 0), degrees: -20)),
+            ])),
+        ],
+    )],
+)"#,
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_orrery"))
+        .args([
+            "--validation",
+            "view",
+            file.to_str().unwrap(),
+            "--size",
+            "320x240",
+        ])
+        .args(["--root-motion", "--blend", "stride:0.5,stride:0.5@0.3"])
+        .args(["--quit-after", "3"])
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let (o, e) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{}\n{o}\n{e}", out.status);
+    assert!(e.contains("validation: 0 errors"), "{o}\n{e}");
+}

@@ -393,7 +393,16 @@ impl Binding {
     /// `clips` is the scene's clip list.
     pub fn locals_f64(&self, clips: &[Clip], flat: &Flat, t: f64) -> Vec<DAffine3> {
         let mut local = match &self.mix {
-            Some(m) => m.locals_f64(self, clips, flat, t),
+            Some(m) => {
+                let mut local = m.locals_f64(self, clips, flat, t);
+                if let Some(rm) = &self.root_motion {
+                    for (i, g) in rm.gpu.iter().enumerate() {
+                        let s = g.head[0] as usize;
+                        local[s] = rm.apply_f64(i, self, flat, t, local[s]);
+                    }
+                }
+                local
+            }
             None => {
                 let mut local = flat.local.clone();
                 let sampled: Vec<(usize, DAffine3)> = self
@@ -511,7 +520,7 @@ impl Binding {
             None => self.sample_slots(locals, t, parallel, lanes),
         }
         if let Some(rm) = &self.root_motion {
-            for g in &rm.gpu {
+            for g in rm.records(t).iter() {
                 let s = g.head[0] as usize;
                 locals[s] = root_motion::RootMotion::apply_f32(g, t, &locals[s]);
             }
@@ -582,7 +591,18 @@ impl Binding {
     /// f32 rounding of the clip time times the channel's rate of change.
     pub fn local_errors(&self, clips: &[Clip], flat: &Flat, t: f64) -> Vec<(usize, LocalError)> {
         let mut errors = match &self.mix {
-            Some(m) => m.local_errors(self, clips, flat, t),
+            Some(m) => {
+                let mut e = m.local_errors(self, clips, flat, t);
+                if self.root_motion.is_some() {
+                    // In slot order, as the union is.
+                    for (e, a) in e.iter_mut().zip(&self.slots) {
+                        if let Some(more) = self.root_error(clips, flat, a, t) {
+                            e.1 += more;
+                        }
+                    }
+                }
+                e
+            }
             None => self
                 .slots
                 .par_iter()
@@ -612,45 +632,53 @@ impl Binding {
 
     /// The f64 reference local of animated record `a` at global time `t`.
     pub fn local_f64(&self, clips: &[Clip], flat: &Flat, a: &AnimSlot, t: f64) -> DAffine3 {
-        if let Some(m) = &self.mix {
-            return m.local_f64(self, clips, flat, a, t);
-        }
-        let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
-        let local = DAffine3::from_scale_rotation_translation(s, q, tr);
-        match self
-            .root_motion
-            .as_ref()
-            .and_then(|r| r.at(a.slot as usize))
-        {
-            Some(r) => r.apply_f64(self, flat, t, local),
+        let local = match &self.mix {
+            Some(m) => m.local_f64(self, clips, flat, a, t),
+            None => {
+                let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
+                DAffine3::from_scale_rotation_translation(s, q, tr)
+            }
+        };
+        match &self.root_motion {
+            Some(rm) => match rm.index(a.slot as usize) {
+                Some(i) => rm.apply_f64(i, self, flat, t, local),
+                None => local,
+            },
             None => local,
         }
     }
 
     /// [`local_errors`](Self::local_errors) of one animated record.
     pub fn local_error(&self, clips: &[Clip], flat: &Flat, a: &AnimSlot, t: f64) -> LocalError {
-        if let Some(m) = &self.mix {
-            return m.local_error(self, clips, flat, a, t);
-        }
-        let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
-        let e = self.path_errors(clips, flat, a, t, 0.0);
-        let mut err = LocalError {
-            translation: e[0],
-            linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
-        };
-        if let Some(r) = self
-            .root_motion
-            .as_ref()
-            .and_then(|r| r.at(a.slot as usize))
-        {
-            let local = DAffine3::from_scale_rotation_translation(s, q, tr);
-            let more = r.error(self, flat, t, &local);
-            err.translation += more.translation;
-            for j in 0..3 {
-                err.linear[j] += more.linear[j];
+        let mut err = match &self.mix {
+            Some(m) => m.local_error(self, clips, flat, a, t),
+            None => {
+                let (_, _, s) = self.sample_f64(clips, &flat.placement_time, a, t);
+                let e = self.path_errors(clips, flat, a, t, 0.0);
+                LocalError {
+                    translation: e[0],
+                    linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
+                }
             }
+        };
+        if let Some(more) = self.root_error(clips, flat, a, t) {
+            err += more;
         }
         err
+    }
+
+    /// What root motion adds to record `a`'s bound, if `a` is a root.
+    fn root_error(&self, clips: &[Clip], flat: &Flat, a: &AnimSlot, t: f64) -> Option<LocalError> {
+        let rm = self.root_motion.as_ref()?;
+        let i = rm.index(a.slot as usize)?;
+        let local = match &self.mix {
+            Some(m) => m.local_f64(self, clips, flat, a, t),
+            None => {
+                let (tr, q, s) = self.sample_f64(clips, &flat.placement_time, a, t);
+                DAffine3::from_scale_rotation_translation(s, q, tr)
+            }
+        };
+        Some(rm.error(i, self, flat, t, &local))
     }
 
     /// Per path (translation, rotation angle, scale) the error bound of
@@ -732,6 +760,15 @@ impl Binding {
 pub struct LocalError {
     pub translation: f64,
     pub linear: [f64; 3],
+}
+
+impl std::ops::AddAssign for LocalError {
+    fn add_assign(&mut self, more: LocalError) {
+        self.translation += more.translation;
+        for j in 0..3 {
+            self.linear[j] += more.linear[j];
+        }
+    }
 }
 
 /// [`crate::anim::wrap_time`] in f32, as the shader writes it.

@@ -131,8 +131,9 @@ pub struct LayerArgs {
     /// Root motion: a looping clip whose root travels moves on loop after
     /// loop (each placement's root, the common ancestor of its animated
     /// joints, accumulates the clip's horizontal translation and yaw per
-    /// loop) instead of snapping back. One clip a placement: not with
-    /// blended layers or locomotion.
+    /// loop) instead of snapping back. Under blended layers, what each
+    /// layer's wrap would take back is kept, weighted as the blend weights
+    /// it; not for a locomotion grid (it travels by its rings and paths).
     #[arg(long)]
     pub root_motion: bool,
 }
@@ -146,8 +147,8 @@ impl LayerArgs {
 
 pub(crate) use super::layers::mix_spec;
 
-/// Gives `binding` root motion (`--root-motion`): exits 2 for blended
-/// layers, warns when no clip moves its root.
+/// Gives `binding` root motion (`--root-motion`): exits 2 for a
+/// locomotion grid, warns when no clip moves its root.
 pub(crate) fn add_root_motion(
     scene: &Scene,
     flat: &flat::Flat,
@@ -472,17 +473,25 @@ impl<'a> Setup<'a> {
         Ok(setup)
     }
 
-    /// Refuses times a locomotion grid's controls cannot reach promptly:
-    /// they are integrated from 0 s (`bind::control`), at most
-    /// [`MAX_CONTROL_TIME`] seconds on.
+    /// Refuses times a locomotion grid's controls, or blended layers' root
+    /// motion, cannot reach promptly: both are integrated from 0 s
+    /// (`bind::control`, `bind::root_motion::blended`), at most
+    /// [`MAX_CONTROL_TIME`] seconds either way.
     pub fn check_times(&self, times: &[f64]) -> Result<(), Failure> {
-        let controlled = self.anim.as_ref().is_some_and(|(b, _)| b.travel.is_some());
-        match times.iter().find(|&&t| t > MAX_CONTROL_TIME) {
-            Some(t) if controlled => Err(usage(format!(
-                "{}: its locomotion is integrated from 0 s, so times up to {MAX_CONTROL_TIME} s can be shown; {t} s was asked for",
+        let b = self.anim.as_ref().map(|(b, _)| b);
+        let what = if b.is_some_and(|b| b.travel.is_some()) {
+            "its locomotion is"
+        } else if b.is_some_and(|b| b.root_motion.as_ref().is_some_and(|r| r.blended.is_some())) {
+            "its blended root motion is"
+        } else {
+            return Ok(());
+        };
+        match times.iter().find(|&&t| t.abs() > MAX_CONTROL_TIME) {
+            Some(t) => Err(usage(format!(
+                "{}: {what} integrated from 0 s, so times up to {MAX_CONTROL_TIME} s can be shown; {t} s was asked for",
                 self.scene.file.display()
             ))),
-            _ => Ok(()),
+            None => Ok(()),
         }
     }
 

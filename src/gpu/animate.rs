@@ -338,6 +338,8 @@ pub struct Animator {
     sampler: Option<Sampler>,
     mix: Option<MixPass>,
     root_motion: Option<SlotPass>,
+    /// Blended layers' roots, whose records are given frame by frame.
+    root_blend: Option<Arc<crate::bind::root_motion::blended::Blended>>,
     travel: Option<SlotPass>,
     /// The controls that turn the travellers, frame by frame.
     travel_control: Option<Arc<Control>>,
@@ -351,6 +353,7 @@ impl Animator {
                 sampler: Some(Sampler::new(ctx, binding, locals, false)?),
                 mix: None,
                 root_motion: None,
+                root_blend: None,
                 travel: None,
                 travel_control: None,
             },
@@ -358,6 +361,7 @@ impl Animator {
                 sampler: None,
                 mix: Some(MixPass::new(ctx, binding, m, locals)?),
                 root_motion: None,
+                root_blend: None,
                 travel: None,
                 travel_control: None,
             },
@@ -373,6 +377,7 @@ impl Animator {
                     locals,
                     true,
                 )?);
+                a.root_blend = r.blended.clone();
             }
             if let Some(t) = &binding.travel {
                 let c = &t.control;
@@ -404,6 +409,7 @@ impl Animator {
     /// frames in flight each keep their own), then the passes.
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
         let controlled = self.travel_control.is_some()
+            || self.root_blend.is_some()
             || self.mix.as_ref().is_some_and(|m| m.controls.is_some());
         if controlled {
             // The last frame's reads of these buffers before the writes.
@@ -418,6 +424,15 @@ impl Animator {
             );
             if let Some(m) = &self.mix {
                 m.upload(ctx, cmd, time);
+            }
+            if let (Some(b), Some(r)) = (&self.root_blend, &self.root_motion) {
+                update(
+                    ctx,
+                    cmd,
+                    &r.buffer,
+                    0,
+                    bytemuck::cast_slice(&b.records(time)),
+                );
             }
             if let (Some(c), Some(t)) = (&self.travel_control, &self.travel) {
                 let g = c.gpu_travellers(&c.frame(time));

@@ -89,7 +89,7 @@ pub struct ViewOptions {
     pub animation: Option<usize>,
     /// Blended layers instead of `animation`, until another clip is chosen.
     pub mix: Option<crate::bind::mix::MixSpec>,
-    /// Root motion for one clip a placement (`--root-motion`).
+    /// Root motion (`--root-motion`).
     pub root_motion: bool,
     pub wrap: Option<Wrap>,
     /// Quit after this many seconds (for tests and demos).
@@ -365,7 +365,6 @@ impl App<'_> {
         }
         if self.options.root_motion
             && let Some(b) = r.binding.as_mut()
-            && b.mix.is_none()
         {
             match crate::bind::root_motion::RootMotion::new(self.scene, self.flat, b) {
                 Ok(rm) => b.root_motion = rm.map(Box::new),

@@ -289,6 +289,17 @@ impl Mix {
         top.slots.partition_point(|x| x.slot < a.slot)
     }
 
+    /// Additive layer `l`'s f64 reference pose at union entry `u`.
+    pub(in crate::bind) fn reference_f64(
+        &self,
+        top: &Binding,
+        l: usize,
+        u: usize,
+    ) -> Option<(DVec3, DQuat, DVec3)> {
+        let k = self.additive_index(l)?;
+        Some(self.refs64[k * top.slots.len() + u])
+    }
+
     /// Additive layers' index among the additive layers, per layer.
     fn additive_index(&self, layer: usize) -> Option<usize> {
         self.layers[layer].spec.additive?;
@@ -300,10 +311,8 @@ impl Mix {
         )
     }
 
-    /// The layers playing union entry `u` at global time `t` with a
-    /// non-zero weight, in order.
     /// Layer `l`'s joint-weight factor at union entry `u`.
-    fn factor(&self, l: usize, u: usize) -> f32 {
+    pub(in crate::bind) fn factor(&self, l: usize, u: usize) -> f32 {
         self.groups[self.group_of[u] as usize][l]
     }
 

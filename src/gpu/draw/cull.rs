@@ -170,7 +170,11 @@ impl Renderer {
     /// with [`Self::drawn_from`] once the frame is done, so a window can
     /// show its counts without waiting for the GPU. After
     /// [`Self::record_cull`], whose last barrier covers transfers.
+    /// Nothing is recorded for a scene without meshes (no counters).
     pub fn record_counter_copy(&self, ctx: &Context, cmd: vk::CommandBuffer, dst: &Buffer) {
+        if self.counter_bytes() == 0 {
+            return;
+        }
         let region = [vk::BufferCopy::default().size(self.counter_bytes())];
         // SAFETY: both buffers are alive and large enough (the caller's
         // contract); the counters are TRANSFER_SRC; `cmd` is recording.
