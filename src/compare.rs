@@ -13,10 +13,11 @@
 //! ```
 //!
 //! where `W_p` is the parent's world matrix, `L_i` the local matrix, and
-//! `δL_i` the error of the f32 local: `8u·‖column j‖` on each linear entry of
-//! column j (rounding to f32, with headroom for an f32 TRS → matrix
-//! conversion) and `u·|t|` on the translation, plus, for animated slots, the
-//! error of the f32 sampler (`bind::Binding::local_errors`: the f32
+//! `δL_i` the error of the f32 local: for a static slot `u·|x|` on each
+//! entry (the f64 local rounded to f32); for an animated one `8u·‖column
+//! j‖` on each linear entry of column j (an f32 TRS → matrix conversion,
+//! with headroom) and `u·|t|` on the translation, plus the error of the
+//! f32 sampler (`bind::Binding::local_errors`: the f32
 //! evaluation of the interpolant and the f32 clip time times the channel's
 //! rate of change). The bound grows with depth and
 //! with the magnitudes along the path, as f32 error does. From it:
@@ -45,8 +46,12 @@ use crate::{
 
 const U: f64 = 1.0 / (1u64 << 24) as f64;
 const GAMMA4: f64 = 4.0 * U / (1.0 - 4.0 * U);
-/// Error of one linear entry of an f32 local, in units of `u × column norm`.
+/// Error of one linear entry of an f32 local formed from a sampled pose,
+/// in units of `u × column norm`.
 pub const LOCAL_LINEAR_ULPS: f64 = 8.0;
+/// The spacing of f32 subnormals, the absolute error of rounding a tiny
+/// entry.
+const TINY: f64 = 1.401298464324817e-45;
 
 type Rows = [[f64; 4]; 3];
 
@@ -94,22 +99,29 @@ pub fn error_bounds(
         let la = abs_rows(&l);
         let col_norm: [f64; 3] =
             std::array::from_fn(|c| (0..3).map(|r| l[r][c] * l[r][c]).sum::<f64>().sqrt());
-        let extra = match next.peek() {
+        let sampled_here = match next.peek() {
             Some((slot, e)) if *slot == i => {
                 next.next();
-                *e
+                Some(*e)
             }
-            _ => LocalError::default(),
+            _ => None,
         };
-        let dl: Rows = std::array::from_fn(|r| {
-            std::array::from_fn(|c| {
-                if c < 3 {
-                    LOCAL_LINEAR_ULPS * U * col_norm[c] + extra.linear[c]
-                } else {
-                    U * la[r][3] + extra.translation
-                }
-            })
-        });
+        let dl: Rows = match sampled_here {
+            // Formed in f32 from a sampled pose: the conversion's rounding
+            // and the sampler's error.
+            Some(extra) => std::array::from_fn(|r| {
+                std::array::from_fn(|c| {
+                    if c < 3 {
+                        LOCAL_LINEAR_ULPS * U * col_norm[c] + extra.linear[c]
+                    } else {
+                        U * la[r][3] + extra.translation
+                    }
+                })
+            }),
+            // A static local is the f64 one rounded to f32 entry by entry
+            // (`Affine32::from_daffine`): `u·|x|`, and the subnormal spacing.
+            None => la.map(|r| r.map(|x| U * x + TINY)),
+        };
         let d_lin = frobenius(&dl, 0..3);
         let d_t = frobenius(&dl, 3..4);
         let (e, norm) = if p == ROOT {

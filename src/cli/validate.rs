@@ -58,6 +58,7 @@ fn validate(
     let setup = Setup::new(scene, args)?;
     setup.check_times(times)?;
     let flat = &setup.flat;
+    let perturb = Perturbation::from_env()?;
     let ctx = open_gpu(desc)?;
     let mut cpu_report = compare::Report::empty("cpu-f32");
     let mut gpu_report = compare::Report::empty("gpu");
@@ -125,12 +126,15 @@ fn validate(
             let locals32 = setup.locals_f32(t);
             let cpu_worlds = cpu::propagate_f32(&flat.parent, &locals32);
             timing.f32_ms += clock.elapsed().as_secs_f64() * 1e3;
-            let (gt, gpu_worlds) =
+            let (gt, mut gpu_worlds) =
                 p.run_checked_frame_then(&ctx, animator.as_ref().map(|a| (a, t as f32)), |cmd| {
                     if let Some(s) = &skinner {
                         s.record(&ctx, cmd);
                     }
                 })?;
+            if let Some(k) = &perturb {
+                k.apply(&mut gpu_worlds, flat)?;
+            }
             timing.add_gpu(gt, setup.anim.is_some());
             let sampled = match &setup.anim {
                 Some((b, _)) => b.local_errors(&setup.scene.clips, flat, t),
@@ -237,6 +241,77 @@ fn validate(
     } else {
         ExitCode::from(1)
     })
+}
+
+/// The tests' hook `ORRERY_TEST_PERTURB_GPU=SLOT:ROW:COL:ULPS`: every
+/// frame's GPU world of `SLOT` has its entry (`ROW` 0–2, `COL` 0–3, the
+/// translation in 3) moved by `ULPS` units in the last place (away from 0
+/// where positive) before it is checked, so the tests can show what the
+/// check detects. Announced on stderr whenever it is set.
+struct Perturbation {
+    slot: usize,
+    row: usize,
+    col: usize,
+    ulps: i32,
+}
+
+impl Perturbation {
+    const VAR: &str = "ORRERY_TEST_PERTURB_GPU";
+
+    fn from_env() -> Result<Option<Perturbation>, Failure> {
+        let Ok(spec) = std::env::var(Self::VAR) else {
+            return Ok(None);
+        };
+        let bad = || {
+            super::common::usage(format!(
+                "{}={spec:?}: expected SLOT:ROW:COL:ULPS (ROW 0–2, COL 0–3, ULPS an integer)",
+                Self::VAR
+            ))
+        };
+        let f: Vec<&str> = spec.split(':').collect();
+        let [slot, row, col, ulps] = f[..] else {
+            return Err(bad());
+        };
+        let k = Perturbation {
+            slot: slot.parse().map_err(|_| bad())?,
+            row: row.parse().map_err(|_| bad())?,
+            col: col.parse().map_err(|_| bad())?,
+            ulps: ulps.parse().map_err(|_| bad())?,
+        };
+        if k.row > 2 || k.col > 3 {
+            return Err(bad());
+        }
+        eprintln!(
+            "test hook {}: the GPU world of slot {}, entry ({}, {}), moved by {} ulps in every frame",
+            Self::VAR,
+            k.slot,
+            k.row,
+            k.col,
+            k.ulps
+        );
+        Ok(Some(k))
+    }
+
+    fn apply(
+        &self,
+        worlds: &mut [crate::math::Affine32],
+        flat: &crate::flat::Flat,
+    ) -> Result<(), Failure> {
+        let Some(w) = worlds.get_mut(self.slot) else {
+            return Err(super::common::usage(format!(
+                "{}: slot {} is past the scene's {} slots",
+                Self::VAR,
+                self.slot,
+                flat.len()
+            )));
+        };
+        let v = &mut w.rows[self.row][self.col];
+        // The bits of an f32 of either sign count away from 0 (a zero
+        // moves to ±the smallest subnormals).
+        let bits = v.to_bits() as i64 + self.ulps as i64;
+        *v = f32::from_bits(bits.clamp(0, u32::MAX as i64) as u32);
+        Ok(())
+    }
 }
 
 /// Times summed over the validated frames.
