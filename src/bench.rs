@@ -16,8 +16,8 @@ use crate::{
     cpu,
     flat::{self, Flat},
     gpu::{
-        Context, GpuError, Propagator, animate::Animator, draw::Offscreen, roofline::CopyKernel,
-        stage::Stage,
+        Context, GpuError, Guard, Propagator, animate::Animator, draw::Offscreen,
+        roofline::CopyKernel, stage::Stage,
     },
     math::Affine32,
     scene::{Local, Node, Scene, SceneError, builtin, graph},
@@ -403,47 +403,28 @@ pub fn measure(
     }
 
     // GPU: sampling and propagation from timestamps, and the copy kernel.
-    let p = Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?;
-    let animator = binding
-        .as_ref()
-        .map(|b| Animator::new(ctx, b, p.locals_buffer()))
-        .transpose();
-    let animator = match animator {
-        Ok(a) => a,
-        Err(e) => {
-            p.destroy(ctx);
-            return Err(e.into());
-        }
-    };
+    // Guards in creation order: an error destroys what was made.
+    let p = Guard::new(
+        ctx,
+        Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?,
+    );
+    let animator = Guard::new(
+        ctx,
+        binding
+            .as_ref()
+            .map(|b| Animator::new(ctx, b, p.locals_buffer()))
+            .transpose()?,
+    );
     // The compressed-key and the blended bindings' animators, sampled
     // beside the first.
-    let destroy_animators = |a: Option<Animator>, extra: Vec<Option<Animator>>| {
-        for x in std::iter::once(a).chain(extra).flatten() {
-            x.destroy(ctx);
-        }
-    };
-    let mut extra: Vec<Option<Animator>> = Vec::new();
+    let mut extra: Vec<Guard<Option<Animator>>> = Vec::new();
     for b in [compressed.as_ref(), blended.as_ref()] {
-        match b
+        let a = b
             .map(|b| Animator::new(ctx, b, p.locals_buffer()))
-            .transpose()
-        {
-            Ok(a) => extra.push(a),
-            Err(e) => {
-                destroy_animators(animator, extra);
-                p.destroy(ctx);
-                return Err(e.into());
-            }
-        }
+            .transpose()?;
+        extra.push(Guard::new(ctx, a));
     }
-    let copy = match CopyKernel::new(ctx, n) {
-        Ok(c) => c,
-        Err(e) => {
-            destroy_animators(animator, extra);
-            p.destroy(ctx);
-            return Err(e.into());
-        }
-    };
+    let copy = Guard::new(ctx, CopyKernel::new(ctx, n)?);
     // Propagation and the copy kernel take turns frame by frame, as the CPU
     // stages do (see `time_interleaved`).
     let (mut sample, mut prop, mut copies) = (Vec::new(), Vec::new(), Vec::new());
@@ -457,7 +438,7 @@ pub fn measure(
             .and_then(|(times, c)| {
                 let mut others = [None, None];
                 for (o, a) in others.iter_mut().zip(&extra) {
-                    if let Some(a) = a {
+                    if let Some(a) = &**a {
                         *o = p.run_frame(ctx, Some((a, t)))?.sample_ns;
                     }
                 }
@@ -494,9 +475,7 @@ pub fn measure(
     } else {
         None
     };
-    copy.destroy(ctx);
-    destroy_animators(animator, extra);
-    p.destroy(ctx);
+    drop((copy, extra, animator, p));
     if let Some(e) = failure {
         return Err(e.into());
     }
@@ -599,25 +578,25 @@ fn measure_draw(
     if let Some((lo, hi)) = bounds {
         camera.fit(lo, hi);
     }
-    let stage = Stage::new(
+    let stage = Guard::new(
         ctx,
-        scene,
-        flat,
-        binding,
-        &crate::gpu::stage::StageDesc {
-            color_format: crate::gpu::draw::OFFSCREEN_FORMAT,
-            samples: ctx.info.samples(opts.msaa),
-            bounds,
-            skinning: opts.skinning,
-        },
-    )?;
-    let off = match Offscreen::new(ctx, draw_size.0, draw_size.1, stage.renderer.samples) {
-        Ok(o) => o,
-        Err(e) => {
-            stage.destroy(ctx);
-            return Err(e);
-        }
-    };
+        Stage::new(
+            ctx,
+            scene,
+            flat,
+            binding,
+            &crate::gpu::stage::StageDesc {
+                color_format: crate::gpu::draw::OFFSCREEN_FORMAT,
+                samples: ctx.info.samples(opts.msaa),
+                bounds,
+                skinning: opts.skinning,
+            },
+        )?,
+    );
+    let off = Guard::new(
+        ctx,
+        Offscreen::new(ctx, draw_size.0, draw_size.1, stage.renderer.samples)?,
+    );
     let view = crate::gpu::draw::View {
         impostors_below: opts.impostors_below,
         lod_error: opts.lod_error,
@@ -640,8 +619,6 @@ fn measure_draw(
             draws.push(t[2]);
         }
     }
-    off.destroy(ctx);
-    stage.destroy(ctx);
     result?;
     Ok((!draws.is_empty()).then(|| median(draws)))
 }
@@ -668,13 +645,11 @@ fn measure_skinning(
     // The vertex pass (the compute mirror of the draw's vertex shader) reads
     // a 64-byte record and writes a 16-byte position per vertex: a copy
     // kernel of 96-byte items (48 in, 48 out), 5/6 of one per vertex.
-    let copy = match CopyKernel::new(ctx, (vertices as usize * 5).div_ceil(6)) {
-        Ok(c) => c,
-        Err(e) => {
-            skinner.destroy(ctx);
-            return Err(e.into());
-        }
-    };
+    let skinner = Guard::new(ctx, skinner);
+    let copy = Guard::new(
+        ctx,
+        CopyKernel::new(ctx, (vertices as usize * 5).div_ceil(6))?,
+    );
     let (mut palette, mut verts, mut copies) = (Vec::new(), Vec::new(), Vec::new());
     let mut failure = None;
     for f in 0..frames + 1 {
@@ -694,8 +669,7 @@ fn measure_skinning(
             }
         }
     }
-    copy.destroy(ctx);
-    skinner.destroy(ctx);
+    drop((copy, skinner));
     if let Some(e) = failure {
         return Err(e.into());
     }

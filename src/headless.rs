@@ -240,25 +240,25 @@ pub fn render_frames(
         color_by_error,
     } = shot;
     let samples = ctx.info.samples(samples);
-    let mut stage = Stage::new(
+    let mut stage = crate::gpu::Guard::new(
         ctx,
-        scene,
-        flat,
-        binding,
-        &crate::gpu::stage::StageDesc {
-            color_format: crate::gpu::draw::OFFSCREEN_FORMAT,
-            samples,
-            bounds,
-            skinning: shot.skinning,
-        },
-    )?;
-    let offscreen = match Offscreen::new(ctx, width, height, stage.renderer.samples) {
-        Ok(o) => o,
-        Err(e) => {
-            stage.destroy(ctx);
-            return Err(e.into());
-        }
-    };
+        Stage::new(
+            ctx,
+            scene,
+            flat,
+            binding,
+            &crate::gpu::stage::StageDesc {
+                color_format: crate::gpu::draw::OFFSCREEN_FORMAT,
+                samples,
+                bounds,
+                skinning: shot.skinning,
+            },
+        )?,
+    );
+    let offscreen = crate::gpu::Guard::new(
+        ctx,
+        Offscreen::new(ctx, width, height, stage.renderer.samples)?,
+    );
     let view = View {
         impostors_below,
         lod_error,
@@ -331,8 +331,6 @@ pub fn render_frames(
         stats.gpu_draw_ms = times.map(|t| t[2]);
         stats.drawn = stage.renderer.read_drawn(ctx).unwrap_or_default();
     }
-    offscreen.destroy(ctx);
-    stage.destroy(ctx);
     result.map(|()| stats)
 }
 

@@ -12,7 +12,7 @@ use super::{
 };
 use crate::{
     compare, cpu,
-    gpu::{self, ContextDesc, plan::Step},
+    gpu::{self, ContextDesc, Guard, plan::Step},
     scene::Scene,
     skin::{self, Skinning},
 };
@@ -90,33 +90,27 @@ fn validate(
         let binding = setup.anim.as_ref().map(|(b, _)| b);
         let bytes = gpu::memory::scene_bytes(scene, flat, binding, false);
         gpu::memory::check(&ctx, scene, flat.parent.len(), bytes)?;
-        let p = gpu::Propagator::new(&ctx, &flat.parent, &flat.level_offsets, &setup.rest32)?;
-        let animator = setup
-            .anim
-            .as_ref()
-            .map(|(b, _)| gpu::animate::Animator::new(&ctx, b, p.locals_buffer()))
-            .transpose();
-        let animator = match animator {
-            Ok(a) => a,
-            Err(e) => {
-                p.destroy(&ctx);
-                return Err(e.into());
-            }
-        };
-        let skinner = if skinned {
-            match gpu::skin::Skinner::new(&ctx, scene, &drawn, p.worlds_buffer(), mode, true) {
-                Ok(s) => s,
-                Err(e) => {
-                    if let Some(a) = animator {
-                        a.destroy(&ctx);
-                    }
-                    p.destroy(&ctx);
-                    return Err(e.into());
-                }
-            }
-        } else {
-            None
-        };
+        // Guards in creation order: an error destroys what was made.
+        let p = Guard::new(
+            &ctx,
+            gpu::Propagator::new(&ctx, &flat.parent, &flat.level_offsets, &setup.rest32)?,
+        );
+        let animator = Guard::new(
+            &ctx,
+            setup
+                .anim
+                .as_ref()
+                .map(|(b, _)| gpu::animate::Animator::new(&ctx, b, p.locals_buffer()))
+                .transpose()?,
+        );
+        let skinner = Guard::new(
+            &ctx,
+            if skinned {
+                gpu::skin::Skinner::new(&ctx, scene, &drawn, p.worlds_buffer(), mode, true)?
+            } else {
+                None
+            },
+        );
         let mut frame = |t: f64| -> Result<(), Failure> {
             let clock = Instant::now();
             let locals64 = setup.locals_f64(t);
@@ -128,7 +122,7 @@ fn validate(
             timing.f32_ms += clock.elapsed().as_secs_f64() * 1e3;
             let (gt, mut gpu_worlds) =
                 p.run_checked_frame_then(&ctx, animator.as_ref().map(|a| (a, t as f32)), |cmd| {
-                    if let Some(s) = &skinner {
+                    if let Some(s) = &*skinner {
                         s.record(&ctx, cmd);
                     }
                 })?;
@@ -159,7 +153,7 @@ fn validate(
             );
             cpu_report.merge(c, t);
             gpu_report.merge(g, t);
-            if let (Some([cpu_v, gpu_v]), Some(s)) = (&mut vertex_reports, &skinner) {
+            if let (Some([cpu_v, gpu_v]), Some(s)) = (&mut vertex_reports, &*skinner) {
                 let read = s.read(&ctx)?;
                 for (i, d) in drawn.iter().enumerate() {
                     let truth = skin::positions_f64(scene, d, &reference, mode);
@@ -190,13 +184,6 @@ fn validate(
         }
         timing.steps = p.steps().to_vec();
         timing.dispatches = p.dispatches().len();
-        if let Some(s) = skinner {
-            s.destroy(&ctx);
-        }
-        if let Some(a) = animator {
-            a.destroy(&ctx);
-        }
-        p.destroy(&ctx);
         outcome
     })();
     if let Some(bar) = &progress {

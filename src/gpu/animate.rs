@@ -202,7 +202,7 @@ impl Sampler {
         let clip_buf = bufs.pop().unwrap();
         let slots = bufs.pop().unwrap();
 
-        let mut a = Sampler {
+        let a = Sampler {
             layout: ComputeLayout::null(),
             pipelines: [vk::Pipeline::null(); ENTRIES.len()],
             pool: vk::DescriptorPool::null(),
@@ -226,7 +226,7 @@ impl Sampler {
         };
         // Each object is stored in `a` as soon as it exists, so one `destroy`
         // cleans up after a failure (null handles are ignored).
-        let made = (|| {
+        super::build(ctx, a, |a| {
             // Bindings 4 and 5 are vec4 views of the clip and pose buffers
             // (the shader reads a key value or a rest pose part in one load).
             a.layout = ctx.create_windowed_layout(
@@ -251,14 +251,7 @@ impl Sampler {
             )?;
             (a.pool, a.set) = (pool, set);
             Ok(())
-        })();
-        match made {
-            Ok(()) => Ok(a),
-            Err(e) => {
-                a.destroy(ctx);
-                Err(e)
-            }
-        }
+        })
     }
 
     /// Records the upload of the placements' clocks (controlled ones,
@@ -348,7 +341,7 @@ pub struct Animator {
 impl Animator {
     /// Uploads the binding; `locals` is the propagation pass's locals buffer.
     pub fn new(ctx: &Context, binding: &Binding, locals: Windowed) -> Result<Animator, GpuError> {
-        let mut a = match &binding.mix {
+        let a = match &binding.mix {
             None => Animator {
                 sampler: Some(Sampler::new(ctx, binding, locals, false)?),
                 mix: None,
@@ -366,7 +359,7 @@ impl Animator {
                 travel_control: None,
             },
         };
-        let made = (|| {
+        super::build(ctx, a, |a| {
             if let Some(r) = &binding.root_motion {
                 a.root_motion = Some(SlotPass::new(
                     ctx,
@@ -394,14 +387,7 @@ impl Animator {
                 a.travel_control = Some(c.clone());
             }
             Ok(())
-        })();
-        match made {
-            Ok(()) => Ok(a),
-            Err(e) => {
-                a.destroy(ctx);
-                Err(e)
-            }
-        }
+        })
     }
 
     /// Records the animation pass for global time `time` (seconds): with
@@ -488,6 +474,8 @@ impl Animator {
     }
 }
 
+super::guard::destroy_by_method!(Sampler, Animator, SlotPass, MixPass);
+
 /// Push constants of `travel` and `root_motion` (`shaders/travel.wgsl`).
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -546,7 +534,7 @@ impl SlotPass {
         }
         let mut buffers =
             ctx.create_storage_buffers(&[(what, bytes.len().max(16) as u64, Some(bytes))])?;
-        let mut p = SlotPass {
+        let p = SlotPass {
             buffer: buffers.remove(0),
             layout: ComputeLayout::null(),
             pipeline: vk::Pipeline::null(),
@@ -554,7 +542,7 @@ impl SlotPass {
             count,
             barrier,
         };
-        let made = (|| {
+        super::build(ctx, p, |p| {
             p.layout =
                 ctx.create_compute_layout("travel", 2, std::mem::size_of::<TravelParams>() as u32)?;
             p.pipeline = ctx.create_compute_pipeline(&p.layout, code)?;
@@ -563,14 +551,7 @@ impl SlotPass {
                 &[Bound::Whole(&p.buffer), Bound::Whole(locals.buffer)],
             )?;
             Ok(())
-        })();
-        match made {
-            Ok(()) => Ok(p),
-            Err(e) => {
-                p.destroy(ctx);
-                Err(e)
-            }
-        }
+        })
     }
 
     fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
@@ -706,7 +687,7 @@ impl MixPass {
                 additive |= 1 << l;
             }
         }
-        let mut m = MixPass {
+        let m = MixPass {
             samplers: Vec::new(),
             buffers,
             layout: ComputeLayout::null(),
@@ -729,7 +710,7 @@ impl MixPass {
         };
         // Each object is stored in `m` as soon as it exists, so one
         // `destroy` cleans up after a failure (null handles are ignored).
-        let made = (|| {
+        super::build(ctx, m, |m| {
             for (l, layer) in mix.layers.iter().enumerate() {
                 let poses = Windowed {
                     buffer: &m.buffers[l],
@@ -753,14 +734,7 @@ impl MixPass {
             bound.push(Bound::Whole(&m.buffers[k + 3]));
             m.set = ctx.create_windowed_set(m.layout.set_layout, &bound)?;
             Ok(())
-        })();
-        match made {
-            Ok(()) => Ok(m),
-            Err(e) => {
-                m.destroy(ctx);
-                Err(e)
-            }
-        }
+        })
     }
 
     /// Records the upload of the controls' frame at `time`: every

@@ -240,29 +240,16 @@ impl Context {
         &self,
         specs: &[(BufferDesc<'_>, Option<&[u8]>)],
     ) -> Result<Vec<Buffer>, GpuError> {
-        let mut out: Vec<Buffer> = Vec::with_capacity(specs.len());
-        for (desc, data) in specs {
-            let made = self.create_buffer(desc).and_then(|mut b| match data {
-                Some(bytes) => match self.upload(&mut b, bytes) {
-                    Ok(()) => Ok(b),
-                    Err(e) => {
-                        self.destroy_buffer(b);
-                        Err(e)
-                    }
-                },
-                None => Ok(b),
-            });
-            match made {
-                Ok(b) => out.push(b),
-                Err(e) => {
-                    for b in out {
-                        self.destroy_buffer(b);
-                    }
-                    return Err(e);
+        super::build(self, Vec::with_capacity(specs.len()), |out| {
+            for (desc, data) in specs {
+                let mut b = super::Guard::new(self, self.create_buffer(desc)?);
+                if let Some(bytes) = data {
+                    self.upload(&mut b, bytes)?;
                 }
+                out.push(b.release());
             }
-        }
-        Ok(out)
+            Ok(())
+        })
     }
 }
 

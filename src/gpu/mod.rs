@@ -9,13 +9,15 @@
 //! - [`propagate`]: the world-transform pass and its buffers, and one frame
 //!   (sample → propagate) in one command buffer.
 //!
-//! Ownership and destruction order are in `ARCHITECTURE.md`.
+//! Ownership and destruction order are in `ARCHITECTURE.md`; objects made
+//! in sequence are owned by [`guard`]s.
 
 pub mod animate;
 pub mod buffer;
 pub mod context;
 pub mod draw;
 pub mod fault;
+pub mod guard;
 pub mod image;
 pub mod memory;
 pub mod overlay;
@@ -33,6 +35,7 @@ pub use context::{
     Context, ContextDesc, DeviceInfo, SKIP_VALIDATION_LAYER_ENV, ValidationReport, ValidationWatch,
     validation_layer_optional,
 };
+pub use guard::{Destroy, Guard, build};
 pub use propagate::Propagator;
 
 use ash::vk;

@@ -118,6 +118,8 @@ pub fn surface_extensions(
         .collect())
 }
 
+super::guard::destroy_by_method!(Presenter);
+
 impl Presenter {
     /// A swapchain presenter for the window behind `display` and `window`.
     ///
@@ -182,7 +184,7 @@ impl Presenter {
             vk::PresentModeKHR::FIFO
         };
         let swapchain_loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
-        let mut presenter = Presenter {
+        let presenter = Presenter {
             surface_loader,
             swapchain_loader,
             surface,
@@ -207,13 +209,7 @@ impl Presenter {
         };
         // Each object is stored as soon as it exists, so one `destroy`
         // cleans up after a failure at any point (null handles are no-ops).
-        match presenter.create_frames(ctx) {
-            Ok(()) => Ok(presenter),
-            Err(e) => {
-                presenter.destroy(ctx);
-                Err(e)
-            }
-        }
+        super::build(ctx, presenter, |p| p.create_frames(ctx))
     }
 
     /// The command pool and, per frame in flight, its command buffer,

@@ -59,6 +59,8 @@ pub fn world_window(ctx: &Context, nodes: usize) -> Window {
     Window::new(nodes as u32, AFFINE_BYTES, ctx.max_storage_range())
 }
 
+super::guard::destroy_by_method!(Propagator);
+
 impl Propagator {
     /// Uploads a flattened hierarchy: `parent[i]` (`u32::MAX` for roots),
     /// the level offsets, and the f32 local transforms.
@@ -114,13 +116,7 @@ impl Propagator {
         };
         p.steps = plan::plan(level_offsets, parent);
         p.dispatches = plan::fit(&p.steps, level_offsets, parent, &window);
-        match p.create_objects(ctx) {
-            Ok(()) => Ok(p),
-            Err(e) => {
-                p.destroy(ctx);
-                Err(e)
-            }
-        }
+        super::build(ctx, p, |p| p.create_objects(ctx))
     }
 
     fn create_objects(&mut self, ctx: &Context) -> Result<(), GpuError> {
@@ -510,25 +506,15 @@ pub fn propagate_once(
     locals: &[Affine32],
     anim: Option<(&Binding, f32)>,
 ) -> Result<GpuRun, GpuError> {
-    let p = Propagator::new(ctx, parent, level_offsets, locals)?;
-    let animator = match anim {
-        Some((b, _)) => match Animator::new(ctx, b, p.locals_buffer()) {
-            Ok(a) => Some(a),
-            Err(e) => {
-                p.destroy(ctx);
-                return Err(e);
-            }
-        },
-        None => None,
-    };
+    let p = super::Guard::new(ctx, Propagator::new(ctx, parent, level_offsets, locals)?);
+    let animator = super::Guard::new(
+        ctx,
+        anim.map(|(b, _)| Animator::new(ctx, b, p.locals_buffer()))
+            .transpose()?,
+    );
     let frame = animator.as_ref().zip(anim.map(|a| a.1));
-    let result = p.run_checked_frame(ctx, frame);
+    let (timing, worlds) = p.run_checked_frame(ctx, frame)?;
     let steps = p.steps().to_vec();
-    if let Some(a) = animator {
-        a.destroy(ctx);
-    }
-    p.destroy(ctx);
-    let (timing, worlds) = result?;
     Ok(GpuRun {
         worlds,
         gpu_ns: timing.propagate_ns,

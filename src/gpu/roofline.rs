@@ -26,6 +26,8 @@ pub struct CopyKernel {
     window: Window,
 }
 
+super::guard::destroy_by_method!(CopyKernel);
+
 impl CopyKernel {
     pub fn new(ctx: &Context, nodes: usize) -> Result<CopyKernel, GpuError> {
         let vec4s = nodes as u64 * 3;
@@ -48,7 +50,7 @@ impl CopyKernel {
         let (dst, src) = (bufs.pop().unwrap(), bufs.pop().unwrap());
         // Each object is stored as soon as it exists, so one `destroy`
         // cleans up after a failure (null handles are ignored).
-        let mut k = CopyKernel {
+        let k = CopyKernel {
             layout: ComputeLayout::null(),
             pipeline: vk::Pipeline::null(),
             pool: vk::DescriptorPool::null(),
@@ -58,7 +60,7 @@ impl CopyKernel {
             queries: vk::QueryPool::null(),
             window,
         };
-        let made = (|| {
+        super::build(ctx, k, |k| {
             k.layout = ctx.create_compute_layout("copy", 2, 8)?;
             k.pipeline = ctx.create_compute_pipeline(&k.layout, spirv!("copy", "copy_vec4"))?;
             let StorageSet { pool, set } =
@@ -76,14 +78,7 @@ impl CopyKernel {
             }
             .call("vkCreateQueryPool")?;
             Ok(())
-        })();
-        match made {
-            Ok(()) => Ok(k),
-            Err(e) => {
-                k.destroy(ctx);
-                Err(e)
-            }
-        }
+        })
     }
 
     /// Runs the copy once; GPU milliseconds (None without timestamps).

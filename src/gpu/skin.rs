@@ -189,6 +189,8 @@ fn split_vertex_steps(steps: &[Params], out: Window) -> Result<Vec<(Params, u32)
     Ok(split)
 }
 
+super::guard::destroy_by_method!(Skinner);
+
 impl Skinner {
     /// Uploads what the skinned primitives of `drawn` need; `worlds` is the
     /// propagation pass's world buffer. With `readback`, also the buffers
@@ -373,7 +375,7 @@ impl Skinner {
             .map(|(name, (size, data))| (*name, *size, Some(data.as_slice())))
             .collect();
         let buffers = ctx.create_storage_buffers(&upload)?;
-        let mut s = Skinner {
+        let s = Skinner {
             layout: ComputeLayout::null(),
             palette_pipeline: vk::Pipeline::null(),
             bounds_pipeline: vk::Pipeline::null(),
@@ -393,7 +395,7 @@ impl Skinner {
         };
         // Each object is stored in `s` as soon as it exists, so one
         // `destroy` cleans up after a failure (null handles are ignored).
-        let made = (|| {
+        super::build(ctx, s, |s| {
             s.layout = ctx.create_windowed_layout(
                 "skin",
                 11,
@@ -416,14 +418,8 @@ impl Skinner {
             }));
             s.set = ctx.create_windowed_set(s.layout.set_layout, &set)?;
             Ok(())
-        })();
-        match made {
-            Ok(()) => Ok(Some(s)),
-            Err(e) => {
-                s.destroy(ctx);
-                Err(e)
-            }
-        }
+        })
+        .map(Some)
     }
 
     /// Records the palette and bounds passes (and, with readback, the
@@ -669,59 +665,41 @@ pub fn vertices_once(
     drawn: &[DrawnPrimitive],
     mode: Skinning,
 ) -> Result<Vec<Vec<glam::Vec3>>, GpuError> {
+    use super::Guard;
     use super::{Propagator, animate::Animator};
-    let p = Propagator::new(ctx, &flat.parent, &flat.level_offsets, rest)?;
-    let animator = match anim
-        .map(|(b, _)| Animator::new(ctx, b, p.locals_buffer()))
-        .transpose()
-    {
-        Ok(a) => a,
-        Err(e) => {
-            p.destroy(ctx);
-            return Err(e);
-        }
-    };
-    let skinner = match Skinner::new(ctx, scene, drawn, p.worlds_buffer(), mode, true) {
-        Ok(s) => s,
-        Err(e) => {
-            if let Some(a) = animator {
-                a.destroy(ctx);
-            }
-            p.destroy(ctx);
-            return Err(e);
-        }
-    };
+    let p = Guard::new(
+        ctx,
+        Propagator::new(ctx, &flat.parent, &flat.level_offsets, rest)?,
+    );
+    let animator = Guard::new(
+        ctx,
+        anim.map(|(b, _)| Animator::new(ctx, b, p.locals_buffer()))
+            .transpose()?,
+    );
+    let skinner = Guard::new(
+        ctx,
+        Skinner::new(ctx, scene, drawn, p.worlds_buffer(), mode, true)?,
+    );
     let frame = animator.as_ref().zip(anim.map(|a| a.1));
-    let result = p
-        .run_checked_frame_then(ctx, frame, |cmd| {
-            if let Some(s) = &skinner {
-                s.record(ctx, cmd);
-            }
-        })
-        .and_then(|(_, worlds)| {
-            let read = skinner.as_ref().map(|s| s.read(ctx)).transpose()?;
-            Ok(drawn
-                .iter()
-                .enumerate()
-                .map(|(i, d)| match (&skinner, &read) {
-                    (Some(s), Some(r)) if d.skin.is_some() => s
-                        .output(r, i)
-                        .unwrap_or_default()
-                        .iter()
-                        .map(|v| glam::Vec3::new(v[0], v[1], v[2]))
-                        .collect(),
-                    _ => {
-                        crate::skin::positions_f32(scene, d, &worlds, crate::skin::Skinning::Linear)
-                    }
-                })
-                .collect())
-        });
-    if let Some(s) = skinner {
-        s.destroy(ctx);
-    }
-    if let Some(a) = animator {
-        a.destroy(ctx);
-    }
-    p.destroy(ctx);
-    result
+    p.run_checked_frame_then(ctx, frame, |cmd| {
+        if let Some(s) = &*skinner {
+            s.record(ctx, cmd);
+        }
+    })
+    .and_then(|(_, worlds)| {
+        let read = skinner.as_ref().map(|s| s.read(ctx)).transpose()?;
+        Ok(drawn
+            .iter()
+            .enumerate()
+            .map(|(i, d)| match (&*skinner, &read) {
+                (Some(s), Some(r)) if d.skin.is_some() => s
+                    .output(r, i)
+                    .unwrap_or_default()
+                    .iter()
+                    .map(|v| glam::Vec3::new(v[0], v[1], v[2]))
+                    .collect(),
+                _ => crate::skin::positions_f32(scene, d, &worlds, crate::skin::Skinning::Linear),
+            })
+            .collect())
+    })
 }

@@ -5,7 +5,7 @@ use ash::vk;
 use glam::DVec3;
 
 use super::{
-    Context, GpuError, Propagator,
+    Context, GpuError, Guard, Propagator,
     animate::Animator,
     draw::{Renderer, View},
     skin::Skinner,
@@ -34,6 +34,8 @@ pub struct StageDesc {
     pub skinning: skin::Skinning,
 }
 
+super::guard::destroy_by_method!(Stage);
+
 impl Stage {
     pub fn new(
         ctx: &Context,
@@ -51,17 +53,18 @@ impl Stage {
         let bytes = super::memory::scene_bytes(scene, flat, binding, true);
         super::memory::check(ctx, scene, flat.parent.len(), bytes)?;
         let rest = cpu::locals_f32(&flat.local);
-        let propagator = Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?;
-        let animator = match binding
-            .map(|b| Animator::new(ctx, b, propagator.locals_buffer()))
-            .transpose()
-        {
-            Ok(a) => a,
-            Err(e) => {
-                propagator.destroy(ctx);
-                return Err(e);
-            }
-        };
+        // Guards in creation order: an error destroys what was made, the
+        // later first.
+        let propagator = Guard::new(
+            ctx,
+            Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?,
+        );
+        let animator = Guard::new(
+            ctx,
+            binding
+                .map(|b| Animator::new(ctx, b, propagator.locals_buffer()))
+                .transpose()?,
+        );
         let drawn = match skin::drawn_primitives(scene, flat) {
             Ok(d) => d,
             Err(e) => {
@@ -71,24 +74,18 @@ impl Stage {
                 Vec::new()
             }
         };
-        let skinner = match Skinner::new(
+        let skinner = Guard::new(
             ctx,
-            scene,
-            &drawn,
-            propagator.worlds_buffer(),
-            skinning,
-            false,
-        ) {
-            Ok(s) => s,
-            Err(e) => {
-                if let Some(a) = animator {
-                    a.destroy(ctx);
-                }
-                propagator.destroy(ctx);
-                return Err(e);
-            }
-        };
-        let renderer = match Renderer::new(
+            Skinner::new(
+                ctx,
+                scene,
+                &drawn,
+                propagator.worlds_buffer(),
+                skinning,
+                false,
+            )?,
+        );
+        let renderer = Renderer::new(
             ctx,
             scene,
             flat,
@@ -96,25 +93,13 @@ impl Stage {
             skinner.as_ref(),
             color_format,
             samples,
-        ) {
-            Ok(r) => r,
-            Err(e) => {
-                if let Some(s) = skinner {
-                    s.destroy(ctx);
-                }
-                if let Some(a) = animator {
-                    a.destroy(ctx);
-                }
-                propagator.destroy(ctx);
-                return Err(e);
-            }
-        };
+        )?;
         let (lo, hi) = bounds.unwrap_or((DVec3::splat(-1.0), DVec3::splat(1.0)));
         Ok(Stage {
-            propagator,
-            animator,
-            skinner,
             renderer,
+            skinner: skinner.release(),
+            animator: animator.release(),
+            propagator: propagator.release(),
             ground_y: lo.y as f32,
             extent: ((hi - lo).length() as f32).max(1e-3),
         })
@@ -165,6 +150,8 @@ impl Stage {
         self.record_compute(ctx, cmd, time, self.propagator.query_pool());
     }
 
+    /// Destroys the renderer, skinner, animator, then the propagator
+    /// (whose buffers the others' sets hold).
     pub fn destroy(self, ctx: &Context) {
         self.renderer.destroy(ctx);
         if let Some(s) = self.skinner {

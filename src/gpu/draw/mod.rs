@@ -248,6 +248,8 @@ const INDIRECT: usize = 4;
 /// whose first word is the tint.
 const ENTRY_BYTES: usize = 64;
 
+crate::gpu::guard::destroy_by_method!(Renderer);
+
 impl Renderer {
     /// Uploads the scene's meshes and the per-mesh placement lists
     /// ([`Batches`]); `worlds` is the propagation pass's world-transform
@@ -317,26 +319,31 @@ impl Renderer {
             desc
         };
         let none = vk::BufferUsageFlags::empty();
-        let mut geometry = ctx.create_buffers(&[
-            (
-                BufferDesc {
-                    name: "vertices",
-                    size: std::mem::size_of_val(vertices.as_slice()).max(16) as u64,
-                    usage: vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-                    location: MemoryLocation::GpuOnly,
-                },
-                Some(bytemuck::cast_slice(&vertices)),
-            ),
-            (
-                BufferDesc {
-                    name: "indices",
-                    size: std::mem::size_of_val(indices.as_slice()).max(16) as u64,
-                    usage: vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-                    location: MemoryLocation::GpuOnly,
-                },
-                Some(bytemuck::cast_slice(&indices)),
-            ),
-        ])?;
+        let geometry = crate::gpu::Guard::new(
+            ctx,
+            ctx.create_buffers(&[
+                (
+                    BufferDesc {
+                        name: "vertices",
+                        size: std::mem::size_of_val(vertices.as_slice()).max(16) as u64,
+                        usage: vk::BufferUsageFlags::VERTEX_BUFFER
+                            | vk::BufferUsageFlags::TRANSFER_DST,
+                        location: MemoryLocation::GpuOnly,
+                    },
+                    Some(bytemuck::cast_slice(&vertices)),
+                ),
+                (
+                    BufferDesc {
+                        name: "indices",
+                        size: std::mem::size_of_val(indices.as_slice()).max(16) as u64,
+                        usage: vk::BufferUsageFlags::INDEX_BUFFER
+                            | vk::BufferUsageFlags::TRANSFER_DST,
+                        location: MemoryLocation::GpuOnly,
+                    },
+                    Some(bytemuck::cast_slice(&indices)),
+                ),
+            ])?,
+        );
         let buffers = ctx.create_buffers(&[
             (
                 storage("instance_slots", total * 8, none),
@@ -366,19 +373,11 @@ impl Renderer {
                 ),
                 Some(bytemuck::cast_slice(&indirect)),
             ),
-        ]);
-        let buffers = match buffers {
-            Ok(b) => b,
-            Err(e) => {
-                for b in geometry {
-                    ctx.destroy_buffer(b);
-                }
-                return Err(e);
-            }
-        };
+        ])?;
+        let mut geometry = geometry.release();
         let indices_buf = geometry.pop().expect("two geometry buffers");
         let vertices_buf = geometry.pop().expect("two geometry buffers");
-        let mut renderer = Renderer {
+        let renderer = Renderer {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
             set: StorageSet::null(),
@@ -408,19 +407,10 @@ impl Renderer {
         // Every object made below is recorded in `renderer` as soon as it
         // exists, so one `destroy` cleans up after a failure at any point
         // (destroying a null handle is a no-op).
-        let made = renderer
-            .textures
-            .create(ctx, &scene.textures)
-            .and_then(|_| {
-                renderer.create_pipelines(ctx, worlds, skinner.map(Skinner::draw_buffers))
-            });
-        match made {
-            Ok(()) => Ok(renderer),
-            Err(e) => {
-                renderer.destroy(ctx);
-                Err(e)
-            }
-        }
+        crate::gpu::build(ctx, renderer, |r| {
+            r.textures.create(ctx, &scene.textures)?;
+            r.create_pipelines(ctx, worlds, skinner.map(Skinner::draw_buffers))
+        })
     }
 
     /// From the next frame on, draws each placement whose slot `colour`

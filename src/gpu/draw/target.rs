@@ -12,7 +12,7 @@ use super::{
     pass::COPY_SOURCE,
 };
 use crate::gpu::{
-    Buffer, BufferDesc, Context, GpuError,
+    Buffer, BufferDesc, Context, GpuError, Guard,
     image::{Image, ImageDesc, color_layers, whole},
 };
 
@@ -116,6 +116,8 @@ pub struct Offscreen {
     readback: Buffer,
 }
 
+crate::gpu::guard::destroy_by_method!(Offscreen);
+
 impl Offscreen {
     pub fn new(
         ctx: &Context,
@@ -123,80 +125,63 @@ impl Offscreen {
         height: u32,
         samples: u32,
     ) -> Result<Offscreen, GpuError> {
-        let color = ctx.create_image(&ImageDesc {
-            name: "offscreen color",
-            width,
-            height,
-            format: OFFSCREEN_FORMAT,
-            usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
-                | vk::ImageUsageFlags::TRANSFER_SRC
-                | vk::ImageUsageFlags::TRANSFER_DST,
-            samples: 1,
-            mip_levels: 1,
-        })?;
-        // Each failure below destroys what was made before it.
-        let msaa = (samples > 1)
-            .then(|| {
-                ctx.create_image(&ImageDesc {
-                    name: "offscreen msaa",
-                    width,
-                    height,
-                    format: OFFSCREEN_FORMAT,
-                    // Not transient: a backdrop may be copied in.
-                    usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
-                        | vk::ImageUsageFlags::TRANSFER_DST,
-                    samples,
-                    mip_levels: 1,
+        // Guards in creation order: a failure destroys what was made.
+        let color = Guard::new(
+            ctx,
+            ctx.create_image(&ImageDesc {
+                name: "offscreen color",
+                width,
+                height,
+                format: OFFSCREEN_FORMAT,
+                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
+                    | vk::ImageUsageFlags::TRANSFER_SRC
+                    | vk::ImageUsageFlags::TRANSFER_DST,
+                samples: 1,
+                mip_levels: 1,
+            })?,
+        );
+        let msaa = Guard::new(
+            ctx,
+            (samples > 1)
+                .then(|| {
+                    ctx.create_image(&ImageDesc {
+                        name: "offscreen msaa",
+                        width,
+                        height,
+                        format: OFFSCREEN_FORMAT,
+                        // Not transient: a backdrop may be copied in.
+                        usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
+                            | vk::ImageUsageFlags::TRANSFER_DST,
+                        samples,
+                        mip_levels: 1,
+                    })
                 })
-            })
-            .transpose();
-        let msaa = match msaa {
-            Ok(m) => m,
-            Err(e) => {
-                ctx.destroy_image(color);
-                return Err(e);
-            }
-        };
-        let undo = |msaa: Option<Image>, color: Image| {
-            if let Some(m) = msaa {
-                ctx.destroy_image(m);
-            }
-            ctx.destroy_image(color);
-        };
-        let depth = match ctx.create_image(&ImageDesc {
-            name: "offscreen depth",
-            width,
-            height,
-            format: DEPTH_FORMAT,
-            usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
-                | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
-            samples,
-            mip_levels: 1,
-        }) {
-            Ok(d) => d,
-            Err(e) => {
-                undo(msaa, color);
-                return Err(e);
-            }
-        };
-        let readback = match ctx.create_buffer(&BufferDesc {
+                .transpose()?,
+        );
+        let depth = Guard::new(
+            ctx,
+            ctx.create_image(&ImageDesc {
+                name: "offscreen depth",
+                width,
+                height,
+                format: DEPTH_FORMAT,
+                usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
+                    | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+                samples,
+                mip_levels: 1,
+            })?,
+        );
+        let readback = ctx.create_buffer(&BufferDesc {
             name: "offscreen readback",
             size: width as u64 * height as u64 * 4,
             usage: vk::BufferUsageFlags::TRANSFER_DST,
             location: MemoryLocation::GpuToCpu,
-        }) {
-            Ok(b) => b,
-            Err(e) => {
-                ctx.destroy_image(depth);
-                undo(msaa, color);
-                return Err(e);
-            }
-        };
+        })?;
         Ok(Offscreen {
-            msaa,
-            color,
-            depth,
             readback,
+            depth: depth.release(),
+            msaa: msaa.release(),
+            color: color.release(),
         })
     }
 
