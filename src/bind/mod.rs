@@ -236,37 +236,7 @@ impl Binding {
             }
             placement_clip.push((c as u32, sc.duration, wrap.unwrap_or(sc.wrap)));
         }
-        // Per bound clip and node: the scene channel animating each path
-        // (the later of two on one path, with a warning), in first-seen order.
-        let mut order: Vec<(u32, u32)> = Vec::new();
-        let mut by_node: HashMap<(u32, u32), [Option<u32>; 3]> = HashMap::new();
-        for &ci_clip in &clips {
-            let c = &scene.clips[ci_clip];
-            for (ci, ch) in c.channels.iter().enumerate() {
-                if let Local::Matrix(_) = scene.nodes[ch.node as usize].local {
-                    return Err(SceneError::Node {
-                        file: scene.file.clone(),
-                        node: scene.label(ch.node),
-                        problem: format!(
-                            "is animated by channel {ci} of clip {ci_clip} but is given as a matrix; only TRS nodes can be animated"
-                        ),
-                    });
-                }
-                let entry = by_node.entry((ci_clip as u32, ch.node)).or_insert_with(|| {
-                    order.push((ci_clip as u32, ch.node));
-                    [None; 3]
-                });
-                if entry[ch.path.index()].is_some() {
-                    warnings.push(format!(
-                        "{}: {}: two channels of clip {ci_clip} animate its {:?}; using channel {ci}",
-                        scene.file.display(),
-                        scene.label(ch.node),
-                        ch.path
-                    ));
-                }
-                entry[ch.path.index()] = Some(ci as u32);
-            }
-        }
+        let (order, by_node) = channels_by_node(scene, &clips, &mut warnings)?;
         // Pack each node's channels adjacently: `packed` is the record's
         // `first << 3 | mask`.
         let mut packed: HashMap<(u32, u32), u32> = HashMap::new();
@@ -752,6 +722,49 @@ impl Binding {
         }
         e
     }
+}
+
+/// Per (clip, node), the channel index animating each path.
+type PathChannels = HashMap<(u32, u32), [Option<u32>; 3]>;
+
+/// Per bound clip and node, the scene channel animating each path (the
+/// later of two on one path, with a warning), and the (clip, node) keys in
+/// first-seen order. A channel on a matrix node is an error.
+fn channels_by_node(
+    scene: &Scene,
+    clips: &[usize],
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<(u32, u32)>, PathChannels), SceneError> {
+    let mut order: Vec<(u32, u32)> = Vec::new();
+    let mut by_node: PathChannels = HashMap::new();
+    for &ci_clip in clips {
+        let c = &scene.clips[ci_clip];
+        for (ci, ch) in c.channels.iter().enumerate() {
+            if let Local::Matrix(_) = scene.nodes[ch.node as usize].local {
+                return Err(SceneError::Node {
+                    file: scene.file.clone(),
+                    node: scene.label(ch.node),
+                    problem: format!(
+                        "is animated by channel {ci} of clip {ci_clip} but is given as a matrix; only TRS nodes can be animated"
+                    ),
+                });
+            }
+            let entry = by_node.entry((ci_clip as u32, ch.node)).or_insert_with(|| {
+                order.push((ci_clip as u32, ch.node));
+                [None; 3]
+            });
+            if entry[ch.path.index()].is_some() {
+                warnings.push(format!(
+                    "{}: {}: two channels of clip {ci_clip} animate its {:?}; using channel {ci}",
+                    scene.file.display(),
+                    scene.label(ch.node),
+                    ch.path
+                ));
+            }
+            entry[ch.path.index()] = Some(ci as u32);
+        }
+    }
+    Ok((order, by_node))
 }
 
 /// Extra error of one f32 local beyond rounding: absolute, on the

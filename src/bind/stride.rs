@@ -94,31 +94,8 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
     }
     let animated = |node: u32| c.channels.iter().any(|ch| ch.node == node);
     let first = (0..flat.len()).find(|&s| animated(flat.source[s].node))?;
-    // The skeleton's root: the lowest common ancestor of the first
-    // placement's animated slots (or the parent of a lone one).
     let placement = flat.source[first].placement;
-    let chain = |s: usize| flat.ancestry(s);
-    let mut common = chain(first);
-    for s in first + 1..flat.len() {
-        let src = flat.source[s];
-        if src.placement == placement && animated(src.node) {
-            let other = chain(s);
-            let n = common
-                .iter()
-                .zip(&other)
-                .take_while(|(a, b)| a == b)
-                .count();
-            common.truncate(n);
-        }
-    }
-    let mut root = *common.last()?;
-    if root == first && common.len() > 1 && flat.parent[first] != u32::MAX {
-        let lone = (first + 1..flat.len())
-            .all(|s| !(flat.source[s].placement == placement && animated(flat.source[s].node)));
-        if lone {
-            root = flat.parent[first] as usize;
-        }
-    }
+    let root = skeleton_root(flat, first, &animated)?;
     // The subtree of `root`: slots are in level order, so a slot is inside
     // when its parent is.
     let mut inside = vec![false; flat.len()];
@@ -133,23 +110,7 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
             slots.push(s);
         }
     }
-    // The root's parent world within its placement (up to, not including,
-    // the placement's own slot: a grid cell or an instance), once: nothing
-    // above the root is animated by this clip. So the figures are in the
-    // model's frame, wherever the placement stands.
-    let mut above = DAffine3::IDENTITY;
-    let mut p = flat.parent[root];
-    while p != u32::MAX {
-        let src = flat.source[p as usize];
-        if src.placement != placement
-            || src.cell != crate::flat::NOT_A_CELL
-            || is_placement_slot(flat, p as usize)
-        {
-            break;
-        }
-        above = flat.local[p as usize] * above;
-        p = flat.parent[p as usize];
-    }
+    let above = parent_frame(flat, root, placement);
     let frames = ((c.duration * SAMPLES_PER_SECOND).ceil() as usize).max(MIN_SAMPLES);
     let dt = c.duration / frames as f64;
     // Worlds of the subtree's slots (their index in `slots`) per frame.
@@ -262,6 +223,57 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
         frames,
         height: highest - lowest,
     })
+}
+
+/// The skeleton's root: the lowest common ancestor of the animated slots
+/// of the placement of `first` (the first animated slot), or the parent of
+/// a lone one.
+fn skeleton_root(flat: &Flat, first: usize, animated: &dyn Fn(u32) -> bool) -> Option<usize> {
+    let placement = flat.source[first].placement;
+    let chain = |s: usize| flat.ancestry(s);
+    let mut common = chain(first);
+    for s in first + 1..flat.len() {
+        let src = flat.source[s];
+        if src.placement == placement && animated(src.node) {
+            let other = chain(s);
+            let n = common
+                .iter()
+                .zip(&other)
+                .take_while(|(a, b)| a == b)
+                .count();
+            common.truncate(n);
+        }
+    }
+    let mut root = *common.last()?;
+    if root == first && common.len() > 1 && flat.parent[first] != u32::MAX {
+        let lone = (first + 1..flat.len())
+            .all(|s| !(flat.source[s].placement == placement && animated(flat.source[s].node)));
+        if lone {
+            root = flat.parent[first] as usize;
+        }
+    }
+    Some(root)
+}
+
+/// The root's parent world within its placement (up to, not including,
+/// the placement's own slot: a grid cell or an instance), once: nothing
+/// above the root is animated by the clip. So the figures are in the
+/// model's frame, wherever the placement stands.
+fn parent_frame(flat: &Flat, root: usize, placement: u32) -> DAffine3 {
+    let mut above = DAffine3::IDENTITY;
+    let mut p = flat.parent[root];
+    while p != u32::MAX {
+        let src = flat.source[p as usize];
+        if src.placement != placement
+            || src.cell != crate::flat::NOT_A_CELL
+            || is_placement_slot(flat, p as usize)
+        {
+            break;
+        }
+        above = flat.local[p as usize] * above;
+        p = flat.parent[p as usize];
+    }
+    above
 }
 
 /// Slot `s`'s local at clip time `t`: its node's rest TRS with the clip's

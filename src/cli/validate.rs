@@ -65,25 +65,7 @@ fn validate(
     // Skinned scenes also check every drawn vertex (in the --skinning mode).
     let drawn = skin::drawn_primitives(scene, flat)?;
     let skinned = drawn.iter().any(|d| d.skin.is_some());
-    let mut vertex_reports = skinned.then(|| {
-        let mut r = [
-            compare::VertexReport::new("cpu-f32", mode),
-            compare::VertexReport::new("gpu", mode),
-        ];
-        for v in &mut r {
-            v.primitives = drawn.len();
-            v.skinned_primitives = drawn.iter().filter(|d| d.skin.is_some()).count();
-            v.vertices = drawn
-                .iter()
-                .map(|d| {
-                    scene.meshes[d.mesh as usize].primitives[d.primitive]
-                        .positions
-                        .len()
-                })
-                .sum();
-        }
-        r
-    });
+    let mut vertex_reports = skinned.then(|| vertex_reports(scene, &drawn, mode));
     let mut timing = Timing::default();
     let progress = (times.len() > 1).then(|| super::common::frames_bar(times.len(), "validating"));
     let result = (|| -> Result<(), Failure> {
@@ -135,40 +117,36 @@ fn validate(
                 None => Vec::new(),
             };
             let bounds = compare::error_bounds(&flat.parent, &locals64, &reference, &sampled);
-            let c = compare::compare(
-                "cpu-f32",
-                &flat.level_offsets,
-                &reference,
-                &bounds,
-                &cpu_worlds,
-                tolerance_scale,
-            );
-            let g = compare::compare(
-                "gpu",
-                &flat.level_offsets,
-                &reference,
-                &bounds,
-                &gpu_worlds,
-                tolerance_scale,
-            );
-            cpu_report.merge(c, t);
-            gpu_report.merge(g, t);
-            if let (Some([cpu_v, gpu_v]), Some(s)) = (&mut vertex_reports, &*skinner) {
+            for (report, worlds) in [
+                (&mut cpu_report, &cpu_worlds),
+                (&mut gpu_report, &gpu_worlds),
+            ] {
+                let r = compare::compare(
+                    &report.backend,
+                    &flat.level_offsets,
+                    &reference,
+                    &bounds,
+                    worlds,
+                    tolerance_scale,
+                );
+                report.merge(r, t);
+            }
+            if let (Some(reports), Some(s)) = (&mut vertex_reports, &*skinner) {
                 let read = s.read(&ctx)?;
-                for (i, d) in drawn.iter().enumerate() {
-                    let truth = skin::positions_f64(scene, d, &reference, mode);
-                    let tol = compare::skinned_vertex_bounds(scene, d, &reference, &bounds, mode);
-                    let cpu = skin::positions_f32(scene, d, &cpu_worlds, mode);
-                    cpu_v.add(d, &truth, &cpu, &tol, tolerance_scale, t);
-                    let gpu: Vec<glam::Vec3> = match s.output(&read, i) {
-                        Some(v) => v
-                            .iter()
-                            .map(|v| glam::Vec3::new(v[0], v[1], v[2]))
-                            .collect(),
-                        None => skin::positions_f32(scene, d, &gpu_worlds, mode),
-                    };
-                    gpu_v.add(d, &truth, &gpu, &tol, tolerance_scale, t);
-                }
+                let gpu_vertex = |i: usize| s.output(&read, i);
+                let check = VertexCheck {
+                    scene,
+                    drawn: &drawn,
+                    mode,
+                    tolerance_scale,
+                };
+                check.frame(
+                    reports,
+                    t,
+                    (&reference, &bounds),
+                    [&cpu_worlds, &gpu_worlds],
+                    &gpu_vertex,
+                );
             }
             if let Some(bar) = &progress {
                 bar.inc(1);
@@ -198,27 +176,11 @@ fn validate(
             .as_ref()
             .is_none_or(|r| r.iter().all(|v| v.pass));
 
+    let reports = [&cpu_report, &gpu_report];
     if json {
-        let doc = serde_json::json!({
-            "scene": scene.file.display().to_string(),
-            "nodes": flat.len(),
-            "levels": flat.levels(),
-            "animation": setup.describe(),
-            "keys": setup.anim.as_ref().map(|(b, _)| &b.keys),
-            "frames": times.len(),
-            "gpu_sample_ms_per_frame": timing.sample_ms.map(|ms| ms / times.len() as f64),
-            "gpu_propagate_ms_per_frame": timing.propagate_ms.map(|ms| ms / times.len() as f64),
-            "gpu_steps": timing.steps.len(),
-            "reports": [cpu_report, gpu_report],
-            "vertices": vertex_reports,
-            "pass": pass,
-        });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&doc).context("serialising the report")?
-        );
+        print_json(&setup, &reports, vertex_reports.as_ref(), &timing, pass)?;
     } else {
-        print_reports(&setup, &[&cpu_report, &gpu_report], &timing, times)?;
+        print_reports(&setup, &reports, &timing, times)?;
         if let Some(r) = &vertex_reports {
             print_vertex_reports(r, times.len() > 1)?;
         }
@@ -228,6 +190,100 @@ fn validate(
     } else {
         ExitCode::from(1)
     })
+}
+
+/// `validate --json`: the reports, the timings and the verdict.
+fn print_json(
+    setup: &Setup,
+    reports: &[&compare::Report; 2],
+    vertices: Option<&[compare::VertexReport; 2]>,
+    timing: &Timing,
+    pass: bool,
+) -> anyhow::Result<()> {
+    let (scene, flat, frames) = (setup.scene, &setup.flat, timing.frames);
+    let doc = serde_json::json!({
+        "scene": scene.file.display().to_string(),
+        "nodes": flat.len(),
+        "levels": flat.levels(),
+        "animation": setup.describe(),
+        "keys": setup.anim.as_ref().map(|(b, _)| &b.keys),
+        "frames": frames,
+        "gpu_sample_ms_per_frame": timing.sample_ms.map(|ms| ms / frames as f64),
+        "gpu_propagate_ms_per_frame": timing.propagate_ms.map(|ms| ms / frames as f64),
+        "gpu_steps": timing.steps.len(),
+        "reports": reports,
+        "vertices": vertices,
+        "pass": pass,
+    });
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&doc).context("serialising the report")?
+    );
+    Ok(())
+}
+
+/// What checks each drawn vertex of a frame against f64.
+struct VertexCheck<'a> {
+    scene: &'a Scene,
+    drawn: &'a [skin::DrawnPrimitive],
+    mode: Skinning,
+    tolerance_scale: f64,
+}
+
+impl VertexCheck<'_> {
+    /// Adds frame `t`'s vertices to the CPU's and the GPU's reports: each
+    /// primitive's f64 positions and bounds from the reference worlds, the
+    /// CPU's skinned from its worlds, the GPU's as its vertex pass wrote
+    /// them (`gpu_vertex(i)`), else skinned from its worlds.
+    fn frame<'r>(
+        &self,
+        [cpu_v, gpu_v]: &mut [compare::VertexReport; 2],
+        t: f64,
+        (reference, bounds): (&[glam::DAffine3], &[[[f64; 4]; 3]]),
+        [cpu_worlds, gpu_worlds]: [&[crate::math::Affine32]; 2],
+        gpu_vertex: &dyn Fn(usize) -> Option<&'r [[f32; 4]]>,
+    ) {
+        let (scene, mode, k) = (self.scene, self.mode, self.tolerance_scale);
+        for (i, d) in self.drawn.iter().enumerate() {
+            let truth = skin::positions_f64(scene, d, reference, mode);
+            let tol = compare::skinned_vertex_bounds(scene, d, reference, bounds, mode);
+            let cpu = skin::positions_f32(scene, d, cpu_worlds, mode);
+            cpu_v.add(d, &truth, &cpu, &tol, k, t);
+            let gpu: Vec<glam::Vec3> = match gpu_vertex(i) {
+                Some(v) => v
+                    .iter()
+                    .map(|v| glam::Vec3::new(v[0], v[1], v[2]))
+                    .collect(),
+                None => skin::positions_f32(scene, d, gpu_worlds, mode),
+            };
+            gpu_v.add(d, &truth, &gpu, &tol, k, t);
+        }
+    }
+}
+
+/// The CPU's and the GPU's reports of every drawn vertex, empty.
+fn vertex_reports(
+    scene: &Scene,
+    drawn: &[skin::DrawnPrimitive],
+    mode: Skinning,
+) -> [compare::VertexReport; 2] {
+    let mut r = [
+        compare::VertexReport::new("cpu-f32", mode),
+        compare::VertexReport::new("gpu", mode),
+    ];
+    for v in &mut r {
+        v.primitives = drawn.len();
+        v.skinned_primitives = drawn.iter().filter(|d| d.skin.is_some()).count();
+        v.vertices = drawn
+            .iter()
+            .map(|d| {
+                scene.meshes[d.mesh as usize].primitives[d.primitive]
+                    .positions
+                    .len()
+            })
+            .sum();
+    }
+    r
 }
 
 /// The tests' hook `ORRERY_TEST_PERTURB_GPU=SLOT:ROW:COL:ULPS`: every

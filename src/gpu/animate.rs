@@ -99,24 +99,7 @@ impl Sampler {
         locals: Windowed,
         trs_out: bool,
     ) -> Result<Sampler, GpuError> {
-        let mut clip: Vec<u32> = Vec::new();
-        // A channel header is one vec4: key times' start, key count with the
-        // interpolation in the top 4 bits, values' start, keys per second.
-        for c in &binding.channels {
-            debug_assert!(c.key_count < 1 << 28);
-            clip.extend([
-                c.time_start,
-                c.key_count | c.interpolation << 28,
-                c.value_start,
-                c.inv_dt.to_bits(),
-            ]);
-        }
-        let times_base = clip.len() as u32;
-        clip.extend(binding.times.iter().map(|t| t.to_bits()));
-        // Values are read as whole vec4: start them on a 16-byte boundary.
-        clip.resize(clip.len().next_multiple_of(4), 0);
-        let values_base = clip.len() as u32;
-        clip.extend(binding.values.iter().flatten().copied());
+        let (clip, times_base, values_base) = clip_words(binding);
         let mut poses: Vec<f32> = binding
             .rest
             .iter()
@@ -126,32 +109,7 @@ impl Sampler {
         let placements_base = poses.len() as u32;
         poses.extend(binding.placements.iter().flatten());
 
-        // Records grouped by kind (their paths, and their rotation's
-        // packing code), so each dispatch runs the entry point compiled for
-        // its kind alone; each group starts on a window alignment (zero
-        // records, never dispatched, pad the gaps).
-        let kind = |a: &AnimSlot| {
-            let rotation = a
-                .channel(1)
-                .map_or(8, |c| binding.channels[c as usize].interpolation & 7);
-            ENTRIES
-                .iter()
-                .position(|(k, _)| *k == (a.channels & 7, rotation))
-                .expect("an entry point for every record kind")
-        };
-        let kinds: Vec<usize> = binding.slots.iter().map(kind).collect();
-        let mut grouped: Vec<AnimSlot> =
-            Vec::with_capacity(binding.slots.len() + ENTRIES.len() * ALIGN as usize);
-        let mut groups: Vec<(usize, usize, usize)> = Vec::new();
-        for e in 0..ENTRIES.len() {
-            let start = grouped.len().next_multiple_of(ALIGN as usize);
-            let members = binding.slots.iter().zip(&kinds).filter(|(_, k)| **k == e);
-            grouped.resize(start, AnimSlot::zeroed());
-            grouped.extend(members.map(|(a, _)| *a));
-            if grouped.len() > start {
-                groups.push((e, start, grouped.len()));
-            }
-        }
+        let (grouped, groups) = group_by_kind(binding);
         let slots_bytes: &[u8] = bytemuck::cast_slice(&grouped);
         let clip_bytes: &[u8] = bytemuck::cast_slice(&clip);
         let poses_bytes: &[u8] = bytemuck::cast_slice(&poses);
@@ -472,6 +430,60 @@ impl Animator {
             t.destroy(ctx);
         }
     }
+}
+
+/// The clip buffer's words: one vec4 header per channel (key times'
+/// start, key count with the interpolation in the top 4 bits, values'
+/// start, keys per second), the key times, then the values from a 16-byte
+/// boundary; and where the times and values start.
+fn clip_words(binding: &Binding) -> (Vec<u32>, u32, u32) {
+    let mut clip: Vec<u32> = Vec::new();
+    for c in &binding.channels {
+        debug_assert!(c.key_count < 1 << 28);
+        clip.extend([
+            c.time_start,
+            c.key_count | c.interpolation << 28,
+            c.value_start,
+            c.inv_dt.to_bits(),
+        ]);
+    }
+    let times_base = clip.len() as u32;
+    clip.extend(binding.times.iter().map(|t| t.to_bits()));
+    // Values are read as whole vec4: start them on a 16-byte boundary.
+    clip.resize(clip.len().next_multiple_of(4), 0);
+    let values_base = clip.len() as u32;
+    clip.extend(binding.values.iter().flatten().copied());
+    (clip, times_base, values_base)
+}
+
+/// The records grouped by kind (their paths, and their rotation's packing
+/// code), so each dispatch runs the entry point compiled for its kind
+/// alone; each group starts on a window alignment (zero records, never
+/// dispatched, pad the gaps). With `(entry point, start, end)` per group.
+fn group_by_kind(binding: &Binding) -> (Vec<AnimSlot>, Vec<(usize, usize, usize)>) {
+    let kind = |a: &AnimSlot| {
+        let rotation = a
+            .channel(1)
+            .map_or(8, |c| binding.channels[c as usize].interpolation & 7);
+        ENTRIES
+            .iter()
+            .position(|(k, _)| *k == (a.channels & 7, rotation))
+            .expect("an entry point for every record kind")
+    };
+    let kinds: Vec<usize> = binding.slots.iter().map(kind).collect();
+    let mut grouped: Vec<AnimSlot> =
+        Vec::with_capacity(binding.slots.len() + ENTRIES.len() * ALIGN as usize);
+    let mut groups: Vec<(usize, usize, usize)> = Vec::new();
+    for e in 0..ENTRIES.len() {
+        let start = grouped.len().next_multiple_of(ALIGN as usize);
+        let members = binding.slots.iter().zip(&kinds).filter(|(_, k)| **k == e);
+        grouped.resize(start, AnimSlot::zeroed());
+        grouped.extend(members.map(|(a, _)| *a));
+        if grouped.len() > start {
+            groups.push((e, start, grouped.len()));
+        }
+    }
+    (grouped, groups)
 }
 
 super::guard::destroy_by_method!(Sampler, Animator, SlotPass, MixPass);

@@ -63,74 +63,7 @@ impl Mix {
         let rest_mag = [rt.length(), 1.0, rs.length()];
         let mut e = [0.0f64; 3];
         for (p, e_p) in e.iter_mut().enumerate() {
-            let normal: Vec<(f64, f64, f64)> = inputs
-                .iter()
-                .zip(&per)
-                .filter(|(i, _)| i.paths[p] && self.layers[i.layer].spec.additive.is_none())
-                .map(|(i, (err, v))| {
-                    let m = match p {
-                        0 => v.0.length(),
-                        1 => 1.0,
-                        _ => v.2.length(),
-                    };
-                    (i.weight, err[p], m)
-                })
-                .collect();
-            if normal.is_empty() {
-                continue;
-            }
-            let n = normal.len() as f64;
-            let vmax = normal.iter().map(|x| x.2).fold(rest_mag[p], f64::max);
-            *e_p = match (self.mode, p) {
-                (BlendMode::Slerp, 1) => {
-                    normal.iter().map(|x| x.1).sum::<f64>()
-                        + (n + 1.0) * (64.0 * U + gamma(11.0) * std::f64::consts::PI)
-                }
-                (BlendMode::Slerp, _) => {
-                    normal.iter().map(|x| x.1).sum::<f64>()
-                        + (n + 1.0) * (gamma(4.0) + gamma(11.0) * 2.0) * vmax
-                }
-                (BlendMode::Nlerp, 1) => {
-                    // |Σ ±wₖqₖ| in f64, from the f64 samples.
-                    let first = per
-                        .iter()
-                        .zip(&inputs)
-                        .find(|(_, i)| i.paths[1] && self.layers[i.layer].spec.additive.is_none())
-                        .map(|(v, _)| v.1.1);
-                    let mut acc = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
-                    let mut cw = 0.0;
-                    for (i, (_, v)) in inputs.iter().zip(&per) {
-                        if i.paths[1] && self.layers[i.layer].spec.additive.is_none() {
-                            let f = first.unwrap_or(v.1);
-                            acc += v.1
-                                * if f.dot(v.1) < 0.0 {
-                                    -i.weight
-                                } else {
-                                    i.weight
-                                };
-                            cw += i.weight;
-                        }
-                    }
-                    if cw < blend::NLERP_THRESHOLD {
-                        acc += rq * (blend::NLERP_THRESHOLD - cw);
-                        cw = blend::NLERP_THRESHOLD;
-                    }
-                    let sum_we: f64 = normal.iter().map(|x| x.0 * x.1).sum();
-                    // Angle ≈ 2 × the unit quaternion's displacement.
-                    2.0 * (sum_we + gamma(2.0 * n + 4.0) * cw) / acc.length().max(1e-300) + 16.0 * U
-                }
-                (BlendMode::Nlerp, _) => {
-                    let cw = normal
-                        .iter()
-                        .map(|x| x.0)
-                        .sum::<f64>()
-                        .max(blend::NLERP_THRESHOLD);
-                    let sum_we: f64 = normal.iter().map(|x| x.0 * x.1).sum();
-                    let sum_wm: f64 = normal.iter().map(|x| x.0 * x.2).sum::<f64>()
-                        + blend::NLERP_THRESHOLD * rest_mag[p];
-                    (sum_we + gamma(n + 5.0) * sum_wm) / cw
-                }
-            };
+            *e_p = self.normal_error(p, &inputs, &per, rest_mag[p], rq);
         }
         // Additive layers on top, in order.
         let (mut bt, _, mut bs) = self.trs_f64_base(&inputs, &per, (rt, rq, rs));
@@ -179,6 +112,88 @@ impl Mix {
         LocalError {
             translation: e[0],
             linear: std::array::from_fn(|j| s[j].abs() * e[1] + e[2]),
+        }
+    }
+
+    /// The bound of path `p` (0 translation, 1 rotation, 2 scale) after
+    /// the normal layers: their sampling errors through the successive
+    /// slerps/lerps, or the normalised sum (see [`Mix::error`]); 0 where no
+    /// normal layer animates it. `rest_mag` is the rest pose's magnitude.
+    fn normal_error(
+        &self,
+        p: usize,
+        inputs: &[Input<f64>],
+        per: &[PathErrors],
+        rest_mag: f64,
+        rq: DQuat,
+    ) -> f64 {
+        let normal: Vec<(f64, f64, f64)> = inputs
+            .iter()
+            .zip(per)
+            .filter(|(i, _)| i.paths[p] && self.layers[i.layer].spec.additive.is_none())
+            .map(|(i, (err, v))| {
+                let m = match p {
+                    0 => v.0.length(),
+                    1 => 1.0,
+                    _ => v.2.length(),
+                };
+                (i.weight, err[p], m)
+            })
+            .collect();
+        if normal.is_empty() {
+            return 0.0;
+        }
+        let n = normal.len() as f64;
+        let vmax = normal.iter().map(|x| x.2).fold(rest_mag, f64::max);
+        match (self.mode, p) {
+            (BlendMode::Slerp, 1) => {
+                normal.iter().map(|x| x.1).sum::<f64>()
+                    + (n + 1.0) * (64.0 * U + gamma(11.0) * std::f64::consts::PI)
+            }
+            (BlendMode::Slerp, _) => {
+                normal.iter().map(|x| x.1).sum::<f64>()
+                    + (n + 1.0) * (gamma(4.0) + gamma(11.0) * 2.0) * vmax
+            }
+            (BlendMode::Nlerp, 1) => {
+                // |Σ ±wₖqₖ| in f64, from the f64 samples.
+                let first = per
+                    .iter()
+                    .zip(inputs)
+                    .find(|(_, i)| i.paths[1] && self.layers[i.layer].spec.additive.is_none())
+                    .map(|(v, _)| v.1.1);
+                let mut acc = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+                let mut cw = 0.0;
+                for (i, (_, v)) in inputs.iter().zip(per) {
+                    if i.paths[1] && self.layers[i.layer].spec.additive.is_none() {
+                        let f = first.unwrap_or(v.1);
+                        acc += v.1
+                            * if f.dot(v.1) < 0.0 {
+                                -i.weight
+                            } else {
+                                i.weight
+                            };
+                        cw += i.weight;
+                    }
+                }
+                if cw < blend::NLERP_THRESHOLD {
+                    acc += rq * (blend::NLERP_THRESHOLD - cw);
+                    cw = blend::NLERP_THRESHOLD;
+                }
+                let sum_we: f64 = normal.iter().map(|x| x.0 * x.1).sum();
+                // Angle ≈ 2 × the unit quaternion's displacement.
+                2.0 * (sum_we + gamma(2.0 * n + 4.0) * cw) / acc.length().max(1e-300) + 16.0 * U
+            }
+            (BlendMode::Nlerp, _) => {
+                let cw = normal
+                    .iter()
+                    .map(|x| x.0)
+                    .sum::<f64>()
+                    .max(blend::NLERP_THRESHOLD);
+                let sum_we: f64 = normal.iter().map(|x| x.0 * x.1).sum();
+                let sum_wm: f64 = normal.iter().map(|x| x.0 * x.2).sum::<f64>()
+                    + blend::NLERP_THRESHOLD * rest_mag;
+                (sum_we + gamma(n + 5.0) * sum_wm) / cw
+            }
         }
     }
 

@@ -250,6 +250,26 @@ const ENTRY_BYTES: usize = 64;
 
 crate::gpu::guard::destroy_by_method!(Renderer);
 
+/// The window of `count` entries through which the visible list and the
+/// placement list are seen, both starting at the same entry; refused past
+/// u32 byte offsets.
+fn entry_window(count: u32, range: u64) -> Result<Window, GpuError> {
+    let entries = Window::new(count, ENTRY_BYTES as u64, range);
+    if entries.buffer_bytes() > u32::MAX as u64 {
+        let limit = u32::MAX as u64;
+        return Err(GpuError::TooLarge {
+            buffer: "visible placements",
+            unit: "entries (placements × levels of detail)",
+            nodes: entries.count as usize,
+            per_node: ENTRY_BYTES as u64,
+            bytes: entries.buffer_bytes(),
+            limit,
+            max_nodes: limit / ENTRY_BYTES as u64,
+        });
+    }
+    Ok(entries)
+}
+
 impl Renderer {
     /// Uploads the scene's meshes and the per-mesh placement lists
     /// ([`Batches`]); `worlds` is the propagation pass's world-transform
@@ -278,26 +298,7 @@ impl Renderer {
                 entry_span: Window::split_span(ENTRY_BYTES as u64, range),
             },
         );
-        // The visible list and the placement list are seen through windows
-        // of as many entries, starting at the same entry.
-        let entries = Window::new(
-            batches.instance_slots.len() as u32,
-            ENTRY_BYTES as u64,
-            range,
-        );
-        // Window offsets are u32 byte counts.
-        if entries.buffer_bytes() > u32::MAX as u64 {
-            let limit = u32::MAX as u64;
-            return Err(GpuError::TooLarge {
-                buffer: "visible placements",
-                unit: "entries (placements × levels of detail)",
-                nodes: entries.count as usize,
-                per_node: ENTRY_BYTES as u64,
-                bytes: entries.buffer_bytes(),
-                limit,
-                max_nodes: limit / ENTRY_BYTES as u64,
-            });
-        }
+        let entries = entry_window(batches.instance_slots.len() as u32, range)?;
         batches.place_windows(&entries);
         let placements: u64 = batches.culls.iter().map(|c| c.count as u64).sum();
         let (indirect, draw_counter) = (batches.indirect(), batches.draw_counter());

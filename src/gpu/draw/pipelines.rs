@@ -37,6 +37,56 @@ pub(super) enum Pass {
     Grid,
 }
 
+/// The mesh vertex's attributes (`Vertex`): position, normal, colour,
+/// tint index, uv and, last, the source index that only skinned draws read.
+fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 6] {
+    [
+        vk::VertexInputAttributeDescription::default()
+            .location(0)
+            .format(vk::Format::R32G32B32_SFLOAT)
+            .offset(0),
+        vk::VertexInputAttributeDescription::default()
+            .location(1)
+            .format(vk::Format::R32G32B32_SFLOAT)
+            .offset(12),
+        vk::VertexInputAttributeDescription::default()
+            .location(2)
+            .format(vk::Format::R32G32B32A32_SFLOAT)
+            .offset(24),
+        vk::VertexInputAttributeDescription::default()
+            .location(3)
+            .format(vk::Format::R32_UINT)
+            .offset(40),
+        vk::VertexInputAttributeDescription::default()
+            .location(5)
+            .format(vk::Format::R32G32_SFLOAT)
+            .offset(48),
+        // Only skinned draws read the vertex's source index.
+        vk::VertexInputAttributeDescription::default()
+            .location(4)
+            .format(vk::Format::R32_UINT)
+            .offset(44),
+    ]
+}
+
+/// Opaque passes write colour; the grid blends by its alpha.
+fn blend_attachment(opaque: bool) -> vk::PipelineColorBlendAttachmentState {
+    if opaque {
+        vk::PipelineColorBlendAttachmentState::default()
+            .color_write_mask(vk::ColorComponentFlags::RGBA)
+    } else {
+        vk::PipelineColorBlendAttachmentState::default()
+            .blend_enable(true)
+            .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
+            .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+            .color_blend_op(vk::BlendOp::ADD)
+            .src_alpha_blend_factor(vk::BlendFactor::ZERO)
+            .dst_alpha_blend_factor(vk::BlendFactor::ONE)
+            .alpha_blend_op(vk::BlendOp::ADD)
+            .color_write_mask(vk::ColorComponentFlags::RGBA)
+    }
+}
+
 pub(super) fn create_pipeline(
     ctx: &Context,
     layout: vk::PipelineLayout,
@@ -84,33 +134,7 @@ pub(super) fn create_pipeline(
         .binding(0)
         .stride(std::mem::size_of::<Vertex>() as u32)
         .input_rate(vk::VertexInputRate::VERTEX)];
-    let attributes = [
-        vk::VertexInputAttributeDescription::default()
-            .location(0)
-            .format(vk::Format::R32G32B32_SFLOAT)
-            .offset(0),
-        vk::VertexInputAttributeDescription::default()
-            .location(1)
-            .format(vk::Format::R32G32B32_SFLOAT)
-            .offset(12),
-        vk::VertexInputAttributeDescription::default()
-            .location(2)
-            .format(vk::Format::R32G32B32A32_SFLOAT)
-            .offset(24),
-        vk::VertexInputAttributeDescription::default()
-            .location(3)
-            .format(vk::Format::R32_UINT)
-            .offset(40),
-        vk::VertexInputAttributeDescription::default()
-            .location(5)
-            .format(vk::Format::R32G32_SFLOAT)
-            .offset(48),
-        // Only skinned draws read the vertex's source index.
-        vk::VertexInputAttributeDescription::default()
-            .location(4)
-            .format(vk::Format::R32_UINT)
-            .offset(44),
-    ];
+    let attributes = vertex_attributes();
     let used = if pass == Pass::Skinned { 6 } else { 5 };
     let vertex_input = if mesh {
         vk::PipelineVertexInputStateCreateInfo::default()
@@ -139,20 +163,7 @@ pub(super) fn create_pipeline(
         .depth_test_enable(opaque)
         .depth_write_enable(opaque)
         .depth_compare_op(vk::CompareOp::LESS_OR_EQUAL);
-    let blend = [if opaque {
-        vk::PipelineColorBlendAttachmentState::default()
-            .color_write_mask(vk::ColorComponentFlags::RGBA)
-    } else {
-        vk::PipelineColorBlendAttachmentState::default()
-            .blend_enable(true)
-            .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
-            .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
-            .color_blend_op(vk::BlendOp::ADD)
-            .src_alpha_blend_factor(vk::BlendFactor::ZERO)
-            .dst_alpha_blend_factor(vk::BlendFactor::ONE)
-            .alpha_blend_op(vk::BlendOp::ADD)
-            .color_write_mask(vk::ColorComponentFlags::RGBA)
-    }];
+    let blend = [blend_attachment(opaque)];
     let blend_state = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend);
     let dynamic = [
         vk::DynamicState::VIEWPORT,
