@@ -272,31 +272,10 @@ pub fn measure(
     };
     let binding = bind(Keys::Full)?;
     // The clip as four blended layers, a quarter of a cycle apart.
-    let blended = match &binding {
-        Some(b) => {
-            let layers = (0..BLEND_LAYERS)
-                .map(|k| crate::bind::mix::LayerSpec {
-                    clip: 0,
-                    weight: crate::anim::blend::Weight::constant(1.0 / BLEND_LAYERS as f64),
-                    clock: crate::anim::blend::Clock::From(
-                        -(k as f64) * b.duration / BLEND_LAYERS as f64,
-                    ),
-                    additive: None,
-                    mask: None,
-                    joint_weights: Vec::new(),
-                    placement_weights: None,
-                    placement_maps: None,
-                })
-                .collect();
-            let spec = crate::bind::mix::MixSpec {
-                layers,
-                mode: crate::anim::blend::BlendMode::Slerp,
-                locomotion: false,
-            };
-            Some(Binding::mixed(&scene, &flat, &spec, None, Keys::Full)?.0)
-        }
-        None => None,
-    };
+    let blended = binding
+        .as_ref()
+        .map(|b| blended_binding(&scene, &flat, b))
+        .transpose()?;
     // With `--compress-keys`, the same clip with compressed keys, sampled
     // beside it (`*_compressed` stages).
     let compressed = if compress_keys {
@@ -304,18 +283,106 @@ pub fn measure(
     } else {
         None
     };
-    let mut out = Vec::new();
-    let mut push = |stage: &'static str, ms: f64, per_item: Option<(&'static str, f64)>| {
-        out.push(Measurement {
-            shape,
-            nodes: n,
-            stage,
-            ms_per_frame: ms,
-            ns_per_node: ms * 1e6 / n as f64,
-            per_item,
-        })
+    let mut sink = Sink {
+        shape,
+        nodes: n,
+        out: Vec::new(),
     };
 
+    measure_cpu(
+        &mut sink,
+        frames,
+        &flat,
+        &rest,
+        [binding.as_ref(), compressed.as_ref(), blended.as_ref()],
+    );
+
+    measure_gpu(
+        ctx,
+        &mut sink,
+        (shape, &scene, &flat, &rest),
+        [binding.as_ref(), compressed.as_ref(), blended.as_ref()],
+        opts,
+    )?;
+
+    // Drawing, for scenes with meshes, at a fixed resolution, in its own context.
+    if let Some(desc) = draw_desc
+        && scene.meshes.iter().any(|m| !m.primitives.is_empty())
+        && ctx.info.rendering
+    {
+        let dctx = Context::new(desc)?;
+        let watch = dctx.validation_watch();
+        let draws = measure_draw(
+            &dctx,
+            &scene,
+            &flat,
+            binding.as_ref(),
+            &Options {
+                frames: frames.min(5),
+                ..*opts
+            },
+        );
+        drop(dctx);
+        let errors = watch.report().errors;
+        if errors > 0 {
+            return Err(GpuError::ValidationErrors(errors).into());
+        }
+        if let Some(ms) = draws? {
+            sink.push("gpu_draw", ms, None);
+        }
+    }
+    Ok((sink.out, compressed.map(|c| c.keys)))
+}
+
+/// The measurements of one shape and size, as they are taken.
+struct Sink {
+    shape: Shape,
+    nodes: usize,
+    out: Vec<Measurement>,
+}
+
+impl Sink {
+    fn push(&mut self, stage: &'static str, ms: f64, per_item: Option<(&'static str, f64)>) {
+        self.out.push(Measurement {
+            shape: self.shape,
+            nodes: self.nodes,
+            stage,
+            ms_per_frame: ms,
+            ns_per_node: ms * 1e6 / self.nodes as f64,
+            per_item,
+        })
+    }
+}
+
+/// `b`'s clip as [`BLEND_LAYERS`] layers of equal weight, a fraction of a
+/// cycle apart.
+fn blended_binding(scene: &Scene, flat: &Flat, b: &Binding) -> Result<Binding, BenchError> {
+    let layers = (0..BLEND_LAYERS)
+        .map(|k| crate::bind::mix::LayerSpec {
+            weight: crate::anim::blend::Weight::constant(1.0 / BLEND_LAYERS as f64),
+            clock: crate::anim::blend::Clock::From(-(k as f64) * b.duration / BLEND_LAYERS as f64),
+            ..crate::bind::mix::LayerSpec::clip(0)
+        })
+        .collect();
+    let spec = crate::bind::mix::MixSpec {
+        layers,
+        mode: crate::anim::blend::BlendMode::Slerp,
+        locomotion: false,
+    };
+    Ok(Binding::mixed(scene, flat, &spec, None, Keys::Full)?.0)
+}
+
+/// The CPU stages: propagation on one thread and on all beside a copy of
+/// the same bytes; with a clip, sampling (one thread, all, a whole frame,
+/// compressed keys, blended layers).
+fn measure_cpu(
+    sink: &mut Sink,
+    frames: usize,
+    flat: &Flat,
+    rest: &[Affine32],
+    [binding, compressed, blended]: [Option<&Binding>; 3],
+) {
+    let n = flat.len();
     // CPU: the GPU's f32 formula on one thread and on all, and a copy of the same bytes.
     // The cache-tiled plan is made once per layout, as a caller animating
     // every frame would.
@@ -327,34 +394,34 @@ pub fn measure(
         frames,
         [
             &mut || {
-                plan.run(&flat.parent, &rest, &mut world.borrow_mut());
+                plan.run(&flat.parent, rest, &mut world.borrow_mut());
                 std::hint::black_box(&world);
             },
             &mut || {
-                plan.run_parallel(&flat.parent, &rest, &mut world.borrow_mut());
+                plan.run_parallel(&flat.parent, rest, &mut world.borrow_mut());
                 std::hint::black_box(&world);
             },
             &mut || {
-                dst.copy_from_slice(std::hint::black_box(&rest));
+                dst.copy_from_slice(std::hint::black_box(rest));
                 std::hint::black_box(&dst);
             },
         ],
     );
-    push("cpu_propagate_1t", one, None);
-    push("cpu_propagate_mt", all, None);
-    push("cpu_copy_1t", copy, None);
+    sink.push("cpu_propagate_1t", one, None);
+    sink.push("cpu_propagate_mt", all, None);
+    sink.push("cpu_copy_1t", copy, None);
 
     // CPU sampling (the GPU's f32 formula) into a locals buffer reused
     // frame after frame, on one thread and on all, and a whole CPU frame.
     if let Some(b) = &binding {
-        let locals = std::cell::RefCell::new(rest.clone());
+        let locals = std::cell::RefCell::new(rest.to_vec());
         let time = std::cell::Cell::new(0.0f32);
         let tick = || {
             time.set(time.get() + 1.0 / 30.0);
             time.get()
         };
-        let packed = std::cell::RefCell::new(rest.clone());
-        let mixed = std::cell::RefCell::new(rest.clone());
+        let packed = std::cell::RefCell::new(rest.to_vec());
+        let mixed = std::cell::RefCell::new(rest.to_vec());
         let [one, all, frame, one_compressed, one_blend] = time_interleaved(
             frames,
             [
@@ -387,38 +454,49 @@ pub fn measure(
             ],
         );
         let per_slot = |ms: f64| Some(("animated slot", ms * 1e6 / b.slots.len().max(1) as f64));
-        push("cpu_sample_1t", one, per_slot(one));
-        push("cpu_sample_mt", all, per_slot(all));
-        push("cpu_frame_1t", frame, None);
+        sink.push("cpu_sample_1t", one, per_slot(one));
+        sink.push("cpu_sample_mt", all, per_slot(all));
+        sink.push("cpu_frame_1t", frame, None);
         if compressed.is_some() {
-            push(
+            sink.push(
                 "cpu_sample_compressed_1t",
                 one_compressed,
                 per_slot(one_compressed),
             );
         }
         if blended.is_some() {
-            push("cpu_blend_1t", one_blend, per_slot(one_blend));
+            sink.push("cpu_blend_1t", one_blend, per_slot(one_blend));
         }
     }
+}
 
+/// The GPU stages from timestamps: sampling (full keys, compressed,
+/// blended), propagation, a copy kernel of the same bytes, and for the
+/// skinned shape the skinning passes.
+fn measure_gpu(
+    ctx: &Context,
+    sink: &mut Sink,
+    (shape, scene, flat, rest): (Shape, &Scene, &Flat, &[Affine32]),
+    [binding, compressed, blended]: [Option<&Binding>; 3],
+    opts: &Options,
+) -> Result<(), BenchError> {
+    let (frames, n) = (opts.frames.max(1), flat.len());
     // GPU: sampling and propagation from timestamps, and the copy kernel.
     // Guards in creation order: an error destroys what was made.
     let p = Guard::new(
         ctx,
-        Propagator::new(ctx, &flat.parent, &flat.level_offsets, &rest)?,
+        Propagator::new(ctx, &flat.parent, &flat.level_offsets, rest)?,
     );
     let animator = Guard::new(
         ctx,
         binding
-            .as_ref()
             .map(|b| Animator::new(ctx, b, p.locals_buffer()))
             .transpose()?,
     );
     // The compressed-key and the blended bindings' animators, sampled
     // beside the first.
     let mut extra: Vec<Guard<Option<Animator>>> = Vec::new();
-    for b in [compressed.as_ref(), blended.as_ref()] {
+    for b in [compressed, blended] {
         let a = b
             .map(|b| Animator::new(ctx, b, p.locals_buffer()))
             .transpose()?;
@@ -465,8 +543,8 @@ pub fn measure(
     let skin = if shape == Shape::Skinned && failure.is_none() {
         Some(measure_skinning(
             ctx,
-            &scene,
-            &flat,
+            scene,
+            flat,
             &p,
             animator.as_ref(),
             frames,
@@ -481,52 +559,25 @@ pub fn measure(
     }
     let skin_stages = skin.transpose()?.unwrap_or_default();
     if binding.is_some() && !sample.is_empty() {
-        push("gpu_sample", median(sample), None);
+        sink.push("gpu_sample", median(sample), None);
     }
     let [sample_compressed, sample_blended] = extra_samples;
     if !sample_compressed.is_empty() {
-        push("gpu_sample_compressed", median(sample_compressed), None);
+        sink.push("gpu_sample_compressed", median(sample_compressed), None);
     }
     if !sample_blended.is_empty() {
-        push("gpu_blend", median(sample_blended), None);
+        sink.push("gpu_blend", median(sample_blended), None);
     }
     if !prop.is_empty() {
-        push("gpu_propagate", median(prop), None);
+        sink.push("gpu_propagate", median(prop), None);
     }
     if !copies.is_empty() {
-        push("gpu_copy", median(copies), None);
+        sink.push("gpu_copy", median(copies), None);
     }
     for (stage, ms, per) in skin_stages {
-        push(stage, ms, Some(per));
+        sink.push(stage, ms, Some(per));
     }
-
-    // Drawing, for scenes with meshes, at a fixed resolution, in its own context.
-    if let Some(desc) = draw_desc
-        && scene.meshes.iter().any(|m| !m.primitives.is_empty())
-        && ctx.info.rendering
-    {
-        let dctx = Context::new(desc)?;
-        let watch = dctx.validation_watch();
-        let draws = measure_draw(
-            &dctx,
-            &scene,
-            &flat,
-            binding.as_ref(),
-            &Options {
-                frames: frames.min(5),
-                ..*opts
-            },
-        );
-        drop(dctx);
-        let errors = watch.report().errors;
-        if errors > 0 {
-            return Err(GpuError::ValidationErrors(errors).into());
-        }
-        if let Some(ms) = draws? {
-            push("gpu_draw", ms, None);
-        }
-    }
-    Ok((out, compressed.map(|c| c.keys)))
+    Ok(())
 }
 
 /// Parses `1k,10k,100k,1M,4M`.
