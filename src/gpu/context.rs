@@ -241,55 +241,188 @@ fn version_string(v: u32) -> String {
     )
 }
 
+/// Whether the validation layer is loaded: asked for and installed. Asked
+/// for but missing, it is an error where required, else a warning.
+fn validation_layer(entry: &ash::Entry, desc: &ContextDesc) -> Result<bool, GpuError> {
+    // SAFETY: plain queries on a loaded entry.
+    let layers = unsafe { entry.enumerate_instance_layer_properties() }
+        .call("vkEnumerateInstanceLayerProperties")?;
+    let layer_available = layers
+        .iter()
+        .any(|l| l.layer_name_as_c_str() == Ok(VALIDATION_LAYER));
+    let layer_loaded = desc.validation && layer_available;
+    if desc.validation && !layer_available {
+        if desc.require_validation {
+            return Err(GpuError::NoValidationLayer);
+        }
+        eprintln!(
+            "warning: running WITHOUT the validation layer: VK_LAYER_KHRONOS_validation is \
+             not installed (`apt-get install vulkan-validationlayers`){}",
+            if validation_layer_optional() {
+                format!("; {SKIP_VALIDATION_LAYER_ENV}=1 allows it")
+            } else {
+                String::new()
+            }
+        );
+    }
+    Ok(layer_loaded)
+}
+
+/// The instance extensions to enable: debug utils (with validation), the
+/// surface's, and portability enumeration where offered (MoltenVK); with
+/// whether debug utils is among them and the instance flags.
+fn instance_extensions(
+    entry: &ash::Entry,
+    desc: &ContextDesc,
+) -> Result<(bool, Vec<*const std::ffi::c_char>, vk::InstanceCreateFlags), GpuError> {
+    // SAFETY: a plain query on a loaded entry.
+    let extensions = unsafe { entry.enumerate_instance_extension_properties(None) }
+        .call("vkEnumerateInstanceExtensionProperties")?;
+    let has_ext = |name: &CStr| {
+        extensions
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(name))
+    };
+    let debug_utils = desc.validation && has_ext(ash::ext::debug_utils::NAME);
+    let mut ext_names = Vec::new();
+    let mut flags = vk::InstanceCreateFlags::empty();
+    if debug_utils {
+        ext_names.push(ash::ext::debug_utils::NAME.as_ptr());
+    }
+    for e in &desc.surface_extensions {
+        ext_names.push(e.as_ptr());
+    }
+    if has_ext(ash::khr::portability_enumeration::NAME) {
+        // Lets portability drivers (MoltenVK) be enumerated.
+        ext_names.push(ash::khr::portability_enumeration::NAME.as_ptr());
+        flags |= vk::InstanceCreateFlags::ENUMERATE_PORTABILITY_KHR;
+    }
+    Ok((debug_utils, ext_names, flags))
+}
+
+/// What the device offers that orrery enables: Vulkan 1.3 dynamic
+/// rendering (drawing), the swapchain (with a surface), per-sample shading
+/// and the memory budget; recorded in `info` with the device's memory.
+fn device_features(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    desc: &ContextDesc,
+    info: DeviceInfo,
+) -> (DeviceInfo, Offered) {
+    // SAFETY: plain queries on a valid physical device.
+    let (props, dev_exts) = unsafe {
+        (
+            instance.get_physical_device_properties(physical),
+            instance
+                .enumerate_device_extension_properties(physical)
+                .unwrap_or_default(),
+        )
+    };
+    let mut f13 = vk::PhysicalDeviceVulkan13Features::default();
+    let api13 = props.api_version >= vk::API_VERSION_1_3;
+    if api13 {
+        let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f13);
+        // SAFETY: valid physical device; the chain lives for the call.
+        unsafe { instance.get_physical_device_features2(physical, &mut f2) };
+    }
+    let rendering = api13 && f13.dynamic_rendering == vk::TRUE;
+    let swapchain = !desc.surface_extensions.is_empty()
+        && dev_exts
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::khr::swapchain::NAME));
+    // SAFETY: a plain query on a valid physical device.
+    let sample_shading =
+        unsafe { instance.get_physical_device_features(physical) }.sample_rate_shading == vk::TRUE;
+    let mut info = info;
+    info.rendering = rendering;
+    info.swapchain = swapchain;
+    info.sample_shading = sample_shading;
+    let has = |name: &CStr| {
+        dev_exts
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(name))
+    };
+    let budget_ext = has(ash::ext::memory_budget::NAME);
+    info.device_memory = device_memory(instance, physical, budget_ext);
+    // The tests' hook, as `ORRERY_HOST_MEMORY` is for host memory.
+    if let Some(v) = std::env::var("ORRERY_DEVICE_MEMORY")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        info.device_memory = (v, "ORRERY_DEVICE_MEMORY");
+    }
+    (
+        info,
+        Offered {
+            api13,
+            rendering,
+            swapchain,
+            sample_shading,
+            budget_ext,
+        },
+    )
+}
+
+/// The logical device with one queue of `queue_family` and what
+/// [`device_features`] found enabled.
+fn create_device(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    queue_family: u32,
+    offered: &Offered,
+) -> Result<ash::Device, GpuError> {
+    let Offered {
+        api13,
+        rendering,
+        swapchain,
+        sample_shading,
+        budget_ext,
+    } = *offered;
+    let priorities = [1.0f32];
+    let queue_info = [vk::DeviceQueueCreateInfo::default()
+        .queue_family_index(queue_family)
+        .queue_priorities(&priorities)];
+    let mut device_exts: Vec<*const std::ffi::c_char> = Vec::new();
+    if swapchain {
+        device_exts.push(ash::khr::swapchain::NAME.as_ptr());
+    }
+    if budget_ext {
+        device_exts.push(ash::ext::memory_budget::NAME.as_ptr());
+    }
+    let mut enable13 = vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(rendering);
+    let features = vk::PhysicalDeviceFeatures::default().sample_rate_shading(sample_shading);
+    let mut device_info = vk::DeviceCreateInfo::default()
+        .queue_create_infos(&queue_info)
+        .enabled_extension_names(&device_exts)
+        .enabled_features(&features);
+    if api13 {
+        device_info = device_info.push_next(&mut enable13);
+    }
+    fault::check("vkCreateDevice")?;
+    // SAFETY: valid physical device and create info.
+    let device =
+        unsafe { instance.create_device(physical, &device_info, None) }.call("vkCreateDevice")?;
+    Ok(device)
+}
+
+/// The optional features [`device_features`] found.
+#[derive(Clone, Copy)]
+struct Offered {
+    api13: bool,
+    rendering: bool,
+    swapchain: bool,
+    sample_shading: bool,
+    budget_ext: bool,
+}
+
 impl Context {
     pub fn new(desc: &ContextDesc) -> Result<Context, GpuError> {
         fault::from_env();
         // SAFETY: loading the system Vulkan library; ash checks the symbols.
         let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))?;
 
-        // SAFETY: plain queries on a loaded entry.
-        let layers = unsafe { entry.enumerate_instance_layer_properties() }
-            .call("vkEnumerateInstanceLayerProperties")?;
-        let layer_available = layers
-            .iter()
-            .any(|l| l.layer_name_as_c_str() == Ok(VALIDATION_LAYER));
-        let layer_loaded = desc.validation && layer_available;
-        if desc.validation && !layer_available {
-            if desc.require_validation {
-                return Err(GpuError::NoValidationLayer);
-            }
-            eprintln!(
-                "warning: running WITHOUT the validation layer: VK_LAYER_KHRONOS_validation is \
-                 not installed (`apt-get install vulkan-validationlayers`){}",
-                if validation_layer_optional() {
-                    format!("; {SKIP_VALIDATION_LAYER_ENV}=1 allows it")
-                } else {
-                    String::new()
-                }
-            );
-        }
-        // SAFETY: as above.
-        let extensions = unsafe { entry.enumerate_instance_extension_properties(None) }
-            .call("vkEnumerateInstanceExtensionProperties")?;
-        let has_ext = |name: &CStr| {
-            extensions
-                .iter()
-                .any(|e| e.extension_name_as_c_str() == Ok(name))
-        };
-        let debug_utils = desc.validation && has_ext(ash::ext::debug_utils::NAME);
-        let mut ext_names = Vec::new();
-        let mut flags = vk::InstanceCreateFlags::empty();
-        if debug_utils {
-            ext_names.push(ash::ext::debug_utils::NAME.as_ptr());
-        }
-        for e in &desc.surface_extensions {
-            ext_names.push(e.as_ptr());
-        }
-        if has_ext(ash::khr::portability_enumeration::NAME) {
-            // Lets portability drivers (MoltenVK) be enumerated.
-            ext_names.push(ash::khr::portability_enumeration::NAME.as_ptr());
-            flags |= vk::InstanceCreateFlags::ENUMERATE_PORTABILITY_KHR;
-        }
+        let layer_loaded = validation_layer(&entry, desc)?;
+        let (debug_utils, ext_names, flags) = instance_extensions(&entry, desc)?;
         let layer_names = if layer_loaded {
             vec![VALIDATION_LAYER.as_ptr()]
         } else {
@@ -357,76 +490,8 @@ impl Context {
         let chosen = choose_device(&instance, desc.device.as_deref())?;
         let (physical, queue_family, info) = chosen;
 
-        let priorities = [1.0f32];
-        let queue_info = [vk::DeviceQueueCreateInfo::default()
-            .queue_family_index(queue_family)
-            .queue_priorities(&priorities)];
-        // Rendering uses Vulkan 1.3 dynamic rendering; the window needs the
-        // swapchain extension. Both are enabled when the device has them.
-        // SAFETY: plain queries on a valid physical device.
-        let (props, dev_exts) = unsafe {
-            (
-                instance.get_physical_device_properties(physical),
-                instance
-                    .enumerate_device_extension_properties(physical)
-                    .unwrap_or_default(),
-            )
-        };
-        let mut f13 = vk::PhysicalDeviceVulkan13Features::default();
-        let api13 = props.api_version >= vk::API_VERSION_1_3;
-        if api13 {
-            let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f13);
-            // SAFETY: valid physical device; the chain lives for the call.
-            unsafe { instance.get_physical_device_features2(physical, &mut f2) };
-        }
-        let rendering = api13 && f13.dynamic_rendering == vk::TRUE;
-        let swapchain = !desc.surface_extensions.is_empty()
-            && dev_exts
-                .iter()
-                .any(|e| e.extension_name_as_c_str() == Ok(ash::khr::swapchain::NAME));
-        // SAFETY: a plain query on a valid physical device.
-        let sample_shading = unsafe { instance.get_physical_device_features(physical) }
-            .sample_rate_shading
-            == vk::TRUE;
-        let mut info = info;
-        info.rendering = rendering;
-        info.swapchain = swapchain;
-        info.sample_shading = sample_shading;
-        let has = |name: &CStr| {
-            dev_exts
-                .iter()
-                .any(|e| e.extension_name_as_c_str() == Ok(name))
-        };
-        let budget_ext = has(ash::ext::memory_budget::NAME);
-        info.device_memory = device_memory(&instance, physical, budget_ext);
-        // The tests' hook, as `ORRERY_HOST_MEMORY` is for host memory.
-        if let Some(v) = std::env::var("ORRERY_DEVICE_MEMORY")
-            .ok()
-            .and_then(|v| v.parse().ok())
-        {
-            info.device_memory = (v, "ORRERY_DEVICE_MEMORY");
-        }
-        let mut device_exts: Vec<*const std::ffi::c_char> = Vec::new();
-        if swapchain {
-            device_exts.push(ash::khr::swapchain::NAME.as_ptr());
-        }
-        if budget_ext {
-            device_exts.push(ash::ext::memory_budget::NAME.as_ptr());
-        }
-        let mut enable13 =
-            vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(rendering);
-        let features = vk::PhysicalDeviceFeatures::default().sample_rate_shading(sample_shading);
-        let mut device_info = vk::DeviceCreateInfo::default()
-            .queue_create_infos(&queue_info)
-            .enabled_extension_names(&device_exts)
-            .enabled_features(&features);
-        if api13 {
-            device_info = device_info.push_next(&mut enable13);
-        }
-        fault::check("vkCreateDevice")?;
-        // SAFETY: valid physical device and create info.
-        let device = unsafe { instance.create_device(physical, &device_info, None) }
-            .call("vkCreateDevice")?;
+        let (info, offered) = device_features(&instance, physical, desc, info);
+        let device = create_device(&instance, physical, queue_family, &offered)?;
         partial.device = Some(device.clone());
         // SAFETY: the queue family and index 0 were requested above.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
