@@ -189,6 +189,129 @@ fn split_vertex_steps(steps: &[Params], out: Window) -> Result<Vec<(Params, u32)
     Ok(split)
 }
 
+/// One palette per skinned slot, shared by its primitives: its joints'
+/// (slot, inverse bind) pairs and the node's own, the joints' bind-pose
+/// spheres and the bounds pass's record; and the placements grouped by
+/// (mesh, primitive), in drawn order.
+struct Palettes {
+    src: Vec<[u32; 2]>,
+    spheres: Vec<[f32; 4]>,
+    bound_src: Vec<[u32; 4]>,
+    /// Per skinned slot, its palette's first entry.
+    first_entry: HashMap<usize, u32>,
+    /// Per skinned slot, its palette's index.
+    palette_of: HashMap<usize, u32>,
+    groups: Vec<((u32, usize), Vec<usize>)>,
+}
+
+fn palettes(scene: &Scene, drawn: &[DrawnPrimitive], skin_base: &[u32]) -> Palettes {
+    let mut palette_src: Vec<[u32; 2]> = Vec::new();
+    let mut spheres: Vec<[f32; 4]> = Vec::new();
+    let mut bound_src: Vec<[u32; 4]> = Vec::new();
+    let mut first_entry: HashMap<usize, u32> = HashMap::new();
+    let mut palette_of: HashMap<usize, u32> = HashMap::new();
+    let mut sphere_cache: HashMap<(u32, u32), JointSpheres> = HashMap::new();
+    // Placements grouped by (mesh, primitive), in drawn order.
+    let mut groups: Vec<((u32, usize), Vec<usize>)> = Vec::new();
+    let mut group_of: HashMap<(u32, usize), usize> = HashMap::new();
+    for (i, d) in drawn.iter().enumerate() {
+        let Some((skin, joints)) = &d.skin else {
+            continue;
+        };
+        if let std::collections::hash_map::Entry::Vacant(slot_entry) = first_entry.entry(d.slot) {
+            let base = palette_src.len() as u32;
+            let b = skin_base[*skin as usize];
+            palette_src.extend(
+                joints
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &slot)| [slot as u32, b + j as u32]),
+            );
+            palette_src.push([d.slot as u32, 0]);
+            let (sph, slack) = sphere_cache
+                .entry((d.mesh, *skin))
+                .or_insert_with(|| joint_spheres(scene, d.mesh, *skin, joints.len()));
+            spheres.extend_from_slice(sph);
+            palette_of.insert(d.slot, bound_src.len() as u32);
+            bound_src.push([base, joints.len() as u32 + 1, slack.to_bits(), 0]);
+            slot_entry.insert(base);
+        }
+        let key = (d.mesh, d.primitive);
+        let g = *group_of.entry(key).or_insert_with(|| {
+            groups.push((key, Vec::new()));
+            groups.len() - 1
+        });
+        groups[g].1.push(i);
+    }
+    Palettes {
+        src: palette_src,
+        spheres,
+        bound_src,
+        first_entry,
+        palette_of,
+        groups,
+    }
+}
+
+/// Refuses a palette or vertex buffer past one storage binding (`limit`).
+fn check_fits(limit: u64, entries: u64, mode: u32, vertices: u64) -> Result<(), GpuError> {
+    for (buffer, unit, items, per) in [
+        (
+            "palette rigid parts",
+            "palette entries",
+            entries,
+            80 * mode as u64,
+        ),
+        ("palette", "palette entries", entries, 48),
+        ("skin_records", "vertices", vertices, 64),
+    ] {
+        if items * per > limit {
+            return Err(GpuError::TooLarge {
+                buffer,
+                unit,
+                nodes: items as usize,
+                per_node: per,
+                bytes: items * per,
+                limit,
+                max_nodes: limit / per,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The palette pass reads any joint's world: the skinned scene's worlds
+/// must fit one binding (the one size limit left; see
+/// `super::storage_window`).
+fn whole_worlds(ctx: &Context, w: Window) -> Result<(), GpuError> {
+    if !w.whole() {
+        let limit = ctx.max_storage_range();
+        return Err(GpuError::TooLarge {
+            buffer: "worlds (of a skinned scene)",
+            unit: "nodes",
+            nodes: w.count as usize,
+            per_node: w.item_bytes,
+            bytes: w.count as u64 * w.item_bytes,
+            limit,
+            max_nodes: limit / w.item_bytes,
+        });
+    }
+    Ok(())
+}
+
+/// Appends `p`'s vertex records: the position (a vec4), the eight joint
+/// indices two a word, the eight weights.
+fn vertex_records(p: &crate::mesh::Primitive, out: &mut Vec<u32>) {
+    for ((pos, j), w) in p.positions.iter().zip(&p.joints).zip(&p.weights) {
+        out.extend(pos.map(f32::to_bits));
+        out.push(0);
+        for k in 0..4 {
+            out.push((j[2 * k] & 0xffff) | (j[2 * k + 1] << 16));
+        }
+        out.extend(w.map(f32::to_bits));
+    }
+}
+
 super::guard::destroy_by_method!(Skinner);
 
 impl Skinner {
@@ -216,65 +339,18 @@ impl Skinner {
             skin_base.push(inverse_bind.len() as u32);
             inverse_bind.extend(s.inverse_bind.iter().map(Affine32::from_daffine));
         }
-        // One palette per skinned slot, shared by its primitives.
-        let mut palette_src: Vec<[u32; 2]> = Vec::new();
-        let mut spheres: Vec<[f32; 4]> = Vec::new();
-        let mut bound_src: Vec<[u32; 4]> = Vec::new();
-        let mut first_entry: HashMap<usize, u32> = HashMap::new();
-        let mut palette_of: HashMap<usize, u32> = HashMap::new();
-        let mut sphere_cache: HashMap<(u32, u32), JointSpheres> = HashMap::new();
-        // Placements grouped by (mesh, primitive), in drawn order.
-        let mut groups: Vec<((u32, usize), Vec<usize>)> = Vec::new();
-        let mut group_of: HashMap<(u32, usize), usize> = HashMap::new();
-        for (i, d) in drawn.iter().enumerate() {
-            let Some((skin, joints)) = &d.skin else {
-                continue;
-            };
-            if let std::collections::hash_map::Entry::Vacant(slot_entry) = first_entry.entry(d.slot)
-            {
-                let base = palette_src.len() as u32;
-                let b = skin_base[*skin as usize];
-                palette_src.extend(
-                    joints
-                        .iter()
-                        .enumerate()
-                        .map(|(j, &slot)| [slot as u32, b + j as u32]),
-                );
-                palette_src.push([d.slot as u32, 0]);
-                let (sph, slack) = sphere_cache
-                    .entry((d.mesh, *skin))
-                    .or_insert_with(|| joint_spheres(scene, d.mesh, *skin, joints.len()));
-                spheres.extend_from_slice(sph);
-                palette_of.insert(d.slot, bound_src.len() as u32);
-                bound_src.push([base, joints.len() as u32 + 1, slack.to_bits(), 0]);
-                slot_entry.insert(base);
-            }
-            let key = (d.mesh, d.primitive);
-            let g = *group_of.entry(key).or_insert_with(|| {
-                groups.push((key, Vec::new()));
-                groups.len() - 1
-            });
-            groups[g].1.push(i);
-        }
+        let Palettes {
+            src: palette_src,
+            spheres,
+            bound_src,
+            first_entry,
+            palette_of,
+            groups,
+        } = palettes(scene, drawn, &skin_base);
         if groups.is_empty() {
             return Ok(None);
         }
-        // The palette pass reads any joint's world: the skinned scene's
-        // worlds must fit one binding (the one size limit left; see
-        // `super::window`).
-        let w = world_window;
-        if !w.whole() {
-            let limit = ctx.max_storage_range();
-            return Err(GpuError::TooLarge {
-                buffer: "worlds (of a skinned scene)",
-                unit: "nodes",
-                nodes: w.count as usize,
-                per_node: w.item_bytes,
-                bytes: w.count as u64 * w.item_bytes,
-                limit,
-                max_nodes: limit / w.item_bytes,
-            });
-        }
+        whole_worlds(ctx, world_window)?;
         let (mut records_data, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
         let mut outputs = vec![None; drawn.len()];
         let mut out_base = 0u32;
@@ -283,14 +359,7 @@ impl Skinner {
         for ((mesh, primitive), members) in &groups {
             let p = &scene.meshes[*mesh as usize].primitives[*primitive];
             let first_record = (records_data.len() / RECORD_WORDS) as u32;
-            for ((pos, j), w) in p.positions.iter().zip(&p.joints).zip(&p.weights) {
-                records_data.extend(pos.map(f32::to_bits));
-                records_data.push(0);
-                for k in 0..4 {
-                    records_data.push((j[2 * k] & 0xffff) | (j[2 * k + 1] << 16));
-                }
-                records_data.extend(w.map(f32::to_bits));
-            }
+            vertex_records(p, &mut records_data);
             let n = p.positions.len() as u32;
             vertices_placed += n as u64 * members.len() as u64;
             let first_placement = placements.len() as u32;
@@ -323,34 +392,12 @@ impl Skinner {
         let skinned_window = Window::new(out_base, 16, ctx.max_storage_range());
         let steps = split_vertex_steps(&steps, skinned_window)?;
         // Every other buffer is one storage binding: refuse what does not fit one.
-        let limit = ctx.max_storage_range();
-        for (buffer, unit, items, per) in [
-            (
-                "palette rigid parts",
-                "palette entries",
-                palette_src.len() as u64,
-                80 * mode as u64,
-            ),
-            ("palette", "palette entries", palette_src.len() as u64, 48),
-            (
-                "skin_records",
-                "vertices",
-                (records_data.len() / RECORD_WORDS) as u64,
-                64,
-            ),
-        ] {
-            if items * per > limit {
-                return Err(GpuError::TooLarge {
-                    buffer,
-                    unit,
-                    nodes: items as usize,
-                    per_node: per,
-                    bytes: items * per,
-                    limit,
-                    max_nodes: limit / per,
-                });
-            }
-        }
+        check_fits(
+            ctx.max_storage_range(),
+            palette_src.len() as u64,
+            mode,
+            (records_data.len() / RECORD_WORDS) as u64,
+        )?;
         let bytes = |b: &[u8]| (b.len().max(16) as u64, b.to_vec());
         let specs: Vec<(&str, (u64, Vec<u8>))> = vec![
             ("palette_src", bytes(bytemuck::cast_slice(&palette_src))),
