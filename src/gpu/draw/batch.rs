@@ -138,6 +138,131 @@ pub(super) struct Batches {
     pub triangle_count: u64,
 }
 
+/// Per coarser level, its measured error over the bounding radius (the
+/// cull compares it with the pixel threshold): exact levels (error 0)
+/// count as a tiny error, still ordered after the finer ones.
+fn lod_errors(mesh: &Mesh, radius: f32, levels: usize) -> [f32; 4] {
+    let mut lods = [0.0f32; 4];
+    for (l, t) in lods.iter_mut().enumerate().take(levels - 1) {
+        let error = mesh
+            .primitives
+            .iter()
+            .filter_map(|p| p.lod(l + 1))
+            .map(|lod| lod.error)
+            .fold(0.0f32, f32::max);
+        *t = (error / radius.max(f32::MIN_POSITIVE)).max(1e-12);
+    }
+    lods
+}
+
+/// Appends `copies` copies of primitive `p`'s vertices (with their source
+/// indices and uvs) and indices, copy `c` numbered `c` in its vertices.
+fn push_copies(
+    (vertices, indices): (&mut Vec<Vertex>, &mut Vec<u32>),
+    p: &crate::mesh::Primitive,
+    sources: &[u32],
+    uvs: &[[f32; 2]],
+    copies: usize,
+) {
+    for copy in 0..copies as u32 {
+        vertices.extend(
+            p.positions
+                .iter()
+                .zip(&p.normals)
+                .zip(&p.colors)
+                .zip(sources)
+                .zip(uvs)
+                .map(|((((&position, &normal), &color), &source), &uv)| Vertex {
+                    position,
+                    normal,
+                    color,
+                    copy,
+                    source,
+                    uv,
+                }),
+        );
+        let base = copy * p.positions.len() as u32;
+        indices.extend(p.indices.iter().map(|&i| i + base));
+    }
+}
+
+/// Level `level` of primitive `p` as one batched draw of `copies` copies
+/// from `first_index` and `vertex_offset`, before its group sets its
+/// entries and counters: skinned (`skin`) or rigid, culling `facing` where
+/// single-sided and rigid, textured where it has its uvs (`uvs`).
+fn template(
+    p: &crate::mesh::Primitive,
+    skin: Option<SkinDraw>,
+    (first_index, vertex_offset, copies, level): (u32, i32, usize, usize),
+    facing: vk::CullModeFlags,
+    uvs: usize,
+) -> Draw {
+    Draw {
+        pipeline: if skin.is_some() {
+            Pass::Skinned
+        } else {
+            Pass::Mesh
+        },
+        first_index,
+        index_count: (p.indices.len() * copies) as u32,
+        copies: copies as u32,
+        vertex_offset,
+        first: level as u32,
+        end: 0,
+        counter: level as u32,
+        window: 0,
+        cull: if p.double_sided || skin.is_some() {
+            vk::CullModeFlags::NONE
+        } else {
+            facing
+        },
+        color: p.base_color,
+        texture: p.texture.filter(|_| uvs == p.positions.len()),
+        solid: match skin {
+            Some(d) => [
+                f32::from_bits(d.first_record),
+                f32::from_bits(d.joints),
+                f32::from_bits(d.mode),
+                f32::from_bits(d.eight as u32),
+            ],
+            None => [0.0; 4],
+        },
+    }
+}
+
+/// A mesh's placements of one class: (slot, RGBA8 tint).
+type Placements = Vec<[u32; 2]>;
+
+/// Per mesh and class (0 rigid, 1 skinned: the slot has a palette), its
+/// placements' (slot, RGBA8 tint), and the sign their world determinants
+/// share (0 where they differ). A mesh that a skinned node and a rigid
+/// node share is drawn skinned and rigid.
+fn placements_by_mesh(
+    scene: &Scene,
+    flat: &Flat,
+    palette: &dyn Fn(usize) -> Option<u32>,
+) -> (Vec<[Placements; 2]>, Vec<[Option<i8>; 2]>) {
+    let det_sign = crate::flat::world_det_signs(scene, flat);
+    let mut per_mesh: Vec<[Placements; 2]> = vec![[Vec::new(), Vec::new()]; scene.meshes.len()];
+    let mut sign: Vec<[Option<i8>; 2]> = vec![[None; 2]; scene.meshes.len()];
+    for_each_placement(scene, flat, |m, slot| {
+        let class = palette(slot).is_some() as usize;
+        let tint = flat
+            .placement_tint
+            .get(flat.source[slot].placement as usize)
+            .copied()
+            .unwrap_or(u32::MAX);
+        per_mesh[m][class].push([slot as u32, tint]);
+        let s = &mut sign[m][class];
+        *s = Some(match *s {
+            None => det_sign[slot],
+            Some(prev) if prev == det_sign[slot] => prev,
+            Some(_) => 0,
+        });
+    });
+    (per_mesh, sign)
+}
+
 impl Batches {
     /// The sign of each placement's world determinant, where the scene
     /// fixes it ([`crate::flat::world_det_signs`]), picks the face each
@@ -154,28 +279,7 @@ impl Batches {
         limits: Limits,
     ) -> Batches {
         let meshes: &[Mesh] = &scene.meshes;
-        let det_sign = crate::flat::world_det_signs(scene, flat);
-        // Per placement: (slot, RGBA8 tint), grouped by mesh.
-        // A mesh's placements fall in two classes, drawn apart: rigid (0)
-        // and skinned (1: the slot has a palette), so a mesh that a skinned
-        // node and a rigid node share is drawn skinned and rigid.
-        let mut per_mesh: Vec<[Vec<[u32; 2]>; 2]> = vec![[Vec::new(), Vec::new()]; meshes.len()];
-        let mut sign: Vec<[Option<i8>; 2]> = vec![[None; 2]; meshes.len()];
-        for_each_placement(scene, flat, |m, slot| {
-            let class = palette(slot).is_some() as usize;
-            let tint = flat
-                .placement_tint
-                .get(flat.source[slot].placement as usize)
-                .copied()
-                .unwrap_or(u32::MAX);
-            per_mesh[m][class].push([slot as u32, tint]);
-            let s = &mut sign[m][class];
-            *s = Some(match *s {
-                None => det_sign[slot],
-                Some(prev) if prev == det_sign[slot] => prev,
-                Some(_) => 0,
-            });
-        });
+        let (per_mesh, sign) = placements_by_mesh(scene, flat, palette);
         let (mut vertices, mut indices, mut instance_slots, mut draws, mut culls) =
             (vec![], vec![], vec![], vec![], vec![]);
         let mut entry_slots: Vec<u32> = Vec::new();
@@ -193,18 +297,7 @@ impl Batches {
                 let skin_at = |k: usize| skinned(m as u32, k).filter(|_| class == 1);
                 let is_skinned = skin_at(0).is_some();
                 let levels = mesh.levels();
-                let mut lods = [0.0f32; 4];
-                for (l, t) in lods.iter_mut().enumerate().take(levels - 1) {
-                    let error = mesh
-                        .primitives
-                        .iter()
-                        .filter_map(|p| p.lod(l + 1))
-                        .map(|lod| lod.error)
-                        .fold(0.0f32, f32::max);
-                    // Exact levels (error 0) count as a tiny error: still
-                    // ordered after the finer ones.
-                    *t = (error / radius.max(f32::MIN_POSITIVE)).max(1e-12);
-                }
+                let lods = lod_errors(mesh, radius, levels);
                 // A closed mesh culls the faces that point away: back faces,
                 // or front faces where every placement is mirrored (det < 0).
                 let facing = match sign[m][class] {
@@ -228,62 +321,12 @@ impl Batches {
                         let vertex_offset = vertices.len() as i32;
                         let first_index = indices.len() as u32;
                         let copies = batch_copies(p.positions.len(), slots.len());
-                        for copy in 0..copies as u32 {
-                            vertices.extend(
-                                p.positions
-                                    .iter()
-                                    .zip(&p.normals)
-                                    .zip(&p.colors)
-                                    .zip(sources)
-                                    .zip(&uvs)
-                                    .map(|((((&position, &normal), &color), &source), &uv)| {
-                                        Vertex {
-                                            position,
-                                            normal,
-                                            color,
-                                            copy,
-                                            source,
-                                            uv,
-                                        }
-                                    }),
-                            );
-                            let base = copy * p.positions.len() as u32;
-                            indices.extend(p.indices.iter().map(|&i| i + base));
-                        }
+                        push_copies((&mut vertices, &mut indices), p, sources, &uvs, copies);
                         if level == 0 {
                             triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
                         }
-                        templates.push(Draw {
-                            pipeline: if skin.is_some() {
-                                Pass::Skinned
-                            } else {
-                                Pass::Mesh
-                            },
-                            first_index,
-                            index_count: (p.indices.len() * copies) as u32,
-                            copies: copies as u32,
-                            vertex_offset,
-                            first: level as u32,
-                            end: 0,
-                            counter: level as u32,
-                            window: 0,
-                            cull: if p.double_sided || skin.is_some() {
-                                vk::CullModeFlags::NONE
-                            } else {
-                                facing
-                            },
-                            color: p.base_color,
-                            texture: p.texture.filter(|_| uvs.len() == p.positions.len()),
-                            solid: match skin {
-                                Some(d) => [
-                                    f32::from_bits(d.first_record),
-                                    f32::from_bits(d.joints),
-                                    f32::from_bits(d.mode),
-                                    f32::from_bits(d.eight as u32),
-                                ],
-                                None => [0.0; 4],
-                            },
-                        });
+                        let at = (first_index, vertex_offset, copies, level);
+                        templates.push(template(p, skin, at, facing, uvs.len()));
                     }
                 }
                 // Groups of placements that fit the windows: their entries (all
