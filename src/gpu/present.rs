@@ -118,6 +118,67 @@ pub fn surface_extensions(
         .collect())
 }
 
+/// Ends `frame`'s command buffer (its last timestamp, 4 after an overlay
+/// or 3) and submits it: waiting for the image's acquisition, signalling
+/// `rendered`, fencing the slot.
+fn submit(
+    ctx: &Context,
+    frame: &Frame,
+    rendered: vk::Semaphore,
+    (queries, overlaid): (Option<vk::QueryPool>, bool),
+) -> Result<(), GpuError> {
+    let d = &ctx.device;
+    let waits = [frame.acquired];
+    let stages =
+        [vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | vk::PipelineStageFlags::TRANSFER];
+    let signals = [rendered];
+    let cmds = [frame.cmd];
+    let submit = [vk::SubmitInfo::default()
+        .wait_semaphores(&waits)
+        .wait_dst_stage_mask(&stages)
+        .command_buffers(&cmds)
+        .signal_semaphores(&signals)];
+    // SAFETY: recorded buffer, semaphores and fence as required by the
+    // spec; the queue is externally synchronised by `with_queue`.
+    unsafe {
+        if let Some(q) = queries {
+            let last = if overlaid { 4 } else { 3 };
+            d.cmd_write_timestamp(frame.cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, last);
+        }
+        d.end_command_buffer(frame.cmd).call("vkEndCommandBuffer")?;
+        ctx.with_queue(|queue| d.queue_submit(queue, &submit, frame.fence))
+            .call("vkQueueSubmit")?;
+    }
+    Ok(())
+}
+
+/// The pass times of `frame`'s last submission (done), from its
+/// timestamps: 0–3 before sampling, propagation and drawing and after
+/// drawing; 4 after the overlay (the frame's last).
+fn frame_times(ctx: &Context, frame: &Frame) -> Option<PassTimes> {
+    let d = &ctx.device;
+    let mut times = None;
+    if frame.submitted
+        && let Some(period) = ctx.info.timestamp_period_ns
+    {
+        let mut stamps = [0u64; QUERIES as usize];
+        // SAFETY: the slot's submission has completed.
+        let ok = unsafe {
+            d.get_query_pool_results(frame.queries, 0, &mut stamps, vk::QueryResultFlags::TYPE_64)
+        };
+        if ok.is_ok() {
+            let ms = |a: u64, b: u64| b.wrapping_sub(a) as f64 * period / 1e6;
+            times = Some(PassTimes {
+                sample_ms: ms(stamps[0], stamps[1]),
+                propagate_ms: ms(stamps[1], stamps[2]),
+                draw_ms: ms(stamps[2], stamps[3]),
+                ui_ms: frame.overlaid.then(|| ms(stamps[3], stamps[4])),
+            });
+        }
+    }
+    times
+}
+
 super::guard::destroy_by_method!(Presenter);
 
 impl Presenter {
@@ -498,57 +559,8 @@ impl Presenter {
         let frame = &self.frames[self.current];
         // SAFETY: waiting for this slot's previous submission before reusing it.
         unsafe { d.wait_for_fences(&[frame.fence], true, u64::MAX) }.call("vkWaitForFences")?;
-        let mut times = None;
-        if frame.submitted
-            && let Some(period) = ctx.info.timestamp_period_ns
-        {
-            // Stamps 0-3: before sampling, propagation and drawing, and
-            // after drawing; 4: after the overlay (the frame's last).
-            let mut stamps = [0u64; QUERIES as usize];
-            // SAFETY: the slot's submission has completed.
-            let ok = unsafe {
-                d.get_query_pool_results(
-                    frame.queries,
-                    0,
-                    &mut stamps,
-                    vk::QueryResultFlags::TYPE_64,
-                )
-            };
-            if ok.is_ok() {
-                let ms = |a: u64, b: u64| b.wrapping_sub(a) as f64 * period / 1e6;
-                times = Some(PassTimes {
-                    sample_ms: ms(stamps[0], stamps[1]),
-                    propagate_ms: ms(stamps[1], stamps[2]),
-                    draw_ms: ms(stamps[2], stamps[3]),
-                    ui_ms: frame.overlaid.then(|| ms(stamps[3], stamps[4])),
-                });
-            }
-        }
-        // The slot's counters buffer: read (its submission is done), then
-        // made to fit this stage's counters for this submission.
-        let count_bytes = stage.renderer.counter_bytes();
-        if frame.submitted
-            && let Some(b) = &frame.counts
-            && b.size >= count_bytes
-            && let Some(bytes) = b.coherent_slice()
-        {
-            self.last_drawn = Some(stage.renderer.drawn_from(bytes));
-        }
-        if self.frames[self.current]
-            .counts
-            .as_ref()
-            .is_none_or(|b| b.size < count_bytes)
-        {
-            if let Some(old) = self.frames[self.current].counts.take() {
-                ctx.destroy_buffer(old);
-            }
-            self.frames[self.current].counts = Some(ctx.create_buffer(&BufferDesc {
-                name: "window draw counts",
-                size: count_bytes.max(4),
-                usage: vk::BufferUsageFlags::TRANSFER_DST,
-                location: MemoryLocation::GpuToCpu,
-            })?);
-        }
+        let times = frame_times(ctx, frame);
+        self.fit_counts(ctx, stage)?;
         let frame = &self.frames[self.current];
         let targets = self.targets.as_mut().unwrap();
         // SAFETY: the acquire semaphore of this slot is unsignalled (its last wait completed).
@@ -646,27 +658,8 @@ impl Presenter {
                 vk::PipelineStageFlags::BOTTOM_OF_PIPE,
             ),
         );
-        let waits = [frame.acquired];
-        let stages =
-            [vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | vk::PipelineStageFlags::TRANSFER];
+        submit(ctx, frame, rendered, (queries, overlaid))?;
         let signals = [rendered];
-        let cmds = [cmd];
-        let submit = [vk::SubmitInfo::default()
-            .wait_semaphores(&waits)
-            .wait_dst_stage_mask(&stages)
-            .command_buffers(&cmds)
-            .signal_semaphores(&signals)];
-        // SAFETY: recorded buffer, semaphores and fence as required by the
-        // spec; the queue is externally synchronised by `with_queue`.
-        unsafe {
-            if let Some(q) = queries {
-                let last = if overlaid { 4 } else { 3 };
-                d.cmd_write_timestamp(cmd, vk::PipelineStageFlags::BOTTOM_OF_PIPE, q, last);
-            }
-            d.end_command_buffer(cmd).call("vkEndCommandBuffer")?;
-            ctx.with_queue(|queue| d.queue_submit(queue, &submit, frame.fence))
-                .call("vkQueueSubmit")?;
-        }
         self.frames[self.current].submitted = true;
         self.frames[self.current].overlaid = overlaid;
         let swapchains = [targets.swapchain];
@@ -691,6 +684,36 @@ impl Presenter {
                 result,
             }),
         }
+    }
+
+    /// The current slot's counters buffer: read (its submission is done),
+    /// then made to fit `stage`'s counters for this submission.
+    fn fit_counts(&mut self, ctx: &Context, stage: &Stage) -> Result<(), GpuError> {
+        let count_bytes = stage.renderer.counter_bytes();
+        let frame = &self.frames[self.current];
+        if frame.submitted
+            && let Some(b) = &frame.counts
+            && b.size >= count_bytes
+            && let Some(bytes) = b.coherent_slice()
+        {
+            self.last_drawn = Some(stage.renderer.drawn_from(bytes));
+        }
+        if self.frames[self.current]
+            .counts
+            .as_ref()
+            .is_none_or(|b| b.size < count_bytes)
+        {
+            if let Some(old) = self.frames[self.current].counts.take() {
+                ctx.destroy_buffer(old);
+            }
+            self.frames[self.current].counts = Some(ctx.create_buffer(&BufferDesc {
+                name: "window draw counts",
+                size: count_bytes.max(4),
+                usage: vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocation::GpuToCpu,
+            })?);
+        }
+        Ok(())
     }
 
     pub fn destroy(mut self, ctx: &Context) {
