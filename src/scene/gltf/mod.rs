@@ -70,124 +70,12 @@ pub(crate) fn load_gltf(
         message,
     };
     let mut warnings = Vec::new();
-    let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
-        check_glb_container(bytes).map_err(|m| parse_err(format!("invalid GLB container: {m}")))?;
-        let glb = no_panic(file, "reading the GLB container", || {
-            gltf::Glb::from_slice(bytes)
-        })?
-        .map_err(|e| parse_err(format!("invalid glTF: {e}")))?;
-        (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
-    } else {
-        (bytes.to_vec(), None)
-    };
-    let mut value: serde_json::Value =
-        serde_json::from_slice(&json_bytes).map_err(|e| parse_err(format!("invalid glTF: {e}")))?;
-    drop_untargeted_channels(file, &mut value, &mut warnings);
-    let root: gltf::json::Root = no_panic(file, "parsing", || serde_json::from_value(value))?
-        .map_err(|e| parse_err(format!("invalid glTF: {e}")))?;
-    let problems = no_panic(file, "validation", || validation_problems(&root))?;
-    if !problems.is_empty() {
-        let more = if problems.len() > 8 {
-            format!("; … {} more", problems.len() - 8)
-        } else {
-            String::new()
-        };
-        return Err(parse_err(format!(
-            "invalid glTF: {}{more}",
-            problems[..problems.len().min(8)].join("; ")
-        )));
-    }
-    let document = gltf::Document::from_json_without_validation(root);
+    let (document, blob) = parse_document(file, bytes, &mut warnings)?;
     let json = document.as_json();
 
-    let mut nodes = Vec::with_capacity(json.nodes.len());
-    for (index, jn) in json.nodes.iter().enumerate() {
-        let label = || NodeLabel {
-            index: index as u32,
-            name: jn.name.clone(),
-        };
-        let local = if let Some(m) = jn.matrix {
-            if jn.translation.is_some() || jn.rotation.is_some() || jn.scale.is_some() {
-                warnings.push(format!(
-                    "{}: {}: has both `matrix` and TRS properties; using `matrix`",
-                    file.display(),
-                    label()
-                ));
-            }
-            let m = affine_from_cols16(m.map(f64::from)).map_err(|problem| SceneError::Node {
-                file: file.to_path_buf(),
-                node: label(),
-                problem,
-            })?;
-            Local::Matrix(m)
-        } else {
-            let t = jn.translation.unwrap_or([0.0; 3]).map(f64::from);
-            let r = jn.rotation.map(|q| q.0).unwrap_or([0.0, 0.0, 0.0, 1.0]);
-            let s = jn.scale.unwrap_or([1.0; 3]).map(f64::from);
-            Local::Trs {
-                translation: DVec3::from_array(t),
-                rotation: DQuat::from_array(r.map(f64::from)),
-                scale: DVec3::from_array(s),
-            }
-        };
-        let local = check_local(file, label, local, &mut warnings)?;
-        let mut node = Node::new(jn.name.clone(), local);
-        node.children = jn
-            .children
-            .iter()
-            .flatten()
-            .map(|c| c.value() as u32)
-            .collect();
-        node.mesh = jn.mesh.map(|m| m.value() as u32);
-        node.skin = jn.skin.map(|s| s.value() as u32);
-        nodes.push(node);
-    }
+    let nodes = read_nodes(file, json, &mut warnings)?;
 
-    let scene_count = json.scenes.len();
-    let (roots, scene_index) = if scene_count == 0 {
-        if options.scene.is_some() {
-            return Err(SceneError::Scene {
-                file: file.to_path_buf(),
-                problem: "--scene was given but the file defines no scenes".into(),
-            });
-        }
-        warnings.push(format!(
-            "{}: the file defines no scenes; showing every node without a parent",
-            file.display()
-        ));
-        let mut has_parent = vec![false; nodes.len()];
-        for n in &nodes {
-            for &c in &n.children {
-                if let Some(h) = has_parent.get_mut(c as usize) {
-                    *h = true;
-                }
-            }
-        }
-        let roots = (0..nodes.len() as u32)
-            .filter(|&i| !has_parent[i as usize])
-            .collect();
-        (roots, None)
-    } else {
-        let chosen = match options.scene {
-            Some(s) if s >= scene_count => {
-                return Err(SceneError::Scene {
-                    file: file.to_path_buf(),
-                    problem: format!(
-                        "--scene {s} is out of range: the file has {scene_count} scenes (0..{})",
-                        scene_count - 1
-                    ),
-                });
-            }
-            Some(s) => s,
-            None => json.scene.map(|s| s.value()).unwrap_or(0),
-        };
-        let roots = json.scenes[chosen]
-            .nodes
-            .iter()
-            .map(|n| n.value() as u32)
-            .collect();
-        (roots, Some((chosen, scene_count)))
-    };
+    let (roots, scene_index) = scene_roots(file, json, &nodes, options, &mut warnings)?;
 
     let base = file.parent().filter(|p| !p.as_os_str().is_empty());
     let buffers = if json.meshes.is_empty() && json.animations.is_empty() && json.skins.is_empty() {
@@ -250,6 +138,161 @@ pub(crate) fn load_gltf(
     graph::validate(&scene)?;
     check_skins(&mut scene)?;
     Ok(scene)
+}
+
+/// The roots shown, and the chosen scene with the file's scene count.
+type SceneRoots = (Vec<u32>, Option<(usize, usize)>);
+
+/// The file's document, checked by the `gltf` crate's validation (but
+/// for a check stricter than the specification), and a GLB's binary
+/// chunk; channels that target no node are dropped (a warning).
+fn parse_document(
+    file: &Path,
+    bytes: &[u8],
+    warnings: &mut Vec<String>,
+) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
+    let parse_err = |message: String| SceneError::Parse {
+        file: file.to_path_buf(),
+        message,
+    };
+    let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
+        check_glb_container(bytes).map_err(|m| parse_err(format!("invalid GLB container: {m}")))?;
+        let glb = no_panic(file, "reading the GLB container", || {
+            gltf::Glb::from_slice(bytes)
+        })?
+        .map_err(|e| parse_err(format!("invalid glTF: {e}")))?;
+        (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
+    } else {
+        (bytes.to_vec(), None)
+    };
+    let mut value: serde_json::Value =
+        serde_json::from_slice(&json_bytes).map_err(|e| parse_err(format!("invalid glTF: {e}")))?;
+    drop_untargeted_channels(file, &mut value, warnings);
+    let root: gltf::json::Root = no_panic(file, "parsing", || serde_json::from_value(value))?
+        .map_err(|e| parse_err(format!("invalid glTF: {e}")))?;
+    let problems = no_panic(file, "validation", || validation_problems(&root))?;
+    if !problems.is_empty() {
+        let more = if problems.len() > 8 {
+            format!("; … {} more", problems.len() - 8)
+        } else {
+            String::new()
+        };
+        return Err(parse_err(format!(
+            "invalid glTF: {}{more}",
+            problems[..problems.len().min(8)].join("; ")
+        )));
+    }
+    let document = gltf::Document::from_json_without_validation(root);
+    Ok((document, blob))
+}
+
+/// The file's nodes: each one's local (its matrix, else its TRS, checked),
+/// children, mesh and skin.
+fn read_nodes(
+    file: &Path,
+    json: &gltf::json::Root,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Node>, SceneError> {
+    let mut nodes = Vec::with_capacity(json.nodes.len());
+    for (index, jn) in json.nodes.iter().enumerate() {
+        let label = || NodeLabel {
+            index: index as u32,
+            name: jn.name.clone(),
+        };
+        let local = if let Some(m) = jn.matrix {
+            if jn.translation.is_some() || jn.rotation.is_some() || jn.scale.is_some() {
+                warnings.push(format!(
+                    "{}: {}: has both `matrix` and TRS properties; using `matrix`",
+                    file.display(),
+                    label()
+                ));
+            }
+            let m = affine_from_cols16(m.map(f64::from)).map_err(|problem| SceneError::Node {
+                file: file.to_path_buf(),
+                node: label(),
+                problem,
+            })?;
+            Local::Matrix(m)
+        } else {
+            let t = jn.translation.unwrap_or([0.0; 3]).map(f64::from);
+            let r = jn.rotation.map(|q| q.0).unwrap_or([0.0, 0.0, 0.0, 1.0]);
+            let s = jn.scale.unwrap_or([1.0; 3]).map(f64::from);
+            Local::Trs {
+                translation: DVec3::from_array(t),
+                rotation: DQuat::from_array(r.map(f64::from)),
+                scale: DVec3::from_array(s),
+            }
+        };
+        let local = check_local(file, label, local, warnings)?;
+        let mut node = Node::new(jn.name.clone(), local);
+        node.children = jn
+            .children
+            .iter()
+            .flatten()
+            .map(|c| c.value() as u32)
+            .collect();
+        node.mesh = jn.mesh.map(|m| m.value() as u32);
+        node.skin = jn.skin.map(|s| s.value() as u32);
+        nodes.push(node);
+    }
+    Ok(nodes)
+}
+
+/// The roots shown and the scene chosen, with the file's scene count:
+/// `--scene N`, else the file's default, else scene 0; with no scenes,
+/// every node without a parent (a warning).
+fn scene_roots(
+    file: &Path,
+    json: &gltf::json::Root,
+    nodes: &[Node],
+    options: &LoadOptions,
+    warnings: &mut Vec<String>,
+) -> Result<SceneRoots, SceneError> {
+    let scene_count = json.scenes.len();
+    if scene_count == 0 {
+        if options.scene.is_some() {
+            return Err(SceneError::Scene {
+                file: file.to_path_buf(),
+                problem: "--scene was given but the file defines no scenes".into(),
+            });
+        }
+        warnings.push(format!(
+            "{}: the file defines no scenes; showing every node without a parent",
+            file.display()
+        ));
+        let mut has_parent = vec![false; nodes.len()];
+        for n in nodes {
+            for &c in &n.children {
+                if let Some(h) = has_parent.get_mut(c as usize) {
+                    *h = true;
+                }
+            }
+        }
+        let roots = (0..nodes.len() as u32)
+            .filter(|&i| !has_parent[i as usize])
+            .collect();
+        Ok((roots, None))
+    } else {
+        let chosen = match options.scene {
+            Some(s) if s >= scene_count => {
+                return Err(SceneError::Scene {
+                    file: file.to_path_buf(),
+                    problem: format!(
+                        "--scene {s} is out of range: the file has {scene_count} scenes (0..{})",
+                        scene_count - 1
+                    ),
+                });
+            }
+            Some(s) => s,
+            None => json.scene.map(|s| s.value()).unwrap_or(0),
+        };
+        let roots = json.scenes[chosen]
+            .nodes
+            .iter()
+            .map(|n| n.value() as u32)
+            .collect();
+        Ok((roots, Some((chosen, scene_count))))
+    }
 }
 
 /// The `gltf` crate's own validation, less one check that is stricter than
