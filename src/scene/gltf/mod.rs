@@ -385,6 +385,102 @@ fn drop_untargeted_channels(
     }
 }
 
+/// A sampler's interpolation; `None` for an unknown one.
+fn interpolation_of(js: &gltf::json::animation::Sampler) -> Option<Interpolation> {
+    match js.interpolation {
+        gltf::json::validation::Checked::Valid(gltf::json::animation::Interpolation::Step) => {
+            Some(Interpolation::Step)
+        }
+        gltf::json::validation::Checked::Valid(gltf::json::animation::Interpolation::Linear) => {
+            Some(Interpolation::Linear)
+        }
+        gltf::json::validation::Checked::Valid(
+            gltf::json::animation::Interpolation::CubicSpline,
+        ) => Some(Interpolation::CubicSpline),
+        gltf::json::validation::Checked::Invalid => None,
+    }
+}
+
+/// What the `gltf` crate would assert on: key times must be SCALAR FLOAT,
+/// values VEC3 FLOAT (VEC4, float or normalised integers, for rotations).
+fn check_accessors(
+    input: &gltf::Accessor,
+    output: &gltf::Accessor,
+    path: anim::Path,
+) -> Result<(), String> {
+    use gltf::accessor::{DataType, Dimensions};
+    if input.dimensions() != Dimensions::Scalar || input.data_type() != DataType::F32 {
+        return Err(format!(
+            "input accessor {} is {:?} {:?}; key times must be SCALAR FLOAT",
+            input.index(),
+            input.dimensions(),
+            input.data_type()
+        ));
+    }
+    let want = if path == anim::Path::Rotation {
+        Dimensions::Vec4
+    } else {
+        Dimensions::Vec3
+    };
+    let type_ok = match path {
+        anim::Path::Rotation => matches!(
+            output.data_type(),
+            DataType::F32 | DataType::I8 | DataType::U8 | DataType::I16 | DataType::U16
+        ),
+        _ => output.data_type() == DataType::F32,
+    };
+    if output.dimensions() != want || !type_ok {
+        return Err(format!(
+            "output accessor {} is {:?} {:?}, which cannot be read as {path:?} values ({want:?} expected)",
+            output.index(),
+            output.dimensions(),
+            output.data_type()
+        ));
+    }
+    Ok(())
+}
+
+/// Makes a rotation channel's key values unit quaternions (CUBICSPLINE
+/// tangents are left as given).
+fn normalize_keys(c: &mut Channel) {
+    let vpk = c.interpolation.values_per_key();
+    for k in 0..c.times.len() {
+        let i = if vpk == 1 { k } else { 3 * k + 1 };
+        c.values[i] = c.values[i].normalize();
+    }
+}
+
+/// A channel's key values as `DVec4`s (normalised integer rotations
+/// converted to floats); `None` where they cannot be read as `path`.
+fn read_values<'a, 's, F>(
+    file: &Path,
+    reader: &gltf::animation::Reader<'a, 's, F>,
+    path: anim::Path,
+) -> Result<Option<Vec<glam::DVec4>>, SceneError>
+where
+    F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+{
+    use gltf::animation::util::ReadOutputs;
+    no_panic(file, "reading animation output", || {
+        reader.read_outputs().and_then(|o| match (o, path) {
+            (ReadOutputs::Translations(v), anim::Path::Translation)
+            | (ReadOutputs::Scales(v), anim::Path::Scale) => Some(
+                v.map(|[x, y, z]| glam::DVec4::new(x as f64, y as f64, z as f64, 0.0))
+                    .collect(),
+            ),
+            (ReadOutputs::Rotations(r), anim::Path::Rotation) => {
+                // Normalised byte/short rotations are converted to floats here.
+                Some(
+                    r.into_f32()
+                        .map(|q| glam::DVec4::from_array(q.map(f64::from)))
+                        .collect(),
+                )
+            }
+            _ => None,
+        })
+    })
+}
+
 /// Reads every animation into a [`Clip`]. Channels on morph weights are
 /// skipped with a note; targets out of range, unknown paths, unreadable
 /// accessors and bad keys are errors naming the animation and channel.
@@ -395,7 +491,6 @@ fn read_clips(
     nodes: &[Node],
     warnings: &mut Vec<String>,
 ) -> Result<Vec<Clip>, SceneError> {
-    use gltf::animation::util::ReadOutputs;
     let json = document.as_json();
     let mut clips = Vec::new();
     for (ai, (janim, anim)) in json
@@ -446,20 +541,8 @@ fn read_clips(
                     ),
                 ));
             };
-            let interpolation = match js.interpolation {
-                gltf::json::validation::Checked::Valid(
-                    gltf::json::animation::Interpolation::Step,
-                ) => Interpolation::Step,
-                gltf::json::validation::Checked::Valid(
-                    gltf::json::animation::Interpolation::Linear,
-                ) => Interpolation::Linear,
-                gltf::json::validation::Checked::Valid(
-                    gltf::json::animation::Interpolation::CubicSpline,
-                ) => Interpolation::CubicSpline,
-                gltf::json::validation::Checked::Invalid => {
-                    return Err(err(ci, "unknown interpolation".into()));
-                }
-            };
+            let interpolation =
+                interpolation_of(js).ok_or_else(|| err(ci, "unknown interpolation".into()))?;
             let path = match path {
                 gltf::json::animation::Property::Translation => anim::Path::Translation,
                 gltf::json::animation::Property::Rotation => anim::Path::Rotation,
@@ -479,42 +562,7 @@ fn read_clips(
             }
             let input = channel.sampler().input();
             let output = channel.sampler().output();
-            // The crate asserts on mismatched accessor shapes: check them first.
-            use gltf::accessor::{DataType, Dimensions};
-            if input.dimensions() != Dimensions::Scalar || input.data_type() != DataType::F32 {
-                return Err(err(
-                    ci,
-                    format!(
-                        "input accessor {} is {:?} {:?}; key times must be SCALAR FLOAT",
-                        input.index(),
-                        input.dimensions(),
-                        input.data_type()
-                    ),
-                ));
-            }
-            let want = if path == anim::Path::Rotation {
-                Dimensions::Vec4
-            } else {
-                Dimensions::Vec3
-            };
-            let type_ok = match path {
-                anim::Path::Rotation => matches!(
-                    output.data_type(),
-                    DataType::F32 | DataType::I8 | DataType::U8 | DataType::I16 | DataType::U16
-                ),
-                _ => output.data_type() == DataType::F32,
-            };
-            if output.dimensions() != want || !type_ok {
-                return Err(err(
-                    ci,
-                    format!(
-                        "output accessor {} is {:?} {:?}, which cannot be read as {path:?} values ({want:?} expected)",
-                        output.index(),
-                        output.dimensions(),
-                        output.data_type()
-                    ),
-                ));
-            }
+            check_accessors(&input, &output, path).map_err(|p| err(ci, p))?;
             let reader = channel.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let times: Vec<f64> = no_panic(file, "reading animation input", || {
                 reader.read_inputs().map(|i| i.map(f64::from).collect::<Vec<_>>())
@@ -531,25 +579,7 @@ fn read_clips(
                     ),
                 ));
             }
-            let values: Option<Vec<glam::DVec4>> =
-                no_panic(file, "reading animation output", || {
-                    reader.read_outputs().and_then(|o| match (o, path) {
-                        (ReadOutputs::Translations(v), anim::Path::Translation)
-                        | (ReadOutputs::Scales(v), anim::Path::Scale) => Some(
-                            v.map(|[x, y, z]| glam::DVec4::new(x as f64, y as f64, z as f64, 0.0))
-                                .collect(),
-                        ),
-                        (ReadOutputs::Rotations(r), anim::Path::Rotation) => {
-                            // Normalised byte/short rotations are converted to floats here.
-                            Some(
-                                r.into_f32()
-                                    .map(|q| glam::DVec4::from_array(q.map(f64::from)))
-                                    .collect(),
-                            )
-                        }
-                        _ => None,
-                    })
-                })?;
+            let values = read_values(file, &reader, path)?;
             let values = values.ok_or_else(|| {
                 err(ci, format!("output accessor {} cannot be read as {path:?} values (missing or truncated data, or a wrong type)", output.index()))
             })?;
@@ -575,12 +605,7 @@ fn read_clips(
             anim::check_channel(&c)
                 .map_err(|p| err(ci, format!("{path:?} of node {node}: {p}")))?;
             if path == anim::Path::Rotation {
-                // Key values must be unit quaternions (tangents are left as given).
-                let vpk = c.interpolation.values_per_key();
-                for k in 0..c.times.len() {
-                    let i = if vpk == 1 { k } else { 3 * k + 1 };
-                    c.values[i] = c.values[i].normalize();
-                }
+                normalize_keys(&mut c);
             }
             channels.push(c);
         }
