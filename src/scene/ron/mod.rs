@@ -529,132 +529,18 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
     let _ = &parsed.name;
     let mut warnings = Vec::new();
 
-    let mut node_names: HashMap<&str, Option<u32>> = HashMap::new();
-    for (i, n) in parsed.nodes.iter().enumerate() {
-        if let Some(name) = &n.name {
-            node_names
-                .entry(name.as_str())
-                .and_modify(|slot| *slot = None)
-                .or_insert(Some(i as u32));
-        }
-    }
+    let (node_names, mesh_names) = name_tables(file, &parsed)?;
     // Prototype holders follow the file's nodes; the glTF nodes follow them.
     let holders = parsed.nodes.len() as u32;
-    for (i, p) in parsed.prototypes.iter().enumerate() {
-        node_names
-            .entry(p.name.as_str())
-            .and_modify(|slot| *slot = None)
-            .or_insert(Some(holders + i as u32));
-    }
-    let mut mesh_names: HashMap<&str, Option<u32>> = HashMap::new();
-    for (i, m) in parsed.meshes.iter().enumerate() {
-        if let Some(name) = m.name() {
-            mesh_names
-                .entry(name.as_str())
-                .and_modify(|slot| *slot = None)
-                .or_insert(Some(i as u32));
-        }
-        for (what, v) in m.dimensions() {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(SceneError::Scene {
-                    file: file.to_path_buf(),
-                    problem: format!("mesh {i}: {what} is {v}; it must be finite and positive"),
-                });
-            }
-        }
-    }
-    let resolve = |r: &Ref, names: &HashMap<&str, Option<u32>>, kind: &str| match r {
-        Ref::Index(i) => Ok(*i),
-        Ref::Name(n) => match names.get(n.as_str()) {
-            Some(Some(i)) => Ok(*i),
-            Some(None) => Err(format!(
-                "{kind} name {n:?} is ambiguous: several {kind}s have it"
-            )),
-            None => Err(format!("no {kind} is named {n:?}")),
-        },
-    };
 
     let mut nodes = Vec::with_capacity(parsed.nodes.len());
     for (index, rn) in parsed.nodes.iter().enumerate() {
-        let label = || NodeLabel {
-            index: index as u32,
-            name: rn.name.clone(),
-        };
-        let err = |problem: String| SceneError::Node {
-            file: file.to_path_buf(),
-            node: label(),
-            problem,
-        };
-        let local = match rn.matrix {
-            Some(m) => {
-                if rn.translation.is_some() || rn.rotation.is_some() || rn.scale.is_some() {
-                    return Err(err(
-                        "has both `matrix` and translation/rotation/scale; give one or the other"
-                            .into(),
-                    ));
-                }
-                if !m.iter().all(|v| v.is_finite()) {
-                    return Err(err("matrix has a non-finite entry".into()));
-                }
-                Local::Matrix(affine_from_cols16(m).map_err(err)?)
-            }
-            None => {
-                let rotation = match &rn.rotation {
-                    Some(r) => r.to_quat().map_err(err)?,
-                    None => DQuat::IDENTITY,
-                };
-                let scale = match rn.scale {
-                    None => DVec3::ONE,
-                    Some(Scale::Uniform(s)) => DVec3::splat(s),
-                    Some(Scale::PerAxis(s)) => DVec3::from_array(s),
-                };
-                Local::Trs {
-                    translation: DVec3::from_array(rn.translation.unwrap_or([0.0; 3])),
-                    rotation,
-                    scale,
-                }
-            }
-        };
-        let local = check_local(file, label, local, &mut warnings)?;
-        let mut node = Node::new(rn.name.clone(), local);
-        for c in &rn.children {
-            node.children
-                .push(resolve(c, &node_names, "node").map_err(err)?);
-        }
-        node.mesh = rn
-            .mesh
-            .as_ref()
-            .map(|m| resolve(m, &mesh_names, "mesh"))
-            .transpose()
-            .map_err(err)?;
-        node.instance = rn
-            .instance
-            .as_ref()
-            .map(|p| resolve(p, &node_names, "node"))
-            .transpose()
-            .map_err(err)?;
-        if (rn.time_offset.is_some() || rn.speed.is_some() || rn.clip.is_some())
-            && rn.instance.is_none()
-        {
-            return Err(err(
-                "time_offset, speed and clip apply to placements: give `instance` too".into(),
-            ));
-        }
-        node.time = crate::anim::TimeMap {
-            offset: rn.time_offset.unwrap_or(0.0),
-            speed: rn.speed.unwrap_or(1.0),
-        };
-        if !(node.time.offset.is_finite() && node.time.speed.is_finite()) {
-            return Err(err(format!(
-                "time_offset {} / speed {} is not finite",
-                node.time.offset, node.time.speed
-            )));
-        }
-        if let Some(g) = &rn.grid {
-            let prototype = resolve(&g.prototype, &node_names, "node").map_err(err)?;
-            node.grid = Some(g.build(prototype).map_err(err)?);
-        }
-        nodes.push(node);
+        nodes.push(build_node(
+            file,
+            (index, rn),
+            (&node_names, &mesh_names),
+            &mut warnings,
+        )?);
     }
     let mut meshes: Vec<crate::mesh::Mesh> = parsed
         .meshes
@@ -694,53 +580,7 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
         None => default_roots(&nodes),
     };
 
-    let mut clips = Vec::new();
-    for (ci, c) in parsed.clips.iter().enumerate() {
-        let shown = match &c.name {
-            Some(n) => format!("clip {ci} {n:?}"),
-            None => format!("clip {ci}"),
-        };
-        let mut channels = Vec::new();
-        for (k, spec) in c.channels.iter().enumerate() {
-            let node =
-                resolve(&spec.node, &node_names, "node").map_err(|problem| SceneError::Scene {
-                    file: file.to_path_buf(),
-                    problem: format!("{shown}, channel {k}: {problem}"),
-                })?;
-            if node as usize >= nodes.len() {
-                return Err(SceneError::Scene {
-                    file: file.to_path_buf(),
-                    problem: format!(
-                        "{shown}, channel {k}: node index {node} is out of range ({} nodes)",
-                        nodes.len()
-                    ),
-                });
-            }
-            let node_err = |problem: String| SceneError::Node {
-                file: file.to_path_buf(),
-                node: NodeLabel {
-                    index: node,
-                    name: nodes[node as usize].name.clone(),
-                },
-                problem: format!("{shown}, channel {k}: {problem}"),
-            };
-            if matches!(nodes[node as usize].local, Local::Matrix(_)) {
-                return Err(node_err(
-                    "is given as a matrix; only TRS nodes can be animated".into(),
-                ));
-            }
-            for ch in channels_of(spec, node).map_err(node_err)? {
-                crate::anim::check_channel(&ch)
-                    .map_err(|p| node_err(format!("{:?}: {p}", ch.path)))?;
-                channels.push(ch);
-            }
-        }
-        clips.push(crate::anim::Clip::new(
-            c.name.clone(),
-            channels,
-            c.wrap.unwrap_or_default(),
-        ));
-    }
+    let mut clips = build_clips(file, &parsed.clips, &node_names, &nodes)?;
     clips.extend(merged_clips);
 
     // Clip choices, now that every clip (the prototypes' too) is known.
@@ -780,6 +620,210 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
     };
     graph::validate(&scene)?;
     Ok(scene)
+}
+
+/// Names to indices; `None` where a name is ambiguous.
+type Names<'p> = HashMap<&'p str, Option<u32>>;
+
+/// Names to indices (`None` where several share a name): the nodes (the
+/// prototypes' holders after the file's nodes) and the meshes, whose
+/// dimensions are checked here.
+fn name_tables<'p>(file: &Path, parsed: &'p File) -> Result<(Names<'p>, Names<'p>), SceneError> {
+    let mut node_names: HashMap<&str, Option<u32>> = HashMap::new();
+    for (i, n) in parsed.nodes.iter().enumerate() {
+        if let Some(name) = &n.name {
+            node_names
+                .entry(name.as_str())
+                .and_modify(|slot| *slot = None)
+                .or_insert(Some(i as u32));
+        }
+    }
+    // Prototype holders follow the file's nodes; the glTF nodes follow them.
+    let holders = parsed.nodes.len() as u32;
+    for (i, p) in parsed.prototypes.iter().enumerate() {
+        node_names
+            .entry(p.name.as_str())
+            .and_modify(|slot| *slot = None)
+            .or_insert(Some(holders + i as u32));
+    }
+    let mut mesh_names: HashMap<&str, Option<u32>> = HashMap::new();
+    for (i, m) in parsed.meshes.iter().enumerate() {
+        if let Some(name) = m.name() {
+            mesh_names
+                .entry(name.as_str())
+                .and_modify(|slot| *slot = None)
+                .or_insert(Some(i as u32));
+        }
+        for (what, v) in m.dimensions() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SceneError::Scene {
+                    file: file.to_path_buf(),
+                    problem: format!("mesh {i}: {what} is {v}; it must be finite and positive"),
+                });
+            }
+        }
+    }
+    Ok((node_names, mesh_names))
+}
+
+/// A reference by index, or by a name of `names` (of `kind`s).
+fn resolve(r: &Ref, names: &Names, kind: &str) -> Result<u32, String> {
+    match r {
+        Ref::Index(i) => Ok(*i),
+        Ref::Name(n) => match names.get(n.as_str()) {
+            Some(Some(i)) => Ok(*i),
+            Some(None) => Err(format!(
+                "{kind} name {n:?} is ambiguous: several {kind}s have it"
+            )),
+            None => Err(format!("no {kind} is named {n:?}")),
+        },
+    }
+}
+
+/// Node `index` of the file: its local (matrix or TRS, checked), children,
+/// mesh, instance target and clock, and grid.
+fn build_node(
+    file: &Path,
+    (index, rn): (usize, &RonNode),
+    (node_names, mesh_names): (&Names, &Names),
+    warnings: &mut Vec<String>,
+) -> Result<Node, SceneError> {
+    let label = || NodeLabel {
+        index: index as u32,
+        name: rn.name.clone(),
+    };
+    let err = |problem: String| SceneError::Node {
+        file: file.to_path_buf(),
+        node: label(),
+        problem,
+    };
+    let local = match rn.matrix {
+        Some(m) => {
+            if rn.translation.is_some() || rn.rotation.is_some() || rn.scale.is_some() {
+                return Err(err(
+                    "has both `matrix` and translation/rotation/scale; give one or the other"
+                        .into(),
+                ));
+            }
+            if !m.iter().all(|v| v.is_finite()) {
+                return Err(err("matrix has a non-finite entry".into()));
+            }
+            Local::Matrix(affine_from_cols16(m).map_err(err)?)
+        }
+        None => {
+            let rotation = match &rn.rotation {
+                Some(r) => r.to_quat().map_err(err)?,
+                None => DQuat::IDENTITY,
+            };
+            let scale = match rn.scale {
+                None => DVec3::ONE,
+                Some(Scale::Uniform(s)) => DVec3::splat(s),
+                Some(Scale::PerAxis(s)) => DVec3::from_array(s),
+            };
+            Local::Trs {
+                translation: DVec3::from_array(rn.translation.unwrap_or([0.0; 3])),
+                rotation,
+                scale,
+            }
+        }
+    };
+    let local = check_local(file, label, local, warnings)?;
+    let mut node = Node::new(rn.name.clone(), local);
+    for c in &rn.children {
+        node.children
+            .push(resolve(c, node_names, "node").map_err(err)?);
+    }
+    node.mesh = rn
+        .mesh
+        .as_ref()
+        .map(|m| resolve(m, mesh_names, "mesh"))
+        .transpose()
+        .map_err(err)?;
+    node.instance = rn
+        .instance
+        .as_ref()
+        .map(|p| resolve(p, node_names, "node"))
+        .transpose()
+        .map_err(err)?;
+    if (rn.time_offset.is_some() || rn.speed.is_some() || rn.clip.is_some())
+        && rn.instance.is_none()
+    {
+        return Err(err(
+            "time_offset, speed and clip apply to placements: give `instance` too".into(),
+        ));
+    }
+    node.time = crate::anim::TimeMap {
+        offset: rn.time_offset.unwrap_or(0.0),
+        speed: rn.speed.unwrap_or(1.0),
+    };
+    if !(node.time.offset.is_finite() && node.time.speed.is_finite()) {
+        return Err(err(format!(
+            "time_offset {} / speed {} is not finite",
+            node.time.offset, node.time.speed
+        )));
+    }
+    if let Some(g) = &rn.grid {
+        let prototype = resolve(&g.prototype, node_names, "node").map_err(err)?;
+        node.grid = Some(g.build(prototype).map_err(err)?);
+    }
+    Ok(node)
+}
+
+/// The file's own clips, each channel's node resolved and checked.
+fn build_clips(
+    file: &Path,
+    specs: &[ClipSpec],
+    node_names: &Names,
+    nodes: &[Node],
+) -> Result<Vec<crate::anim::Clip>, SceneError> {
+    let mut clips = Vec::new();
+    for (ci, c) in specs.iter().enumerate() {
+        let shown = match &c.name {
+            Some(n) => format!("clip {ci} {n:?}"),
+            None => format!("clip {ci}"),
+        };
+        let mut channels = Vec::new();
+        for (k, spec) in c.channels.iter().enumerate() {
+            let node =
+                resolve(&spec.node, node_names, "node").map_err(|problem| SceneError::Scene {
+                    file: file.to_path_buf(),
+                    problem: format!("{shown}, channel {k}: {problem}"),
+                })?;
+            if node as usize >= nodes.len() {
+                return Err(SceneError::Scene {
+                    file: file.to_path_buf(),
+                    problem: format!(
+                        "{shown}, channel {k}: node index {node} is out of range ({} nodes)",
+                        nodes.len()
+                    ),
+                });
+            }
+            let node_err = |problem: String| SceneError::Node {
+                file: file.to_path_buf(),
+                node: NodeLabel {
+                    index: node,
+                    name: nodes[node as usize].name.clone(),
+                },
+                problem: format!("{shown}, channel {k}: {problem}"),
+            };
+            if matches!(nodes[node as usize].local, Local::Matrix(_)) {
+                return Err(node_err(
+                    "is given as a matrix; only TRS nodes can be animated".into(),
+                ));
+            }
+            for ch in channels_of(spec, node).map_err(node_err)? {
+                crate::anim::check_channel(&ch)
+                    .map_err(|p| node_err(format!("{:?}: {p}", ch.path)))?;
+                channels.push(ch);
+            }
+        }
+        clips.push(crate::anim::Clip::new(
+            c.name.clone(),
+            channels,
+            c.wrap.unwrap_or_default(),
+        ));
+    }
+    Ok(clips)
 }
 
 /// Without `roots:`, every node that nothing refers to (no parent, not a
