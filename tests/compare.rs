@@ -188,16 +188,6 @@ fn frames_are_matched_by_time() {
     );
 }
 
-/// A chain under anisotropic scale for the sensitivity test.
-const ANISOTROPIC: &str = r#"(
-    nodes: [
-        (name: "root", translation: (1, 2, 3), rotation: AxisAngle(axis: (0, 1, 0), degrees: 30), children: ["squashed"]),
-        (name: "squashed", translation: (0.5, 0, 0), rotation: AxisAngle(axis: (1, 0, 0), degrees: 40), scale: (100, 1, 0.01), children: ["tip"]),
-        (name: "tip", translation: (0.01, 0.3, 2), rotation: AxisAngle(axis: (0, 0, 1), degrees: 25)),
-    ],
-    roots: ["root"],
-)"#;
-
 /// The reference worlds and orrery's bounds of a static scene.
 fn truth(scene: &str) -> (Vec<DAffine3>, Vec<[[f64; 4]; 3]>) {
     let s = if let Some(name) = scene.strip_prefix("builtin:") {
@@ -240,7 +230,7 @@ fn verdict(scene: &str, base: &[serde_json::Value], slot: usize, d: f64, rotate:
 
 #[test]
 fn the_check_fails_at_twice_its_bound_and_passes_at_half() {
-    let aniso = write("aniso.ron", ANISOTROPIC);
+    let aniso = write("aniso.ron", common::ANISOTROPIC);
     for (scene, slots) in [
         (
             "builtin:robot_arm",

@@ -177,3 +177,73 @@ fn only_gpu_names_vulkan_and_only_cli_uses_anyhow() {
     }
     assert!(violations.is_empty(), "{}", violations.join("\n"));
 }
+
+/// The longest functions of `src/`, longest first: (lines from `fn` to its
+/// closing brace at the same indentation, file, name, first line).
+fn function_lengths() -> Vec<(usize, String, String, usize)> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    let mut out = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).expect("read a source file");
+        let lines: Vec<&str> = text.lines().collect();
+        for (i, l) in lines.iter().enumerate() {
+            let indent = l.len() - l.trim_start().len();
+            let t = l.trim_start();
+            let t = t
+                .strip_prefix("pub(crate) ")
+                .or_else(|| t.strip_prefix("pub(super) "))
+                .or_else(|| t.strip_prefix("pub "))
+                .unwrap_or(t);
+            let t = t.strip_prefix("unsafe ").unwrap_or(t);
+            let Some(rest) = t.strip_prefix("fn ") else {
+                continue;
+            };
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            // A declaration without a body (a trait's) ends in `;`.
+            let Some(open) = (i..lines.len()).find(|&j| {
+                let l = lines[j].trim_end();
+                l.ends_with('{') || l.ends_with(';')
+            }) else {
+                continue;
+            };
+            if lines[open].trim_end().ends_with(';') {
+                continue;
+            }
+            let close = (open + 1..lines.len()).find(|&j| {
+                let l = lines[j];
+                l.len() - l.trim_start().len() == indent && l.trim_start().starts_with('}')
+            });
+            if let Some(close) = close {
+                let shown = f.strip_prefix(&src).unwrap_or(&f).display().to_string();
+                out.push((close - i + 1, shown, name, i + 1));
+            }
+        }
+    }
+    out.sort_by(|a, b| b.0.cmp(&a.0));
+    out
+}
+
+/// No function in `src/` is longer than 150 lines (issue 25's tidy house);
+/// prints the five longest.
+#[test]
+fn no_function_is_longer_than_150_lines() {
+    let lengths = function_lengths();
+    for (n, file, name, line) in lengths.iter().take(5) {
+        println!("{n} lines: src/{file}:{line} fn {name}");
+    }
+    let long: Vec<String> = lengths
+        .iter()
+        .filter(|f| f.0 > 150)
+        .map(|(n, file, name, line)| format!("src/{file}:{line} fn {name}: {n} lines"))
+        .collect();
+    assert!(
+        long.is_empty(),
+        "functions over 150 lines:\n{}",
+        long.join("\n")
+    );
+}

@@ -189,31 +189,38 @@ fn a_looping_walk_moves_on_for_100_loops_in_f64() {
 fn the_f32_and_gpu_roots_drift_under_1e4_of_the_distance_after_100_loops() {
     let s = walker();
     let (f, b) = bound(&s);
+    drift_after_100_loops("one clip", &s, &f, &b);
+}
+
+/// At 100.25 s (100 loops and a quarter), every slot of the CPU's f32
+/// and the GPU's worlds lies within 1e-4 of the distance travelled (2 a
+/// loop, along a circle as it turns) of the f64 reference.
+fn drift_after_100_loops(what: &str, s: &Scene, f: &flat::Flat, b: &Binding) {
     let t = 100.25f32;
-    let truth = cpu::propagate_f64(&f.parent, &b.locals_f64(&s.clips, &f, t as f64));
-    // Along its path (a circle: it turns 0.3 rad a loop), 2 a loop.
+    let truth = cpu::propagate_f64(&f.parent, &b.locals_f64(&s.clips, f, t as f64));
     let travelled = 2.0 * t as f64;
     let rest = cpu::locals_f32(&f.local);
     let l32 = b.locals_f32(&rest, t);
     let drift = (l32[0].to_daffine().translation - truth[0].translation).length();
     assert!(
         drift < 1e-4 * travelled,
-        "f32: drift {drift:.3e} over {travelled:.3} travelled"
+        "{what}, f32: drift {drift:.3e} over {travelled:.3} travelled"
     );
-    println!("f32 root after 100 loops: drift {drift:.3e} over {travelled} travelled");
+    println!("{what}: f32 root after 100 loops: drift {drift:.3e} over {travelled} travelled");
     common::with_gpu("root motion after 100 loops", |ctx| {
         let p = Propagator::new(ctx, &f.parent, &f.level_offsets, &rest).unwrap();
-        let a = Animator::new(ctx, &b, p.locals_buffer()).unwrap();
+        let a = Animator::new(ctx, b, p.locals_buffer()).unwrap();
         let worlds = p.run_checked_frame(ctx, Some((&a, t))).map(|r| r.1);
         a.destroy(ctx);
         p.destroy(ctx);
-        let worlds = worlds.unwrap();
-        for (i, (g, w)) in worlds.iter().zip(&truth).enumerate() {
+        for (i, (g, w)) in worlds.unwrap().iter().zip(&truth).enumerate() {
             let drift = (g.to_daffine().translation - w.translation).length();
-            println!("GPU slot {i} after 100 loops: drift {drift:.3e} over {travelled} travelled");
+            println!(
+                "{what}: GPU slot {i} after 100 loops: drift {drift:.3e} over {travelled} travelled"
+            );
             assert!(
                 drift < 1e-4 * travelled,
-                "GPU slot {i}: drift {drift:.3e} over {travelled:.3} travelled"
+                "{what}, GPU slot {i}: drift {drift:.3e} over {travelled:.3} travelled"
             );
         }
     });
@@ -430,32 +437,7 @@ fn blended_roots_on_the_gpu_drift_under_1e4_of_the_distance_after_100_loops() {
         vec![layer(0, 0.5, 0.0), layer(0, 0.5, 0.3)],
         BlendMode::Slerp,
     );
-    let t = 100.25f32;
-    let truth = cpu::propagate_f64(&f.parent, &b.locals_f64(&s.clips, &f, t as f64));
-    let travelled = 2.0 * t as f64;
-    let rest = cpu::locals_f32(&f.local);
-    let l32 = b.locals_f32(&rest, t);
-    let drift = (l32[0].to_daffine().translation - truth[0].translation).length();
-    assert!(
-        drift < 1e-4 * travelled,
-        "f32: drift {drift:.3e} over {travelled:.3}"
-    );
-    println!("blended f32 root after 100 loops: drift {drift:.3e} over {travelled} travelled");
-    common::with_gpu("blended root motion after 100 loops", |ctx| {
-        let p = Propagator::new(ctx, &f.parent, &f.level_offsets, &rest).unwrap();
-        let a = Animator::new(ctx, &b, p.locals_buffer()).unwrap();
-        let worlds = p.run_checked_frame(ctx, Some((&a, t))).map(|r| r.1);
-        a.destroy(ctx);
-        p.destroy(ctx);
-        for (i, (g, w)) in worlds.unwrap().iter().zip(&truth).enumerate() {
-            let drift = (g.to_daffine().translation - w.translation).length();
-            println!("GPU slot {i}, blended, after 100 loops: drift {drift:.3e} over {travelled}");
-            assert!(
-                drift < 1e-4 * travelled,
-                "GPU slot {i}: drift {drift:.3e} over {travelled:.3}"
-            );
-        }
-    });
+    drift_after_100_loops("two blended layers", &s, &f, &b);
 }
 
 /// 1,000 walkers on their own clocks (offsets 0–1 s, speeds 0.8–1.2), two

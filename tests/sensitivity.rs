@@ -12,16 +12,6 @@ use std::process::Command;
 
 use orrery::{compare, cpu, flat};
 
-/// A chain under anisotropic scale (as in `tests/compare.rs`).
-const ANISOTROPIC: &str = r#"(
-    nodes: [
-        (name: "root", translation: (1, 2, 3), rotation: AxisAngle(axis: (0, 1, 0), degrees: 30), children: ["squashed"]),
-        (name: "squashed", translation: (0.5, 0, 0), rotation: AxisAngle(axis: (1, 0, 0), degrees: 40), scale: (100, 1, 0.01), children: ["tip"]),
-        (name: "tip", translation: (0.01, 0.3, 2), rotation: AxisAngle(axis: (0, 0, 1), degrees: 25)),
-    ],
-    roots: ["root"],
-)"#;
-
 /// `validate SCENE --animation none` with the hook set: exit status and
 /// stdout.
 fn validate(scene: &str, hook: &str, layer: bool) -> (Option<i32>, String, String) {
@@ -56,7 +46,7 @@ fn the_gpu_check_fails_at_twice_its_bound_and_passes_at_half() {
     let dir = std::env::temp_dir().join(format!("orrery-sensitivity-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let aniso = dir.join("aniso.ron");
-    std::fs::write(&aniso, ANISOTROPIC).unwrap();
+    std::fs::write(&aniso, common::ANISOTROPIC).unwrap();
     let aniso = aniso.to_str().unwrap();
     // The perturbed run, once under the validation layer.
     let (code, out, err) = validate("builtin:robot_arm", "5:0:3:100000", true);

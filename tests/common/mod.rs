@@ -507,3 +507,14 @@ pub fn load(path: &str) -> orrery::scene::Scene {
     orrery::scene::load(&repo(path), &orrery::scene::LoadOptions::default())
         .unwrap_or_else(|e| panic!("{e}"))
 }
+
+/// A chain under anisotropic scale (100, 1, 0.01), for the sensitivity
+/// tests of `compare` and `validate`.
+pub const ANISOTROPIC: &str = r#"(
+    nodes: [
+        (name: "root", translation: (1, 2, 3), rotation: AxisAngle(axis: (0, 1, 0), degrees: 30), children: ["squashed"]),
+        (name: "squashed", translation: (0.5, 0, 0), rotation: AxisAngle(axis: (1, 0, 0), degrees: 40), scale: (100, 1, 0.01), children: ["tip"]),
+        (name: "tip", translation: (0.01, 0.3, 2), rotation: AxisAngle(axis: (0, 0, 1), degrees: 25)),
+    ],
+    roots: ["root"],
+)"#;
