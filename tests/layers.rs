@@ -224,7 +224,7 @@ fn function_lengths() -> Vec<(usize, String, String, usize)> {
             }
         }
     }
-    out.sort_by(|a, b| b.0.cmp(&a.0));
+    out.sort_by_key(|f| std::cmp::Reverse(f.0));
     out
 }
 
