@@ -116,15 +116,13 @@ impl Sampler {
         let range = ctx.max_storage_range();
         for (buffer, bytes) in [("anim_clip", clip_bytes), ("anim_poses", poses_bytes)] {
             if bytes.len() as u64 > range {
-                return Err(GpuError::TooLarge {
+                return Err(GpuError::too_large(
                     buffer,
-                    unit: "words",
-                    nodes: bytes.len() / 4,
-                    per_node: 4,
-                    bytes: bytes.len() as u64,
-                    limit: range,
-                    max_nodes: range / 4,
-                });
+                    "words",
+                    bytes.len() as u64 / 4,
+                    4,
+                    range,
+                ));
             }
         }
         let records = Window::new(grouped.len() as u32, RECORD_BYTES, range);
@@ -520,18 +518,11 @@ impl SlotPass {
         barrier: bool,
     ) -> Result<SlotPass, GpuError> {
         let range = ctx.max_storage_range();
-        if !locals.window.whole() {
-            let w = locals.window;
-            return Err(GpuError::TooLarge {
-                buffer: "locals (of a travelling or root-motion scene)",
-                unit: "nodes",
-                nodes: w.count as usize,
-                per_node: w.item_bytes,
-                bytes: w.count as u64 * w.item_bytes,
-                limit: range,
-                max_nodes: range / w.item_bytes,
-            });
-        }
+        locals.window.require_whole(
+            "locals (of a travelling or root-motion scene)",
+            "nodes",
+            range,
+        )?;
         if bytes.len() as u64 > range {
             let per = (bytes.len() / count.max(1) as usize) as u64;
             return Err(GpuError::TooLarge {
@@ -636,27 +627,11 @@ impl MixPass {
     ) -> Result<MixPass, GpuError> {
         let n = top.slots.len();
         let range = ctx.max_storage_range();
-        let too_large = |buffer: &'static str, per: u64, items: u64| GpuError::TooLarge {
-            buffer,
-            unit: "animated slots",
-            nodes: items as usize,
-            per_node: per,
-            bytes: items * per,
-            limit: range,
-            max_nodes: range / per,
-        };
-        if !locals.window.whole() {
-            let w = locals.window;
-            return Err(too_large(
-                "locals (of a blended scene)",
-                w.item_bytes,
-                w.count as u64,
-            ));
-        }
+        locals
+            .window
+            .require_whole("locals (of a blended scene)", "animated slots", range)?;
         let window = Window::new(n as u32, 48, range);
-        if !window.whole() {
-            return Err(too_large("blended layer poses", 48, n as u64));
-        }
+        window.require_whole("blended layer poses", "animated slots", range)?;
         let pose_bytes = window.buffer_bytes();
         let records: Vec<[u32; 4]> = top
             .slots

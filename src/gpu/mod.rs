@@ -109,6 +109,27 @@ pub enum GpuError {
     },
 }
 
+impl GpuError {
+    /// A buffer of `items` `unit` of `per` bytes each, past `limit` bytes.
+    pub fn too_large(
+        buffer: &'static str,
+        unit: &'static str,
+        items: u64,
+        per: u64,
+        limit: u64,
+    ) -> GpuError {
+        GpuError::TooLarge {
+            buffer,
+            unit,
+            nodes: items as usize,
+            per_node: per,
+            bytes: items * per,
+            limit,
+            max_nodes: limit / per.max(1),
+        }
+    }
+}
+
 /// `1.23 GB`, `45.6 MB`.
 fn human_bytes(b: u64) -> String {
     if b >= 1_000_000_000 {

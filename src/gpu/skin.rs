@@ -266,15 +266,7 @@ fn check_fits(limit: u64, entries: u64, mode: u32, vertices: u64) -> Result<(), 
         ("skin_records", "vertices", vertices, 64),
     ] {
         if items * per > limit {
-            return Err(GpuError::TooLarge {
-                buffer,
-                unit,
-                nodes: items as usize,
-                per_node: per,
-                bytes: items * per,
-                limit,
-                max_nodes: limit / per,
-            });
+            return Err(GpuError::too_large(buffer, unit, items, per, limit));
         }
     }
     Ok(())
@@ -284,19 +276,11 @@ fn check_fits(limit: u64, entries: u64, mode: u32, vertices: u64) -> Result<(), 
 /// must fit one binding (the one size limit left; see
 /// `super::storage_window`).
 fn whole_worlds(ctx: &Context, w: Window) -> Result<(), GpuError> {
-    if !w.whole() {
-        let limit = ctx.max_storage_range();
-        return Err(GpuError::TooLarge {
-            buffer: "worlds (of a skinned scene)",
-            unit: "nodes",
-            nodes: w.count as usize,
-            per_node: w.item_bytes,
-            bytes: w.count as u64 * w.item_bytes,
-            limit,
-            max_nodes: limit / w.item_bytes,
-        });
-    }
-    Ok(())
+    w.require_whole(
+        "worlds (of a skinned scene)",
+        "nodes",
+        ctx.max_storage_range(),
+    )
 }
 
 /// Appends `p`'s vertex records: the position (a vec4), the eight joint

@@ -48,6 +48,27 @@ impl Window {
         self.items == self.padded
     }
 
+    /// [`whole`](Self::whole), else the error naming `buffer` (a pass that
+    /// needs it in one binding of at most `limit` bytes).
+    pub fn require_whole(
+        &self,
+        buffer: &'static str,
+        unit: &'static str,
+        limit: u64,
+    ) -> Result<(), super::GpuError> {
+        if self.whole() {
+            Ok(())
+        } else {
+            Err(super::GpuError::too_large(
+                buffer,
+                unit,
+                self.count as u64,
+                self.item_bytes,
+                limit,
+            ))
+        }
+    }
+
     /// The most items a footprint may span so that it fits a window
     /// wherever it starts.
     pub fn span(&self) -> u32 {
