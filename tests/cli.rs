@@ -184,6 +184,28 @@ fn validate_passes_and_a_tiny_tolerance_fails_with_status_1() {
             assert!(l[k].is_number(), "level report lacks {k}: {l}");
         }
     }
+    // The probabilistic bound: never looser, so never a larger ratio, and
+    // reported beside the rigorous one.
+    assert_eq!(doc["strict"], false);
+    assert_eq!(doc["probabilistic_lambda"], 8.0);
+    for b in 0..2 {
+        let (r, p) = (
+            doc["reports"][b]["worst_ratio"].as_f64().unwrap(),
+            doc["probabilistic_reports"][b]["worst_ratio"]
+                .as_f64()
+                .unwrap(),
+        );
+        assert!(
+            p >= r,
+            "backend {b}: probabilistic ratio {p} under the rigorous {r}"
+        );
+    }
+    let o = orrery(&["validate", "builtin:robot_arm", "--strict"]);
+    let (out, _) = expect_status(&o, 0, "validate --strict");
+    assert!(
+        out.contains("gpu against the probabilistic bound (λ = 8, --strict fails on it): PASS"),
+        "{out}"
+    );
 }
 
 #[test]

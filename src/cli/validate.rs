@@ -26,6 +26,11 @@ pub struct Args {
     scene_index: Option<usize>,
     #[command(flatten)]
     check: CheckArgs,
+    /// Fail on the probabilistic bound too: Higham and Mary's model, each
+    /// entry within it but with probability 2·exp(−λ²/2), λ = 8 (see
+    /// ARCHITECTURE.md, "Tolerances"). Both bounds are always reported.
+    #[arg(long)]
+    strict: bool,
     #[command(flatten)]
     anim: AnimArgs,
 }
@@ -35,26 +40,31 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
     let tolerance_scale = args.check.scale()?;
     let times = args.check.times(args.anim.time)?;
     let scene = load(&args.scene, args.scene_index)?;
-    validate(
-        desc,
-        &scene,
+    let how = How {
         tolerance_scale,
-        args.check.json,
-        &args.anim,
-        &times,
+        json: args.check.json,
+        strict: args.strict,
         mode,
-    )
+    };
+    validate(desc, &scene, &how, &args.anim, &times)
+}
+
+/// What a run checks against, and how it reports.
+struct How {
+    tolerance_scale: f64,
+    json: bool,
+    strict: bool,
+    mode: Skinning,
 }
 
 fn validate(
     desc: &ContextDesc,
     scene: &Scene,
-    tolerance_scale: f64,
-    json: bool,
+    how: &How,
     args: &AnimArgs,
     times: &[f64],
-    mode: Skinning,
 ) -> Result<ExitCode, Failure> {
+    let (tolerance_scale, mode) = (how.tolerance_scale, how.mode);
     let setup = Setup::new(scene, args)?;
     setup.check_times(times)?;
     let flat = &setup.flat;
@@ -62,6 +72,9 @@ fn validate(
     let ctx = open_gpu(desc)?;
     let mut cpu_report = compare::Report::empty("cpu-f32");
     let mut gpu_report = compare::Report::empty("gpu");
+    // The same against the probabilistic bound.
+    let mut cpu_probable = compare::Report::empty("cpu-f32");
+    let mut gpu_probable = compare::Report::empty("gpu");
     // Skinned scenes also check every drawn vertex (in the --skinning mode).
     let drawn = skin::drawn_primitives(scene, flat)?;
     let skinned = drawn.iter().any(|d| d.skin.is_some());
@@ -117,15 +130,19 @@ fn validate(
                 None => Vec::new(),
             };
             let bounds = compare::error_bounds(&flat.parent, &locals64, &reference, &sampled);
-            for (report, worlds) in [
-                (&mut cpu_report, &cpu_worlds),
-                (&mut gpu_report, &gpu_worlds),
+            let probable =
+                compare::probable_bounds(&flat.parent, &locals64, &reference, &sampled, &bounds);
+            for (report, worlds, bounds) in [
+                (&mut cpu_report, &cpu_worlds, &bounds),
+                (&mut gpu_report, &gpu_worlds, &bounds),
+                (&mut cpu_probable, &cpu_worlds, &probable),
+                (&mut gpu_probable, &gpu_worlds, &probable),
             ] {
                 let r = compare::compare(
                     &report.backend,
                     &flat.level_offsets,
                     &reference,
-                    &bounds,
+                    bounds,
                     worlds,
                     tolerance_scale,
                 );
@@ -170,17 +187,28 @@ fn validate(
     finish_gpu(ctx)?;
     result?;
     timing.frames = times.len();
+    let strict_pass = !how.strict || (cpu_probable.pass && gpu_probable.pass);
     let pass = cpu_report.pass
         && gpu_report.pass
+        && strict_pass
         && vertex_reports
             .as_ref()
             .is_none_or(|r| r.iter().all(|v| v.pass));
 
     let reports = [&cpu_report, &gpu_report];
-    if json {
-        print_json(&setup, &reports, vertex_reports.as_ref(), &timing, pass)?;
+    let probable = [&cpu_probable, &gpu_probable];
+    if how.json {
+        let checks = Checks {
+            reports: &reports,
+            probable: &probable,
+            strict: how.strict,
+            vertices: vertex_reports.as_ref(),
+            pass,
+        };
+        print_json(&setup, &checks, &timing)?;
     } else {
-        print_reports(&setup, &reports, &timing, times)?;
+        print_reports(&setup, [&reports, &probable], &timing, times)?;
+        print_probable(&setup, &probable, how.strict, times)?;
         if let Some(r) = &vertex_reports {
             print_vertex_reports(r, times.len() > 1)?;
         }
@@ -192,14 +220,17 @@ fn validate(
     })
 }
 
-/// `validate --json`: the reports, the timings and the verdict.
-fn print_json(
-    setup: &Setup,
-    reports: &[&compare::Report; 2],
-    vertices: Option<&[compare::VertexReport; 2]>,
-    timing: &Timing,
+/// A run's reports and verdict.
+struct Checks<'a> {
+    reports: &'a [&'a compare::Report; 2],
+    probable: &'a [&'a compare::Report; 2],
+    strict: bool,
+    vertices: Option<&'a [compare::VertexReport; 2]>,
     pass: bool,
-) -> anyhow::Result<()> {
+}
+
+/// `validate --json`: the reports, the timings and the verdict.
+fn print_json(setup: &Setup, checks: &Checks, timing: &Timing) -> anyhow::Result<()> {
     let (scene, flat, frames) = (setup.scene, &setup.flat, timing.frames);
     let doc = serde_json::json!({
         "scene": scene.file.display().to_string(),
@@ -211,9 +242,12 @@ fn print_json(
         "gpu_sample_ms_per_frame": timing.sample_ms.map(|ms| ms / frames as f64),
         "gpu_propagate_ms_per_frame": timing.propagate_ms.map(|ms| ms / frames as f64),
         "gpu_steps": timing.steps.len(),
-        "reports": reports,
-        "vertices": vertices,
-        "pass": pass,
+        "reports": checks.reports,
+        "probabilistic_reports": checks.probable,
+        "probabilistic_lambda": compare::LAMBDA,
+        "strict": checks.strict,
+        "vertices": checks.vertices,
+        "pass": checks.pass,
     });
     println!(
         "{}",
@@ -381,9 +415,11 @@ impl Timing {
     }
 }
 
+/// The per-level table (the rigorous and the probabilistic bound's worst
+/// ratios side by side) and the rigorous verdicts.
 fn print_reports(
     setup: &Setup,
-    reports: &[&compare::Report],
+    [reports, probable]: [&[&compare::Report; 2]; 2],
     timing: &Timing,
     times: &[f64],
 ) -> anyhow::Result<()> {
@@ -430,12 +466,13 @@ fn print_reports(
     )?;
     writeln!(
         out,
-        "tolerance: derived f32 error bound × {} (see ARCHITECTURE.md, \"Tolerances\")",
-        reports[0].tolerance_scale
+        "tolerance: derived f32 error bound × {} (see ARCHITECTURE.md, \"Tolerances\"); err/ptol against the probabilistic bound (λ = {}, each entry within it with probability 1 − 2·exp(−λ²/2))",
+        reports[0].tolerance_scale,
+        compare::LAMBDA
     )?;
     writeln!(
         out,
-        "{:<13} {:>9} {:<8} {:>12} {:>12} {:>12} {:>12} {:>9}",
+        "{:<13} {:>9} {:<8} {:>12} {:>12} {:>12} {:>12} {:>9} {:>9}",
         "levels",
         "nodes",
         "backend",
@@ -443,16 +480,21 @@ fn print_reports(
         "pos/extent",
         "rot err rad",
         "scale err",
-        "err/tol"
+        "err/tol",
+        "err/ptol"
     )?;
     // Long hierarchies are shown in at most 32 bands of levels (max over each band).
     let levels = flat.levels();
     let band = levels.div_ceil(32).max(1);
     for start in (0..levels).step_by(band) {
         let end = (start + band).min(levels);
-        for r in reports {
+        for (r, p) in reports.iter().zip(probable) {
             let ls = &r.levels[start..end];
             let max = |f: fn(&compare::LevelReport) -> f64| ls.iter().map(f).fold(0.0, f64::max);
+            let probable = p.levels[start..end]
+                .iter()
+                .map(|l| l.worst_ratio)
+                .fold(0.0, f64::max);
             let name = if band == 1 {
                 format!("{start}")
             } else {
@@ -460,7 +502,7 @@ fn print_reports(
             };
             writeln!(
                 out,
-                "{:<13} {:>9} {:<8} {:>12.3e} {:>12.3e} {:>12.3e} {:>12.3e} {:>9.3}",
+                "{:<13} {:>9} {:<8} {:>12.3e} {:>12.3e} {:>12.3e} {:>12.3e} {:>9.3} {:>9.3}",
                 name,
                 ls.iter().map(|l| l.nodes).sum::<usize>(),
                 r.backend,
@@ -469,10 +511,11 @@ fn print_reports(
                 max(|l| l.max_rotation_error_rad),
                 max(|l| l.max_scale_error),
                 max(|l| l.worst_ratio),
+                probable,
             )?;
         }
     }
-    for r in reports {
+    for r in reports.iter() {
         let verdict = if r.pass { "PASS" } else { "FAIL" };
         match r.worst_slot {
             Some(s) => {
@@ -490,6 +533,47 @@ fn print_reports(
             }
             None => writeln!(out, "{}: {verdict} — no nodes", r.backend)?,
         }
+    }
+    Ok(())
+}
+
+/// The verdicts against the probabilistic bound, one line a backend.
+fn print_probable(
+    setup: &Setup,
+    reports: &[&compare::Report; 2],
+    strict: bool,
+    times: &[f64],
+) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    let role = if strict {
+        "--strict fails on it"
+    } else {
+        "reported; --strict fails on it"
+    };
+    for r in reports {
+        let verdict = match (r.pass, strict) {
+            (true, _) => "PASS",
+            (false, true) => "FAIL",
+            (false, false) => "over",
+        };
+        let at = match r.worst_slot {
+            Some(s) => format!(
+                ", at slot {s} ({}){}",
+                setup.flat.short_path(setup.scene, s),
+                match (times.len() > 1, r.worst_time) {
+                    (true, Some(t)) => format!(", frame at {t:.4} s"),
+                    _ => String::new(),
+                }
+            ),
+            None => String::new(),
+        };
+        writeln!(
+            out,
+            "{} against the probabilistic bound (λ = {}, {role}): {verdict} — worst error is {:.3} of its tolerance{at}",
+            r.backend,
+            compare::LAMBDA,
+            r.worst_ratio
+        )?;
     }
     Ok(())
 }

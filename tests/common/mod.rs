@@ -518,3 +518,32 @@ pub const ANISOTROPIC: &str = r#"(
     ],
     roots: ["root"],
 )"#;
+
+/// A RON chain of `n` nodes, each a random rotation (any axis, ±40°) and a
+/// translation of about 1 (seeded): deep enough for the probabilistic
+/// bound to be tighter than the rigorous one.
+pub fn chain_ron(n: usize, seed: u64) -> String {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let mut nodes = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut r = |lo: f64, hi: f64| rng.random_range(lo..hi);
+        let (t, a) = (
+            [r(-1.0, 1.0), r(0.5, 1.0), r(-1.0, 1.0)],
+            [r(-1.0, 1.0), r(-1.0, 1.0), r(-1.0, 1.0)],
+        );
+        let degrees = r(-40.0, 40.0);
+        let children = if i + 1 < n {
+            format!(", children: [\"n{}\"]", i + 1)
+        } else {
+            String::new()
+        };
+        nodes.push(format!(
+            "(name: \"n{i}\", translation: ({:.4}, {:.4}, {:.4}), rotation: AxisAngle(axis: ({:.4}, {:.4}, {:.4}), degrees: {degrees:.3}){children})",
+            t[0], t[1], t[2], a[0], a[1], a[2]
+        ));
+    }
+    format!(
+        "(\n    nodes: [\n        {}\n    ],\n    roots: [\"n0\"],\n)\n",
+        nodes.join(",\n        ")
+    )
+}
