@@ -59,7 +59,8 @@ var<immediate> pc: Push;
 @group(0) @binding(2) var<storage, read_write> visible: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> counters: array<atomic<u32>>;
 // Per skinned placement, two vec4 (skin.wgsl skin_bounds): the world
-// sphere, then the first palette entry's bits in x.
+// sphere, then the first palette entry's bits in x, the first morph
+// weight's in y.
 @group(0) @binding(6) var<storage, read> skin_bounds: array<vec4<f32>>;
 // Per indirect draw: which counter holds its list's length, and how many
 // entries one instance of the draw covers (copies of the primitive).
@@ -152,8 +153,8 @@ fn cull(
     }
     let e = entry * 4u;
     if skinned {
-        let palette = skin_bounds[2u * src.x + 1u].x;
-        visible[e + 3u] = vec4<f32>(bitcast<f32>(src.y), palette, 0.0, 0.0);
+        let handed = skin_bounds[2u * src.x + 1u];
+        visible[e + 3u] = vec4<f32>(bitcast<f32>(src.y), handed.x, handed.y, 0.0);
         return;
     }
     var r0 = w.r0;

@@ -49,6 +49,10 @@ const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 @group(0) @binding(2) var<storage, read> palette: array<Affine>;
 @group(0) @binding(3) var<storage, read> rigid: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> skin_records: array<vec4<u32>>;
+// Morphed skinned draws: the deltas and every morphed placement's weights
+// (skin.wgsl sample_weights).
+@group(0) @binding(5) var<storage, read> deltas: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> morph_weights: array<f32>;
 // Mesh draws: the primitive's base-colour texture (sRGB; a white texel for
 // untextured primitives) and its sampler.
 @group(1) @binding(0) var base_texture: texture_2d<f32>;
@@ -96,11 +100,12 @@ fn vs_mesh(
 
 // vs_skinned: as vs_mesh, placed by the vertex's blend of its placement's
 // palette (skin_matrix, shared with skin.wgsl's readback mirror) instead of
-// the placement's world: `source` is the vertex's index in the file's
-// primitive, the entry's y the first palette entry of the placement (the
-// cull pass copied it from the placement's bounds), and pc.solid's bits
-// (first vertex record of the primitive, joints of its skin, blend mode,
-// 1 where it has influences 5-8).
+// the placement's world, after its morph targets: `source` is the vertex's
+// index in the file's primitive, the entry's y the first palette entry of
+// the placement and z its first morph weight (the cull pass copied them
+// from the placement's bounds), and pc.solid's bits (first vertex record
+// of the primitive, joints of its skin, blend mode, 1 where it has
+// influences 5-8 | its morph targets << 1).
 @vertex
 fn vs_skinned(
     @location(0) p: vec3<f32>,
@@ -116,14 +121,22 @@ fn vs_skinned(
     let tail = bitcast<vec4<u32>>(entries[e + 3u]);
     let base = tail.y;
     let rec = (bitcast<u32>(pc.solid.x) + source) * 4u;
+    let bits = bitcast<u32>(pc.solid.w);
     let w = skin_matrix(
         base,
         rec,
         base + bitcast<u32>(pc.solid.y),
         bitcast<u32>(pc.solid.z),
-        bitcast<u32>(pc.solid.w) != 0u,
+        (bits & 1u) != 0u,
     );
-    return place(w, p, n, c, uv, tail.x, entry.y != 0u);
+    let targets = bits >> 1u;
+    var pm = p;
+    var nm = n;
+    if targets > 0u && tail.z != 0xffffffffu {
+        pm = morph_position(p, rec, tail.z, targets);
+        nm = morph_normal(n, rec, tail.z, targets);
+    }
+    return place(w, pm, nm, c, uv, tail.x, entry.y != 0u);
 }
 
 // A placement's tint multiplies its colour; a tint whose alpha byte is 1

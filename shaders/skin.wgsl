@@ -17,7 +17,13 @@
 //   and picks the level of detail by its size.
 // skin_vertices: the compute mirror of draw.wgsl's vs_skinned, for readback
 //   (`dump --vertices`, `validate`): one invocation per (placement, vertex)
-//   of one skinned primitive, the same skin_matrix() (skin_blend.inc).
+//   of one skinned primitive, the same morph_position() and skin_matrix()
+//   (skin_blend.inc).
+// sample_weights: first, one invocation per morphed slot whose weights a
+//   clip animates: its placement's clip time (as sample.wgsl forms it), the
+//   key by binary search, then per target STEP, LINEAR or CUBICSPLINE (the
+//   tangents times the key interval), as src/anim/weights.rs sample_packed.
+//   Other slots keep the static weights the buffer was filled with.
 
 //!include affine.inc
 
@@ -36,6 +42,12 @@ struct Params {
     mode: u32,
     // skin_vertices: 1 where the primitive has influences 5-8.
     g: u32,
+    // skin_vertices: the primitive's morph targets.
+    h: u32,
+    // sample_weights: the frame's time.
+    time: f32,
+    pad0: u32,
+    pad1: u32,
 }
 
 const WORKGROUP: u32 = 64u;
@@ -60,10 +72,27 @@ var<immediate> params: Params;
 // Dual-quaternion mode: per palette entry five vec4 (skin_blend.inc).
 @group(0) @binding(8) var<storage, read_write> rigid: array<vec4<f32>>;
 // Per skinned placement: (first palette entry, entries, weight-sum slack
-// bits, _) in, and two vec4 out: the world sphere (centre, radius), then
-// (first palette entry bits, _, _, _) for the cull pass to hand on.
+// bits, first morph weight or ~0) in, and two vec4 out: the world sphere
+// (centre, radius), then (first palette entry bits, first morph weight
+// bits, _, _) for the cull pass to hand on.
 @group(0) @binding(9) var<storage, read> bound_src: array<vec4<u32>>;
 @group(0) @binding(10) var<storage, read_write> bounds: array<vec4<f32>>;
+// Per vertex of a morphed primitive, per target: its position and normal
+// deltas (two vec4), from the index in the vertex record's first vec4.
+@group(0) @binding(11) var<storage, read> deltas: array<vec4<f32>>;
+// Per morphed slot: (slot, placement, first weight, weight channel or ~0).
+@group(0) @binding(12) var<storage, read> morph_slots: array<vec4<u32>>;
+// Per weight channel: (first time, keys, first value, interpolation |
+// targets << 2); then the keys' times and values.
+@group(0) @binding(13) var<storage, read> weight_channels: array<vec4<u32>>;
+@group(0) @binding(14) var<storage, read> weight_times: array<f32>;
+@group(0) @binding(15) var<storage, read> weight_values: array<f32>;
+// Every morphed slot's weights (static ones as uploaded).
+@group(0) @binding(16) var<storage, read_write> morph_weights: array<f32>;
+// Per placement: clock offset, speed, clip duration, wrap code.
+@group(0) @binding(17) var<storage, read> morph_clocks: array<vec4<f32>>;
+// skin_vertices: per placement record, its first weight (~0: unmorphed).
+@group(0) @binding(18) var<storage, read> placement_morph: array<u32>;
 
 fn compose_row(a: vec4<f32>, l: Affine) -> vec4<f32> {
     return l.r0 * a.x + l.r1 * a.y + l.r2 * a.z + vec4<f32>(0.0, 0.0, 0.0, a.w);
@@ -194,7 +223,7 @@ fn skin_bounds(
     radius += bitcast<f32>(src.z) * (length(centre) + radius);
     radius = radius * 1.001 + 1e-6 * length(centre);
     bounds[2u * i] = vec4<f32>(centre, radius);
-    bounds[2u * i + 1u] = vec4<f32>(bitcast<f32>(src.x), 0.0, 0.0, 0.0);
+    bounds[2u * i + 1u] = vec4<f32>(bitcast<f32>(src.x), bitcast<f32>(src.w), 0.0, 0.0);
 }
 
 @compute @workgroup_size(64)
@@ -211,9 +240,92 @@ fn skin_vertices(
     let v = k - placement * n;
     let base = placements[params.c + placement];
     let rec = (params.a + v) * 4u;
-    let p = bitcast<vec4<f32>>(skin_records[rec]).xyz;
+    var p = bitcast<vec4<f32>>(skin_records[rec]).xyz;
+    let weights = placement_morph[params.c + placement];
+    if params.h > 0u && weights != 0xffffffffu {
+        p = morph_position(p, rec, weights, params.h);
+    }
     let m = skin_matrix(base, rec, base + params.f, params.mode, params.g != 0u);
     skinned[params.e + k] = vec4<f32>(skin_apply(m, p), 1.0);
+}
+
+fn wrap_time(t: f32, d: f32, wrap: f32) -> f32 {
+    if d <= 0.0 {
+        return 0.0;
+    }
+    if wrap == 0.0 {
+        return t - floor(t / d) * d;
+    }
+    if wrap == 1.0 {
+        return clamp(t, 0.0, d);
+    }
+    let m = t - floor(t / (2.0 * d)) * (2.0 * d);
+    return select(m, 2.0 * d - m, m > d);
+}
+
+@compute @workgroup_size(64)
+fn sample_weights(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    let i = index(gid, groups);
+    if i >= params.a {
+        return;
+    }
+    let m = morph_slots[i];
+    if m.w == 0xffffffffu {
+        return;
+    }
+    let ch = weight_channels[m.w];
+    let clock = morph_clocks[m.y];
+    let t = wrap_time(clock.x + clock.y * params.time, clock.z, clock.w);
+    let n = ch.y;
+    var k = 0u;
+    var s = 0.0;
+    var dt = 0.0;
+    if n > 1u && t > weight_times[ch.x] {
+        if t >= weight_times[ch.x + n - 1u] {
+            k = n - 1u;
+        } else {
+            var lo = 0u;
+            var hi = n - 1u;
+            while hi - lo > 1u {
+                let mid = (lo + hi) / 2u;
+                if weight_times[ch.x + mid] <= t {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            k = lo;
+            dt = weight_times[ch.x + lo + 1u] - weight_times[ch.x + lo];
+            s = (t - weight_times[ch.x + lo]) * (1.0 / dt);
+        }
+    }
+    let code = ch.w & 3u;
+    let targets = ch.w >> 2u;
+    let per = select(1u, 3u, code == 2u);
+    let mid = per / 2u;
+    let s2 = s * s;
+    let s3 = s2 * s;
+    for (var j = 0u; j < targets; j++) {
+        let key = ch.z + (k * per + mid) * targets + j;
+        var w = weight_values[key];
+        if s != 0.0 && code == 1u {
+            let b = weight_values[key + per * targets];
+            w = w + (b - w) * s;
+        } else if s != 0.0 && code == 2u {
+            let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+            let h10 = s3 - 2.0 * s2 + s;
+            let h01 = -2.0 * s3 + 3.0 * s2;
+            let h11 = s3 - s2;
+            let out_k = weight_values[key + targets];
+            let next = weight_values[key + 3u * targets];
+            let in_next = weight_values[key + 2u * targets];
+            w = h00 * w + h10 * dt * out_k + h01 * next + h11 * dt * in_next;
+        }
+        morph_weights[m.z + j] = w;
+    }
 }
 
 //!include skin_blend.inc

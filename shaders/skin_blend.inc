@@ -3,14 +3,23 @@
 // --vertices` and `validate`): both include this file (build.rs), so the
 // positions checked are the positions drawn.
 //
+// Morph targets come first (glTF's order): morph_position / morph_normal
+// add Σ wⱼ·Δⱼ to the vertex, target by target, zero weights skipped (as
+// src/skin.rs morph_f32), from the `k` weights at `weights` and the deltas
+// the vertex record names.
+//
 // The including shader declares:
 //   palette: array<Affine>          per palette entry, world(joint) × IBM
 //   rigid: array<vec4<f32>>         dual-quaternion mode: per entry its polar
 //                                   stretch P (three rows), then the unit dual
 //                                   quaternion (real, dual) of its rigid part
 //   skin_records: array<vec4<u32>>  per vertex of a skinned primitive, four
-//                                   vec4: (position bits, 0), the eight joints
-//                                   as u16 pairs, weights 0-3, weights 4-7
+//                                   vec4: (position bits, first delta), the
+//                                   eight joints as u16 pairs, weights 0-3,
+//                                   weights 4-7
+//   deltas: array<vec4<f32>>        per vertex and target: position delta,
+//                                   normal delta
+//   morph_weights: array<f32>       per morphed placement, its weights
 //
 // skin_matrix(base, rec, own, mode, eight): the blended matrix of the vertex whose
 // record starts at vec4 `rec`, for the placement whose palette starts at
@@ -23,6 +32,30 @@
 // linearly, the rigid parts as dual quaternions flipped to the hemisphere of
 // the heaviest influence (the first of equal weights: src/skin.rs heaviest),
 // as src/skin.rs does on the CPU.
+
+fn morph_position(p: vec3<f32>, rec: u32, weights: u32, k: u32) -> vec3<f32> {
+    var q = p;
+    let first = skin_records[rec].w;
+    for (var j = 0u; j < k; j++) {
+        let w = morph_weights[weights + j];
+        if w != 0.0 {
+            q = q + deltas[first + 2u * j].xyz * w;
+        }
+    }
+    return q;
+}
+
+fn morph_normal(n: vec3<f32>, rec: u32, weights: u32, k: u32) -> vec3<f32> {
+    var m = n;
+    let first = skin_records[rec].w;
+    for (var j = 0u; j < k; j++) {
+        let w = morph_weights[weights + j];
+        if w != 0.0 {
+            m = m + deltas[first + 2u * j + 1u].xyz * w;
+        }
+    }
+    return m;
+}
 
 fn skin_quat_mul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(

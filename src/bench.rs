@@ -689,7 +689,9 @@ fn measure_skinning(
 ) -> Result<Vec<SkinStage>, BenchError> {
     use crate::{gpu::skin::Skinner, skin};
     let drawn = skin::drawn_primitives(scene, flat)?;
-    let Some(skinner) = Skinner::new(ctx, scene, &drawn, p.worlds_buffer(), mode, true)? else {
+    let morphs = crate::bind::morph::Morphs::new(scene, flat, None)?;
+    let Some(skinner) = Skinner::new(ctx, scene, (&drawn, &morphs), p.worlds_buffer(), mode, true)?
+    else {
         return Ok(Vec::new());
     };
     let (entries, vertices) = skinner.counts();

@@ -658,16 +658,24 @@ const GAMMA9: f64 = 9.0 * U / (1.0 - 9.0 * U);
 ///
 /// Rigid primitives (and vertices whose weights are all zero) get the bound
 /// of their node's world applied to each vertex.
+///
+/// A morphed primitive (`morph`: its weights in f64 and their f32 errors)
+/// is bounded at its morphed vertices `v' = v + Σ wₖΔvₖ`, whose own f32
+/// error `ε = Σ δwₖ·|Δvₖ| + 2u·n·(|v| + Σ |wₖ|·|Δvₖ|)` (n nonzero weights,
+/// a product and a sum each) the blended transform carries: times
+/// `‖M‖_F`, or `Σ wₖ‖Sₖ‖_F` for dual quaternions.
 pub fn skinned_vertex_bounds(
     scene: &crate::scene::Scene,
     d: &crate::skin::DrawnPrimitive,
-    worlds: &[DAffine3],
-    bounds: &[Rows],
+    (worlds, bounds): (&[DAffine3], &[Rows]),
     mode: crate::skin::Skinning,
+    morph: Option<(&[f64], &[f64])>,
 ) -> Vec<f64> {
     let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
-    let apply = |m: &Rows, e: &Rows, v: &[f32; 3]| {
-        let v = [v[0].abs() as f64, v[1].abs() as f64, v[2].abs() as f64];
+    let morphed = crate::skin::morph_f64(p, morph.map(|m| m.0));
+    let morph_error = morph_errors(p, morph);
+    let apply = |m: &Rows, e: &Rows, v: &DVec3| {
+        let v = [v.x.abs(), v.y.abs(), v.z.abs()];
         let row = |r: usize| {
             let lin: f64 = (0..3).map(|c| e[r][c] * v[c]).sum::<f64>() + e[r][3];
             let mag: f64 = (0..3).map(|c| m[r][c].abs() * v[c]).sum::<f64>() + m[r][3].abs();
@@ -676,11 +684,12 @@ pub fn skinned_vertex_bounds(
         DVec3::new(row(0), row(1), row(2)).length()
     };
     let own = (rows(&worlds[d.slot]), bounds[d.slot]);
+    let own_norm = frobenius(&own.0, 0..3);
     let Some((skin, joints)) = &d.skin else {
-        return p
-            .positions
+        return morphed
             .iter()
-            .map(|v| apply(&own.0, &own.1, v))
+            .zip(&morph_error)
+            .map(|(v, e)| apply(&own.0, &own.1, v) + own_norm * e)
             .collect();
     };
     let ibm = &scene.skins[*skin as usize].inverse_bind;
@@ -707,13 +716,14 @@ pub fn skinned_vertex_bounds(
             palette.iter().map(|(m, e)| dq_entry(m, e)).collect()
         }
     };
-    p.positions
+    morphed
         .iter()
+        .zip(&morph_error)
         .zip(&p.joints)
         .zip(&p.weights)
-        .map(|((v, j), w)| {
+        .map(|(((v, &ev), j), w)| {
             if w.iter().all(|&x| x == 0.0) {
-                return apply(&own.0, &own.1, v);
+                return apply(&own.0, &own.1, v) + own_norm * ev;
             }
             // The blends apply wₖ/Σw (`skin::blend_weights_f32`): each
             // weight within γ₉ of its exact share.
@@ -725,8 +735,8 @@ pub fn skinned_vertex_bounds(
                     .filter(|&k| w[k] > 0.0)
                     .map(|k| (b[k], &rigid[j[k] as usize]))
                     .collect();
-                let v = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
-                return dq_vertex_bound(&used, pivot, v);
+                let stretch: f64 = used.iter().map(|(w, e)| w * e.stretch_norm).sum();
+                return dq_vertex_bound(&used, pivot, *v) + stretch * ev;
             }
             let (mut m, mut e, mut mag) = ([[0.0; 4]; 3], [[0.0; 4]; 3], [[0.0; 4]; 3]);
             for k in (0..8).filter(|&k| w[k] > 0.0) {
@@ -735,7 +745,34 @@ pub fn skinned_vertex_bounds(
                 e = add_rows(&e, ek, b[k]);
                 mag = add_rows(&mag, &abs_rows(pk), b[k]);
             }
-            apply(&m, &add_rows(&e, &mag, GAMMA8 + GAMMA9), v)
+            apply(&m, &add_rows(&e, &mag, GAMMA8 + GAMMA9), v) + frobenius(&mag, 0..3) * ev
+        })
+        .collect()
+}
+
+/// Per vertex of `p`, the f32 morph's error bound (see
+/// [`skinned_vertex_bounds`]); zeros without `morph`.
+fn morph_errors(p: &crate::mesh::Primitive, morph: Option<(&[f64], &[f64])>) -> Vec<f64> {
+    let Some((w, dw)) = morph else {
+        return vec![0.0; p.positions.len()];
+    };
+    let len = |d: &[f32; 3]| {
+        ((d[0] as f64).powi(2) + (d[1] as f64).powi(2) + (d[2] as f64).powi(2)).sqrt()
+    };
+    let used = w
+        .iter()
+        .zip(dw)
+        .filter(|(x, e)| **x != 0.0 || **e != 0.0)
+        .count() as f64;
+    (0..p.positions.len())
+        .map(|v| {
+            let (mut weight_err, mut magnitude) = (0.0, len(&p.positions[v]));
+            for ((t, &wk), &ek) in p.targets.iter().zip(w).zip(dw) {
+                let d = len(&t.positions[v]);
+                weight_err += ek * d;
+                magnitude += wk.abs() * d;
+            }
+            weight_err + 2.0 * U * used * magnitude * (1.0 + 1e-6)
         })
         .collect()
 }

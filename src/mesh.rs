@@ -30,6 +30,17 @@ pub struct Primitive {
     pub double_sided: bool,
     /// Simplified levels of detail, coarser and coarser ([`Primitive::build_lods`]).
     pub lods: Vec<Lod>,
+    /// Morph targets (glTF `targets`): a vertex is `v + Σ wₖ·Δvₖ`, its
+    /// normal `n + Σ wₖ·Δnₖ`, before skinning.
+    pub targets: Vec<MorphTarget>,
+}
+
+/// One morph target: per vertex, the displacement of its position and
+/// (empty where the file gives none) of its normal.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MorphTarget {
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
 }
 
 /// One simplified level of a primitive: a subset of its vertices in fewer
@@ -131,6 +142,9 @@ pub struct Mesh {
     /// covering only a few pixels ray-cast on one quad instead of drawing
     /// the triangles (`shaders/draw.wgsl`); `None` for glTF meshes.
     pub solid: Option<Solid>,
+    /// The default weights of its primitives' morph targets (glTF
+    /// `mesh.weights`, else zeros; a node's `weights` override them).
+    pub weights: Vec<f32>,
 }
 
 /// Which analytic surface a [`Solid`] is.
@@ -397,6 +411,7 @@ fn solid(
         uvs: vec![],
         texture: None,
         lods: vec![],
+        targets: vec![],
     }
 }
 

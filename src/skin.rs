@@ -194,22 +194,63 @@ pub fn heaviest(w: &[f32; 8]) -> Option<usize> {
 }
 
 /// World positions of `d`'s vertices, in the primitive's own vertex order,
-/// from f64 worlds (the truth).
+/// from f64 worlds (the truth), unmorphed.
 pub fn positions_f64(
     scene: &Scene,
     d: &DrawnPrimitive,
     worlds: &[DAffine3],
     mode: Skinning,
 ) -> Vec<DVec3> {
+    morphed_positions_f64(scene, d, worlds, mode, None)
+}
+
+/// A primitive's vertices with its morph targets applied in f64:
+/// `v + Σ wₖ·Δvₖ` (`weights` one a target; `None`: the vertices).
+pub fn morph_f64(p: &crate::mesh::Primitive, weights: Option<&[f64]>) -> Vec<DVec3> {
+    let v64 = |v: &[f32; 3]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+    let mut out: Vec<DVec3> = p.positions.iter().map(v64).collect();
+    if let Some(w) = weights {
+        for (t, &wk) in p.targets.iter().zip(w) {
+            if wk != 0.0 {
+                for (o, d) in out.iter_mut().zip(&t.positions) {
+                    *o += v64(d) * wk;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// [`morph_f64`] in f32 as the GPU sums it: target by target, `v ← v + wₖ·Δvₖ`,
+/// skipping zero weights.
+pub fn morph_f32(p: &crate::mesh::Primitive, weights: Option<&[f32]>) -> Vec<Vec3> {
+    let mut out: Vec<Vec3> = p.positions.iter().map(|v| Vec3::from_array(*v)).collect();
+    if let Some(w) = weights {
+        for (t, &wk) in p.targets.iter().zip(w) {
+            if wk != 0.0 {
+                for (o, d) in out.iter_mut().zip(&t.positions) {
+                    *o += Vec3::from_array(*d) * wk;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// [`positions_f64`] of the vertices morphed by `weights` (glTF applies
+/// morph targets before skinning).
+pub fn morphed_positions_f64(
+    scene: &Scene,
+    d: &DrawnPrimitive,
+    worlds: &[DAffine3],
+    mode: Skinning,
+    weights: Option<&[f64]>,
+) -> Vec<DVec3> {
     let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
     let own = worlds[d.slot];
-    let v64 = |v: &[f32; 3]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+    let vertices = morph_f64(p, weights);
     let Some((skin, joints)) = &d.skin else {
-        return p
-            .positions
-            .iter()
-            .map(|v| own.transform_point3(v64(v)))
-            .collect();
+        return vertices.iter().map(|&v| own.transform_point3(v)).collect();
     };
     let ibm = &scene.skins[*skin as usize].inverse_bind;
     let palette: Vec<DAffine3> = joints
@@ -221,12 +262,11 @@ pub fn positions_f64(
         Skinning::Linear => Vec::new(),
         Skinning::DualQuaternion => palette.iter().map(split_f64).collect(),
     };
-    p.positions
+    vertices
         .iter()
         .zip(&p.joints)
         .zip(&p.weights)
-        .map(|((v, j), w)| {
-            let v = v64(v);
+        .map(|((&v, j), w)| {
             let Some(h) = heaviest(w) else {
                 return own.transform_point3(v);
             };
@@ -291,7 +331,19 @@ pub fn positions_f32(
     worlds: &[Affine32],
     mode: Skinning,
 ) -> Vec<Vec3> {
+    morphed_positions_f32(scene, d, worlds, mode, None)
+}
+
+/// [`positions_f32`] of the vertices morphed by `weights` ([`morph_f32`]).
+pub fn morphed_positions_f32(
+    scene: &Scene,
+    d: &DrawnPrimitive,
+    worlds: &[Affine32],
+    mode: Skinning,
+    weights: Option<&[f32]>,
+) -> Vec<Vec3> {
     let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
+    let vertices = morph_f32(p, weights);
     let apply = |a: &Affine32, v: Vec3| {
         let r = &a.rows;
         Vec3::new(
@@ -302,11 +354,7 @@ pub fn positions_f32(
     };
     let own = &worlds[d.slot];
     let Some((skin, joints)) = &d.skin else {
-        return p
-            .positions
-            .iter()
-            .map(|v| apply(own, Vec3::from_array(*v)))
-            .collect();
+        return vertices.iter().map(|&v| apply(own, v)).collect();
     };
     let ibm = &scene.skins[*skin as usize].inverse_bind;
     let palette: Vec<Affine32> = joints
@@ -318,12 +366,11 @@ pub fn positions_f32(
         Skinning::Linear => Vec::new(),
         Skinning::DualQuaternion => palette.iter().map(split_f32).collect(),
     };
-    p.positions
+    vertices
         .iter()
         .zip(&p.joints)
         .zip(&p.weights)
-        .map(|((v, j), w)| {
-            let v = Vec3::from_array(*v);
+        .map(|((&v, j), w)| {
             let Some(h) = heaviest(w) else {
                 return apply(own, v);
             };

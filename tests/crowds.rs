@@ -247,13 +247,23 @@ fn skinned_bounds_hold_every_vertex_of_every_placement() {
         let rest = cpu::locals_f32(&f.local);
         let p = Propagator::new(ctx, &f.parent, &f.level_offsets, &rest).unwrap();
         let a = Animator::new(ctx, &b, p.locals_buffer()).unwrap();
-        let sk = Skinner::new(ctx, &s, &drawn, p.worlds_buffer(), Skinning::Linear, false)
-            .unwrap()
-            .expect("skinned");
+        let morphs = orrery::bind::morph::Morphs::default();
+        let sk = Skinner::new(
+            ctx,
+            &s,
+            (&drawn, &morphs),
+            p.worlds_buffer(),
+            Skinning::Linear,
+            false,
+        )
+        .unwrap()
+        .expect("skinned");
         let mut worst = 0.0f64;
         for t in [0.0, 0.37, 1.9, 3.3] {
-            p.run_checked_frame_then(ctx, Some((&a, t as f32)), |cmd| sk.record(ctx, cmd))
-                .unwrap();
+            p.run_checked_frame_then(ctx, Some((&a, t as f32)), |cmd| {
+                sk.record(ctx, cmd, t as f32)
+            })
+            .unwrap();
             let spheres = sk.read_bounds(ctx).unwrap();
             assert_eq!(spheres.len(), 1000);
             let worlds = cpu::propagate_f64(&f.parent, &b.locals_f64(&s.clips, &f, t));

@@ -129,7 +129,7 @@ fn validation_frames_and_the_bench_kernels_fail_cleanly_at_every_creation() {
             &f,
             &rest,
             Some((&b, 0.3)),
-            &drawn,
+            (&drawn, &Default::default()),
             Default::default(),
         )
         .map_err(e)?;

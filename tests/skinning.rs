@@ -115,6 +115,7 @@ fn twisted_cylinder(twist: f64) -> Scene {
             ..Default::default()
         }],
         solid: None,
+        weights: vec![],
     };
     let mut skinned = Node::new(Some("skinned".into()), Local::IDENTITY);
     skinned.mesh = Some(0);
@@ -525,8 +526,16 @@ fn gpu_dual_quaternions_keep_the_twisted_cylinders_radius() {
             let rest = cpu::locals_f32(&f.local);
             let worlds = cpu::propagate_f64(&f.parent, &f.local);
             for mode in [Skinning::Linear, Skinning::DualQuaternion] {
-                let gpu = orrery::gpu::skin::vertices_once(ctx, &s, &f, &rest, None, &drawn, mode)
-                    .unwrap();
+                let gpu = orrery::gpu::skin::vertices_once(
+                    ctx,
+                    &s,
+                    &f,
+                    &rest,
+                    None,
+                    (&drawn, &Default::default()),
+                    mode,
+                )
+                .unwrap();
                 let truth = skin::positions_f64(&s, &drawn[0], &worlds, mode);
                 for (v, (g, t)) in gpu[0].iter().zip(&truth).enumerate() {
                     assert!(
@@ -616,6 +625,7 @@ fn influence_scene(rotations: &[DQuat], v: [f32; 3], lists: &[([u32; 8], [f32; 8
             ..Default::default()
         }],
         solid: None,
+        weights: vec![],
     }];
     s.skins = vec![Skin {
         name: None,
@@ -645,7 +655,16 @@ fn three_backends(s: &Scene, mode: Skinning) -> Vec<(&'static str, Vec<DVec3>)> 
         ),
     ];
     if let Some(g) = common::with_gpu("skinning rules", |ctx| {
-        orrery::gpu::skin::vertices_once(ctx, s, &f, &rest, None, &drawn, mode).unwrap()
+        orrery::gpu::skin::vertices_once(
+            ctx,
+            s,
+            &f,
+            &rest,
+            None,
+            (&drawn, &Default::default()),
+            mode,
+        )
+        .unwrap()
     }) {
         out.push(("gpu", g[0].iter().map(|v| v.as_dvec3()).collect()));
     }

@@ -16,6 +16,7 @@
 pub mod blend;
 pub mod sample;
 pub mod spline;
+pub mod weights;
 
 use glam::DVec4;
 use serde::{Deserialize, Serialize};
@@ -186,6 +187,8 @@ pub struct Clip {
     /// The last key time over all channels (0 for a clip without keys).
     pub duration: f64,
     pub wrap: Wrap,
+    /// Morph-target weight channels ([`weights`]), one a node at most.
+    pub weights: Vec<weights::WeightChannel>,
 }
 
 impl Clip {
@@ -199,7 +202,24 @@ impl Clip {
             channels,
             duration,
             wrap,
+            weights: Vec::new(),
         }
+    }
+
+    /// The clip with morph-weight channels; its duration covers their keys.
+    pub fn with_weights(mut self, weights: Vec<weights::WeightChannel>) -> Clip {
+        for w in &weights {
+            if let Some(&t) = w.times.last() {
+                self.duration = self.duration.max(t);
+            }
+        }
+        self.weights = weights;
+        self
+    }
+
+    /// The weight channel on `node`, if any.
+    pub fn weights_of(&self, node: NodeId) -> Option<&weights::WeightChannel> {
+        self.weights.iter().find(|w| w.node == node)
     }
 
     /// Distinct interpolations used, for `info`.

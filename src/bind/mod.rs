@@ -21,6 +21,7 @@ mod batch;
 pub mod control;
 pub mod locomotion;
 pub mod mix;
+pub mod morph;
 mod pack;
 pub mod root_motion;
 pub mod stride;
@@ -351,6 +352,26 @@ impl Binding {
             },
             warnings,
         ))
+    }
+
+    /// Placement `p`'s clip time at global time `t`: in f64, in f32 as the
+    /// GPU forms it from [`placements`](Self::placements), and a bound on
+    /// the f32 one's error before the wrap.
+    pub fn placement_clock(&self, flat: &Flat, p: u32, t: f64) -> (f64, f32, f64) {
+        const U: f64 = 1.0 / (1u64 << 24) as f64;
+        let m = self.maps.as_deref().unwrap_or(&flat.placement_time)[p as usize];
+        let (_, duration, wrap) = self.placement_clip[p as usize];
+        let [offset, speed, d32, _] = self.placements[p as usize];
+        let t32 = wrap_f32(offset + speed * t as f32, d32, wrap);
+        let err = 4.0 * U * (m.offset.abs() + (m.speed * t).abs() + duration)
+            + m.speed.abs() * U * t.abs();
+        (wrap_time(m.apply(t), duration, wrap), t32, err)
+    }
+
+    /// Whether placements' clocks change per frame (blended layers,
+    /// locomotion, travel), so that no single clip clock drives them.
+    pub fn clocks_vary(&self) -> bool {
+        self.mix.is_some() || self.travel.is_some() || self.maps.is_some()
     }
 
     /// The clip placement `p` plays (index into `Scene::clips`).

@@ -377,6 +377,28 @@ pub struct Setup<'a> {
     pub flat: Flat,
     pub rest32: Vec<Affine32>,
     pub anim: Option<(Binding, &'a Clip)>,
+    /// The morphed slots and their weights' keys.
+    pub morphs: crate::bind::morph::Morphs,
+}
+
+impl Setup<'_> {
+    /// Slot `slot`'s morph weights at `t` in f64 and their f32 error
+    /// bounds; `None` if it is not morphed.
+    pub fn morph_weights_f64(&self, slot: usize, t: f64) -> Option<(Vec<f64>, Vec<f64>)> {
+        let i = self.morphs.index(slot)?;
+        let binding = self.anim.as_ref().map(|(b, _)| b);
+        Some(
+            self.morphs
+                .weights_f64(self.scene, &self.flat, binding, i, t),
+        )
+    }
+
+    /// Every morphed slot's weights at `t` in f32, as the GPU samples them
+    /// (slice one with `morphs.of`).
+    pub fn morph_weights_f32(&self, t: f64) -> Vec<f32> {
+        let binding = self.anim.as_ref().map(|(b, _)| b);
+        self.morphs.weights_f32(binding, &self.flat, t as f32)
+    }
 }
 
 /// The latest time a command shows a locomotion grid at: its controls are
@@ -463,11 +485,13 @@ impl<'a> Setup<'a> {
                 }
             }
         }
+        let morphs = crate::bind::morph::Morphs::new(scene, &flat, anim.as_ref().map(|(b, _)| b))?;
         let setup = Setup {
             scene,
             flat,
             rest32,
             anim,
+            morphs,
         };
         setup.check_times(&[args.time])?;
         Ok(setup)

@@ -100,7 +100,15 @@ fn vertices(
     let (name, meshes) = if backend == Backend::Gpu {
         let ctx = open_gpu(desc)?;
         let anim = setup.anim.as_ref().map(|(b, _)| (b, t as f32));
-        let result = gpu::skin::vertices_once(&ctx, scene, flat, &setup.rest32, anim, &drawn, mode);
+        let result = gpu::skin::vertices_once(
+            &ctx,
+            scene,
+            flat,
+            &setup.rest32,
+            anim,
+            (&drawn, &setup.morphs),
+            mode,
+        );
         finish_gpu(ctx)?;
         let positions = result?;
         let meshes = drawn
@@ -114,7 +122,8 @@ fn vertices(
         let meshes = drawn
             .into_iter()
             .map(|d| {
-                let p = skin::positions_f64(scene, &d, &worlds, mode);
+                let w = setup.morph_weights_f64(d.slot, t).map(|w| w.0);
+                let p = skin::morphed_positions_f64(scene, &d, &worlds, mode, w.as_deref());
                 Vertices {
                     primitive: d,
                     positions: PositionList::F64(p.iter().flat_map(|v| v.to_array()).collect()),
@@ -124,10 +133,12 @@ fn vertices(
         ("f64", meshes)
     } else {
         let worlds = cpu::propagate_f32(&flat.parent, &setup.locals_f32(t));
+        let weights = setup.morph_weights_f32(t);
         let meshes = drawn
             .into_iter()
             .map(|d| {
-                let p = skin::positions_f32(scene, &d, &worlds, mode);
+                let w = setup.morphs.of(&weights, d.slot);
+                let p = skin::morphed_positions_f32(scene, &d, &worlds, mode, w);
                 f32s(d, p)
             })
             .collect::<Vec<_>>();

@@ -118,9 +118,18 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
         let tris: usize = m.primitives.iter().map(|p| p.indices.len() / 3).sum();
         writeln!(
             out,
-            "  mesh {i}: {} — {} primitives, {tris} triangles",
+            "  mesh {i}: {} — {} primitives, {tris} triangles{}",
             m.name.as_deref().unwrap_or("(unnamed)"),
-            m.primitives.len()
+            m.primitives.len(),
+            if m.weights.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    ", {} morph targets (default weights {:?})",
+                    m.weights.len(),
+                    m.weights
+                )
+            }
         )?;
         let levels = m.primitives.iter().map(|p| p.lods.len()).max().unwrap_or(0);
         if levels > 0 && m.solid.is_none() {
@@ -143,14 +152,24 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
     }
     writeln!(out, "animations: {}", scene.clips.len())?;
     for (i, c) in scene.clips.iter().enumerate() {
-        let interps: Vec<&str> = c.interpolations().iter().map(|i| i.name()).collect();
-        let keys: usize = c.channels.iter().map(|ch| ch.times.len()).sum();
+        let mut interps: Vec<&str> = c.interpolations().iter().map(|i| i.name()).collect();
+        for w in &c.weights {
+            if !interps.contains(&w.interpolation.name()) {
+                interps.push(w.interpolation.name());
+            }
+        }
+        let keys: usize = c.channels.iter().map(|ch| ch.times.len()).sum::<usize>()
+            + c.weights.iter().map(|w| w.times.len()).sum::<usize>();
+        let weights = match c.weights.len() {
+            0 => String::new(),
+            n => format!(" (and {n} of morph weights)"),
+        };
         writeln!(
             out,
-            "  animation {i}: {} — {:.3} s, {} channels, {keys} keys, {}, wrap {:?}",
+            "  animation {i}: {} — {:.3} s, {} channels{weights}, {keys} keys, {}, wrap {:?}",
             c.name.as_deref().unwrap_or("(unnamed)"),
             c.duration,
-            c.channels.len(),
+            c.channels.len() + c.weights.len(),
             if interps.is_empty() {
                 "no keys".to_string()
             } else {

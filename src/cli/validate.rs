@@ -101,7 +101,14 @@ fn validate(
         let skinner = Guard::new(
             &ctx,
             if skinned {
-                gpu::skin::Skinner::new(&ctx, scene, &drawn, p.worlds_buffer(), mode, true)?
+                gpu::skin::Skinner::new(
+                    &ctx,
+                    scene,
+                    (&drawn, &setup.morphs),
+                    p.worlds_buffer(),
+                    mode,
+                    true,
+                )?
             } else {
                 None
             },
@@ -118,7 +125,7 @@ fn validate(
             let (gt, mut gpu_worlds) =
                 p.run_checked_frame_then(&ctx, animator.as_ref().map(|a| (a, t as f32)), |cmd| {
                     if let Some(s) = &*skinner {
-                        s.record(&ctx, cmd);
+                        s.record(&ctx, cmd, t as f32);
                     }
                 })?;
             if let Some(k) = &perturb {
@@ -152,7 +159,7 @@ fn validate(
                 let read = s.read(&ctx)?;
                 let gpu_vertex = |i: usize| s.output(&read, i);
                 let check = VertexCheck {
-                    scene,
+                    setup: &setup,
                     drawn: &drawn,
                     mode,
                     tolerance_scale,
@@ -258,7 +265,7 @@ fn print_json(setup: &Setup, checks: &Checks, timing: &Timing) -> anyhow::Result
 
 /// What checks each drawn vertex of a frame against f64.
 struct VertexCheck<'a> {
-    scene: &'a Scene,
+    setup: &'a Setup<'a>,
     drawn: &'a [skin::DrawnPrimitive],
     mode: Skinning,
     tolerance_scale: f64,
@@ -277,18 +284,22 @@ impl VertexCheck<'_> {
         [cpu_worlds, gpu_worlds]: [&[crate::math::Affine32]; 2],
         gpu_vertex: &dyn Fn(usize) -> Option<&'r [[f32; 4]]>,
     ) {
-        let (scene, mode, k) = (self.scene, self.mode, self.tolerance_scale);
+        let (scene, mode, k) = (self.setup.scene, self.mode, self.tolerance_scale);
+        let weights32 = self.setup.morph_weights_f32(t);
         for (i, d) in self.drawn.iter().enumerate() {
-            let truth = skin::positions_f64(scene, d, reference, mode);
-            let tol = compare::skinned_vertex_bounds(scene, d, reference, bounds, mode);
-            let cpu = skin::positions_f32(scene, d, cpu_worlds, mode);
+            let morph = self.setup.morph_weights_f64(d.slot, t);
+            let morph = morph.as_ref().map(|(w, e)| (w.as_slice(), e.as_slice()));
+            let truth = skin::morphed_positions_f64(scene, d, reference, mode, morph.map(|m| m.0));
+            let tol = compare::skinned_vertex_bounds(scene, d, (reference, bounds), mode, morph);
+            let w32 = self.setup.morphs.of(&weights32, d.slot);
+            let cpu = skin::morphed_positions_f32(scene, d, cpu_worlds, mode, w32);
             cpu_v.add(d, &truth, &cpu, &tol, k, t);
             let gpu: Vec<glam::Vec3> = match gpu_vertex(i) {
                 Some(v) => v
                     .iter()
                     .map(|v| glam::Vec3::new(v[0], v[1], v[2]))
                     .collect(),
-                None => skin::positions_f32(scene, d, gpu_worlds, mode),
+                None => skin::morphed_positions_f32(scene, d, gpu_worlds, mode, w32),
             };
             gpu_v.add(d, &truth, &gpu, &tol, k, t);
         }

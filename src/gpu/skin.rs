@@ -51,6 +51,11 @@ struct Params {
     f: u32,
     mode: u32,
     g: u32,
+    /// skin_vertices: the primitive's morph targets. morph_weights: the
+    /// frame's time (f32 bits).
+    h: u32,
+    time: f32,
+    pad: [u32; 2],
 }
 
 /// u32 words per vertex record (four vec4).
@@ -61,6 +66,10 @@ const RECORDS: usize = 3;
 const SKINNED: usize = 5;
 const RIGID: usize = 7;
 const BOUNDS: usize = 9;
+const DELTAS: usize = 10;
+const WEIGHTS: usize = 15;
+/// Buffers (bindings after the worlds).
+const BUFFERS: usize = 18;
 
 /// Where the draw pass finds a skinned primitive's data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -73,10 +82,13 @@ pub struct SkinDraw {
     pub mode: u32,
     /// Whether any vertex has influences 5-8 (the shader reads them only then).
     pub eight: bool,
+    /// Its morph targets (0: none).
+    pub targets: u32,
 }
 
 pub struct Skinner {
     layout: ComputeLayout,
+    weights_pipeline: vk::Pipeline,
     palette_pipeline: vk::Pipeline,
     bounds_pipeline: vk::Pipeline,
     vertex_pipeline: vk::Pipeline,
@@ -95,9 +107,11 @@ pub struct Skinner {
     steps: Vec<(Params, u32)>,
     /// The window the `skinned` output is bound through.
     skinned_window: Window,
-    /// Per skinned (mesh, primitive): its first vertex record, joints and
-    /// whether it has influences 5-8.
-    records: HashMap<(u32, usize), (u32, u32, bool)>,
+    /// Per skinned (mesh, primitive): its first vertex record, joints,
+    /// whether it has influences 5-8, and its morph targets.
+    records: HashMap<(u32, usize), (u32, u32, bool, u32)>,
+    /// Morphed slots whose weights are sampled each frame.
+    morph_slots: u32,
     /// Per skinned slot: its palette's index (the order of `skin_bounds`).
     palette_of: HashMap<usize, u32>,
     /// Readback only: per drawn primitive, its first output vertex and
@@ -116,8 +130,16 @@ type JointSpheres = (Vec<[f32; 4]>, f32);
 /// frame (zero-weight vertices), `(centre, radius)` with radius −1 where no
 /// vertex is moved; and the largest `|Σw − 1|` of a weighted vertex's
 /// blended (divided) weights.
-fn joint_spheres(scene: &Scene, mesh: u32, skin: u32, joints: usize) -> JointSpheres {
+/// A morphed mesh's vertices move up to `morph` from their rest positions
+/// (`Morphs::displacement`): each joint's sphere grows by that times its
+/// inverse bind's stretch.
+fn joint_spheres(scene: &Scene, mesh: u32, skin: u32, joints: usize, morph: f64) -> JointSpheres {
     let points = crate::skin::joint_bind_points(scene, mesh, skin);
+    let ibm = &scene.skins[skin as usize].inverse_bind;
+    let stretch = |j: usize| {
+        ibm.get(j)
+            .map_or(1.0, |b| crate::math::rotation::frob(b.matrix3))
+    };
     debug_assert_eq!(points.len(), joints + 1);
     // What the f32 division by the sum leaves of `Σw − 1`.
     let mut slack = 0.0f64;
@@ -132,16 +154,18 @@ fn joint_spheres(scene: &Scene, mesh: u32, skin: u32, joints: usize) -> JointSph
     }
     let spheres = points
         .iter()
-        .map(|pts| {
+        .enumerate()
+        .map(|(j, pts)| {
             if pts.is_empty() {
                 return [0.0, 0.0, 0.0, -1.0];
             }
+            let grow = morph * if j < joints { stretch(j) } else { 1.0 };
             let (lo, hi) = pts.iter().fold(
                 (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
                 |(lo, hi), p| (lo.min(*p), hi.max(*p)),
             );
             let c = (lo + hi) * 0.5;
-            let r = pts.iter().map(|p| p.distance(c)).fold(0.0, f64::max);
+            let r = pts.iter().map(|p| p.distance(c)).fold(0.0, f64::max) + grow;
             // Rounded outwards for f32, and a little for its products.
             let r = (r * (1.0 + 1e-5) + 1e-6 * c.length()) as f32;
             [c.x as f32, c.y as f32, c.z as f32, r]
@@ -204,7 +228,18 @@ struct Palettes {
     groups: Vec<((u32, usize), Vec<usize>)>,
 }
 
-fn palettes(scene: &Scene, drawn: &[DrawnPrimitive], skin_base: &[u32]) -> Palettes {
+fn palettes(
+    scene: &Scene,
+    drawn: &[DrawnPrimitive],
+    skin_base: &[u32],
+    morphs: &crate::bind::morph::Morphs,
+) -> Palettes {
+    let displacement = morphs.displacement(scene);
+    let morph_of = |slot: usize| {
+        morphs
+            .index(slot)
+            .map_or(u32::MAX, |i| morphs.slots[i].first)
+    };
     let mut palette_src: Vec<[u32; 2]> = Vec::new();
     let mut spheres: Vec<[f32; 4]> = Vec::new();
     let mut bound_src: Vec<[u32; 4]> = Vec::new();
@@ -228,12 +263,18 @@ fn palettes(scene: &Scene, drawn: &[DrawnPrimitive], skin_base: &[u32]) -> Palet
                     .map(|(j, &slot)| [slot as u32, b + j as u32]),
             );
             palette_src.push([d.slot as u32, 0]);
-            let (sph, slack) = sphere_cache
-                .entry((d.mesh, *skin))
-                .or_insert_with(|| joint_spheres(scene, d.mesh, *skin, joints.len()));
+            let (sph, slack) = sphere_cache.entry((d.mesh, *skin)).or_insert_with(|| {
+                let morph = displacement.get(d.mesh as usize).copied().unwrap_or(0.0);
+                joint_spheres(scene, d.mesh, *skin, joints.len(), morph)
+            });
             spheres.extend_from_slice(sph);
             palette_of.insert(d.slot, bound_src.len() as u32);
-            bound_src.push([base, joints.len() as u32 + 1, slack.to_bits(), 0]);
+            bound_src.push([
+                base,
+                joints.len() as u32 + 1,
+                slack.to_bits(),
+                morph_of(d.slot),
+            ]);
             slot_entry.insert(base);
         }
         let key = (d.mesh, d.primitive);
@@ -283,12 +324,26 @@ fn whole_worlds(ctx: &Context, w: Window) -> Result<(), GpuError> {
     )
 }
 
-/// Appends `p`'s vertex records: the position (a vec4), the eight joint
-/// indices two a word, the eight weights.
-fn vertex_records(p: &crate::mesh::Primitive, out: &mut Vec<u32>) {
-    for ((pos, j), w) in p.positions.iter().zip(&p.joints).zip(&p.weights) {
+/// Appends `p`'s vertex records: the position and its first morph delta's
+/// index (a vec4), the eight joint indices two a word, the eight weights;
+/// and its morph deltas, per vertex per target a position and a normal
+/// delta (two vec4).
+fn vertex_records(p: &crate::mesh::Primitive, out: &mut Vec<u32>, deltas: &mut Vec<[f32; 4]>) {
+    for (v, ((pos, j), w)) in p
+        .positions
+        .iter()
+        .zip(&p.joints)
+        .zip(&p.weights)
+        .enumerate()
+    {
         out.extend(pos.map(f32::to_bits));
-        out.push(0);
+        out.push(deltas.len() as u32);
+        for t in &p.targets {
+            let [x, y, z] = t.positions[v];
+            let [a, b, c] = t.normals.get(v).copied().unwrap_or([0.0; 3]);
+            deltas.push([x, y, z, 0.0]);
+            deltas.push([a, b, c, 0.0]);
+        }
         for k in 0..4 {
             out.push((j[2 * k] & 0xffff) | (j[2 * k + 1] << 16));
         }
@@ -300,13 +355,14 @@ super::guard::destroy_by_method!(Skinner);
 
 impl Skinner {
     /// Uploads what the skinned primitives of `drawn` need; `worlds` is the
-    /// propagation pass's world buffer. With `readback`, also the buffers
+    /// propagation pass's world buffer, `morphs` the morphed slots (whose
+    /// weights each frame samples first). With `readback`, also the buffers
     /// and dispatches of the compute mirror that writes every skinned vertex
     /// ([`read`](Self::read)). `None` when nothing is skinned.
     pub fn new(
         ctx: &Context,
         scene: &Scene,
-        drawn: &[DrawnPrimitive],
+        (drawn, morphs): (&[DrawnPrimitive], &crate::bind::morph::Morphs),
         worlds: Windowed,
         mode: Skinning,
         readback: bool,
@@ -330,12 +386,13 @@ impl Skinner {
             first_entry,
             palette_of,
             groups,
-        } = palettes(scene, drawn, &skin_base);
+        } = palettes(scene, drawn, &skin_base, morphs);
         if groups.is_empty() {
             return Ok(None);
         }
         whole_worlds(ctx, world_window)?;
         let (mut records_data, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut deltas, mut placement_morph) = (Vec::new(), Vec::new());
         let mut outputs = vec![None; drawn.len()];
         let mut out_base = 0u32;
         let mut records = HashMap::new();
@@ -343,12 +400,17 @@ impl Skinner {
         for ((mesh, primitive), members) in &groups {
             let p = &scene.meshes[*mesh as usize].primitives[*primitive];
             let first_record = (records_data.len() / RECORD_WORDS) as u32;
-            vertex_records(p, &mut records_data);
+            vertex_records(p, &mut records_data, &mut deltas);
             let n = p.positions.len() as u32;
             vertices_placed += n as u64 * members.len() as u64;
             let first_placement = placements.len() as u32;
             for (q, &i) in members.iter().enumerate() {
                 placements.push(first_entry[&drawn[i].slot]);
+                placement_morph.push(
+                    morphs
+                        .index(drawn[i].slot)
+                        .map_or(u32::MAX, |m| morphs.slots[m].first),
+                );
                 outputs[i] = Some((out_base + q as u32 * n, n));
             }
             let joints = drawn[members[0]].skin.as_ref().map_or(0, |s| s.1.len()) as u32;
@@ -362,8 +424,11 @@ impl Skinner {
                 f: joints,
                 mode,
                 g: eight as u32,
+                h: p.targets.len() as u32,
+                ..Default::default()
             });
-            records.insert((*mesh, *primitive), (first_record, joints, eight));
+            let targets = p.targets.len() as u32;
+            records.insert((*mesh, *primitive), (first_record, joints, eight, targets));
             out_base += n * members.len() as u32;
         }
         if !readback {
@@ -382,6 +447,15 @@ impl Skinner {
             mode,
             (records_data.len() / RECORD_WORDS) as u64,
         )?;
+        if deltas.len() as u64 * 16 > ctx.max_storage_range() {
+            return Err(GpuError::too_large(
+                "morph deltas",
+                "vertex targets",
+                deltas.len() as u64 / 2,
+                32,
+                ctx.max_storage_range(),
+            ));
+        }
         let bytes = |b: &[u8]| (b.len().max(16) as u64, b.to_vec());
         let specs: Vec<(&str, (u64, Vec<u8>))> = vec![
             ("palette_src", bytes(bytemuck::cast_slice(&palette_src))),
@@ -400,7 +474,31 @@ impl Skinner {
             ),
             ("skin bound_src", bytes(bytemuck::cast_slice(&bound_src))),
             ("skin_bounds", bytes(&vec![0u8; bound_src.len() * 32])),
+            ("morph deltas", bytes(bytemuck::cast_slice(&deltas))),
+            ("morph slots", bytes(bytemuck::cast_slice(&morphs.slots))),
+            (
+                "morph weight channels",
+                bytes(bytemuck::cast_slice(&morphs.channels)),
+            ),
+            (
+                "morph weight times",
+                bytes(bytemuck::cast_slice(&morphs.times)),
+            ),
+            (
+                "morph weight values",
+                bytes(bytemuck::cast_slice(&morphs.values)),
+            ),
+            (
+                "morph weights",
+                bytes(bytemuck::cast_slice(&morphs.defaults)),
+            ),
+            ("morph clocks", bytes(bytemuck::cast_slice(&morphs.clocks))),
+            (
+                "skin placement morphs",
+                bytes(bytemuck::cast_slice(&placement_morph)),
+            ),
         ];
+        debug_assert_eq!(specs.len(), BUFFERS);
         let upload: Vec<(&str, u64, Option<&[u8]>)> = specs
             .iter()
             .map(|(name, (size, data))| (*name, *size, Some(data.as_slice())))
@@ -408,6 +506,7 @@ impl Skinner {
         let buffers = ctx.create_storage_buffers(&upload)?;
         let s = Skinner {
             layout: ComputeLayout::null(),
+            weights_pipeline: vk::Pipeline::null(),
             palette_pipeline: vk::Pipeline::null(),
             bounds_pipeline: vk::Pipeline::null(),
             vertex_pipeline: vk::Pipeline::null(),
@@ -419,6 +518,7 @@ impl Skinner {
             steps,
             skinned_window,
             records,
+            morph_slots: morphs.slots.len() as u32,
             palette_of,
             outputs,
             skinned_vertices: out_base,
@@ -429,10 +529,12 @@ impl Skinner {
         super::build(ctx, s, |s| {
             s.layout = ctx.create_windowed_layout(
                 "skin",
-                11,
+                BUFFERS as u32 + 1,
                 &[SKINNED as u32 + 1],
                 std::mem::size_of::<Params>() as u32,
             )?;
+            s.weights_pipeline =
+                ctx.create_compute_pipeline(&s.layout, spirv!("skin", "sample_weights"))?;
             s.palette_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_palette"))?;
             s.bounds_pipeline =
@@ -457,8 +559,8 @@ impl Skinner {
     /// vertex mirror), each after a barrier on the writes before it, and a
     /// final barrier to the cull pass, the vertex shader and host and
     /// transfer reads. Record it after the propagation pass.
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer) {
-        self.record_with(ctx, cmd, None);
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
+        self.record_with(ctx, cmd, None, time);
     }
 
     /// Palette entries and readback output vertices, for per-item figures.
@@ -481,6 +583,7 @@ impl Skinner {
         propagator: &super::Propagator,
         animator: Option<(&super::animate::Animator, f32)>,
     ) -> Result<Option<[f64; 2]>, GpuError> {
+        let time = animator.map_or(0.0, |a| a.1);
         let Some(period) = ctx.info.timestamp_period_ns else {
             return Ok(None);
         };
@@ -496,7 +599,7 @@ impl Skinner {
                 // SAFETY: the pool is alive; reset before its writes.
                 unsafe { ctx.device.cmd_reset_query_pool(cmd, pool, 0, 3) };
                 propagator.record_frame(ctx, cmd, animator);
-                self.record_with(ctx, cmd, Some(pool));
+                self.record_with(ctx, cmd, Some(pool), time);
             })
             .and_then(|_| {
                 let mut stamps = [0u64; 3];
@@ -518,7 +621,13 @@ impl Skinner {
         result
     }
 
-    fn record_with(&self, ctx: &Context, cmd: vk::CommandBuffer, stamps: Option<vk::QueryPool>) {
+    fn record_with(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        stamps: Option<vk::QueryPool>,
+        time: f32,
+    ) {
         let stamp = |i: u32| {
             if let Some(q) = stamps {
                 // SAFETY: the pool was reset in this command buffer.
@@ -584,6 +693,18 @@ impl Skinner {
             };
         };
         bind(0);
+        if self.morph_slots > 0 {
+            let weights = Params {
+                a: self.morph_slots,
+                time,
+                ..Default::default()
+            };
+            dispatch(self.weights_pipeline, &weights, self.morph_slots);
+            barrier(
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::SHADER_READ,
+            );
+        }
         let palette = Params {
             a: self.entries,
             mode: self.mode,
@@ -625,11 +746,12 @@ impl Skinner {
     pub fn draw_info(&self, mesh: u32, primitive: usize) -> Option<SkinDraw> {
         self.records
             .get(&(mesh, primitive))
-            .map(|&(first_record, joints, eight)| SkinDraw {
+            .map(|&(first_record, joints, eight, targets)| SkinDraw {
                 first_record,
                 joints,
                 mode: self.mode,
                 eight,
+                targets,
             })
     }
 
@@ -640,10 +762,17 @@ impl Skinner {
     }
 
     /// What the draw pass reads: palette, rigid parts, vertex records,
-    /// bounds.
-    pub fn draw_buffers(&self) -> [&Buffer; 4] {
+    /// bounds, morph deltas and weights.
+    pub fn draw_buffers(&self) -> [&Buffer; 6] {
         let b = &self.buffers;
-        [&b[PALETTE], &b[RIGID], &b[RECORDS], &b[BOUNDS]]
+        [
+            &b[PALETTE],
+            &b[RIGID],
+            &b[RECORDS],
+            &b[BOUNDS],
+            &b[DELTAS],
+            &b[WEIGHTS],
+        ]
     }
 
     /// The skinned world positions of drawn primitive `i` (as indexed in
@@ -676,6 +805,7 @@ impl Skinner {
         ctx.destroy_pipeline(self.vertex_pipeline);
         ctx.destroy_pipeline(self.bounds_pipeline);
         ctx.destroy_pipeline(self.palette_pipeline);
+        ctx.destroy_pipeline(self.weights_pipeline);
         ctx.destroy_compute_layout(self.layout);
         for b in self.buffers.into_iter().rev() {
             ctx.destroy_buffer(b);
@@ -693,7 +823,7 @@ pub fn vertices_once(
     flat: &crate::flat::Flat,
     rest: &[Affine32],
     anim: Option<(&crate::bind::Binding, f32)>,
-    drawn: &[DrawnPrimitive],
+    (drawn, morphs): (&[DrawnPrimitive], &crate::bind::morph::Morphs),
     mode: Skinning,
 ) -> Result<Vec<Vec<glam::Vec3>>, GpuError> {
     use super::Guard;
@@ -709,12 +839,13 @@ pub fn vertices_once(
     );
     let skinner = Guard::new(
         ctx,
-        Skinner::new(ctx, scene, drawn, p.worlds_buffer(), mode, true)?,
+        Skinner::new(ctx, scene, (drawn, morphs), p.worlds_buffer(), mode, true)?,
     );
     let frame = animator.as_ref().zip(anim.map(|a| a.1));
+    let time = anim.map_or(0.0, |a| a.1);
     p.run_checked_frame_then(ctx, frame, |cmd| {
         if let Some(s) = &*skinner {
-            s.record(ctx, cmd);
+            s.record(ctx, cmd, time);
         }
     })
     .and_then(|(_, worlds)| {

@@ -74,12 +74,18 @@ impl Stage {
                 Vec::new()
             }
         };
+        // The commands check the morph weights first (`cli::common::Setup`):
+        // a failure here can only come from a caller that did not.
+        let morphs = crate::bind::morph::Morphs::new(scene, flat, binding).unwrap_or_else(|e| {
+            log::warn!("morph targets are drawn at their static weights: {e}");
+            crate::bind::morph::Morphs::new(scene, flat, None).unwrap_or_default()
+        });
         let skinner = Guard::new(
             ctx,
             Skinner::new(
                 ctx,
                 scene,
-                &drawn,
+                (&drawn, &morphs),
                 propagator.worlds_buffer(),
                 skinning,
                 false,
@@ -140,7 +146,7 @@ impl Stage {
         let anim = self.animator.as_ref().map(|a| (a, time));
         self.propagator.record_frame_with(ctx, cmd, anim, queries);
         if let Some(s) = &self.skinner {
-            s.record(ctx, cmd);
+            s.record(ctx, cmd, time);
         }
     }
 

@@ -314,6 +314,9 @@ pub struct Node {
     /// [`Scene::clips`]); `None`: the clip of the placement around it.
     pub clip: Option<u32>,
     pub grid: Option<Grid>,
+    /// Its mesh's morph-target weights (glTF `node.weights`), overriding
+    /// the mesh's own.
+    pub weights: Option<Vec<f32>>,
 }
 
 impl Node {
@@ -338,6 +341,7 @@ impl Node {
             time: crate::anim::TimeMap::IDENTITY,
             clip: None,
             grid: None,
+            weights: None,
         }
     }
 }

@@ -223,7 +223,7 @@ fn template(
                 f32::from_bits(d.first_record),
                 f32::from_bits(d.joints),
                 f32::from_bits(d.mode),
-                f32::from_bits(d.eight as u32),
+                f32::from_bits(d.eight as u32 | d.targets << 1),
             ],
             None => [0.0; 4],
         },
@@ -509,6 +509,8 @@ fn level_geometry(
         base_color: p.base_color,
         double_sided: p.double_sided,
         lods: Vec::new(),
+        // Morphed by the file's vertex (`sources`), from the shared deltas.
+        targets: Vec::new(),
     };
     let sources = if sub.normals.len() == sub.positions.len() {
         used

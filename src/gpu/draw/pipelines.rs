@@ -210,11 +210,11 @@ impl Renderer {
         &mut self,
         ctx: &Context,
         worlds: Windowed,
-        skinned: Option<[&Buffer; 4]>,
+        skinned: Option<[&Buffer; 6]>,
     ) -> Result<(), GpuError> {
         let d = &ctx.device;
         // Binding 0, the visible list, is seen through a window.
-        let bindings: Vec<_> = (0..5)
+        let bindings: Vec<_> = (0..7)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
@@ -251,10 +251,10 @@ impl Renderer {
                 )
                 .call("vkCreatePipelineLayout")?;
         }
-        // Without skinning, bindings 2-4 (and the cull pass's 6) are never
+        // Without skinning, bindings 2-6 (and the cull pass's 6) are never
         // read: any buffer will do.
         let any = &self.buffers[VISIBLE];
-        let [palette, rigid, records, bounds] = skinned.unwrap_or([any; 4]);
+        let [palette, rigid, records, bounds, deltas, weights] = skinned.unwrap_or([any; 6]);
         self.set = ctx.create_windowed_set(
             self.set_layout,
             &[
@@ -263,6 +263,8 @@ impl Renderer {
                 Bound::Whole(palette),
                 Bound::Whole(rigid),
                 Bound::Whole(records),
+                Bound::Whole(deltas),
+                Bound::Whole(weights),
             ],
         )?;
         let pipeline =

@@ -19,7 +19,10 @@ use super::{
     Format, LoadOptions, Local, Node, NodeLabel, Scene, SceneError, affine_from_cols16,
     check_local, graph,
 };
-use crate::anim::{self, Channel, Clip, Interpolation, Wrap};
+use crate::{
+    anim::{self, Channel, Clip, Interpolation, Wrap},
+    mesh::MorphTarget,
+};
 
 thread_local! {
     static QUIET_PANICS: Cell<bool> = const { Cell::new(false) };
@@ -137,6 +140,7 @@ pub(crate) fn load_gltf(
     };
     graph::validate(&scene)?;
     check_skins(&mut scene)?;
+    skins::skin_morphed_rigid(&mut scene);
     Ok(scene)
 }
 
@@ -233,6 +237,16 @@ fn read_nodes(
             .collect();
         node.mesh = jn.mesh.map(|m| m.value() as u32);
         node.skin = jn.skin.map(|s| s.value() as u32);
+        if let Some(w) = &jn.weights {
+            if let Some(i) = w.iter().position(|x| !x.is_finite()) {
+                return Err(SceneError::Node {
+                    file: file.to_path_buf(),
+                    node: label(),
+                    problem: format!("morph weight {i} is not finite"),
+                });
+            }
+            node.weights = Some(w.clone());
+        }
         nodes.push(node);
     }
     Ok(nodes)
@@ -508,6 +522,7 @@ fn read_clips(
             message: format!("{shown}, channel {ci}: {problem}"),
         };
         let mut channels = Vec::new();
+        let mut weights = Vec::new();
         let mut skipped_weights = 0;
         for (ci, (jc, channel)) in janim.channels.iter().zip(anim.channels()).enumerate() {
             // Check what the crate's accessors would panic on before using them.
@@ -548,7 +563,19 @@ fn read_clips(
                 gltf::json::animation::Property::Rotation => anim::Path::Rotation,
                 gltf::json::animation::Property::Scale => anim::Path::Scale,
                 gltf::json::animation::Property::MorphTargetWeights => {
-                    skipped_weights += 1;
+                    match read_weight_channel(
+                        file,
+                        json,
+                        &channel,
+                        node,
+                        nodes,
+                        buffers,
+                        interpolation,
+                    ) {
+                        Ok(Some(w)) => weights.push(w),
+                        Ok(None) => skipped_weights += 1,
+                        Err(p) => return Err(err(ci, p)),
+                    }
                     continue;
                 }
             };
@@ -611,13 +638,185 @@ fn read_clips(
         }
         if skipped_weights > 0 {
             warnings.push(format!(
-                "{}: {shown}: skipped {skipped_weights} morph-weight channel(s) (morph targets are not animated)",
+                "{}: {shown}: skipped {skipped_weights} morph-weight channel(s) on nodes without morph targets",
                 file.display()
             ));
         }
-        clips.push(Clip::new(janim.name.clone(), channels, Wrap::Loop));
+        // One channel a node: the later wins, as for TRS channels.
+        let mut kept: Vec<anim::weights::WeightChannel> = Vec::new();
+        for w in weights {
+            if let Some(i) = kept.iter().position(|k| k.node == w.node) {
+                warnings.push(format!(
+                    "{}: {shown}: two morph-weight channels on node {}; the later is used",
+                    file.display(),
+                    w.node
+                ));
+                kept.remove(i);
+            }
+            kept.push(w);
+        }
+        clips.push(Clip::new(janim.name.clone(), channels, Wrap::Loop).with_weights(kept));
     }
     Ok(clips)
+}
+
+/// A primitive's morph targets, checked: at most [`MAX_MORPH_TARGETS`],
+/// each delta finite and one a vertex (a missing attribute is zero); normal
+/// deltas are dropped where the primitive has no normals (they are made
+/// flat for drawing).
+fn check_targets(
+    file: &Path,
+    shown: &str,
+    vertices: usize,
+    has_normals: bool,
+    mut targets: Vec<MorphTarget>,
+) -> Result<Vec<MorphTarget>, SceneError> {
+    let err = |message: String| SceneError::Parse {
+        file: file.to_path_buf(),
+        message: format!("{shown}: {message}"),
+    };
+    if targets.len() > MAX_MORPH_TARGETS {
+        return Err(err(format!(
+            "has {} morph targets; orrery supports up to {MAX_MORPH_TARGETS}",
+            targets.len()
+        )));
+    }
+    for (k, t) in targets.iter_mut().enumerate() {
+        for (what, d) in [("POSITION", &mut t.positions), ("NORMAL", &mut t.normals)] {
+            if d.is_empty() {
+                continue;
+            }
+            if d.len() != vertices {
+                return Err(err(format!(
+                    "morph target {k} has {} {what} deltas for {vertices} vertices",
+                    d.len()
+                )));
+            }
+            if d.iter().flatten().any(|x| !x.is_finite()) {
+                return Err(err(format!(
+                    "morph target {k}: a {what} delta is not finite"
+                )));
+            }
+        }
+        if t.positions.is_empty() {
+            t.positions = vec![[0.0; 3]; vertices];
+        }
+        if !has_normals {
+            t.normals.clear();
+        }
+    }
+    Ok(targets)
+}
+
+/// A mesh's default morph weights: the file's `weights` (one a target,
+/// finite), else zeros; every primitive must have the same number of
+/// targets.
+fn mesh_weights(
+    file: &Path,
+    mesh: &gltf::Mesh,
+    out: &crate::mesh::Mesh,
+) -> Result<Vec<f32>, SceneError> {
+    let err = |message: String| SceneError::Parse {
+        file: file.to_path_buf(),
+        message: format!("mesh {}: {message}", mesh.index()),
+    };
+    if out.primitives.is_empty() {
+        // Nothing drawn, nothing morphed.
+        return Ok(Vec::new());
+    }
+    let counts: Vec<usize> = out.primitives.iter().map(|p| p.targets.len()).collect();
+    let k = counts.iter().copied().max().unwrap_or(0);
+    if counts.iter().any(|&c| c != k) {
+        return Err(err(format!(
+            "its primitives have different numbers of morph targets ({counts:?})"
+        )));
+    }
+    match mesh.weights() {
+        None => Ok(vec![0.0; k]),
+        Some(w) if w.len() != k => Err(err(format!(
+            "has {} default weights for {k} morph targets",
+            w.len()
+        ))),
+        Some(w) if w.iter().any(|x| !x.is_finite()) => {
+            Err(err("a default morph weight is not finite".into()))
+        }
+        Some(w) => Ok(w.to_vec()),
+    }
+}
+
+/// The most morph targets a primitive may have (Bevy's limit too).
+pub const MAX_MORPH_TARGETS: usize = 256;
+
+/// How many morph targets mesh `m`'s primitives have (the most of any).
+fn morph_targets(json: &gltf::json::Root, m: usize) -> usize {
+    json.meshes.get(m).map_or(0, |mesh| {
+        mesh.primitives
+            .iter()
+            .map(|p| p.targets.as_ref().map_or(0, Vec::len))
+            .max()
+            .unwrap_or(0)
+    })
+}
+
+/// A `weights` channel on `node`: `None` where the node's mesh has no
+/// morph targets (skipped, with a note), else its keys, checked.
+#[allow(clippy::too_many_arguments)]
+fn read_weight_channel(
+    file: &Path,
+    json: &gltf::json::Root,
+    channel: &gltf::animation::Channel,
+    node: usize,
+    nodes: &[Node],
+    buffers: &[gltf::buffer::Data],
+    interpolation: anim::Interpolation,
+) -> Result<Option<anim::weights::WeightChannel>, String> {
+    let targets = nodes[node]
+        .mesh
+        .map_or(0, |m| morph_targets(json, m as usize));
+    if targets == 0 {
+        return Ok(None);
+    }
+    let input = channel.sampler().input();
+    let output = channel.sampler().output();
+    let scalar = |a: &gltf::Accessor| a.dimensions() == gltf::accessor::Dimensions::Scalar;
+    if !scalar(&input) || !scalar(&output) {
+        return Err(format!(
+            "morph weights of node {node} need SCALAR input and output accessors"
+        ));
+    }
+    let reader = channel.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    let times: Vec<f64> = no_panic(file, "reading animation input", || {
+        reader
+            .read_inputs()
+            .map(|i| i.map(f64::from).collect::<Vec<_>>())
+    })
+    .map_err(|e| e.to_string())?
+    .ok_or_else(|| format!("input accessor {} cannot be read", input.index()))?;
+    let values: Vec<f64> = no_panic(file, "reading animation output", || {
+        reader.read_outputs().and_then(|o| match o {
+            gltf::animation::util::ReadOutputs::MorphTargetWeights(w) => {
+                Some(w.into_f32().map(f64::from).collect::<Vec<_>>())
+            }
+            _ => None,
+        })
+    })
+    .map_err(|e| e.to_string())?
+    .ok_or_else(|| {
+        format!(
+            "output accessor {} cannot be read as weights",
+            output.index()
+        )
+    })?;
+    let w = anim::weights::WeightChannel {
+        node: node as u32,
+        interpolation,
+        times,
+        targets,
+        values,
+    };
+    w.check()
+        .map_err(|p| format!("morph weights of node {node}: {p}"))?;
+    Ok(Some(w))
 }
 
 /// Reads every mesh's triangle primitives (positions; normals, flat when
@@ -685,6 +884,15 @@ fn read_meshes(
                     })
                     .map(|t| t.into_f32().collect())
                     .unwrap_or_default();
+                // Morph targets' position and normal deltas (sparse
+                // accessors included); tangents are not drawn.
+                let targets: Vec<MorphTarget> = r
+                    .read_morph_targets()
+                    .map(|(p, n, _)| MorphTarget {
+                        positions: p.map(|i| i.collect()).unwrap_or_default(),
+                        normals: n.map(|i| i.collect()).unwrap_or_default(),
+                    })
+                    .collect();
                 (
                     positions,
                     normals,
@@ -693,9 +901,19 @@ fn read_meshes(
                     sets,
                     has_skin_attributes,
                     uvs,
+                    targets,
                 )
             })?;
-            let (Some(positions), normals, colors, indices, sets, has_skin_attributes, uvs) = read
+            let (
+                Some(positions),
+                normals,
+                colors,
+                indices,
+                sets,
+                has_skin_attributes,
+                uvs,
+                targets,
+            ) = read
             else {
                 warnings.push(format!(
                     "{}: {shown}: no readable POSITION data; not drawn",
@@ -753,6 +971,8 @@ fn read_meshes(
             let indices: Vec<u32> = indices[..indices.len() / 3 * 3].to_vec();
             let (joints, weights) =
                 skin_attributes(file, &shown, positions.len(), sets, has_skin_attributes)?;
+            let targets =
+                check_targets(file, &shown, positions.len(), !normals.is_empty(), targets)?;
             let mut primitive = Primitive {
                 positions,
                 normals,
@@ -765,10 +985,12 @@ fn read_meshes(
                 base_color: pbr.base_color_factor(),
                 double_sided: material.double_sided(),
                 lods: vec![],
+                targets,
             };
             primitive.build_lods();
             out.primitives.push(primitive);
         }
+        out.weights = mesh_weights(file, &mesh, &out)?;
         meshes.push(out);
     }
     Ok(meshes)

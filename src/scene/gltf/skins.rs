@@ -207,3 +207,57 @@ pub(super) fn check_skins(scene: &mut Scene) -> Result<(), SceneError> {
     }
     Ok(())
 }
+
+/// Morphed meshes are drawn by the skinning pass, which applies morph
+/// targets before it blends (glTF's order). A node that draws a morphed mesh
+/// without a skin gets one of its own: one joint, itself, with an identity
+/// inverse bind, every vertex weighing it fully, so it is placed by its
+/// own world, as a rigid node is. A morphed mesh that skinned nodes use too
+/// is copied for the rigid ones.
+pub(super) fn skin_morphed_rigid(scene: &mut Scene) {
+    let skinned_mesh: Vec<bool> = (0..scene.meshes.len() as u32)
+        .map(|m| {
+            scene
+                .nodes
+                .iter()
+                .any(|n| n.mesh == Some(m) && n.skin.is_some())
+        })
+        .collect();
+    let mut own_copy: std::collections::HashMap<u32, u32> = Default::default();
+    for i in 0..scene.nodes.len() {
+        let Some(m) = scene.nodes[i].mesh else {
+            continue;
+        };
+        if scene.nodes[i].skin.is_some() || scene.meshes[m as usize].weights.is_empty() {
+            continue;
+        }
+        let mesh = if skinned_mesh[m as usize] {
+            *own_copy.entry(m).or_insert_with(|| {
+                let mut copy = scene.meshes[m as usize].clone();
+                for p in &mut copy.primitives {
+                    p.joints.clear();
+                    p.weights.clear();
+                }
+                scene.meshes.push(copy);
+                (scene.meshes.len() - 1) as u32
+            })
+        } else {
+            m
+        };
+        // No skinned node uses `mesh`: influences it may carry are unused.
+        for p in &mut scene.meshes[mesh as usize].primitives {
+            let mut one = [0.0; 8];
+            one[0] = 1.0;
+            p.joints = vec![[0; 8]; p.positions.len()];
+            p.weights = vec![one; p.positions.len()];
+        }
+        scene.skins.push(crate::scene::Skin {
+            name: Some(format!("morph targets of node {i} (its own world)")),
+            joints: vec![i as u32],
+            inverse_bind: vec![glam::DAffine3::IDENTITY],
+            skeleton: None,
+        });
+        scene.nodes[i].mesh = Some(mesh);
+        scene.nodes[i].skin = Some((scene.skins.len() - 1) as u32);
+    }
+}

@@ -145,6 +145,7 @@ impl Mesh {
             name: self.name().cloned(),
             primitives: vec![primitive],
             solid: Some(solid),
+            weights: vec![],
         }
     }
 
