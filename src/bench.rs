@@ -37,10 +37,18 @@ pub enum Shape {
     /// Fox.glb placements (skinned, textured, each at its own clock), as
     /// many as fit the node count.
     Skinned,
+    /// MorphStressTest placements (eight morph targets a vertex, the Pulse
+    /// clip's weights on each placement's own clock), three nodes each
+    /// (`--sizes 3072`: 1,024 placements).
+    Morph,
 }
 
 /// The Fox sample (CC0), embedded for the skinned shape.
 const FOX_GLB: &[u8] = include_bytes!("../scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb");
+/// MorphStressTest (CC BY 4.0, © 2021 Analytical Graphics, Inc.), embedded
+/// for the morph shape.
+const MORPH_GLB: &[u8] =
+    include_bytes!("../scenes/gltf/khronos/MorphStressTest/glTF-Binary/MorphStressTest.glb");
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Measurement {
@@ -86,10 +94,12 @@ pub const BLEND_LAYERS: usize = 4;
 /// (per vertex) beside a GPU copy of the vertex pass's bytes, CPU f32
 /// skinning on one thread beside a CPU copy of its input bytes (both in the
 /// `--skinning` blend).
-pub const SKIN_STAGES: [&str; 5] = [
+pub const SKIN_STAGES: [&str; 7] = [
     "gpu_skin_palette",
     "gpu_skin_vertices",
     "gpu_skin_copy",
+    "gpu_morph",
+    "gpu_morph_copy",
     "cpu_skin_1t",
     "cpu_skin_copy_1t",
 ];
@@ -160,6 +170,24 @@ pub fn shape_scene(shape: Shape, nodes: usize) -> Result<Scene, SceneError> {
             let per_fox = flat::flatten(&fox).len() + 1;
             let duration = fox.clips.iter().map(|c| c.duration).fold(0.0, f64::max);
             fox.instanced((n / per_fox).max(1) as u64, 250.0, duration)?
+        }
+        Shape::Morph => {
+            let mut cubes = crate::scene::gltf::load_gltf(
+                std::path::Path::new("builtin-morph-stress-test.glb"),
+                MORPH_GLB,
+                &Default::default(),
+            )?;
+            // Pulse (every target at once) as clip 0, the one bound.
+            if let Some(p) = cubes
+                .clips
+                .iter()
+                .position(|c| c.name.as_deref() == Some("Pulse"))
+            {
+                cubes.clips.swap(0, p);
+            }
+            let duration = cubes.clips.first().map_or(1.0, |c| c.duration);
+            let per_cube = flat::flatten(&cubes).len() + 2;
+            cubes.instanced((n / per_cube).max(1) as u64, 6.0, duration)?
         }
         Shape::Chain | Shape::Wide | Shape::Random => {
             let mut nodes: Vec<Node> = (0..n as u64)
@@ -540,13 +568,13 @@ fn measure_gpu(
     }
     // Skinning: the GPU passes from timestamps beside a copy kernel of the
     // vertex pass's bytes, and the CPU's f32 linear skinning.
-    let skin = if shape == Shape::Skinned && failure.is_none() {
+    let skin = if matches!(shape, Shape::Skinned | Shape::Morph) && failure.is_none() {
         Some(measure_skinning(
             ctx,
             scene,
             flat,
             &p,
-            animator.as_ref(),
+            animator.as_ref().zip(binding),
             frames,
             opts.skinning,
         ))
@@ -683,13 +711,23 @@ fn measure_skinning(
     scene: &Scene,
     flat: &Flat,
     p: &Propagator,
-    animator: Option<&Animator>,
+    anim: Option<(&Animator, &Binding)>,
     frames: usize,
     mode: crate::skin::Skinning,
 ) -> Result<Vec<SkinStage>, BenchError> {
     use crate::{gpu::skin::Skinner, skin};
     let drawn = skin::drawn_primitives(scene, flat)?;
-    let morphs = crate::bind::morph::Morphs::new(scene, flat, None)?;
+    let morphs = crate::bind::morph::Morphs::new(scene, flat, anim.map(|a| a.1))?;
+    let animator = anim.map(|a| a.0);
+    // Morph targets the vertex pass adds, summed over its vertices.
+    let targets: u64 = drawn
+        .iter()
+        .filter(|d| d.skin.is_some())
+        .map(|d| {
+            let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
+            (p.positions.len() * p.targets.len()) as u64
+        })
+        .sum();
     let Some(skinner) = Skinner::new(ctx, scene, (&drawn, &morphs), p.worlds_buffer(), mode, true)?
     else {
         return Ok(Vec::new());
@@ -697,12 +735,12 @@ fn measure_skinning(
     let (entries, vertices) = skinner.counts();
     // The vertex pass (the compute mirror of the draw's vertex shader) reads
     // a 64-byte record and writes a 16-byte position per vertex: a copy
-    // kernel of 96-byte items (48 in, 48 out), 5/6 of one per vertex.
+    // kernel of 96-byte items (48 in, 48 out), 5/6 of one per vertex. A
+    // morphed vertex also reads 32 bytes of deltas and a 4-byte weight a
+    // target.
     let skinner = Guard::new(ctx, skinner);
-    let copy = Guard::new(
-        ctx,
-        CopyKernel::new(ctx, (vertices as usize * 5).div_ceil(6))?,
-    );
+    let bytes = 80 * vertices as u64 + 36 * targets;
+    let copy = Guard::new(ctx, CopyKernel::new(ctx, bytes.div_ceil(96) as usize)?);
     let (mut palette, mut verts, mut copies) = (Vec::new(), Vec::new(), Vec::new());
     let mut failure = None;
     for f in 0..frames + 1 {
@@ -728,18 +766,28 @@ fn measure_skinning(
     }
     let mut out = Vec::new();
     let per = |ms: f64, n: u32| ms * 1e6 / n.max(1) as f64;
+    let morphed = targets > 0;
+    let per_target = |ms: f64| ms * 1e6 / targets.max(1) as f64;
     if !palette.is_empty() {
         let (a, b) = (median(palette), median(verts));
         out.push(("gpu_skin_palette", a, ("joint", per(a, entries))));
         out.push(("gpu_skin_vertices", b, ("vertex", per(b, vertices))));
+        if morphed {
+            out.push(("gpu_morph", b, ("vertex·target", per_target(b))));
+        }
     }
     if !copies.is_empty() {
         let c = median(copies);
         out.push(("gpu_skin_copy", c, ("vertex", per(c, vertices))));
+        if morphed {
+            out.push(("gpu_morph_copy", c, ("vertex·target", per_target(c))));
+        }
     }
-    // CPU: f32 linear skinning of every placement from the rest pose's
-    // worlds, beside a copy of the vertex data it reads.
+    // CPU: f32 skinning (morphed first, at the weights of time 0) of every
+    // placement from the rest pose's worlds, beside a copy of the vertex
+    // data it reads.
     let worlds = cpu::propagate_f32(&flat.parent, &cpu::locals_f32(&flat.local));
+    let weights = morphs.weights_f32(anim.map(|a| a.1), flat, 0.0);
     let mut sink = Vec::with_capacity(vertices as usize);
     let src: Vec<u8> = drawn
         .iter()
@@ -750,6 +798,11 @@ fn measure_skinning(
                 .iter()
                 .chain(bytemuck::cast_slice::<[u32; 8], u8>(&p.joints))
                 .chain(bytemuck::cast_slice::<[f32; 8], u8>(&p.weights))
+                .chain(
+                    p.targets
+                        .iter()
+                        .flat_map(|t| bytemuck::cast_slice::<[f32; 3], u8>(&t.positions)),
+                )
                 .copied()
                 .collect::<Vec<u8>>()
         })
@@ -761,7 +814,8 @@ fn measure_skinning(
             &mut || {
                 sink.clear();
                 for d in drawn.iter().filter(|d| d.skin.is_some()) {
-                    sink.extend(skin::positions_f32(scene, d, &worlds, mode));
+                    let w = morphs.of(&weights, d.slot);
+                    sink.extend(skin::morphed_positions_f32(scene, d, &worlds, mode, w));
                 }
                 std::hint::black_box(&sink);
             },

@@ -270,12 +270,17 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
             .collect();
         if !skin.is_empty() {
             println!(
-                "{:<7} {:>9}  {}; vertices/copy {}, cpu/copy {}",
+                "{:<7} {:>9}  {}; vertices/copy {}, cpu/copy {}{}",
                 "",
                 "",
                 skin.join(", "),
                 ratio("gpu_skin_vertices", "gpu_skin_copy"),
-                ratio("cpu_skin_1t", "cpu_skin_copy_1t")
+                ratio("cpu_skin_1t", "cpu_skin_copy_1t"),
+                if get("gpu_morph").is_some() {
+                    format!(", gpu_morph/copy {}", ratio("gpu_morph", "gpu_morph_copy"))
+                } else {
+                    String::new()
+                }
             );
         }
     }
