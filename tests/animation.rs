@@ -645,15 +645,23 @@ fn bad_gltf_animations_fail_cleanly() {
 }
 
 #[test]
-fn morph_weight_channels_are_skipped_with_a_note() {
+fn morph_weight_channels_are_read_as_weights() {
     let s = load("scenes/gltf/khronos/AnimatedMorphCube/glTF/AnimatedMorphCube.gltf");
     assert_eq!(s.clips.len(), 1);
-    assert!(s.clips[0].channels.is_empty());
+    let c = &s.clips[0];
+    assert!(c.channels.is_empty());
+    assert_eq!(c.weights.len(), 1, "one weights channel");
+    let w = &c.weights[0];
+    assert_eq!((w.node, w.targets, w.times.len()), (0, 2, 127));
+    assert!((c.duration - w.times[126]).abs() < 1e-12);
     assert!(
-        s.warnings.iter().any(|w| w.contains("morph-weight")),
+        !s.warnings.iter().any(|w| w.contains("morph")),
         "{:?}",
         s.warnings
     );
+    // The rigid morphed node is skinned by its own world.
+    assert_eq!(s.nodes[0].skin, Some(s.skins.len() as u32 - 1));
+    assert_eq!(s.skins.last().unwrap().joints, vec![0]);
 }
 
 #[test]

@@ -528,3 +528,34 @@ fn the_culling_spheres_hold_every_morphed_vertex() {
         p.destroy(ctx);
     });
 }
+
+#[test]
+fn bench_measures_the_morph_stage() {
+    common::with_gpu("bench morph", |ctx| {
+        let m = orrery::bench::measure(
+            ctx,
+            None,
+            orrery::bench::Shape::Morph,
+            30,
+            &orrery::bench::Options {
+                frames: 2,
+                draw_size: (64, 64),
+                ..Default::default()
+            },
+        )
+        .expect("bench the morph shape")
+        .0;
+        for stage in ["gpu_morph", "gpu_morph_copy"] {
+            let s = m
+                .iter()
+                .find(|x| x.stage == stage)
+                .unwrap_or_else(|| panic!("{stage} measured"));
+            let (item, ns) = s.per_item.expect("a per-item figure");
+            assert_eq!(item, "vertex·target");
+            assert!(ns > 0.0 && ns.is_finite(), "{stage}: {ns} ns/{item}");
+        }
+        // Ten placements of one node, each under a holder and a grid cell,
+        // and the grid's root.
+        assert_eq!(m[0].nodes, 10 * 3 + 1, "nodes of ten placed cubes");
+    });
+}

@@ -483,7 +483,7 @@ fn blended_roots_never_lag_a_wrap_in_f32() {
         .lines()
         .filter_map(|l| {
             let w: Vec<&str> = l.split_whitespace().collect();
-            (w.len() == 8 && (w[2] == "gpu" || w[2] == "cpu-f32"))
+            (w.len() == 9 && (w[2] == "gpu" || w[2] == "cpu-f32"))
                 .then(|| (l, w[3].parse().expect("a position error")))
         })
         .collect();

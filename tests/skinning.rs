@@ -578,6 +578,11 @@ fn bench_measures_the_skinning_stages() {
         .expect("bench the skinned shape")
         .0;
         for stage in orrery::bench::SKIN_STAGES {
+            if stage.starts_with("gpu_morph") {
+                // The morph shape's own (tests/morph.rs).
+                assert!(m.iter().all(|x| x.stage != stage), "{stage} on foxes");
+                continue;
+            }
             let s = m
                 .iter()
                 .find(|x| x.stage == stage)

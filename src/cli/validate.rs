@@ -70,11 +70,10 @@ fn validate(
     let flat = &setup.flat;
     let perturb = Perturbation::from_env()?;
     let ctx = open_gpu(desc)?;
-    let mut cpu_report = compare::Report::empty("cpu-f32");
-    let mut gpu_report = compare::Report::empty("gpu");
+    let report = compare::Report::empty;
+    let (mut cpu_report, mut gpu_report) = (report("cpu-f32"), report("gpu"));
     // The same against the probabilistic bound.
-    let mut cpu_probable = compare::Report::empty("cpu-f32");
-    let mut gpu_probable = compare::Report::empty("gpu");
+    let (mut cpu_probable, mut gpu_probable) = (report("cpu-f32"), report("gpu"));
     // Skinned scenes also check every drawn vertex (in the --skinning mode).
     let drawn = skin::drawn_primitives(scene, flat)?;
     let skinned = drawn.iter().any(|d| d.skin.is_some());
@@ -132,29 +131,21 @@ fn validate(
                 k.apply(&mut gpu_worlds, flat)?;
             }
             timing.add_gpu(gt, setup.anim.is_some());
-            let sampled = match &setup.anim {
-                Some((b, _)) => b.local_errors(&setup.scene.clips, flat, t),
-                None => Vec::new(),
-            };
-            let bounds = compare::error_bounds(&flat.parent, &locals64, &reference, &sampled);
-            let probable =
-                compare::probable_bounds(&flat.parent, &locals64, &reference, &sampled, &bounds);
-            for (report, worlds, bounds) in [
-                (&mut cpu_report, &cpu_worlds, &bounds),
-                (&mut gpu_report, &gpu_worlds, &bounds),
-                (&mut cpu_probable, &cpu_worlds, &probable),
-                (&mut gpu_probable, &gpu_worlds, &probable),
-            ] {
-                let r = compare::compare(
-                    &report.backend,
-                    &flat.level_offsets,
-                    &reference,
-                    bounds,
-                    worlds,
-                    tolerance_scale,
-                );
-                report.merge(r, t);
-            }
+            let reports = [
+                &mut cpu_report,
+                &mut gpu_report,
+                &mut cpu_probable,
+                &mut gpu_probable,
+            ];
+            let worlds = [cpu_worlds.as_slice(), gpu_worlds.as_slice()];
+            let bounds = check_frame(
+                &setup,
+                t,
+                (&locals64, &reference),
+                worlds,
+                reports,
+                tolerance_scale,
+            );
             if let (Some(reports), Some(s)) = (&mut vertex_reports, &*skinner) {
                 let read = s.read(&ctx)?;
                 let gpu_vertex = |i: usize| s.output(&read, i);
@@ -202,29 +193,76 @@ fn validate(
             .as_ref()
             .is_none_or(|r| r.iter().all(|v| v.pass));
 
-    let reports = [&cpu_report, &gpu_report];
-    let probable = [&cpu_probable, &gpu_probable];
-    if how.json {
-        let checks = Checks {
-            reports: &reports,
-            probable: &probable,
-            strict: how.strict,
-            vertices: vertex_reports.as_ref(),
-            pass,
-        };
-        print_json(&setup, &checks, &timing)?;
-    } else {
-        print_reports(&setup, [&reports, &probable], &timing, times)?;
-        print_probable(&setup, &probable, how.strict, times)?;
-        if let Some(r) = &vertex_reports {
-            print_vertex_reports(r, times.len() > 1)?;
-        }
-    }
+    let checks = Checks {
+        reports: &[&cpu_report, &gpu_report],
+        probable: &[&cpu_probable, &gpu_probable],
+        strict: how.strict,
+        vertices: vertex_reports.as_ref(),
+        pass,
+    };
+    print_checks(&setup, &checks, how.json, &timing, times)?;
     Ok(if pass {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     })
+}
+
+/// The run's reports, as JSON or as the tables and verdict lines.
+fn print_checks(
+    setup: &Setup,
+    checks: &Checks,
+    json: bool,
+    timing: &Timing,
+    times: &[f64],
+) -> anyhow::Result<()> {
+    if json {
+        return print_json(setup, checks, timing);
+    }
+    print_reports(setup, [checks.reports, checks.probable], timing, times)?;
+    print_probable(setup, checks.probable, checks.strict, times)?;
+    if let Some(r) = checks.vertices {
+        print_vertex_reports(r, times.len() > 1)?;
+    }
+    Ok(())
+}
+
+/// Frame `t`'s rigorous and probabilistic bounds, and the CPU's and the
+/// GPU's `worlds` checked against each into `reports` (CPU, GPU, then both
+/// against the probabilistic bound). Returns the rigorous bounds.
+fn check_frame(
+    setup: &Setup,
+    t: f64,
+    (locals64, reference): (&[glam::DAffine3], &[glam::DAffine3]),
+    [cpu_worlds, gpu_worlds]: [&[crate::math::Affine32]; 2],
+    reports: [&mut compare::Report; 4],
+    tolerance_scale: f64,
+) -> Vec<[[f64; 4]; 3]> {
+    let flat = &setup.flat;
+    let sampled = match &setup.anim {
+        Some((b, _)) => b.local_errors(&setup.scene.clips, flat, t),
+        None => Vec::new(),
+    };
+    let bounds = compare::error_bounds(&flat.parent, locals64, reference, &sampled);
+    let probable = compare::probable_bounds(&flat.parent, locals64, reference, &sampled, &bounds);
+    let [cpu, gpu, cpu_p, gpu_p] = reports;
+    for (report, worlds, bounds) in [
+        (cpu, cpu_worlds, &bounds),
+        (gpu, gpu_worlds, &bounds),
+        (cpu_p, cpu_worlds, &probable),
+        (gpu_p, gpu_worlds, &probable),
+    ] {
+        let r = compare::compare(
+            &report.backend,
+            &flat.level_offsets,
+            reference,
+            bounds,
+            worlds,
+            tolerance_scale,
+        );
+        report.merge(r, t);
+    }
+    bounds
 }
 
 /// A run's reports and verdict.

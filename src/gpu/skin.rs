@@ -294,9 +294,28 @@ fn palettes(
     }
 }
 
-/// Refuses a palette or vertex buffer past one storage binding (`limit`).
-fn check_fits(limit: u64, entries: u64, mode: u32, vertices: u64) -> Result<(), GpuError> {
+/// Inverse binds: an identity (for the node's own world), then each
+/// skin's; and where each skin's start.
+fn inverse_binds(scene: &Scene) -> (Vec<Affine32>, Vec<u32>) {
+    let mut inverse_bind = vec![Affine32::IDENTITY];
+    let mut skin_base = Vec::new();
+    for s in &scene.skins {
+        skin_base.push(inverse_bind.len() as u32);
+        inverse_bind.extend(s.inverse_bind.iter().map(Affine32::from_daffine));
+    }
+    (inverse_bind, skin_base)
+}
+
+/// Refuses a palette, vertex or morph buffer past one storage binding
+/// (`limit`); `vertices`: records, and (vertex, target) deltas.
+fn check_fits(
+    limit: u64,
+    entries: u64,
+    mode: u32,
+    (vertices, deltas): (u64, u64),
+) -> Result<(), GpuError> {
     for (buffer, unit, items, per) in [
+        ("morph deltas", "vertex targets", deltas, 32),
         (
             "palette rigid parts",
             "palette entries",
@@ -351,6 +370,88 @@ fn vertex_records(p: &crate::mesh::Primitive, out: &mut Vec<u32>, deltas: &mut V
     }
 }
 
+/// A skinned (mesh, primitive) and the drawn primitives placing it.
+type Group = ((u32, usize), Vec<usize>);
+
+/// The skinned primitives' vertex records and morph deltas (each stored
+/// once), their placements' palettes and first morph weights, and, with
+/// readback, the vertex mirror's dispatches and outputs, group by group.
+struct Groups {
+    records_data: Vec<u32>,
+    deltas: Vec<[f32; 4]>,
+    placements: Vec<u32>,
+    placement_morph: Vec<u32>,
+    steps: Vec<Params>,
+    outputs: Vec<Option<(u32, u32)>>,
+    out_base: u32,
+    records: HashMap<(u32, usize), (u32, u32, bool, u32)>,
+    vertices_placed: u64,
+}
+
+fn vertex_groups(
+    scene: &Scene,
+    (drawn, morphs): (&[DrawnPrimitive], &crate::bind::morph::Morphs),
+    (groups, first_entry): (&[Group], &HashMap<usize, u32>),
+    (mode, readback): (u32, bool),
+) -> Groups {
+    let (mut records_data, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut deltas, mut placement_morph) = (Vec::new(), Vec::new());
+    let mut outputs = vec![None; drawn.len()];
+    let mut out_base = 0u32;
+    let mut records = HashMap::new();
+    let mut vertices_placed = 0u64;
+    for ((mesh, primitive), members) in groups {
+        let p = &scene.meshes[*mesh as usize].primitives[*primitive];
+        let first_record = (records_data.len() / RECORD_WORDS) as u32;
+        vertex_records(p, &mut records_data, &mut deltas);
+        let n = p.positions.len() as u32;
+        vertices_placed += n as u64 * members.len() as u64;
+        let first_placement = placements.len() as u32;
+        for (q, &i) in members.iter().enumerate() {
+            placements.push(first_entry[&drawn[i].slot]);
+            placement_morph.push(
+                morphs
+                    .index(drawn[i].slot)
+                    .map_or(u32::MAX, |m| morphs.slots[m].first),
+            );
+            outputs[i] = Some((out_base + q as u32 * n, n));
+        }
+        let joints = drawn[members[0]].skin.as_ref().map_or(0, |s| s.1.len()) as u32;
+        let eight = p.weights.iter().any(|w| w[4..].iter().any(|&x| x > 0.0));
+        steps.push(Params {
+            a: first_record,
+            b: n,
+            c: first_placement,
+            d: members.len() as u32,
+            e: out_base,
+            f: joints,
+            mode,
+            g: eight as u32,
+            h: p.targets.len() as u32,
+            ..Default::default()
+        });
+        let targets = p.targets.len() as u32;
+        records.insert((*mesh, *primitive), (first_record, joints, eight, targets));
+        out_base += n * members.len() as u32;
+    }
+    if !readback {
+        steps.clear();
+        outputs.iter_mut().for_each(|o| *o = None);
+        out_base = 0;
+    }
+    Groups {
+        records_data,
+        deltas,
+        placements,
+        placement_morph,
+        steps,
+        outputs,
+        out_base,
+        records,
+        vertices_placed,
+    }
+}
+
 super::guard::destroy_by_method!(Skinner);
 
 impl Skinner {
@@ -368,17 +469,8 @@ impl Skinner {
         readback: bool,
     ) -> Result<Option<Skinner>, GpuError> {
         let (worlds, world_window) = (worlds.buffer, worlds.window);
-        let mode = match mode {
-            Skinning::Linear => 0,
-            Skinning::DualQuaternion => 1,
-        };
-        // Inverse binds: an identity (for the node's own world), then each skin's.
-        let mut inverse_bind = vec![Affine32::IDENTITY];
-        let mut skin_base = Vec::new();
-        for s in &scene.skins {
-            skin_base.push(inverse_bind.len() as u32);
-            inverse_bind.extend(s.inverse_bind.iter().map(Affine32::from_daffine));
-        }
+        let mode = mode as u32; // 0 linear, 1 dual quaternions
+        let (inverse_bind, skin_base) = inverse_binds(scene);
         let Palettes {
             src: palette_src,
             spheres,
@@ -391,71 +483,35 @@ impl Skinner {
             return Ok(None);
         }
         whole_worlds(ctx, world_window)?;
-        let (mut records_data, mut placements, mut steps) = (Vec::new(), Vec::new(), Vec::new());
-        let (mut deltas, mut placement_morph) = (Vec::new(), Vec::new());
-        let mut outputs = vec![None; drawn.len()];
-        let mut out_base = 0u32;
-        let mut records = HashMap::new();
-        let mut vertices_placed = 0u64;
-        for ((mesh, primitive), members) in &groups {
-            let p = &scene.meshes[*mesh as usize].primitives[*primitive];
-            let first_record = (records_data.len() / RECORD_WORDS) as u32;
-            vertex_records(p, &mut records_data, &mut deltas);
-            let n = p.positions.len() as u32;
-            vertices_placed += n as u64 * members.len() as u64;
-            let first_placement = placements.len() as u32;
-            for (q, &i) in members.iter().enumerate() {
-                placements.push(first_entry[&drawn[i].slot]);
-                placement_morph.push(
-                    morphs
-                        .index(drawn[i].slot)
-                        .map_or(u32::MAX, |m| morphs.slots[m].first),
-                );
-                outputs[i] = Some((out_base + q as u32 * n, n));
-            }
-            let joints = drawn[members[0]].skin.as_ref().map_or(0, |s| s.1.len()) as u32;
-            let eight = p.weights.iter().any(|w| w[4..].iter().any(|&x| x > 0.0));
-            steps.push(Params {
-                a: first_record,
-                b: n,
-                c: first_placement,
-                d: members.len() as u32,
-                e: out_base,
-                f: joints,
-                mode,
-                g: eight as u32,
-                h: p.targets.len() as u32,
-                ..Default::default()
-            });
-            let targets = p.targets.len() as u32;
-            records.insert((*mesh, *primitive), (first_record, joints, eight, targets));
-            out_base += n * members.len() as u32;
-        }
-        if !readback {
-            steps.clear();
-            outputs.iter_mut().for_each(|o| *o = None);
-            out_base = 0;
-        }
+        let Groups {
+            records_data,
+            deltas,
+            placements,
+            placement_morph,
+            steps,
+            outputs,
+            out_base,
+            records,
+            vertices_placed,
+        } = vertex_groups(
+            scene,
+            (drawn, morphs),
+            (&groups, &first_entry),
+            (mode, readback),
+        );
         // The output is bound through a window: each primitive's
         // placements are split so that a dispatch writes within one.
         let skinned_window = Window::new(out_base, 16, ctx.max_storage_range());
         let steps = split_vertex_steps(&steps, skinned_window)?;
         // Every other buffer is one storage binding: refuse what does not fit one.
+        let vertices = (records_data.len() / RECORD_WORDS) as u64;
+        let fits = (vertices, deltas.len() as u64 / 2);
         check_fits(
             ctx.max_storage_range(),
             palette_src.len() as u64,
             mode,
-            (records_data.len() / RECORD_WORDS) as u64,
+            fits,
         )?;
-        if deltas.len() as u64 * 16 > ctx.max_storage_range() {
-            return Err(GpuError::too_large(
-                "morph deltas",
-                "vertex targets",
-                deltas.len() as u64 / 2,
-                32,
-                ctx.max_storage_range(),
-            ));
-        }
         let bytes = |b: &[u8]| (b.len().max(16) as u64, b.to_vec());
         let specs: Vec<(&str, (u64, Vec<u8>))> = vec![
             ("palette_src", bytes(bytemuck::cast_slice(&palette_src))),

@@ -31,6 +31,7 @@ thread_local! {
 /// Runs `f`, turning a panic inside the `gltf` crate into an error naming
 /// the file. The panic message is kept; the default hook's backtrace print
 /// is silenced for panics caught here only.
+mod morph;
 mod skins;
 mod textures;
 
@@ -563,7 +564,7 @@ fn read_clips(
                 gltf::json::animation::Property::Rotation => anim::Path::Rotation,
                 gltf::json::animation::Property::Scale => anim::Path::Scale,
                 gltf::json::animation::Property::MorphTargetWeights => {
-                    match read_weight_channel(
+                    match morph::read_weight_channel(
                         file,
                         json,
                         &channel,
@@ -642,181 +643,82 @@ fn read_clips(
                 file.display()
             ));
         }
-        // One channel a node: the later wins, as for TRS channels.
-        let mut kept: Vec<anim::weights::WeightChannel> = Vec::new();
-        for w in weights {
-            if let Some(i) = kept.iter().position(|k| k.node == w.node) {
-                warnings.push(format!(
-                    "{}: {shown}: two morph-weight channels on node {}; the later is used",
-                    file.display(),
-                    w.node
-                ));
-                kept.remove(i);
-            }
-            kept.push(w);
-        }
+        let kept = morph::one_a_node(weights, &format!("{}: {shown}", file.display()), warnings);
         clips.push(Clip::new(janim.name.clone(), channels, Wrap::Loop).with_weights(kept));
     }
     Ok(clips)
 }
 
-/// A primitive's morph targets, checked: at most [`MAX_MORPH_TARGETS`],
-/// each delta finite and one a vertex (a missing attribute is zero); normal
-/// deltas are dropped where the primitive has no normals (they are made
-/// flat for drawing).
-fn check_targets(
-    file: &Path,
-    shown: &str,
-    vertices: usize,
-    has_normals: bool,
-    mut targets: Vec<MorphTarget>,
-) -> Result<Vec<MorphTarget>, SceneError> {
-    let err = |message: String| SceneError::Parse {
-        file: file.to_path_buf(),
-        message: format!("{shown}: {message}"),
-    };
-    if targets.len() > MAX_MORPH_TARGETS {
-        return Err(err(format!(
-            "has {} morph targets; orrery supports up to {MAX_MORPH_TARGETS}",
-            targets.len()
-        )));
-    }
-    for (k, t) in targets.iter_mut().enumerate() {
-        for (what, d) in [("POSITION", &mut t.positions), ("NORMAL", &mut t.normals)] {
-            if d.is_empty() {
-                continue;
-            }
-            if d.len() != vertices {
-                return Err(err(format!(
-                    "morph target {k} has {} {what} deltas for {vertices} vertices",
-                    d.len()
-                )));
-            }
-            if d.iter().flatten().any(|x| !x.is_finite()) {
-                return Err(err(format!(
-                    "morph target {k}: a {what} delta is not finite"
-                )));
-            }
-        }
-        if t.positions.is_empty() {
-            t.positions = vec![[0.0; 3]; vertices];
-        }
-        if !has_normals {
-            t.normals.clear();
-        }
-    }
-    Ok(targets)
-}
+/// What a primitive's accessors hold: positions, normals, colours,
+/// indices, the influence sets, whether it names skin attributes, the
+/// base-colour texture's coordinates, and its morph targets.
+type Attributes = (
+    Option<Vec<[f32; 3]>>,
+    Vec<[f32; 3]>,
+    Vec<[f32; 4]>,
+    Option<Vec<u32>>,
+    Vec<InfluenceSet>,
+    bool,
+    Vec<[f32; 2]>,
+    Vec<MorphTarget>,
+);
 
-/// A mesh's default morph weights: the file's `weights` (one a target,
-/// finite), else zeros; every primitive must have the same number of
-/// targets.
-fn mesh_weights(
-    file: &Path,
-    mesh: &gltf::Mesh,
-    out: &crate::mesh::Mesh,
-) -> Result<Vec<f32>, SceneError> {
-    let err = |message: String| SceneError::Parse {
-        file: file.to_path_buf(),
-        message: format!("mesh {}: {message}", mesh.index()),
-    };
-    if out.primitives.is_empty() {
-        // Nothing drawn, nothing morphed.
-        return Ok(Vec::new());
-    }
-    let counts: Vec<usize> = out.primitives.iter().map(|p| p.targets.len()).collect();
-    let k = counts.iter().copied().max().unwrap_or(0);
-    if counts.iter().any(|&c| c != k) {
-        return Err(err(format!(
-            "its primitives have different numbers of morph targets ({counts:?})"
-        )));
-    }
-    match mesh.weights() {
-        None => Ok(vec![0.0; k]),
-        Some(w) if w.len() != k => Err(err(format!(
-            "has {} default weights for {k} morph targets",
-            w.len()
-        ))),
-        Some(w) if w.iter().any(|x| !x.is_finite()) => {
-            Err(err("a default morph weight is not finite".into()))
-        }
-        Some(w) => Ok(w.to_vec()),
-    }
-}
-
-/// The most morph targets a primitive may have (Bevy's limit too).
-pub const MAX_MORPH_TARGETS: usize = 256;
-
-/// How many morph targets mesh `m`'s primitives have (the most of any).
-fn morph_targets(json: &gltf::json::Root, m: usize) -> usize {
-    json.meshes.get(m).map_or(0, |mesh| {
-        mesh.primitives
-            .iter()
-            .map(|p| p.targets.as_ref().map_or(0, Vec::len))
-            .max()
-            .unwrap_or(0)
-    })
-}
-
-/// A `weights` channel on `node`: `None` where the node's mesh has no
-/// morph targets (skipped, with a note), else its keys, checked.
-#[allow(clippy::too_many_arguments)]
-fn read_weight_channel(
-    file: &Path,
-    json: &gltf::json::Root,
-    channel: &gltf::animation::Channel,
-    node: usize,
-    nodes: &[Node],
-    buffers: &[gltf::buffer::Data],
-    interpolation: anim::Interpolation,
-) -> Result<Option<anim::weights::WeightChannel>, String> {
-    let targets = nodes[node]
-        .mesh
-        .map_or(0, |m| morph_targets(json, m as usize));
-    if targets == 0 {
-        return Ok(None);
-    }
-    let input = channel.sampler().input();
-    let output = channel.sampler().output();
-    let scalar = |a: &gltf::Accessor| a.dimensions() == gltf::accessor::Dimensions::Scalar;
-    if !scalar(&input) || !scalar(&output) {
-        return Err(format!(
-            "morph weights of node {node} need SCALAR input and output accessors"
-        ));
-    }
-    let reader = channel.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-    let times: Vec<f64> = no_panic(file, "reading animation input", || {
-        reader
-            .read_inputs()
-            .map(|i| i.map(f64::from).collect::<Vec<_>>())
-    })
-    .map_err(|e| e.to_string())?
-    .ok_or_else(|| format!("input accessor {} cannot be read", input.index()))?;
-    let values: Vec<f64> = no_panic(file, "reading animation output", || {
-        reader.read_outputs().and_then(|o| match o {
-            gltf::animation::util::ReadOutputs::MorphTargetWeights(w) => {
-                Some(w.into_f32().map(f64::from).collect::<Vec<_>>())
-            }
-            _ => None,
+/// Reads a primitive's attributes (run under [`no_panic`]).
+fn read_attributes(prim: &gltf::Primitive, buffers: &[gltf::buffer::Data]) -> Attributes {
+    let r = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    let positions: Option<Vec<[f32; 3]>> = r.read_positions().map(|p| p.collect());
+    let normals: Vec<[f32; 3]> = r.read_normals().map(|n| n.collect()).unwrap_or_default();
+    let colors: Vec<[f32; 4]> = r
+        .read_colors(0)
+        .map(|c| c.into_rgba_f32().collect())
+        .unwrap_or_default();
+    let indices: Option<Vec<u32>> = r.read_indices().map(|i| i.into_u32().collect());
+    // Two sets of four influences at most (JOINTS_0/1, WEIGHTS_0/1);
+    // the readers take u8/u16 joints and float/unorm8/unorm16 weights.
+    let sets: Vec<InfluenceSet> = (0..2)
+        .map_while(|set| {
+            let j = r.read_joints(set)?.into_u16().collect();
+            let w = r.read_weights(set)?.into_f32().collect();
+            Some((j, w))
         })
-    })
-    .map_err(|e| e.to_string())?
-    .ok_or_else(|| {
-        format!(
-            "output accessor {} cannot be read as weights",
-            output.index()
-        )
-    })?;
-    let w = anim::weights::WeightChannel {
-        node: node as u32,
-        interpolation,
-        times,
+        .collect();
+    let has_skin_attributes = prim
+        .attributes()
+        .any(|(s, _)| matches!(s, gltf::Semantic::Joints(_) | gltf::Semantic::Weights(_)));
+    let info = prim
+        .material()
+        .pbr_metallic_roughness()
+        .base_color_texture();
+    let uvs: Vec<[f32; 2]> = info
+        .as_ref()
+        .and_then(|i| {
+            let set = i
+                .texture_transform()
+                .and_then(|t| t.tex_coord())
+                .unwrap_or(i.tex_coord());
+            r.read_tex_coords(set)
+        })
+        .map(|t| t.into_f32().collect())
+        .unwrap_or_default();
+    // Morph targets' position and normal deltas (sparse
+    // accessors included); tangents are not drawn.
+    let targets: Vec<MorphTarget> = r
+        .read_morph_targets()
+        .map(|(p, n, _)| MorphTarget {
+            positions: p.map(|i| i.collect()).unwrap_or_default(),
+            normals: n.map(|i| i.collect()).unwrap_or_default(),
+        })
+        .collect();
+    (
+        positions,
+        normals,
+        colors,
+        indices,
+        sets,
+        has_skin_attributes,
+        uvs,
         targets,
-        values,
-    };
-    w.check()
-        .map_err(|p| format!("morph weights of node {node}: {p}"))?;
-    Ok(Some(w))
+    )
 }
 
 /// Reads every mesh's triangle primitives (positions; normals, flat when
@@ -848,61 +750,7 @@ fn read_meshes(
                 continue;
             }
             let read = no_panic(file, "reading mesh data", || {
-                let r = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-                let positions: Option<Vec<[f32; 3]>> = r.read_positions().map(|p| p.collect());
-                let normals: Vec<[f32; 3]> =
-                    r.read_normals().map(|n| n.collect()).unwrap_or_default();
-                let colors: Vec<[f32; 4]> = r
-                    .read_colors(0)
-                    .map(|c| c.into_rgba_f32().collect())
-                    .unwrap_or_default();
-                let indices: Option<Vec<u32>> = r.read_indices().map(|i| i.into_u32().collect());
-                // Two sets of four influences at most (JOINTS_0/1, WEIGHTS_0/1);
-                // the readers take u8/u16 joints and float/unorm8/unorm16 weights.
-                let sets: Vec<InfluenceSet> = (0..2)
-                    .map_while(|set| {
-                        let j = r.read_joints(set)?.into_u16().collect();
-                        let w = r.read_weights(set)?.into_f32().collect();
-                        Some((j, w))
-                    })
-                    .collect();
-                let has_skin_attributes = prim.attributes().any(|(s, _)| {
-                    matches!(s, gltf::Semantic::Joints(_) | gltf::Semantic::Weights(_))
-                });
-                let info = prim
-                    .material()
-                    .pbr_metallic_roughness()
-                    .base_color_texture();
-                let uvs: Vec<[f32; 2]> = info
-                    .as_ref()
-                    .and_then(|i| {
-                        let set = i
-                            .texture_transform()
-                            .and_then(|t| t.tex_coord())
-                            .unwrap_or(i.tex_coord());
-                        r.read_tex_coords(set)
-                    })
-                    .map(|t| t.into_f32().collect())
-                    .unwrap_or_default();
-                // Morph targets' position and normal deltas (sparse
-                // accessors included); tangents are not drawn.
-                let targets: Vec<MorphTarget> = r
-                    .read_morph_targets()
-                    .map(|(p, n, _)| MorphTarget {
-                        positions: p.map(|i| i.collect()).unwrap_or_default(),
-                        normals: n.map(|i| i.collect()).unwrap_or_default(),
-                    })
-                    .collect();
-                (
-                    positions,
-                    normals,
-                    colors,
-                    indices,
-                    sets,
-                    has_skin_attributes,
-                    uvs,
-                    targets,
-                )
+                read_attributes(&prim, buffers)
             })?;
             let (
                 Some(positions),
@@ -972,7 +820,7 @@ fn read_meshes(
             let (joints, weights) =
                 skin_attributes(file, &shown, positions.len(), sets, has_skin_attributes)?;
             let targets =
-                check_targets(file, &shown, positions.len(), !normals.is_empty(), targets)?;
+                morph::check_targets(file, &shown, positions.len(), !normals.is_empty(), targets)?;
             let mut primitive = Primitive {
                 positions,
                 normals,
@@ -990,7 +838,7 @@ fn read_meshes(
             primitive.build_lods();
             out.primitives.push(primitive);
         }
-        out.weights = mesh_weights(file, &mesh, &out)?;
+        out.weights = morph::mesh_weights(file, &mesh, &out)?;
         meshes.push(out);
     }
     Ok(meshes)
