@@ -45,6 +45,22 @@ impl Destroy for super::image::Image {
     }
 }
 
+impl Destroy for ash::vk::ShaderModule {
+    fn destroy(self, ctx: &Context) {
+        // SAFETY: a guarded module is used only while its guard lives (by
+        // pipeline creation, which no longer needs it after).
+        unsafe { ctx.device.destroy_shader_module(self, None) };
+    }
+}
+
+impl Destroy for ash::vk::DescriptorSetLayout {
+    fn destroy(self, ctx: &Context) {
+        // SAFETY: a guarded layout has no set or pipeline layout using it
+        // until its guard releases it.
+        unsafe { ctx.device.destroy_descriptor_set_layout(self, None) };
+    }
+}
+
 /// Owns `T` until dropped (destroying it) or [`release`](Guard::release)d.
 pub struct Guard<'c, T: Destroy> {
     ctx: &'c Context,

@@ -72,11 +72,13 @@ impl Context {
         // SAFETY: valid device and create info.
         let set_layout = unsafe { self.device.create_descriptor_set_layout(&info, None) }
             .call("vkCreateDescriptorSetLayout")?;
-        self.set_name(set_layout, name);
+        // Destroyed if the pipeline layout fails.
+        let set_layout = super::Guard::new(self, set_layout);
+        self.set_name(*set_layout, name);
         let ranges = [vk::PushConstantRange::default()
             .stage_flags(vk::ShaderStageFlags::COMPUTE)
             .size(push_constant_bytes)];
-        let set_layouts = [set_layout];
+        let set_layouts = [*set_layout];
         let mut info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
         if push_constant_bytes > 0 {
             info = info.push_constant_ranges(&ranges);
@@ -84,18 +86,10 @@ impl Context {
         // SAFETY: valid device and create info.
         let layout = fault::vk("vkCreatePipelineLayout")
             .and_then(|()| unsafe { self.device.create_pipeline_layout(&info, None) })
-            .call("vkCreatePipelineLayout");
-        let layout = match layout {
-            Ok(l) => l,
-            Err(e) => {
-                // SAFETY: nothing uses the set layout yet.
-                unsafe { self.device.destroy_descriptor_set_layout(set_layout, None) };
-                return Err(e);
-            }
-        };
+            .call("vkCreatePipelineLayout")?;
         self.set_name(layout, name);
         Ok(ComputeLayout {
-            set_layout,
+            set_layout: set_layout.release(),
             layout,
             push_constant_bytes,
         })

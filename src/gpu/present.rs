@@ -181,6 +181,19 @@ fn frame_times(ctx: &Context, frame: &Frame) -> Option<PassTimes> {
 
 super::guard::destroy_by_method!(Presenter);
 
+/// A surface not yet owned by its presenter, destroyed by its loader.
+struct OwnedSurface<'a> {
+    loader: &'a ash::khr::surface::Instance,
+    surface: vk::SurfaceKHR,
+}
+
+impl super::guard::Destroy for OwnedSurface<'_> {
+    fn destroy(self, _: &Context) {
+        // SAFETY: a guarded surface has no swapchain yet.
+        unsafe { self.loader.destroy_surface(self.surface, None) };
+    }
+}
+
 impl Presenter {
     /// A swapchain presenter for the window behind `display` and `window`.
     ///
@@ -206,6 +219,14 @@ impl Presenter {
             ash_window::create_surface(ctx.entry(), &ctx.instance, display, window, None)
         }
         .call("vkCreateSurfaceKHR")?;
+        // Destroyed if anything below fails, until the presenter owns it.
+        let owned = super::Guard::new(
+            ctx,
+            OwnedSurface {
+                loader: &surface_loader,
+                surface,
+            },
+        );
         // SAFETY: valid physical device, queue family and surface.
         let queried = unsafe {
             let support = surface_loader
@@ -219,17 +240,8 @@ impl Presenter {
                 .call("vkGetPhysicalDeviceSurfacePresentModesKHR");
             support.and_then(|a| Ok((a, formats?, modes?)))
         };
-        let (supported, formats, modes) = match queried {
-            Ok(q) => q,
-            Err(e) => {
-                // SAFETY: the surface is unused.
-                unsafe { surface_loader.destroy_surface(surface, None) };
-                return Err(e);
-            }
-        };
+        let (supported, formats, modes) = queried?;
         if !supported || formats.is_empty() {
-            // SAFETY: the surface is unused.
-            unsafe { surface_loader.destroy_surface(surface, None) };
             return Err(GpuError::NoSwapchain);
         }
         let chosen = formats
@@ -245,6 +257,7 @@ impl Presenter {
             vk::PresentModeKHR::FIFO
         };
         let swapchain_loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
+        let surface = owned.release().surface;
         let presenter = Presenter {
             surface_loader,
             swapchain_loader,

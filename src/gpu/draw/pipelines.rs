@@ -11,7 +11,7 @@ use super::{
     batch::Vertex, cull::CullPush,
 };
 use crate::gpu::{
-    Buffer, Context, GpuError, VkCall, fault,
+    Buffer, Context, GpuError, Guard, VkCall, fault,
     image::sample_flags,
     pipeline::{Bound, spirv},
     propagate::Windowed,
@@ -107,15 +107,10 @@ pub(super) fn create_pipeline(
     };
     let mesh = matches!(pass, Pass::Mesh | Pass::Skinned);
     let opaque = pass != Pass::Grid;
-    let vs_module = shader(ctx, vs)?;
-    let fs_module = match shader(ctx, fs) {
-        Ok(m) => m,
-        Err(e) => {
-            // SAFETY: unused module.
-            unsafe { ctx.device.destroy_shader_module(vs_module, None) };
-            return Err(e);
-        }
-    };
+    // The modules are destroyed when their guards drop: once the pipeline
+    // exists (or failed), nothing needs them.
+    let vs_module = Guard::new(ctx, shader(ctx, vs)?);
+    let fs_module = Guard::new(ctx, shader(ctx, fs)?);
     let (vs_c, fs_c) = (
         CString::new(vs_name).unwrap(),
         CString::new(fs_name).unwrap(),
@@ -123,11 +118,11 @@ pub(super) fn create_pipeline(
     let stages = [
         vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::VERTEX)
-            .module(vs_module)
+            .module(*vs_module)
             .name(&vs_c),
         vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::FRAGMENT)
-            .module(fs_module)
+            .module(*fs_module)
             .name(&fs_c),
     ];
     let bindings = [vk::VertexInputBindingDescription::default()
@@ -195,11 +190,6 @@ pub(super) fn create_pipeline(
         },
         Err(r) => Err((vec![], r)),
     };
-    // SAFETY: modules are not needed once the pipeline exists (or failed).
-    unsafe {
-        ctx.device.destroy_shader_module(vs_module, None);
-        ctx.device.destroy_shader_module(fs_module, None);
-    }
     Ok(result
         .map_err(|(_, r)| r)
         .call("vkCreateGraphicsPipelines")?[0])
