@@ -70,19 +70,7 @@ fn value(i: u32) -> vec4<f32> {
 }
 
 // Wrap codes: 0 loop, 1 clamp, 2 ping-pong (src/anim/mod.rs Wrap::code).
-fn wrap_time(t: f32, d: f32, wrap: f32) -> f32 {
-    if d <= 0.0 {
-        return 0.0;
-    }
-    if wrap == 0.0 {
-        return t - floor(t / d) * d;
-    }
-    if wrap == 1.0 {
-        return clamp(t, 0.0, d);
-    }
-    let m = t - floor(t / (2.0 * d)) * (2.0 * d);
-    return select(m, 2.0 * d - m, m > d);
-}
+//!include clock.inc
 
 fn slerp_arc(a: vec4<f32>, b: vec4<f32>, u: f32) -> vec4<f32> {
     let theta = 2.0 * atan2(length(a - b), length(a + b));

@@ -249,19 +249,7 @@ fn skin_vertices(
     skinned[params.e + k] = vec4<f32>(skin_apply(m, p), 1.0);
 }
 
-fn wrap_time(t: f32, d: f32, wrap: f32) -> f32 {
-    if d <= 0.0 {
-        return 0.0;
-    }
-    if wrap == 0.0 {
-        return t - floor(t / d) * d;
-    }
-    if wrap == 1.0 {
-        return clamp(t, 0.0, d);
-    }
-    let m = t - floor(t / (2.0 * d)) * (2.0 * d);
-    return select(m, 2.0 * d - m, m > d);
-}
+//!include clock.inc
 
 @compute @workgroup_size(64)
 fn sample_weights(

@@ -234,14 +234,12 @@ impl Clip {
     }
 }
 
-/// Checks a channel's keys: at least one, finite, strictly increasing times,
-/// the right number of finite values, non-zero rotation keys. Returns a
-/// sentence saying what is wrong.
-pub fn check_channel(c: &Channel) -> Result<(), String> {
-    if c.times.is_empty() {
+/// Checks key times: at least one, finite, strictly increasing.
+pub fn check_times(times: &[f64]) -> Result<(), String> {
+    if times.is_empty() {
         return Err("has no keys".into());
     }
-    for (k, w) in c.times.windows(2).enumerate() {
+    for (k, w) in times.windows(2).enumerate() {
         if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
             return Err(format!(
                 "key times must increase strictly: key {} at {} s follows key {k} at {} s",
@@ -251,9 +249,17 @@ pub fn check_channel(c: &Channel) -> Result<(), String> {
             ));
         }
     }
-    if let Some(k) = c.times.iter().position(|t| !t.is_finite()) {
+    if let Some(k) = times.iter().position(|t| !t.is_finite()) {
         return Err(format!("key {k} has a non-finite time"));
     }
+    Ok(())
+}
+
+/// Checks a channel's keys: at least one, finite, strictly increasing times,
+/// the right number of finite values, non-zero rotation keys. Returns a
+/// sentence saying what is wrong.
+pub fn check_channel(c: &Channel) -> Result<(), String> {
+    check_times(&c.times)?;
     let want = c.times.len() * c.interpolation.values_per_key();
     if c.values.len() != want {
         return Err(format!(

@@ -62,22 +62,7 @@ impl WeightChannel {
                 self.interpolation.name()
             ));
         }
-        if self.times.is_empty() {
-            return Err("has no keys".into());
-        }
-        if let Some(k) = self.times.iter().position(|t| !t.is_finite()) {
-            return Err(format!("key {k} has a non-finite time"));
-        }
-        for (k, w) in self.times.windows(2).enumerate() {
-            if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
-                return Err(format!(
-                    "key times must increase strictly: key {} at {} s follows key {k} at {} s",
-                    k + 1,
-                    w[1],
-                    w[0]
-                ));
-            }
-        }
+        super::check_times(&self.times)?;
         let want = self.times.len() * self.per_key() * self.targets;
         if self.values.len() != want {
             return Err(format!(
