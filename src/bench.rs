@@ -787,7 +787,7 @@ fn measure_skinning(
     // placement from the rest pose's worlds, beside a copy of the vertex
     // data it reads.
     let worlds = cpu::propagate_f32(&flat.parent, &cpu::locals_f32(&flat.local));
-    let weights = morphs.weights_f32(anim.map(|a| a.1), flat, 0.0);
+    let weights = morphs.weights_f32(anim.map(|a| a.1), 0.0);
     let mut sink = Vec::with_capacity(vertices as usize);
     let src: Vec<u8> = drawn
         .iter()

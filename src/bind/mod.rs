@@ -361,11 +361,20 @@ impl Binding {
         const U: f64 = 1.0 / (1u64 << 24) as f64;
         let m = self.maps.as_deref().unwrap_or(&flat.placement_time)[p as usize];
         let (_, duration, wrap) = self.placement_clip[p as usize];
-        let [offset, speed, d32, _] = self.placements[p as usize];
-        let t32 = wrap_f32(offset + speed * t as f32, d32, wrap);
+        let t32 = self.placement_clock_f32(p, t as f32);
         let err = 4.0 * U * (m.offset.abs() + (m.speed * t).abs() + duration)
             + m.speed.abs() * U * t.abs();
         (wrap_time(m.apply(t), duration, wrap), t32, err)
+    }
+
+    /// Placement `p`'s clip time at `t` in f32, as the GPU forms it.
+    pub fn placement_clock_f32(&self, p: u32, t: f32) -> f32 {
+        let [offset, speed, duration, _] = self.placements[p as usize];
+        wrap_f32(
+            offset + speed * t,
+            duration,
+            self.placement_clip[p as usize].2,
+        )
     }
 
     /// Whether placements' clocks change per frame (blended layers,
@@ -540,9 +549,7 @@ impl Binding {
 
     /// Clip time of slot `a` at global time `t`, in f32 as the GPU does it.
     fn clip_time_f32(&self, a: &AnimSlot, t: f32) -> f32 {
-        let [offset, speed, duration, _] = self.placements[a.placement as usize];
-        let wrap = self.placement_clip[a.placement as usize].2;
-        wrap_f32(offset + speed * t, duration, wrap)
+        self.placement_clock_f32(a.placement, t)
     }
 
     /// The f32 local of one animated slot at global time `t`, one channel at

@@ -245,14 +245,14 @@ impl Morphs {
 
     /// Every morphed slot's weights at global time `t`, in f32 as the GPU
     /// samples them, laid out as the weights buffer.
-    pub fn weights_f32(&self, binding: Option<&Binding>, flat: &Flat, t: f32) -> Vec<f32> {
+    pub fn weights_f32(&self, binding: Option<&Binding>, t: f32) -> Vec<f32> {
         let mut out = self.defaults.clone();
         let Some(b) = binding else {
             return out;
         };
         for m in self.slots.iter().filter(|m| m.channel != STATIC) {
             let ch = &self.channels[m.channel as usize];
-            let (_, tc, _) = b.placement_clock(flat, m.placement, t as f64);
+            let tc = b.placement_clock_f32(m.placement, t);
             let times =
                 &self.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
             let targets = (ch.code >> 2) as usize;

@@ -397,7 +397,7 @@ impl Setup<'_> {
     /// (slice one with `morphs.of`).
     pub fn morph_weights_f32(&self, t: f64) -> Vec<f32> {
         let binding = self.anim.as_ref().map(|(b, _)| b);
-        self.morphs.weights_f32(binding, &self.flat, t as f32)
+        self.morphs.weights_f32(binding, t as f32)
     }
 }
 

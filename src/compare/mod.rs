@@ -104,18 +104,13 @@ pub fn error_bounds(
     let mut norms: Vec<(f64, f64)> = Vec::with_capacity(local.len());
     let mut next = sampled.iter().peekable();
     for (i, &p) in parent.iter().enumerate() {
-        let l = rows(&local[i]);
-        let la = abs_rows(&l);
-        let col_norm: [f64; 3] =
-            std::array::from_fn(|c| (0..3).map(|r| l[r][c] * l[r][c]).sum::<f64>().sqrt());
-        let sampled_here = match next.peek() {
-            Some((slot, e)) if *slot == i => {
-                next.next();
-                Some(*e)
-            }
-            _ => None,
-        };
-        let (rounding, sampler) = local_error(&la, &col_norm, sampled_here);
+        let SlotLocal {
+            l,
+            la,
+            rounding,
+            sampler,
+            ..
+        } = slot_local(&local[i], i, &mut next);
         let dl = add_rows(&rounding, &sampler, 1.0);
         let d_lin = frobenius(&dl, 0..3);
         let d_t = frobenius(&dl, 3..4);
@@ -153,6 +148,41 @@ pub fn error_bounds(
         bounds.push(e);
     }
     bounds
+}
+
+/// One slot's local as the bounds read it: its rows, their magnitudes, its
+/// columns' norms and its f32 error split by [`local_error`].
+struct SlotLocal {
+    l: Rows,
+    la: Rows,
+    col_norm: [f64; 3],
+    rounding: Rows,
+    sampler: Rows,
+}
+
+/// Slot `i`'s [`SlotLocal`]; `sampled` (sorted by slot) gives up its entry
+/// for `i`, if it has one.
+fn slot_local(
+    local: &DAffine3,
+    i: usize,
+    sampled: &mut std::iter::Peekable<std::slice::Iter<'_, (usize, LocalError)>>,
+) -> SlotLocal {
+    let l = rows(local);
+    let la = abs_rows(&l);
+    let col_norm: [f64; 3] =
+        std::array::from_fn(|c| (0..3).map(|r| l[r][c] * l[r][c]).sum::<f64>().sqrt());
+    let here = match sampled.peek() {
+        Some((slot, _)) if *slot == i => sampled.next().map(|(_, e)| *e),
+        _ => None,
+    };
+    let (rounding, sampler) = local_error(&la, &col_norm, here);
+    SlotLocal {
+        l,
+        la,
+        col_norm,
+        rounding,
+        sampler,
+    }
 }
 
 /// The error of an f32 local split in two: its roundings, and the f32

@@ -2,7 +2,7 @@
 
 use glam::DAffine3;
 
-use super::{Rows, U, abs_rows, add_rows, local_error, mul_rows, rows, spectral_norm};
+use super::{Rows, SlotLocal, U, abs_rows, add_rows, mul_rows, rows, slot_local, spectral_norm};
 use crate::{bind::LocalError, flat::ROOT};
 
 /// Hoeffding's multiplier of the probabilistic bound ([`probable_bounds`]):
@@ -42,15 +42,13 @@ pub fn probable_bounds(
     let mut out = Vec::with_capacity(local.len());
     let mut next = sampled.iter().peekable();
     for (i, &p) in parent.iter().enumerate() {
-        let l = rows(&local[i]);
-        let la = abs_rows(&l);
-        let col_norm: [f64; 3] =
-            std::array::from_fn(|c| (0..3).map(|r| l[r][c] * l[r][c]).sum::<f64>().sqrt());
-        let here = match next.peek() {
-            Some((slot, e)) if *slot == i => next.next().map(|(_, e)| *e),
-            _ => None,
-        };
-        let (rounding, sampler) = local_error(&la, &col_norm, here);
+        let SlotLocal {
+            la,
+            col_norm,
+            rounding,
+            sampler,
+            ..
+        } = slot_local(&local[i], i, &mut next);
         let (s, sigma, c) = if p == ROOT {
             let sigma = std::array::from_fn(|r| norm(&rounding[r][..3]));
             (rounding, sigma, sampler)
