@@ -15,7 +15,9 @@
 //              group 0 is all 1)
 //
 // Layers are visited by straight-line calls with constant indices (each
-// layer's poses are their own binding), so nothing is indexed dynamically.
+// layer's poses are their own binding), so nothing is indexed dynamically;
+// each layer count (and whether any layer is additive) has its own entry
+// point, so a 4-layer blend runs no code of layers 5-8.
 
 //!include affine.inc
 //!include trs.inc
@@ -189,16 +191,32 @@ fn finish(a: Acc, rest_value: vec4<f32>, p: u32) -> vec4<f32> {
     return acc / cw;
 }
 
-fn blend_path(u: u32, p: u32, mask: u32, rest_value: vec4<f32>) -> vec4<f32> {
+// `n`: the layer count, a constant from the entry point, so the steps of
+// layers past it drop out (llvmpipe runs every side of a branch, masked).
+fn blend_path(u: u32, p: u32, mask: u32, rest_value: vec4<f32>, n: u32) -> vec4<f32> {
     var a = start(rest_value);
     a = step(a, 0u, u, p, mask);
-    a = step(a, 1u, u, p, mask);
-    a = step(a, 2u, u, p, mask);
-    a = step(a, 3u, u, p, mask);
-    a = step(a, 4u, u, p, mask);
-    a = step(a, 5u, u, p, mask);
-    a = step(a, 6u, u, p, mask);
-    a = step(a, 7u, u, p, mask);
+    if n > 1u {
+        a = step(a, 1u, u, p, mask);
+    }
+    if n > 2u {
+        a = step(a, 2u, u, p, mask);
+    }
+    if n > 3u {
+        a = step(a, 3u, u, p, mask);
+    }
+    if n > 4u {
+        a = step(a, 4u, u, p, mask);
+    }
+    if n > 5u {
+        a = step(a, 5u, u, p, mask);
+    }
+    if n > 6u {
+        a = step(a, 6u, u, p, mask);
+    }
+    if n > 7u {
+        a = step(a, 7u, u, p, mask);
+    }
     return finish(a, rest_value, p);
 }
 
@@ -247,12 +265,10 @@ fn add(b: Pose, l: u32, u: u32, mask: u32) -> Pose {
     return r;
 }
 
-@compute @workgroup_size(64)
-fn mix_layers(
-    @builtin(global_invocation_id) gid: vec3<u32>,
-    @builtin(num_workgroups) groups: vec3<u32>,
-) {
-    let u = gid.x + gid.y * groups.x * 64u;
+// One union entry, with `n` layers, additive ones among them if `additive`
+// (both constants from the entry points below: the blend's code for the
+// layers that are not there drops out).
+fn mix_entry(u: u32, n: u32, additive: bool) {
     if u >= params.count {
         return;
     }
@@ -261,19 +277,71 @@ fn mix_layers(
     jw1 = joint_w[2u * e.w + 1u];
     let r = 3u * e.y;
     var b = Pose(
-        blend_path(u, 0u, e.z, rest[r]).xyz,
-        blend_path(u, 1u, e.z, rest[r + 1u]),
-        blend_path(u, 2u, e.z, rest[r + 2u]).xyz,
+        blend_path(u, 0u, e.z, rest[r], n).xyz,
+        blend_path(u, 1u, e.z, rest[r + 1u], n),
+        blend_path(u, 2u, e.z, rest[r + 2u], n).xyz,
     );
-    if params.additive != 0u {
+    if additive {
         b = add(b, 0u, u, e.z);
-        b = add(b, 1u, u, e.z);
-        b = add(b, 2u, u, e.z);
-        b = add(b, 3u, u, e.z);
-        b = add(b, 4u, u, e.z);
-        b = add(b, 5u, u, e.z);
-        b = add(b, 6u, u, e.z);
-        b = add(b, 7u, u, e.z);
+        if n > 1u {
+            b = add(b, 1u, u, e.z);
+        }
+        if n > 2u {
+            b = add(b, 2u, u, e.z);
+        }
+        if n > 3u {
+            b = add(b, 3u, u, e.z);
+        }
+        if n > 4u {
+            b = add(b, 4u, u, e.z);
+        }
+        if n > 5u {
+            b = add(b, 5u, u, e.z);
+        }
+        if n > 6u {
+            b = add(b, 6u, u, e.z);
+        }
+        if n > 7u {
+            b = add(b, 7u, u, e.z);
+        }
     }
     locals[e.x] = trs_to_affine(b.t, b.q, b.s);
 }
+
+fn index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * 64u;
+}
+
+// Entry points mix_N (N layers, none additive) and mix_N_add.
+@compute @workgroup_size(64)
+fn mix_1(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 1u, false); }
+@compute @workgroup_size(64)
+fn mix_1_add(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 1u, true); }
+@compute @workgroup_size(64)
+fn mix_2(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 2u, false); }
+@compute @workgroup_size(64)
+fn mix_2_add(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 2u, true); }
+@compute @workgroup_size(64)
+fn mix_3(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 3u, false); }
+@compute @workgroup_size(64)
+fn mix_3_add(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 3u, true); }
+@compute @workgroup_size(64)
+fn mix_4(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 4u, false); }
+@compute @workgroup_size(64)
+fn mix_4_add(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 4u, true); }
+@compute @workgroup_size(64)
+fn mix_5(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 5u, false); }
+@compute @workgroup_size(64)
+fn mix_5_add(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 5u, true); }
+@compute @workgroup_size(64)
+fn mix_6(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 6u, false); }
+@compute @workgroup_size(64)
+fn mix_6_add(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 6u, true); }
+@compute @workgroup_size(64)
+fn mix_7(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 7u, false); }
+@compute @workgroup_size(64)
+fn mix_7_add(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 7u, true); }
+@compute @workgroup_size(64)
+fn mix_8(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 8u, false); }
+@compute @workgroup_size(64)
+fn mix_8_add(@builtin(global_invocation_id) g: vec3<u32>, @builtin(num_workgroups) w: vec3<u32>) { mix_entry(index(g, w), 8u, true); }

@@ -624,3 +624,39 @@ fn bad_layer_specs_exit_2() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// Every layer count has its own GPU entry point (`shaders/mix.wgsl`,
+/// `mix_N` and `mix_N_add`): for 1 to 8 layers, with and without an
+/// additive one last, the GPU and the CPU's f32 blend give the f64 blend.
+#[test]
+fn every_layer_count_blends_on_the_gpu_as_in_f64() {
+    let s = chain();
+    let f = flat::flatten(&s);
+    for n in 1..=8usize {
+        for additive in [false, true] {
+            let layers: Vec<LayerSpec> = (0..n)
+                .map(|l| LayerSpec {
+                    clock: Clock::From(-0.1 * l as f64),
+                    additive: (additive && l == n - 1 && n > 1).then_some((0, 0.0)),
+                    ..layer(l % 2, 0.3 + 0.1 * l as f64)
+                })
+                .collect();
+            if additive && n == 1 {
+                continue;
+            }
+            // The mode is a push constant, not an entry point: nlerp once.
+            let modes: &[BlendMode] = if n == 8 {
+                &[BlendMode::Slerp, BlendMode::Nlerp]
+            } else {
+                &[BlendMode::Slerp]
+            };
+            for &mode in modes {
+                let b = mixed(&s, layers.clone(), mode);
+                let t = 0.55;
+                let want = b.locals_f64(&s.clips, &f, t);
+                let what = format!("{n} layers, additive {additive}, {mode:?}");
+                check(&s, &b, t, &[want[0], want[1], want[2]], &what);
+            }
+        }
+    }
+}

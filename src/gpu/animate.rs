@@ -599,6 +599,28 @@ struct MixParams {
     weights: [f32; 8],
 }
 
+/// The blend's entry points, by layer count (1-8) and whether a layer is
+/// additive: `MIX_ENTRIES[2 * (layers - 1) + additive]`.
+#[allow(clippy::type_complexity)]
+const MIX_ENTRIES: [(&str, &[u8]); 16] = [
+    spirv!("mix", "mix_1"),
+    spirv!("mix", "mix_1_add"),
+    spirv!("mix", "mix_2"),
+    spirv!("mix", "mix_2_add"),
+    spirv!("mix", "mix_3"),
+    spirv!("mix", "mix_3_add"),
+    spirv!("mix", "mix_4"),
+    spirv!("mix", "mix_4_add"),
+    spirv!("mix", "mix_5"),
+    spirv!("mix", "mix_5_add"),
+    spirv!("mix", "mix_6"),
+    spirv!("mix", "mix_6_add"),
+    spirv!("mix", "mix_7"),
+    spirv!("mix", "mix_7_add"),
+    spirv!("mix", "mix_8"),
+    spirv!("mix", "mix_8_add"),
+];
+
 /// Blended layers on the GPU: per layer a sampler writing its poses into
 /// a buffer of its own, then one invocation per animated slot blending
 /// them into the locals (`shaders/mix.wgsl`). Every buffer is one storage
@@ -708,8 +730,9 @@ impl MixPass {
             }
             m.layout =
                 ctx.create_compute_layout("mix", 13, std::mem::size_of::<MixParams>() as u32)?;
-            m.pipeline = ctx.create_compute_pipeline(&m.layout, spirv!("mix", "mix_layers"))?;
             let k = mix.layers.len();
+            let entry = MIX_ENTRIES[2 * (k - 1) + (m.params.additive != 0) as usize];
+            m.pipeline = ctx.create_compute_pipeline(&m.layout, entry)?;
             let mut bound: Vec<Bound> = vec![
                 Bound::Whole(&m.buffers[k]),
                 Bound::Whole(&m.buffers[k + 1]),
