@@ -155,6 +155,7 @@ pub fn shape_scene(shape: Shape, nodes: usize) -> Result<Scene, SceneError> {
         meshes: vec![],
         clips: vec![],
         scene_index: None,
+        cameras: Vec::new(),
         skins: vec![],
         textures: vec![],
         warnings: vec![],

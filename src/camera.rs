@@ -25,7 +25,163 @@
 //! space); the camera therefore turns by `Q⁻¹` about the target:
 //! `orientation ← orientation · Q⁻¹`.
 
-use glam::{DMat4, DQuat, DVec2, DVec3};
+use glam::{DAffine3, DMat3, DMat4, DQuat, DVec2, DVec3};
+
+/// A scene's camera projection (glTF 2.0 §3.10.2-3), into the same clip
+/// space as [`Camera::projection`] (right-handed, looking down −Z, depth
+/// 0..1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Lens {
+    /// `aspect`: width / height, or the viewport's when `None`; `zfar`
+    /// `None` is infinite.
+    Perspective {
+        yfov: f64,
+        aspect: Option<f64>,
+        znear: f64,
+        zfar: Option<f64>,
+    },
+    /// Half the view's width and height, in scene units.
+    Orthographic {
+        xmag: f64,
+        ymag: f64,
+        znear: f64,
+        zfar: f64,
+    },
+}
+
+impl Lens {
+    /// The projection for a viewport of `aspect` (width / height), used
+    /// only where the lens fixes none.
+    pub fn projection(&self, aspect: f64) -> DMat4 {
+        match *self {
+            Lens::Perspective {
+                yfov,
+                aspect: fixed,
+                znear: n,
+                zfar,
+            } => {
+                let f = 1.0 / (yfov * 0.5).tan();
+                let a = fixed.unwrap_or(aspect);
+                // Infinite far plane: the finite matrix's limit as far → ∞.
+                let (m22, m32) = match zfar {
+                    Some(far) => (far / (n - far), n * far / (n - far)),
+                    None => (-1.0, -n),
+                };
+                #[rustfmt::skip]
+                let m = DMat4::from_cols_array(&[
+                    f / a, 0.0, 0.0, 0.0,
+                    0.0, f, 0.0, 0.0,
+                    0.0, 0.0, m22, -1.0,
+                    0.0, 0.0, m32, 0.0,
+                ]);
+                m
+            }
+            Lens::Orthographic {
+                xmag,
+                ymag,
+                znear: n,
+                zfar: far,
+            } => {
+                #[rustfmt::skip]
+                let m = DMat4::from_cols_array(&[
+                    1.0 / xmag, 0.0, 0.0, 0.0,
+                    0.0, 1.0 / ymag, 0.0, 0.0,
+                    0.0, 0.0, 1.0 / (n - far), 0.0,
+                    0.0, 0.0, n / (n - far), 1.0,
+                ]);
+                m
+            }
+        }
+    }
+
+    /// What is wrong with the lens, if anything (glTF 2.0's constraints:
+    /// finite values, `yfov` in (0, π), `znear` > 0 for a perspective and
+    /// ≥ 0 for an orthographic one, `zfar` > `znear`, magnifications and
+    /// an aspect ratio that are not zero).
+    pub fn problem(&self) -> Option<String> {
+        let finite = |x: f64| x.is_finite();
+        match *self {
+            Lens::Perspective {
+                yfov,
+                aspect,
+                znear,
+                zfar,
+            } => {
+                if !(finite(yfov) && yfov > 0.0 && yfov < std::f64::consts::PI) {
+                    return Some(format!("yfov {yfov} is not in (0, π)"));
+                }
+                if let Some(a) = aspect.filter(|a| !(finite(*a) && *a > 0.0)) {
+                    return Some(format!("aspectRatio {a} is not positive"));
+                }
+                if !(finite(znear) && znear > 0.0) {
+                    return Some(format!("znear {znear} is not positive"));
+                }
+                if let Some(f) = zfar.filter(|f| !(finite(*f) && *f > znear)) {
+                    return Some(format!("zfar {f} is not beyond znear {znear}"));
+                }
+                None
+            }
+            Lens::Orthographic {
+                xmag,
+                ymag,
+                znear,
+                zfar,
+            } => {
+                for (what, m) in [("xmag", xmag), ("ymag", ymag)] {
+                    if !finite(m) || m == 0.0 {
+                        return Some(format!("{what} {m} is zero or not finite"));
+                    }
+                }
+                if !(finite(znear) && znear >= 0.0) {
+                    return Some(format!("znear {znear} is negative or not finite"));
+                }
+                if !(finite(zfar) && zfar > znear) {
+                    return Some(format!("zfar {zfar} is not beyond znear {znear}"));
+                }
+                None
+            }
+        }
+    }
+
+    /// One line: the kind and its numbers (as the file's f32s print).
+    pub fn describe(&self) -> String {
+        let n = |x: f64| x as f32;
+        match *self {
+            Lens::Perspective {
+                yfov,
+                aspect,
+                znear,
+                zfar,
+            } => format!(
+                "perspective, yfov {:.2}°, aspect {}, znear {}, zfar {}",
+                yfov.to_degrees(),
+                aspect.map_or("of the viewport".into(), |a| n(a).to_string()),
+                n(znear),
+                zfar.map_or("infinite".into(), |f| n(f).to_string())
+            ),
+            Lens::Orthographic {
+                xmag,
+                ymag,
+                znear,
+                zfar,
+            } => format!(
+                "orthographic, xmag {}, ymag {}, znear {}, zfar {}",
+                n(xmag),
+                n(ymag),
+                n(znear),
+                n(zfar)
+            ),
+        }
+    }
+}
+
+/// A camera of the scene file (glTF `cameras[i]`), placed by the nodes
+/// that name it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneCamera {
+    pub name: Option<String>,
+    pub lens: Lens,
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum TrackballMode {
@@ -189,6 +345,9 @@ pub struct Camera {
     pub orientation: DQuat,
     /// Vertical field of view, radians.
     pub fov_y: f64,
+    /// A scene camera's projection; `None`: the orbit camera's (`fov_y`,
+    /// near and far planes from `distance`).
+    pub lens: Option<Lens>,
 }
 
 impl Camera {
@@ -199,6 +358,7 @@ impl Camera {
             distance: 10.0,
             orientation: DQuat::from_rotation_y(0.55) * DQuat::from_rotation_x(-0.42),
             fov_y: 45f64.to_radians(),
+            lens: None,
         }
     }
 
@@ -217,6 +377,34 @@ impl Camera {
             distance: (eye - target).length(),
             orientation: DQuat::from_mat3(&m).normalize(),
             fov_y: 45f64.to_radians(),
+            lens: None,
+        })
+    }
+
+    /// A scene camera placed at `world` (its node's world transform: the
+    /// lens looks down local −Z with +Y up, glTF 2.0 §3.10.1; scale and
+    /// shear are dropped by orthonormalising), orbiting a target
+    /// `distance` ahead. `None` where the world is degenerate.
+    pub fn from_world(world: &DAffine3, lens: Lens, distance: f64) -> Option<Camera> {
+        let m = world.matrix3;
+        let x = m.x_axis.try_normalize()?;
+        let y = (m.y_axis - x * x.dot(m.y_axis)).try_normalize()?;
+        let z = x.cross(y);
+        let eye = world.translation;
+        if !(eye.is_finite() && distance.is_finite() && distance > 0.0) {
+            return None;
+        }
+        let orientation = DQuat::from_mat3(&DMat3::from_cols(x, y, z)).normalize();
+        let fov_y = match lens {
+            Lens::Perspective { yfov, .. } => yfov,
+            Lens::Orthographic { .. } => 45f64.to_radians(),
+        };
+        Some(Camera {
+            target: eye - z * distance,
+            distance,
+            orientation,
+            fov_y,
+            lens: Some(lens),
         })
     }
 
@@ -259,10 +447,26 @@ impl Camera {
     /// viewport (pixels, y down): origin and unit direction, matching
     /// [`Camera::projection`].
     pub fn ray(&self, px: f64, py: f64, width: f64, height: f64) -> (DVec3, DVec3) {
-        let tan_v = (self.fov_y * 0.5).tan();
-        let aspect = width / height.max(1.0);
-        let x = (2.0 * px / width.max(1.0) - 1.0) * tan_v * aspect;
-        let y = (1.0 - 2.0 * py / height.max(1.0)) * tan_v;
+        let nx = 2.0 * px / width.max(1.0) - 1.0;
+        let ny = 1.0 - 2.0 * py / height.max(1.0);
+        let mut tan_v = (self.fov_y * 0.5).tan();
+        let mut aspect = width / height.max(1.0);
+        match self.lens {
+            // Parallel rays, from the pixel's point on the eye's plane.
+            Some(Lens::Orthographic { xmag, ymag, .. }) => {
+                let origin = self.eye() + self.orientation * DVec3::new(nx * xmag, ny * ymag, 0.0);
+                return (origin, (self.orientation * DVec3::NEG_Z).normalize());
+            }
+            Some(Lens::Perspective {
+                yfov, aspect: a, ..
+            }) => {
+                tan_v = (yfov * 0.5).tan();
+                aspect = a.unwrap_or(aspect);
+            }
+            None => {}
+        }
+        let x = nx * tan_v * aspect;
+        let y = ny * tan_v;
         (
             self.eye(),
             (self.orientation * DVec3::new(x, y, -1.0)).normalize(),
@@ -277,6 +481,9 @@ impl Camera {
     /// shaders are WGSL; naga's SPIR-V output flips y into Vulkan's
     /// convention (`ADJUST_COORDINATE_SPACE`), so no flip belongs here.
     pub fn projection(&self, aspect: f64) -> DMat4 {
+        if let Some(lens) = &self.lens {
+            return lens.projection(aspect);
+        }
         let near = (self.distance * 0.01).max(1e-4);
         let far = self.distance * 100.0 + 1.0;
         let f = 1.0 / (self.fov_y * 0.5).tan();
@@ -360,6 +567,7 @@ impl Camera {
             distance,
             orientation: q.normalize(),
             fov_y: 45f64.to_radians(),
+            lens: None,
         })
     }
 }
@@ -368,4 +576,27 @@ impl Default for Camera {
     fn default() -> Camera {
         Camera::new()
     }
+}
+
+/// `--camera gltf:N` or `--camera gltf:NAME`: the key after `gltf:`.
+pub fn scene_camera_key(spec: &str) -> Option<&str> {
+    spec.strip_prefix("gltf:")
+}
+
+/// A scene camera at its node's world `world` ([`Camera::from_world`]),
+/// orbiting the point ahead nearest the centre of `bounds` (or one unit
+/// ahead without bounds): the target a drag turns about.
+pub fn scene_camera_at(
+    world: &DAffine3,
+    lens: Lens,
+    bounds: Option<(DVec3, DVec3)>,
+) -> Option<Camera> {
+    let mut distance = 1.0;
+    if let Some((lo, hi)) = bounds {
+        let forward = (world.matrix3 * DVec3::NEG_Z).try_normalize()?;
+        let ahead = ((lo + hi) * 0.5 - world.translation).dot(forward);
+        let extent = (hi - lo).length().max(1e-3);
+        distance = if ahead > 1e-3 * extent { ahead } else { extent };
+    }
+    Camera::from_world(world, lens, distance)
 }

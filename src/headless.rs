@@ -139,6 +139,8 @@ pub struct Rendered {
     pub drawn: crate::gpu::draw::Drawn,
     /// With `color_by_error`: the heat map over all frames.
     pub heat: Option<Heat>,
+    /// The last frame's camera (a scene camera moves with its node).
+    pub camera: Camera,
 }
 
 /// One offscreen frame: what the camera sees of the scene (whose box is
@@ -161,6 +163,10 @@ pub struct Shot<'a> {
     /// Tint each drawn placement by its GPU error over its tolerance (the
     /// error heat map, [`crate::gpu::draw::heat_tint`]).
     pub color_by_error: bool,
+    /// A scene camera's node (its slot): every frame the camera, whose
+    /// lens `camera` holds, is placed at the slot's GPU world at that
+    /// frame's time ([`crate::camera::scene_camera_at`]).
+    pub follow: Option<usize>,
 }
 
 impl<'a> Shot<'a> {
@@ -178,6 +184,7 @@ impl<'a> Shot<'a> {
             lod_error: crate::gpu::draw::LOD_PIXEL_ERROR,
             skinning: crate::skin::Skinning::Linear,
             color_by_error: false,
+            follow: None,
         }
     }
 }
@@ -238,6 +245,7 @@ pub fn render_frames(
         lod_error,
         skinning: _,
         color_by_error,
+        follow,
     } = shot;
     let samples = ctx.info.samples(samples);
     let mut stage = crate::gpu::Guard::new(
@@ -259,11 +267,14 @@ pub fn render_frames(
         ctx,
         Offscreen::new(ctx, width, height, stage.renderer.samples)?,
     );
-    let view = View {
+    let aspect = width as f64 / height as f64;
+    let view_of = |stage: &Stage, c: &Camera| View {
         impostors_below,
         lod_error,
-        ..stage.view(camera, width as f64 / height as f64)
+        ..stage.view(c, aspect)
     };
+    let mut camera = *camera;
+    let mut view = view_of(&stage, &camera);
     let mut stats = Rendered {
         path: PathBuf::new(),
         width,
@@ -276,6 +287,7 @@ pub fn render_frames(
         samples: stage.renderer.samples,
         drawn: Default::default(),
         heat: color_by_error.then(Heat::default),
+        camera,
     };
     let drawn_slots: Vec<usize> = if color_by_error {
         (0..flat.len())
@@ -286,6 +298,18 @@ pub fn render_frames(
     };
     let mut result = Ok(());
     for (i, &time) in times.iter().enumerate() {
+        if let Some(slot) = follow {
+            match scene_camera_frame(ctx, &stage, (slot, &camera), bounds, time) {
+                Ok(c) => {
+                    camera = c;
+                    view = view_of(&stage, &camera);
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+        }
         if let Some(heat) = &mut stats.heat {
             let coloured = gpu_error_ratios(ctx, &stage, scene, flat, binding, time).and_then(
                 |(_, ratios)| {
@@ -323,6 +347,7 @@ pub fn render_frames(
             break;
         }
     }
+    stats.camera = camera;
     // The last frame's timestamps and counts, read once.
     if result.is_ok() {
         let times = stage.propagator.read_frame_times(ctx);
@@ -332,6 +357,82 @@ pub fn render_frames(
         stats.drawn = stage.renderer.read_drawn(ctx).unwrap_or_default();
     }
     result.map(|()| stats)
+}
+
+/// The scene camera that `key` names (its index or its name) and the slot
+/// of the first node that places it; an error names what the scene has.
+pub fn find_scene_camera(scene: &Scene, flat: &Flat, key: &str) -> Result<(u32, usize), String> {
+    let cams = &scene.cameras;
+    let listed = || {
+        if cams.is_empty() {
+            format!("{} has no cameras", scene.file.display())
+        } else {
+            let names: Vec<String> = cams
+                .iter()
+                .enumerate()
+                .map(|(i, c)| match &c.name {
+                    Some(n) => format!("{i} {n:?}"),
+                    None => i.to_string(),
+                })
+                .collect();
+            format!("{} has cameras {}", scene.file.display(), names.join(", "))
+        }
+    };
+    let index = match key.parse::<usize>() {
+        Ok(i) if i < cams.len() => i,
+        Ok(i) => return Err(format!("--camera gltf:{i}: out of range; {}", listed())),
+        Err(_) => cams
+            .iter()
+            .position(|c| c.name.as_deref() == Some(key))
+            .ok_or_else(|| format!("--camera gltf:{key}: no camera of that name; {}", listed()))?,
+    } as u32;
+    let slot = (0..flat.len())
+        .find(|&s| scene.nodes[flat.source[s].node as usize].camera == Some(index))
+        .ok_or_else(|| {
+            format!(
+                "--camera gltf:{key}: camera {index} is placed by no node of the scene shown{}",
+                scene
+                    .scene_index
+                    .map(|(i, n)| format!(" (scene {i} of {n}; --scene N picks another)"))
+                    .unwrap_or_default()
+            )
+        })?;
+    Ok((index, slot))
+}
+
+/// The scene camera of `slot` (with the lens of `camera`) at global `time`:
+/// placed at the slot's GPU world, from a compute frame of its own.
+pub fn scene_camera_frame(
+    ctx: &Context,
+    stage: &Stage,
+    (slot, camera): (usize, &Camera),
+    bounds: Option<(DVec3, DVec3)>,
+    time: f64,
+) -> Result<Camera, RenderError> {
+    let lens = camera
+        .lens
+        .expect("a followed camera has its scene camera's lens");
+    let world = gpu_world_at(ctx, stage, slot, time as f32)?.to_daffine();
+    crate::camera::scene_camera_at(&world, lens, bounds).ok_or_else(|| {
+        RenderError::Camera(format!(
+            "the camera's node (slot {slot}) has a degenerate world at t = {time} s: {world:?}"
+        ))
+    })
+}
+
+/// One slot's GPU world transform at global `time` ([`gpu_worlds_at`],
+/// one world read back).
+pub fn gpu_world_at(
+    ctx: &Context,
+    stage: &Stage,
+    slot: usize,
+    time: f32,
+) -> Result<crate::math::Affine32, GpuError> {
+    ctx.wait_idle()?;
+    stage
+        .propagator
+        .run_frame(ctx, stage.animator.as_ref().map(|a| (a, time)))?;
+    stage.propagator.read_world(ctx, slot)
 }
 
 /// The GPU's world transforms at global `time`: once the frames in flight
@@ -443,6 +544,9 @@ pub enum RenderError {
         path: PathBuf,
         source: png::EncodingError,
     },
+    /// A scene camera that cannot be placed.
+    #[error("{0}")]
+    Camera(String),
 }
 
 /// Writes RGBA8 pixels as a PNG: to a temporary file beside `path`, then

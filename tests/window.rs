@@ -840,3 +840,97 @@ fn a_scene_without_meshes_plays_blended_root_motion() {
     assert!(out.status.success(), "{}\n{o}\n{e}", out.status);
     assert!(e.contains("validation: 0 errors"), "{o}\n{e}");
 }
+
+/// `view --camera gltf:Ortho` looks through the file's orthographic camera
+/// (a screenshot shows the cube where its xmag and ymag put it); a drag
+/// hands the pose to the trackball.
+#[test]
+fn the_window_looks_through_a_gltf_camera_until_a_drag() {
+    if !window_tests_run("window glTF camera") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("800x600x24");
+    let dir = std::env::temp_dir().join(format!("orrery-camshot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/cameras/cameras.gltf"
+    );
+    let mut app = Kill(
+        Command::new(env!("CARGO_BIN_EXE_orrery"))
+            .args(["--validation", "view", scene, "--size", "300x200"])
+            .args(["--camera", "gltf:Ortho", "--no-ui", "--quit-after", "60"])
+            .env("DISPLAY", &display)
+            .env_remove("WAYLAND_DISPLAY")
+            .current_dir(&dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let window_id = wait_for_window(&display, &mut app);
+    std::thread::sleep(Duration::from_secs(1));
+    xdo(&display, &["windowfocus", "--sync", &window_id]);
+    xdo(&display, &["key", "p"]);
+    let png = dir.join("orrery-screenshot-1.png");
+    let t0 = Instant::now();
+    while !png.exists() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    xdo(
+        &display,
+        &["mousemove", "--window", &window_id, "150", "100"],
+    );
+    xdo(&display, &["mousedown", "1"]);
+    xdo(
+        &display,
+        &["mousemove", "--window", &window_id, "200", "120"],
+    );
+    xdo(&display, &["mouseup", "1"]);
+    std::thread::sleep(Duration::from_millis(500));
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
+    assert!(status.success(), "{status}\n{out}\n{err}");
+    assert!(common::validated(&err), "{err}");
+    assert!(
+        out.contains("camera 1 \"Ortho\": orthographic, xmag 2, ymag 1"),
+        "{out}"
+    );
+    assert!(
+        out.contains("camera: the orbit camera, from the scene camera's pose"),
+        "the drag hands the camera to the trackball: {out}"
+    );
+    let mut reader = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&png).expect("the screenshot"),
+    ))
+    .read_info()
+    .unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let n = info.color_type.samples();
+    let mut b = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
+    for y in 0..info.height as usize {
+        for x in 0..info.width as usize {
+            let p = &buf[n * (y * info.width as usize + x)..];
+            if p[0] > 60 && p[0] as u32 > 3 * p[1] as u32 && p[0] as u32 > 3 * p[2] as u32 {
+                b = [
+                    b[0].min(x as f64),
+                    b[1].min(y as f64),
+                    b[2].max(x as f64 + 1.0),
+                    b[3].max(y as f64 + 1.0),
+                ];
+            }
+        }
+    }
+    // The top face, 1 × 1: 75 × 100 pixels of 300 × 200 (xmag 2, ymag 1).
+    let want = [112.5, 50.0, 187.5, 150.0];
+    let off = b
+        .iter()
+        .zip(&want)
+        .map(|(a, w)| (a - w).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        off <= 1.5,
+        "the cube spans {b:?}, the lens puts it at {want:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

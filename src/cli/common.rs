@@ -194,6 +194,11 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
             error.downcast_ref::<crate::headless::RenderError>()
         {
             gpu(g)
+        } else if let Some(crate::headless::RenderError::Camera(_)) =
+            error.downcast_ref::<crate::headless::RenderError>()
+        {
+            // A scene camera whose node cannot place it: the file's fault.
+            2
         } else if let Some(crate::view::ViewError::Gpu(g)) =
             error.downcast_ref::<crate::view::ViewError>()
         {

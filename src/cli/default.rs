@@ -23,6 +23,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
             &scene,
             (None, None, false),
             None,
+            None,
             Default::default(),
             Default::default(),
             (1280, 720),
@@ -45,7 +46,15 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
         builtin::default_name()
     );
     let setup = Setup::new(&scene, &anim)?;
-    render(desc, &setup, &output, (1280, 720), anim.time, None, drawing)?;
+    render(
+        desc,
+        &setup,
+        &output,
+        (1280, 720),
+        anim.time,
+        super::render::Viewpoint::FIT,
+        drawing,
+    )?;
     println!(
         "open a window with `orrery view` where there is a display; `orrery --help` lists the commands"
     );

@@ -108,6 +108,30 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
         writeln!(out, "glTF scene: {i} of {n} (0-based)")?;
     }
     write_shape(out, &shape)?;
+    if !scene.cameras.is_empty() {
+        writeln!(
+            out,
+            "cameras: {} (render or view --camera gltf:N or gltf:NAME)",
+            scene.cameras.len()
+        )?;
+        for (i, c) in scene.cameras.iter().enumerate() {
+            let placed: Vec<String> = (0..scene.nodes.len() as u32)
+                .filter(|&n| scene.nodes[n as usize].camera == Some(i as u32))
+                .map(|n| scene.label(n).to_string())
+                .collect();
+            writeln!(
+                out,
+                "  camera {i}: {} — {}; placed by {}",
+                c.name.as_deref().unwrap_or("(unnamed)"),
+                c.lens.describe(),
+                if placed.is_empty() {
+                    "no node".to_string()
+                } else {
+                    placed.join(", ")
+                }
+            )?;
+        }
+    }
     let mesh_refs = scene.nodes.iter().filter(|n| n.mesh.is_some()).count();
     writeln!(
         out,

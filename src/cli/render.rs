@@ -35,8 +35,10 @@ pub struct Args {
     scene_index: Option<usize>,
     #[command(flatten)]
     anim: AnimArgs,
-    /// Camera: `eye=X,Y,Z;target=X,Y,Z[;up=X,Y,Z]` or
-    /// `quat=X,Y,Z,W;distance=D[;target=X,Y,Z]` (default: fit the scene).
+    /// Camera: `eye=X,Y,Z;target=X,Y,Z[;up=X,Y,Z]`,
+    /// `quat=X,Y,Z,W;distance=D[;target=X,Y,Z]`, or a camera of the glTF
+    /// file, `gltf:N` or `gltf:NAME`, placed at its node's GPU world every
+    /// frame (default: fit the scene).
     #[arg(long, value_name = "SPEC")]
     camera: Option<String>,
     /// What colours each placement: its own tint, or its GPU error over its
@@ -58,12 +60,12 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
         color_by_error: args.color_by == ColorBy::Error,
         ..drawing
     };
-    let camera = args
-        .camera
-        .as_deref()
-        .map(Camera::parse)
-        .transpose()
-        .map_err(usage)?;
+    let given = match args.camera.as_deref() {
+        Some(spec) if crate::camera::scene_camera_key(spec).is_none() => {
+            Some(Camera::parse(spec).map_err(usage)?)
+        }
+        _ => None,
+    };
     // A sequence's pattern and directory are checked before any work.
     let sequence = match &args.frames {
         Some(spec) => {
@@ -75,6 +77,17 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
     };
     let scene = load(&args.scene, args.scene_index)?;
     let setup = Setup::new(&scene, &args.anim)?;
+    let camera = match args
+        .camera
+        .as_deref()
+        .and_then(crate::camera::scene_camera_key)
+    {
+        Some(key) => Viewpoint::scene(&setup, key)?,
+        None => Viewpoint {
+            camera: given,
+            follow: None,
+        },
+    };
     if let Some((times, pattern, first)) = sequence {
         setup.check_times(&times)?;
         let frames = Frames {
@@ -96,6 +109,45 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
         drawing,
     )?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// What `render` looks through: a camera given, fitted (`None`), or a
+/// scene camera whose node's slot is `follow`.
+#[derive(Clone, Copy)]
+pub(crate) struct Viewpoint {
+    pub camera: Option<Camera>,
+    pub follow: Option<usize>,
+}
+
+impl Viewpoint {
+    /// The scene camera `--camera gltf:KEY` names.
+    fn scene(setup: &Setup, key: &str) -> Result<Viewpoint, Failure> {
+        let (index, slot) =
+            crate::headless::find_scene_camera(setup.scene, &setup.flat, key).map_err(usage)?;
+        let lens = setup.scene.cameras[index as usize].lens;
+        let name = setup.scene.cameras[index as usize]
+            .name
+            .as_ref()
+            .map(|n| format!(" {n:?}"))
+            .unwrap_or_default();
+        println!(
+            "camera {index}{name}: {}, at {} (slot {slot}), placed by the GPU's worlds",
+            lens.describe(),
+            setup.scene.label(setup.flat.source[slot].node)
+        );
+        Ok(Viewpoint {
+            camera: Some(Camera {
+                lens: Some(lens),
+                ..Camera::new()
+            }),
+            follow: Some(slot),
+        })
+    }
+
+    pub(crate) const FIT: Viewpoint = Viewpoint {
+        camera: None,
+        follow: None,
+    };
 }
 
 /// An output pattern with one frame-number field: `%d` or `%0Nd`.
@@ -182,7 +234,7 @@ fn render_sequence(
     setup: &Setup,
     frames: &Frames,
     size: (u32, u32),
-    camera: Option<Camera>,
+    viewpoint: Viewpoint,
     drawing: Drawing,
 ) -> Result<(), Failure> {
     let &Frames {
@@ -192,9 +244,12 @@ fn render_sequence(
         fps,
     } = frames;
     // One camera for the whole sequence: given, or fitted at its first frame.
-    let (camera, bounds) = framing(setup, times[0], size, camera);
+    let (camera, bounds) = framing(setup, times[0], size, viewpoint.camera);
     let ctx = open_gpu(desc)?;
-    let shot = shot(&ctx, &camera, bounds, size, times[0], drawing);
+    let shot = crate::headless::Shot {
+        follow: viewpoint.follow,
+        ..shot(&ctx, &camera, bounds, size, times[0], drawing)
+    };
     let bar = super::common::frames_bar(times.len(), "rendering");
     let clock = Instant::now();
     let binding = setup.anim.as_ref().map(|(b, _)| b);
@@ -289,6 +344,7 @@ fn shot<'a>(
         lod_error: drawing.lod_error,
         skinning: drawing.skinning,
         color_by_error: drawing.color_by_error,
+        follow: None,
     }
 }
 
@@ -299,14 +355,17 @@ pub(crate) fn render(
     output: &std::path::Path,
     size: (u32, u32),
     time: f64,
-    camera: Option<Camera>,
+    viewpoint: Viewpoint,
     drawing: Drawing,
 ) -> Result<(), Failure> {
-    let (camera, bounds) = framing(setup, time, size, camera);
+    let (camera, bounds) = framing(setup, time, size, viewpoint.camera);
     let ctx = open_gpu(desc)?;
     let binding = setup.anim.as_ref().map(|(b, _)| b);
     let clock = Instant::now();
-    let shot = shot(&ctx, &camera, bounds, size, time, drawing);
+    let shot = crate::headless::Shot {
+        follow: viewpoint.follow,
+        ..shot(&ctx, &camera, bounds, size, time, drawing)
+    };
     let result = crate::headless::render_pixels(&ctx, setup.scene, &setup.flat, binding, &shot)
         .and_then(|(mut pixels, r)| {
             if drawing.color_by_error {
@@ -347,6 +406,7 @@ pub(crate) fn render(
         r.drawn.triangles
     );
     print_heat(&r);
+    let camera = r.camera;
     let e = camera.eye();
     println!(
         "camera: eye ({:.3}, {:.3}, {:.3}), target ({:.3}, {:.3}, {:.3}), distance {:.3}",

@@ -41,6 +41,11 @@ pub struct Args {
     /// selection); `U` shows them.
     #[arg(long)]
     no_ui: bool,
+    /// Look through a camera of the glTF file, `gltf:N` or `gltf:NAME`,
+    /// placed at its node's GPU world every frame; a drag hands its pose
+    /// to the trackball (the View panel lists the cameras).
+    #[arg(long, value_name = "gltf:N|gltf:NAME")]
+    camera: Option<String>,
 }
 
 pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
@@ -50,10 +55,21 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
         None => edit_scene(builtin::load(builtin::default_name())?)?,
     };
     let mix = super::common::mix_spec(&scene, args.animation.as_deref(), &args.layers)?;
+    if let Some(spec) = &args.camera
+        && crate::camera::scene_camera_key(spec).is_none()
+    {
+        return Err(super::common::usage(format!(
+            "--camera {spec:?}: the window takes a scene camera, gltf:N or gltf:NAME \
+             (the trackball moves its own)"
+        )));
+    }
     view(
         desc,
         &scene,
         (args.animation.as_deref(), mix, args.layers.root_motion),
+        args.camera
+            .as_deref()
+            .and_then(crate::camera::scene_camera_key),
         args.wrap,
         args.present_mode,
         args.trackball,
@@ -69,6 +85,7 @@ pub(crate) fn view(
     desc: &ContextDesc,
     scene: &Scene,
     (animation, mix, root_motion): (Option<&str>, Option<crate::bind::mix::MixSpec>, bool),
+    camera: Option<&str>,
     wrap: Option<Wrap>,
     present_mode: crate::gpu::present::PresentMode,
     trackball: crate::camera::TrackballMode,
@@ -87,7 +104,13 @@ pub(crate) fn view(
     };
     super::common::check_host_memory(scene, super::common::HOST_BYTES_PER_NODE)?;
     let flat = flat::flatten(scene);
+    let camera = camera
+        .map(|key| crate::headless::find_scene_camera(scene, &flat, key))
+        .transpose()
+        .map_err(super::common::usage)?
+        .map(|(index, _)| index);
     let options = crate::view::ViewOptions {
+        camera,
         present_mode,
         trackball,
         size,

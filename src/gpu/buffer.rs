@@ -186,11 +186,25 @@ impl Context {
     /// writes (every submission here is waited for) and made them available
     /// to the host or to transfers with a barrier.
     pub fn read_buffer(&self, buffer: &Buffer, len: u64) -> Result<Vec<u8>, GpuError> {
-        assert!(len <= buffer.size, "readback larger than {}", buffer.name);
+        self.read_buffer_at(buffer, 0, len)
+    }
+
+    /// Reads `len` bytes of `buffer` from `offset`, as [`Self::read_buffer`].
+    pub fn read_buffer_at(
+        &self,
+        buffer: &Buffer,
+        offset: u64,
+        len: u64,
+    ) -> Result<Vec<u8>, GpuError> {
+        assert!(
+            offset + len <= buffer.size,
+            "readback larger than {}",
+            buffer.name
+        );
         if !self.staging_forced()
             && let Some(src) = buffer.coherent_slice()
         {
-            return Ok(src[..len as usize].to_vec());
+            return Ok(src[offset as usize..(offset + len) as usize].to_vec());
         }
         let staging_name = format!("{} (readback)", buffer.name);
         let staging = self.create_buffer(&BufferDesc {
@@ -199,7 +213,7 @@ impl Context {
             usage: vk::BufferUsageFlags::TRANSFER_DST,
             location: MemoryLocation::GpuToCpu,
         })?;
-        let region = [vk::BufferCopy::default().size(len)];
+        let region = [vk::BufferCopy::default().src_offset(offset).size(len)];
         let result = self.submit_and_wait("readback", |cmd| {
             // SAFETY: both buffers are alive and large enough; the copy is
             // followed by a barrier making it visible to the host.

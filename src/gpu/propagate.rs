@@ -464,6 +464,13 @@ impl Propagator {
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
+    /// Reads one slot's world transform back (a scene camera's node).
+    pub fn read_world(&self, ctx: &Context, slot: usize) -> Result<Affine32, GpuError> {
+        assert!(slot < self.nodes, "slot {slot} out of range");
+        let bytes = ctx.read_buffer_at(&self.worlds, slot as u64 * AFFINE_BYTES, AFFINE_BYTES)?;
+        Ok(bytemuck::pod_read_unaligned(&bytes))
+    }
+
     /// Destroys everything, in reverse creation order.
     pub fn destroy(self, ctx: &Context) {
         // SAFETY: every submission that used these objects has completed.

@@ -317,6 +317,8 @@ pub struct Node {
     /// Its mesh's morph-target weights (glTF `node.weights`), overriding
     /// the mesh's own.
     pub weights: Option<Vec<f32>>,
+    /// The camera this node places (an index into [`Scene::cameras`]).
+    pub camera: Option<u32>,
 }
 
 impl Node {
@@ -342,6 +344,7 @@ impl Node {
             clip: None,
             grid: None,
             weights: None,
+            camera: None,
         }
     }
 }
@@ -369,6 +372,8 @@ pub struct Scene {
     pub textures: Vec<crate::mesh::Texture>,
     /// Which of the file's scenes this is, and how many it has (glTF).
     pub scene_index: Option<(usize, usize)>,
+    /// The file's cameras (glTF), placed by `Node::camera`.
+    pub cameras: Vec<crate::camera::SceneCamera>,
     /// Problems that were repaired (e.g. non-unit quaternions normalised).
     pub warnings: Vec<String>,
 }

@@ -23,6 +23,7 @@ use winit::{
     window::{Window, WindowId},
 };
 
+mod cameras;
 mod clips_panel;
 mod fade;
 mod overlay;
@@ -105,6 +106,8 @@ pub struct ViewOptions {
     pub skinning: crate::skin::Skinning,
     /// Start with the overlay panels shown (`U` toggles them).
     pub ui: bool,
+    /// Start looking through this scene camera (`--camera gltf:N`).
+    pub camera: Option<u32>,
 }
 
 /// What the window session did, printed when it closes.
@@ -134,6 +137,8 @@ struct Running {
     stage: Option<Stage>,
     binding: Option<Binding>,
     camera: Camera,
+    /// The scene camera followed (its index and its node's slot).
+    follow: Option<(u32, usize)>,
     trackball: Trackball,
     bounds: Option<(DVec3, DVec3)>,
     /// Made when the panels are first shown.
@@ -312,6 +317,7 @@ impl App<'_> {
             stage: None,
             binding: None,
             camera: Camera::new(),
+            follow: None,
             trackball: Trackball::new(
                 self.options.trackball,
                 size.width as f64,
@@ -444,7 +450,10 @@ impl App<'_> {
             el.exit();
             return;
         }
-        if let Err(e) = self.refresh_heat().and_then(|_| self.refresh_selection()) {
+        let refreshed = (self.refresh_heat())
+            .and_then(|_| self.refresh_selection())
+            .and_then(|_| self.follow_camera());
+        if let Err(e) = refreshed {
             return self.fail(el, e.into());
         }
         let frame_ms = (now - self.frame_at).as_secs_f64() * 1e3;
@@ -562,6 +571,7 @@ impl App<'_> {
                         false => None,
                     };
                     if let Some(r) = self.running.as_mut() {
+                        r.take_control();
                         if c.eq_ignore_ascii_case("r") {
                             r.camera = Camera::new();
                         }
@@ -671,6 +681,7 @@ impl App<'_> {
             drawn: presenter.last_drawn,
             instances: stage.renderer.instance_count,
             selected: self.selected.as_ref(),
+            camera: r.follow.map(|f| f.0),
             mix: self.options.mix.as_ref(),
             control: r
                 .binding
@@ -734,6 +745,7 @@ impl App<'_> {
                 self.restage()?;
             }
             Action::Heat(on) => self.set_heat(on)?,
+            Action::Camera(c) => self.use_camera(c)?,
             Action::Select(slot) => self.select(Some(slot), None)?,
             Action::CrowdSpeed(..) | Action::Give(..) => fade::control(self, action),
         }
@@ -751,6 +763,11 @@ impl ApplicationHandler for App<'_> {
                 r.window.request_redraw();
                 self.running = Some(r);
                 println!("{CONTROLS}");
+                if let Some(c) = self.options.camera
+                    && let Err(e) = self.use_camera(Some(c))
+                {
+                    self.fail(el, e.into());
+                }
             }
             Err(e) => self.fail(el, e),
         }
@@ -814,6 +831,7 @@ impl ApplicationHandler for App<'_> {
                 }
                 if let Some(r) = self.running.as_mut() {
                     if button == MouseButton::Left && down && !self.shift {
+                        r.take_control();
                         r.trackball.begin(self.cursor, r.camera.orientation);
                     } else if button == MouseButton::Left && !down {
                         r.trackball.end();
@@ -842,8 +860,10 @@ impl ApplicationHandler for App<'_> {
                     if self.left && r.trackball.dragging() {
                         r.camera.orientation = r.trackball.drag_to(p, r.camera.orientation);
                     } else if (self.left && self.shift) || self.middle {
+                        r.take_control();
                         r.camera.pan(delta.x, delta.y, h);
                     } else if self.right {
+                        r.take_control();
                         r.camera.zoom(-delta.y / 40.0);
                     }
                 }
@@ -854,6 +874,7 @@ impl ApplicationHandler for App<'_> {
                     MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
                 };
                 if let Some(r) = self.running.as_mut() {
+                    r.take_control();
                     r.camera.zoom(steps);
                 }
             }

@@ -60,6 +60,8 @@ pub(super) struct Model<'a> {
     /// Placements with a mesh (drawn, as impostors or culled).
     pub instances: u64,
     pub selected: Option<&'a Selected>,
+    /// The scene camera looked through, if any (else the orbit camera).
+    pub camera: Option<u32>,
     /// The blended layers playing, if any.
     pub mix: Option<&'a crate::bind::mix::MixSpec>,
     /// A locomotion grid's controls (its speed factor, its events).
@@ -92,6 +94,8 @@ pub(super) enum Action {
     Impostors(f32),
     Skinning(Skinning),
     Heat(bool),
+    /// Look through a scene camera, or the orbit camera (`None`).
+    Camera(Option<u32>),
     Select(usize),
     /// The locomotion crowd's speed factor from now on.
     CrowdSpeed(f64),
@@ -587,8 +591,36 @@ impl Panels {
     }
 }
 
+/// A scene camera's name in the View panel.
+fn camera_name(m: &Model, c: Option<u32>) -> String {
+    match c {
+        None => "orbit (trackball)".into(),
+        Some(i) => match &m.scene.cameras[i as usize].name {
+            Some(n) => format!("{i}: {n}"),
+            None => format!("camera {i}"),
+        },
+    }
+}
+
 fn controls(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
     egui::Grid::new("controls").num_columns(2).show(ui, |ui| {
+        if !m.scene.cameras.is_empty() {
+            ui.label("camera");
+            let mut chosen = m.camera;
+            egui::ComboBox::from_id_salt("camera")
+                .selected_text(camera_name(m, chosen))
+                .show_ui(ui, |ui| {
+                    let all =
+                        std::iter::once(None).chain((0..m.scene.cameras.len() as u32).map(Some));
+                    for c in all {
+                        ui.selectable_value(&mut chosen, c, camera_name(m, c));
+                    }
+                });
+            if chosen != m.camera {
+                actions.push(Action::Camera(chosen));
+            }
+            ui.end_row();
+        }
         ui.label("trackball");
         let mut mode = m.trackball;
         egui::ComboBox::from_id_salt("trackball")

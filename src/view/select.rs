@@ -328,6 +328,8 @@ impl App<'_> {
             lod_error: self.options.lod_error,
             skinning: self.options.skinning,
             color_by_error: self.heat.is_some(),
+            // The window's camera as shown (a scene camera's pose included).
+            follow: None,
         };
         let path = (1..)
             .map(|n| std::path::PathBuf::from(format!("orrery-screenshot-{n}.png")))

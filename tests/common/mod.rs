@@ -111,6 +111,7 @@ pub fn scene(nodes: Vec<Node>, roots: Vec<u32>) -> Scene {
         meshes: vec![],
         clips: vec![],
         scene_index: None,
+        cameras: Vec::new(),
         skins: vec![],
         textures: vec![],
         warnings: vec![],

@@ -615,6 +615,7 @@ pub(crate) fn load_ron(file: &Path, text: &str) -> Result<Scene, SceneError> {
         meshes,
         clips,
         scene_index: None,
+        cameras: Vec::new(),
         skins,
         textures,
         warnings,

@@ -99,6 +99,9 @@ pub(super) fn merge(
         n.instance = n.instance.map(|i| i + nb);
         n.mesh = n.mesh.map(|m| m + mb);
         n.skin = n.skin.map(|s| s + sb);
+        // A prototype's cameras are not the scene's: placed many times,
+        // none of them is one view (`--camera gltf:` reads a glTF scene's).
+        n.camera = None;
         nodes.push(n);
     }
     for mut m in g.meshes {
