@@ -163,10 +163,10 @@ pub struct Shot<'a> {
     /// Tint each drawn placement by its GPU error over its tolerance (the
     /// error heat map, [`crate::gpu::draw::heat_tint`]).
     pub color_by_error: bool,
-    /// A scene camera's node (its slot): every frame the camera, whose
-    /// lens `camera` holds, is placed at the slot's GPU world at that
-    /// frame's time ([`crate::camera::scene_camera_at`]).
-    pub follow: Option<usize>,
+    /// A scene camera and its node's slot: every frame the camera is
+    /// placed at the slot's GPU world at that frame's time, with its lens
+    /// at that time ([`scene_camera_frame`]).
+    pub follow: Option<(u32, usize)>,
 }
 
 impl<'a> Shot<'a> {
@@ -298,8 +298,9 @@ pub fn render_frames(
     };
     let mut result = Ok(());
     for (i, &time) in times.iter().enumerate() {
-        if let Some(slot) = follow {
-            match scene_camera_frame(ctx, &stage, (slot, &camera), bounds, time) {
+        if let Some(followed) = follow {
+            let of = (scene, flat, binding);
+            match scene_camera_frame(ctx, &stage, of, followed, bounds, time) {
                 Ok(c) => {
                     camera = c;
                     view = view_of(&stage, &camera);
@@ -400,24 +401,67 @@ pub fn find_scene_camera(scene: &Scene, flat: &Flat, key: &str) -> Result<(u32, 
     Ok((index, slot))
 }
 
-/// The scene camera of `slot` (with the lens of `camera`) at global `time`:
-/// placed at the slot's GPU world, from a compute frame of its own.
+/// Scene camera `camera` (placed by `slot`) at global `time`: its lens at
+/// that time ([`scene_lens`]) at the slot's GPU world, from a compute frame
+/// of its own; `camera` here gives the lens's fallback.
 pub fn scene_camera_frame(
     ctx: &Context,
     stage: &Stage,
-    (slot, camera): (usize, &Camera),
+    (scene, flat, binding): (&Scene, &Flat, Option<&Binding>),
+    (camera, slot): (u32, usize),
     bounds: Option<(DVec3, DVec3)>,
     time: f64,
 ) -> Result<Camera, RenderError> {
-    let lens = camera
-        .lens
-        .expect("a followed camera has its scene camera's lens");
+    let lens = scene_lens(scene, flat, binding, (camera, slot), time);
     let world = gpu_world_at(ctx, stage, slot, time as f32)?.to_daffine();
     crate::camera::scene_camera_at(&world, lens, bounds).ok_or_else(|| {
         RenderError::Camera(format!(
-            "the camera's node (slot {slot}) has a degenerate world at t = {time} s: {world:?}"
+            "camera {camera}'s node (slot {slot}) has a degenerate world at t = {time} s: {world:?}"
         ))
     })
+}
+
+/// Scene camera `camera`'s lens at global `time`: with the animated lens
+/// properties of the clip its slot's placement plays, at that placement's
+/// clip time ([`Scene::lens_at`]); the file's lens under blended layers or
+/// locomotion (whose clocks vary per frame), or where the animated numbers
+/// make the lens invalid (each case warned once).
+pub fn scene_lens(
+    scene: &Scene,
+    flat: &Flat,
+    binding: Option<&Binding>,
+    (camera, slot): (u32, usize),
+    time: f64,
+) -> crate::camera::Lens {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static WARNED: AtomicBool = AtomicBool::new(false);
+    let fixed = scene.cameras[camera as usize].lens;
+    let animated = scene
+        .clips
+        .iter()
+        .any(|c| c.lenses.iter().any(|l| l.camera == camera));
+    let Some(b) = binding.filter(|_| animated) else {
+        return fixed;
+    };
+    let warn = |why: &str| {
+        if !WARNED.swap(true, Ordering::Relaxed) {
+            eprintln!("warning: camera {camera}: {why}; drawing its lens as the file sets it");
+        }
+    };
+    if b.clocks_vary() {
+        warn("its animated lens is not played under blended layers or locomotion");
+        return fixed;
+    }
+    let p = flat.source[slot].placement;
+    let (lens, dropped) = scene.lens_at(
+        camera,
+        Some(b.clip_of(p)),
+        b.placement_clock(flat, p, time).0,
+    );
+    if dropped {
+        warn(&format!("its animated lens is invalid at t = {time} s"));
+    }
+    lens
 }
 
 /// One slot's GPU world transform at global `time` ([`gpu_worlds_at`],

@@ -146,8 +146,9 @@ fn a_camera_placed_by_a_world_looks_down_its_minus_z() {
     assert!(Camera::from_world(&DAffine3::ZERO, lens, 1.0).is_none());
 }
 
-fn out_dir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("orrery-cameras-{}", std::process::id()));
+/// A directory of the test's own (tests run in parallel).
+fn out_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("orrery-cameras-{}-{test}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -155,7 +156,7 @@ fn out_dir() -> PathBuf {
 /// Renders the file through `camera` at `time` (300 × 200); the bounding
 /// box of the cube's red pixels (x0, y0, x1, y1, pixel edges) and stdout.
 fn red_box(camera: &str, time: &str, size: &str) -> ([f64; 4], String) {
-    let png = out_dir().join(format!("{}.png", camera.replace(':', "_")));
+    let png = out_dir("render").join(format!("{}.png", camera.replace(':', "_")));
     let o = common::orrery_output(
         &[
             "render",
@@ -257,7 +258,7 @@ fn render_looks_through_each_camera_of_the_file() {
 
 #[test]
 fn bad_cameras_and_camera_keys_exit_2_naming_the_problem() {
-    let dir = out_dir();
+    let dir = out_dir("bad");
     let text = std::fs::read_to_string(common::repo(FILE)).unwrap();
     for (edit, want) in [
         (
@@ -314,4 +315,245 @@ fn bad_cameras_and_camera_keys_exit_2_naming_the_problem() {
         out.contains("camera 1: Ortho — orthographic, xmag 2, ymag 1, znear 0.01, zfar 100; placed by node 2 \"above\""),
         "{out}"
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `cameras.gltf` with a second animation, "pointed", of
+/// `KHR_animation_pointer` channels over the keys at times 0 and 1: the
+/// dolly's translation (the first animation's keys), camera 2's yfov
+/// 0.8 → 0.4, camera 1's xmag 2 → 4, a material's base colour and a light
+/// (both skipped); `edit` changes it further. Written to `dir/NAME.gltf`.
+fn pointed(dir: &std::path::Path, name: &str, edit: impl Fn(&mut serde_json::Value)) -> PathBuf {
+    let text = std::fs::read_to_string(common::repo(FILE)).unwrap();
+    let mut g: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let floats: Vec<u8> = [
+        0.8f32, 0.4, 2.0, 4.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0,
+    ]
+    .iter()
+    .flat_map(|f| f.to_le_bytes())
+    .collect();
+    let uri = format!("{name}.bin");
+    std::fs::write(dir.join(&uri), &floats).unwrap();
+    g["buffers"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({"byteLength": 48, "uri": uri}));
+    let views = g["bufferViews"].as_array_mut().unwrap();
+    let v = views.len();
+    views.push(serde_json::json!({"buffer": 1, "byteOffset": 0, "byteLength": 48}));
+    let accessors = g["accessors"].as_array_mut().unwrap();
+    let a = accessors.len();
+    for (offset, count, kind) in [(0, 2, "SCALAR"), (8, 2, "SCALAR"), (16, 2, "VEC4")] {
+        accessors.push(serde_json::json!({"bufferView": v, "byteOffset": offset, "componentType": 5126, "count": count, "type": kind}));
+    }
+    let pointer = |sampler: usize, p: &str| {
+        serde_json::json!({"sampler": sampler, "target": {"path": "pointer",
+            "extensions": {"KHR_animation_pointer": {"pointer": p}}}})
+    };
+    let sampler = |output: usize| serde_json::json!({"input": 3, "output": output, "interpolation": "LINEAR"});
+    g["animations"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({
+            "name": "pointed",
+            "channels": [
+                pointer(0, "/nodes/3/translation"),
+                pointer(1, "/cameras/2/perspective/yfov"),
+                pointer(2, "/cameras/1/orthographic/xmag"),
+                pointer(3, "/materials/0/pbrMetallicRoughness/baseColorFactor"),
+                pointer(3, "/extensions/KHR_lights_punctual/lights/0/color"),
+            ],
+            "samplers": [sampler(4), sampler(a), sampler(a + 1), sampler(a + 2)],
+        }));
+    g["extensionsUsed"] = serde_json::json!(["KHR_animation_pointer"]);
+    g["extensionsRequired"] = serde_json::json!(["KHR_animation_pointer"]);
+    edit(&mut g);
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, serde_json::to_string(&g).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn animation_pointers_play_nodes_as_plain_channels_and_move_lenses() {
+    let dir = out_dir("pointers");
+    let file = pointed(&dir, "pointed", |_| {});
+    let scene = orrery::scene::load(&file, &orrery::scene::LoadOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(scene.clips.len(), 2);
+    let (plain, pointed) = (&scene.clips[0], &scene.clips[1]);
+    assert_eq!(pointed.name.as_deref(), Some("pointed"));
+    // The node pointer is the plain channel, key for key.
+    assert_eq!(pointed.channels, plain.channels, "/nodes/3/translation");
+    assert_eq!(pointed.lenses.len(), 2);
+    assert_eq!(pointed.duration, 1.0);
+    // The lenses at several times, against the hand lerp.
+    for (t, yfov, xmag) in [
+        (0.0, 0.8, 2.0),
+        (0.25, 0.7, 2.5),
+        (0.5, 0.6, 3.0),
+        (1.0, 0.4, 4.0),
+        (2.0, 0.4, 4.0),
+    ] {
+        let (persp, dropped) = scene.lens_at(2, Some(1), t);
+        assert!(!dropped);
+        match persp {
+            Lens::Perspective {
+                yfov: got, aspect, ..
+            } => {
+                assert!(
+                    (got - yfov).abs() < 1e-7,
+                    "yfov at {t}: expected {yfov}, actual {got}"
+                );
+                assert_eq!(aspect, Some(1.5), "the other numbers stay");
+            }
+            l => panic!("camera 2 became {l:?}"),
+        }
+        match scene.lens_at(1, Some(1), t).0 {
+            Lens::Orthographic {
+                xmag: got, ymag, ..
+            } => {
+                assert!(
+                    (got - xmag).abs() < 1e-7,
+                    "xmag at {t}: expected {xmag}, actual {got}"
+                );
+                assert_eq!(ymag, 1.0);
+            }
+            l => panic!("camera 1 became {l:?}"),
+        }
+        // The plain clip moves no lens.
+        assert_eq!(scene.lens_at(2, Some(0), t).0, scene.cameras[2].lens);
+    }
+    // One warning per skipped pointer, naming it.
+    for p in [
+        "/materials/0/pbrMetallicRoughness/baseColorFactor",
+        "/extensions/KHR_lights_punctual/lights/0/color",
+    ] {
+        let n = scene.warnings.iter().filter(|w| w.contains(p)).count();
+        assert_eq!(n, 1, "{p}: {:?}", scene.warnings);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn render_draws_through_an_animated_lens() {
+    if common::gpu_skipped("animated lenses") {
+        return;
+    }
+    let dir = out_dir("lenses");
+    let file = pointed(&dir, "render", |_| {});
+    let red = |camera: &str, time: &str| {
+        let png = dir.join(format!("lens-{}-{time}.png", camera.replace(':', "_")));
+        let o = common::orrery_output(
+            &[
+                "render",
+                file.to_str().unwrap(),
+                "--camera",
+                camera,
+                "--animation",
+                "pointed",
+                "--time",
+                time,
+                "--wrap",
+                "clamp",
+                "--size",
+                "300x200",
+                "--msaa",
+                "1",
+                "-o",
+                png.to_str().unwrap(),
+            ],
+            true,
+        );
+        let (out, err) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert_eq!(o.status.code(), Some(0), "{out}{err}");
+        assert!(common::validated(&err), "{err}");
+        let decoder =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let n = info.color_type.samples();
+        let mut b = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
+        for y in 0..info.height as usize {
+            for x in 0..info.width as usize {
+                let p = &buf[n * (y * info.width as usize + x)..];
+                if p[0] > 60 && p[0] as u32 > 3 * p[1] as u32 && p[0] as u32 > 3 * p[2] as u32 {
+                    b = [
+                        b[0].min(x as f64),
+                        b[1].min(y as f64),
+                        b[2].max(x as f64 + 1.0),
+                        b[3].max(y as f64 + 1.0),
+                    ];
+                }
+            }
+        }
+        b
+    };
+    // Ortho at t = 1: xmag 4, so the 1-unit top face is 300 / 8 = 37.5
+    // pixels wide (and still 100 high).
+    boxed(
+        red("gltf:Ortho", "1"),
+        [131.25, 50.0, 168.75, 150.0],
+        "Ortho, xmag 4",
+    );
+    // Moving at t = 0.5: at (0.75, 0, 5) with yfov 0.6 (aspect 1.5): the
+    // front face from x = −1.25 to −0.25 at 4.5 away, the +x face to
+    // −0.25 at 5.5.
+    let f = 1.0 / (0.3f64).tan();
+    let a = f / 1.5;
+    let px = |ndc: f64| (ndc + 1.0) / 2.0 * 300.0;
+    let py = |ndc: f64| (1.0 - ndc) / 2.0 * 200.0;
+    let sy = f * 0.5 / 4.5;
+    boxed(
+        red("gltf:Moving", "0.5"),
+        [px(-a * 1.25 / 4.5), py(sy), px(-a * 0.25 / 5.5), py(-sy)],
+        "Moving at t = 0.5, yfov 0.6",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_pointers_exit_2_naming_the_animation_and_the_pointer() {
+    let dir = out_dir("bad-pointers");
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: [(&str, Edit, &str); 3] = [
+        (
+            "kind",
+            Box::new(|g| {
+                g["animations"][1]["channels"][1]["target"]["extensions"]["KHR_animation_pointer"]
+                    ["pointer"] = "/cameras/0/orthographic/xmag".into();
+            }),
+            "animation 1, pointer \"/cameras/0/orthographic/xmag\": camera 0 is perspective",
+        ),
+        (
+            "range",
+            Box::new(|g| {
+                g["animations"][1]["channels"][1]["target"]["extensions"]["KHR_animation_pointer"]
+                    ["pointer"] = "/cameras/7/perspective/yfov".into();
+            }),
+            "pointer \"/cameras/7/perspective/yfov\": the file has 3 cameras",
+        ),
+        (
+            "key",
+            Box::new(|g| {
+                // yfov keys from the xmag accessor: 2 → 4 radians, past π.
+                let xmag = g["animations"][1]["samplers"][2]["output"].clone();
+                g["animations"][1]["samplers"][1]["output"] = xmag;
+            }),
+            "key 1: 4 is not a valid Yfov",
+        ),
+    ];
+    for (name, edit, want) in cases {
+        let file = pointed(&dir, name, edit);
+        let (code, out, err) = common::orrery(&["info", file.to_str().unwrap()]);
+        assert_eq!(code, Some(2), "{name}: {out}{err}");
+        assert!(
+            err.contains(&format!("{name}.gltf")) && err.contains(want),
+            "{name}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

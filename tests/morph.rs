@@ -559,3 +559,44 @@ fn bench_measures_the_morph_stage() {
         assert_eq!(m[0].nodes, 10 * 3 + 1, "nodes of ten placed cubes");
     });
 }
+
+/// A glTF prototype's morph-weight channels follow its nodes into a RON
+/// scene (they were left pointing at the scene's first nodes): placed once,
+/// with another node before it, the cube morphs as the file alone does.
+#[test]
+fn a_gltf_prototype_in_a_ron_scene_keeps_its_morph_weight_channels() {
+    let dir = temp_dir().join("prototype");
+    std::fs::create_dir_all(&dir).unwrap();
+    let gltf = common::repo("scenes/gltf/khronos/AnimatedMorphCube/glTF/AnimatedMorphCube.gltf");
+    let ron = dir.join("cubes.ron");
+    std::fs::write(
+        &ron,
+        format!(
+            r#"(
+    prototypes: [(name: "cube", gltf: {:?})],
+    nodes: [(name: "pad"), (name: "one", instance: "cube")],
+    roots: ["pad", "one"],
+)"#,
+            gltf.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    for t in ["0.4", "1.5", "3.1"] {
+        let alone = dump_vertices(gltf.to_str().unwrap(), "f64", &["--time", t]);
+        let placed = dump_vertices(ron.to_str().unwrap(), "f64", &["--time", t]);
+        assert_eq!(alone.len(), 1);
+        assert_eq!(placed.len(), 1);
+        let worst = (alone[0].1.iter())
+            .zip(&placed[0].1)
+            .map(|(a, b)| a.distance(*b))
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 1e-12,
+            "t = {t}: the placed cube's vertices are {worst:.3e} from the file's own"
+        );
+    }
+    let moved = dump_vertices(ron.to_str().unwrap(), "f64", &["--time", "0.4"])[0].1
+        != dump_vertices(ron.to_str().unwrap(), "f64", &["--time", "1.5"])[0].1;
+    assert!(moved, "the placed cube morphs over time");
+    std::fs::remove_dir_all(&dir).ok();
+}

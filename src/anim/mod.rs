@@ -14,6 +14,7 @@
 //! depends on the interpolation (see [`Interpolation`]).
 
 pub mod blend;
+pub mod lens;
 pub mod sample;
 pub mod spline;
 pub mod weights;
@@ -189,6 +190,8 @@ pub struct Clip {
     pub wrap: Wrap,
     /// Morph-target weight channels ([`weights`]), one a node at most.
     pub weights: Vec<weights::WeightChannel>,
+    /// Scene cameras' animated lens properties (`KHR_animation_pointer`).
+    pub lenses: Vec<lens::LensChannel>,
 }
 
 impl Clip {
@@ -203,7 +206,20 @@ impl Clip {
             duration,
             wrap,
             weights: Vec::new(),
+            lenses: Vec::new(),
         }
+    }
+
+    /// The clip with animated lens properties; its duration covers their
+    /// keys.
+    pub fn with_lenses(mut self, lenses: Vec<lens::LensChannel>) -> Clip {
+        for l in &lenses {
+            if let Some(&t) = l.keys.times.last() {
+                self.duration = self.duration.max(t);
+            }
+        }
+        self.lenses = lenses;
+        self
     }
 
     /// The clip with morph-weight channels; its duration covers their keys.

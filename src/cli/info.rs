@@ -184,10 +184,16 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
         }
         let keys: usize = c.channels.iter().map(|ch| ch.times.len()).sum::<usize>()
             + c.weights.iter().map(|w| w.times.len()).sum::<usize>();
-        let weights = match c.weights.len() {
+        let mut weights = match c.weights.len() {
             0 => String::new(),
             n => format!(" (and {n} of morph weights)"),
         };
+        if !c.lenses.is_empty() {
+            let moved: Vec<String> = (c.lenses.iter())
+                .map(|l| format!("camera {} {:?}", l.camera, l.property))
+                .collect();
+            weights += &format!(" (and {} of lenses: {})", c.lenses.len(), moved.join(", "));
+        }
         writeln!(
             out,
             "  animation {i}: {} — {:.3} s, {} channels{weights}, {keys} keys, {}, wrap {:?}",

@@ -112,11 +112,11 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
 }
 
 /// What `render` looks through: a camera given, fitted (`None`), or a
-/// scene camera whose node's slot is `follow`.
+/// scene camera and its node's slot (`follow`).
 #[derive(Clone, Copy)]
 pub(crate) struct Viewpoint {
     pub camera: Option<Camera>,
-    pub follow: Option<usize>,
+    pub follow: Option<(u32, usize)>,
 }
 
 impl Viewpoint {
@@ -140,7 +140,7 @@ impl Viewpoint {
                 lens: Some(lens),
                 ..Camera::new()
             }),
-            follow: Some(slot),
+            follow: Some((index, slot)),
         })
     }
 
@@ -409,8 +409,18 @@ pub(crate) fn render(
     let camera = r.camera;
     let e = camera.eye();
     println!(
-        "camera: eye ({:.3}, {:.3}, {:.3}), target ({:.3}, {:.3}, {:.3}), distance {:.3}",
-        e.x, e.y, e.z, camera.target.x, camera.target.y, camera.target.z, camera.distance
+        "camera: eye ({:.3}, {:.3}, {:.3}), target ({:.3}, {:.3}, {:.3}), distance {:.3}{}",
+        e.x,
+        e.y,
+        e.z,
+        camera.target.x,
+        camera.target.y,
+        camera.target.z,
+        camera.distance,
+        camera
+            .lens
+            .map(|l| format!("; {}", l.describe()))
+            .unwrap_or_default()
     );
     match (r.gpu_propagate_ms, r.gpu_draw_ms) {
         (Some(p), Some(d)) => println!(

@@ -379,6 +379,31 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// Camera `camera`'s lens with clip `clip`'s animated properties
+    /// (`KHR_animation_pointer`) at clip time `clip_time`, and whether they
+    /// had to be dropped: a combination that makes the lens invalid (a
+    /// near plane past the far one, a cubic overshoot) keeps the file's
+    /// static lens.
+    pub fn lens_at(
+        &self,
+        camera: u32,
+        clip: Option<usize>,
+        clip_time: f64,
+    ) -> (crate::camera::Lens, bool) {
+        let lens = self.cameras[camera as usize].lens;
+        let Some(clip) = clip.and_then(|c| self.clips.get(c)) else {
+            return (lens, false);
+        };
+        let mut animated = lens;
+        for l in clip.lenses.iter().filter(|l| l.camera == camera) {
+            animated = gltf::pointer::with(animated, l.property, l.sample(clip_time));
+        }
+        match animated.problem() {
+            None => (animated, false),
+            Some(_) => (lens, true),
+        }
+    }
+
     pub fn label(&self, id: NodeId) -> NodeLabel {
         NodeLabel {
             index: id,

@@ -43,15 +43,15 @@ impl App<'_> {
     /// Places the chosen scene camera at its node's GPU world at the shown
     /// time (a compute frame of its own, one world read back).
     pub(super) fn follow_camera(&mut self) -> Result<(), GpuError> {
-        let time = self.time;
+        let (time, scene, flat) = (self.time, self.scene, self.flat);
         let Some(r) = self.running.as_mut() else {
             return Ok(());
         };
-        let (Some((_, slot)), Some(stage)) = (r.follow, r.stage.as_ref()) else {
+        let (Some(followed), Some(stage)) = (r.follow, r.stage.as_ref()) else {
             return Ok(());
         };
-        let at = (slot, &r.camera);
-        match crate::headless::scene_camera_frame(&r.ctx, stage, at, r.bounds, time) {
+        let of = (scene, flat, r.binding.as_ref());
+        match crate::headless::scene_camera_frame(&r.ctx, stage, of, followed, r.bounds, time) {
             Ok(c) => r.camera = c,
             Err(crate::headless::RenderError::Gpu(e)) => return Err(e),
             Err(e) => {

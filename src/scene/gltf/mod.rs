@@ -31,7 +31,9 @@ thread_local! {
 /// Runs `f`, turning a panic inside the `gltf` crate into an error naming
 /// the file. The panic message is kept; the default hook's backtrace print
 /// is silenced for panics caught here only.
+mod cameras;
 mod morph;
+pub(super) mod pointer;
 mod skins;
 mod textures;
 
@@ -74,11 +76,11 @@ pub(crate) fn load_gltf(
         message,
     };
     let mut warnings = Vec::new();
-    let (document, blob) = parse_document(file, bytes, &mut warnings)?;
+    let (document, blob, pointers) = parse_document(file, bytes, &mut warnings)?;
     let json = document.as_json();
 
     let nodes = read_nodes(file, json, &mut warnings)?;
-    let cameras = read_cameras(file, json)?;
+    let cameras = cameras::read_cameras(file, json)?;
 
     let (roots, scene_index) = scene_roots(file, json, &nodes, options, &mut warnings)?;
 
@@ -96,7 +98,15 @@ pub(crate) fn load_gltf(
         let buffers = buffers
             .as_ref()
             .map_err(|e| parse_err(format!("cannot read the buffers the animations need: {e}")))?;
-        read_clips(file, &document, buffers, &nodes, &mut warnings)?
+        let mut clips = read_clips(file, &document, buffers, &nodes, &mut warnings)?;
+        let lenses = pointer::read_lens_channels(file, &document, buffers, pointers, &cameras)?;
+        for (a, lens) in lenses {
+            let c = std::mem::replace(&mut clips[a], Clip::new(None, Vec::new(), Wrap::Loop));
+            let mut all = c.lenses.clone();
+            all.push(lens);
+            clips[a] = c.with_lenses(all);
+        }
+        clips
     };
     let (textures, texture_of) = match &buffers {
         Ok(buffers) => read_textures(file, &document, buffers, &mut warnings)?,
@@ -147,17 +157,23 @@ pub(crate) fn load_gltf(
     Ok(scene)
 }
 
+/// A parsed document, a GLB's binary chunk and the camera pointers taken
+/// out of its animations.
+type Parsed = (gltf::Document, Option<Vec<u8>>, Vec<pointer::CameraPointer>);
+
 /// The roots shown, and the chosen scene with the file's scene count.
 type SceneRoots = (Vec<u32>, Option<(usize, usize)>);
 
 /// The file's document, checked by the `gltf` crate's validation (but
-/// for a check stricter than the specification), and a GLB's binary
-/// chunk; channels that target no node are dropped (a warning).
+/// for a check stricter than the specification), a GLB's binary chunk,
+/// and the camera pointers taken out of its animations
+/// ([`pointer::take_pointers`]); channels that target no node are dropped
+/// (a warning).
 fn parse_document(
     file: &Path,
     bytes: &[u8],
     warnings: &mut Vec<String>,
-) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
+) -> Result<Parsed, SceneError> {
     let parse_err = |message: String| SceneError::Parse {
         file: file.to_path_buf(),
         message,
@@ -174,6 +190,7 @@ fn parse_document(
     };
     let mut value: serde_json::Value =
         serde_json::from_slice(&json_bytes).map_err(|e| parse_err(format!("invalid glTF: {e}")))?;
+    let pointers = pointer::take_pointers(file, &mut value, warnings);
     drop_untargeted_channels(file, &mut value, warnings);
     let root: gltf::json::Root = no_panic(file, "parsing", || serde_json::from_value(value))?
         .map_err(|e| parse_err(format!("invalid glTF: {e}")))?;
@@ -190,7 +207,7 @@ fn parse_document(
         )));
     }
     let document = gltf::Document::from_json_without_validation(root);
-    Ok((document, blob))
+    Ok((document, blob, pointers))
 }
 
 /// The file's nodes: each one's local (its matrix, else its TRS, checked),
@@ -254,56 +271,6 @@ fn read_nodes(
         nodes.push(node);
     }
     Ok(nodes)
-}
-
-/// The file's cameras, each lens checked (glTF 2.0 §5.12-14): a bad one
-/// is an error naming the camera.
-fn read_cameras(
-    file: &Path,
-    json: &gltf::json::Root,
-) -> Result<Vec<crate::camera::SceneCamera>, SceneError> {
-    use crate::camera::{Lens, SceneCamera};
-    use gltf::json::{camera::Type, validation::Checked};
-    let mut cameras = Vec::with_capacity(json.cameras.len());
-    for (i, c) in json.cameras.iter().enumerate() {
-        let bad = |problem: String| SceneError::Parse {
-            file: file.to_path_buf(),
-            message: format!(
-                "camera {i}{}: {problem}",
-                c.name
-                    .as_ref()
-                    .map(|n| format!(" {n:?}"))
-                    .unwrap_or_default()
-            ),
-        };
-        let f = |x: f32| x as f64;
-        let lens = match (&c.type_, &c.perspective, &c.orthographic) {
-            (Checked::Valid(Type::Perspective), Some(p), _) => Lens::Perspective {
-                yfov: f(p.yfov),
-                aspect: p.aspect_ratio.map(f),
-                znear: f(p.znear),
-                zfar: p.zfar.map(f),
-            },
-            (Checked::Valid(Type::Orthographic), _, Some(o)) => Lens::Orthographic {
-                xmag: f(o.xmag),
-                ymag: f(o.ymag),
-                znear: f(o.znear),
-                zfar: f(o.zfar),
-            },
-            (Checked::Valid(t), _, _) => {
-                return Err(bad(format!("its type is {t:?} but it has no such object")));
-            }
-            (Checked::Invalid, _, _) => return Err(bad("its type is not valid".into())),
-        };
-        if let Some(problem) = lens.problem() {
-            return Err(bad(problem));
-        }
-        cameras.push(SceneCamera {
-            name: c.name.clone(),
-            lens,
-        });
-    }
-    Ok(cameras)
 }
 
 /// The roots shown and the scene chosen, with the file's scene count:

@@ -122,6 +122,11 @@ pub(super) fn merge(
         for ch in &mut c.channels {
             ch.node += nb;
         }
+        for w in &mut c.weights {
+            w.node += nb;
+        }
+        // The prototype's cameras are not brought (see the nodes above).
+        c.lenses.clear();
         let own = c.name.take().unwrap_or_else(|| format!("#{i}"));
         c.name = Some(format!("{prototype}/{own}"));
         clips.push(c);

@@ -1,0 +1,345 @@
+//! `KHR_animation_pointer`: channels whose target is a JSON pointer into
+//! the document instead of a node and path.
+//!
+//! - `/nodes/N/translation`, `rotation`, `scale` and `weights` become the
+//!   plain channels they mean (so they play exactly as those do);
+//! - `/cameras/N/perspective/{yfov, aspectRatio, znear, zfar}` and
+//!   `/cameras/N/orthographic/{xmag, ymag, znear, zfar}` become lens
+//!   channels of their animation's clip ([`crate::anim::lens`]);
+//! - any other pointer (materials and texture transforms among them: their
+//!   properties are not drawn animated) is skipped with one warning naming
+//!   it, and the rest of the clip plays.
+//!
+//! The rewrite runs on the JSON before the `gltf` crate parses it, which
+//! knows no `pointer` path.
+
+use std::path::Path;
+
+use super::no_panic;
+use crate::{
+    anim::{
+        lens::{LensChannel, LensProperty},
+        weights::WeightChannel,
+    },
+    camera::{Lens, SceneCamera},
+    scene::SceneError,
+};
+
+const EXTENSION: &str = "KHR_animation_pointer";
+
+/// A camera pointer channel taken out of animation `animation`.
+pub(super) struct CameraPointer {
+    animation: usize,
+    sampler: usize,
+    camera: u32,
+    property: LensProperty,
+    perspective: bool,
+    pointer: String,
+}
+
+/// Rewrites node pointers into plain channels and takes camera pointers
+/// out (returned, to be read once the buffers are); other pointers are
+/// dropped, one warning each. The extension leaves `extensionsRequired`,
+/// since it is handled here.
+pub(super) fn take_pointers(
+    file: &Path,
+    value: &mut serde_json::Value,
+    warnings: &mut Vec<String>,
+) -> Vec<CameraPointer> {
+    if let Some(req) = value
+        .get_mut("extensionsRequired")
+        .and_then(|r| r.as_array_mut())
+    {
+        req.retain(|e| e.as_str() != Some(EXTENSION));
+    }
+    let mut cameras = Vec::new();
+    let mut skipped: Vec<String> = Vec::new();
+    let Some(animations) = value.get_mut("animations").and_then(|a| a.as_array_mut()) else {
+        return cameras;
+    };
+    for (a, anim) in animations.iter_mut().enumerate() {
+        let Some(channels) = anim.get_mut("channels").and_then(|c| c.as_array_mut()) else {
+            continue;
+        };
+        channels.retain_mut(|c| {
+            let target = c.get("target");
+            if target.and_then(|t| t.get("path")).and_then(|p| p.as_str()) != Some("pointer") {
+                return true;
+            }
+            let pointer = target
+                .and_then(|t| t.get("extensions"))
+                .and_then(|e| e.get(EXTENSION))
+                .and_then(|e| e.get("pointer"))
+                .and_then(|p| p.as_str())
+                .unwrap_or("")
+                .to_string();
+            let sampler = c.get("sampler").and_then(|s| s.as_u64());
+            match (parse(&pointer), sampler) {
+                (Some(Target::Node(n, path)), _) => {
+                    c["target"] = serde_json::json!({ "node": n, "path": path });
+                    true
+                }
+                (Some(Target::Camera(camera, property, perspective)), Some(s)) => {
+                    cameras.push(CameraPointer {
+                        animation: a,
+                        sampler: s as usize,
+                        camera,
+                        property,
+                        perspective,
+                        pointer,
+                    });
+                    false
+                }
+                (target, _) => {
+                    let why = match target {
+                        Some(Target::Material) => {
+                            "material and texture-transform animation is not drawn yet"
+                        }
+                        Some(_) => "the channel has no sampler",
+                        None => "not a pointer orrery animates",
+                    };
+                    let shown = format!("animation {a}: pointer {pointer:?} skipped ({why})");
+                    if !skipped.contains(&shown) {
+                        skipped.push(shown);
+                    }
+                    false
+                }
+            }
+        });
+    }
+    for s in skipped {
+        warnings.push(format!("{}: {s}", file.display()));
+    }
+    cameras
+}
+
+enum Target {
+    Node(u64, &'static str),
+    Camera(u32, LensProperty, bool),
+    Material,
+}
+
+fn parse(pointer: &str) -> Option<Target> {
+    let rest = pointer.strip_prefix('/')?;
+    let (collection, rest) = rest.split_once('/')?;
+    let (index, tail) = rest.split_once('/')?;
+    let index: u64 = index.parse().ok()?;
+    match collection {
+        "nodes" => {
+            let path = ["translation", "rotation", "scale", "weights"]
+                .into_iter()
+                .find(|p| *p == tail)?;
+            Some(Target::Node(index, path))
+        }
+        "cameras" => {
+            let (property, perspective) = LensProperty::parse(tail)?;
+            Some(Target::Camera(
+                u32::try_from(index).ok()?,
+                property,
+                perspective,
+            ))
+        }
+        "materials" => Some(Target::Material),
+        _ => None,
+    }
+}
+
+/// Reads each camera pointer's keys: per animation, its lens channels.
+/// A pointer to a camera that is not there, to the other kind of lens, or
+/// keys that make the lens invalid is an error naming the animation and
+/// the pointer.
+pub(super) fn read_lens_channels(
+    file: &Path,
+    document: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+    pointers: Vec<CameraPointer>,
+    cameras: &[SceneCamera],
+) -> Result<Vec<(usize, LensChannel)>, SceneError> {
+    let json = document.as_json();
+    let mut out = Vec::new();
+    for p in pointers {
+        let err = |problem: String| SceneError::Parse {
+            file: file.to_path_buf(),
+            message: format!(
+                "animation {}, pointer {:?}: {problem}",
+                p.animation, p.pointer
+            ),
+        };
+        let Some(camera) = cameras.get(p.camera as usize) else {
+            return Err(err(format!("the file has {} cameras", cameras.len())));
+        };
+        if matches!(camera.lens, Lens::Perspective { .. }) != p.perspective {
+            return Err(err(format!(
+                "camera {} is {}",
+                p.camera,
+                camera.lens.describe()
+            )));
+        }
+        let sampler = json
+            .animations
+            .get(p.animation)
+            .and_then(|a| a.samplers.get(p.sampler))
+            .ok_or_else(|| err(format!("sampler {} is out of range", p.sampler)))?;
+        let interpolation = match super::interpolation_of(sampler) {
+            Some(i) => i,
+            None => return Err(err("unknown interpolation".into())),
+        };
+        let scalars = |index: usize| -> Result<Vec<f64>, SceneError> {
+            let accessor = document
+                .accessors()
+                .nth(index)
+                .ok_or_else(|| err(format!("accessor {index} is out of range")))?;
+            if accessor.dimensions() != gltf::accessor::Dimensions::Scalar
+                || accessor.data_type() != gltf::accessor::DataType::F32
+            {
+                return Err(err(format!("accessor {index} is not SCALAR FLOAT")));
+            }
+            let read = no_panic(file, "reading a pointer channel", || {
+                gltf::accessor::Iter::<f32>::new(accessor.clone(), |b: gltf::Buffer| {
+                    buffers.get(b.index()).map(|d| &d.0[..])
+                })
+                .map(|i| i.map(f64::from).collect::<Vec<_>>())
+            })?;
+            read.ok_or_else(|| err(format!("accessor {index} cannot be read")))
+        };
+        let keys = WeightChannel {
+            node: 0,
+            interpolation,
+            times: scalars(sampler.input.value())?,
+            targets: 1,
+            values: scalars(sampler.output.value())?,
+        };
+        keys.check().map_err(err)?;
+        let channel = LensChannel {
+            camera: p.camera,
+            property: p.property,
+            keys,
+        };
+        for k in 0..channel.keys.times.len() {
+            let v = channel.keys.key_value(k, 0);
+            if let Some(problem) = key_problem(p.property, p.perspective, v) {
+                return Err(err(format!("key {k}: {problem}")));
+            }
+        }
+        out.push((p.animation, channel));
+    }
+    Ok(out)
+}
+
+/// What is wrong with `v` as a key of `property` (of a perspective lens, or
+/// an orthographic one), whatever the lens's other numbers; a combination
+/// that is invalid at some time (a near plane past the far one) is caught
+/// where the lens is sampled ([`crate::scene::Scene::lens_at`]).
+fn key_problem(property: LensProperty, perspective: bool, v: f64) -> Option<String> {
+    let ok = v.is_finite()
+        && match property {
+            LensProperty::Yfov => v > 0.0 && v < std::f64::consts::PI,
+            LensProperty::AspectRatio | LensProperty::Zfar => v > 0.0,
+            LensProperty::Znear if perspective => v > 0.0,
+            LensProperty::Znear => v >= 0.0,
+            LensProperty::Xmag | LensProperty::Ymag => v != 0.0,
+        };
+    (!ok).then(|| format!("{v} is not a valid {property:?}"))
+}
+
+/// `lens` with `property` set to `v` (a property of the other kind of lens
+/// leaves it as it is).
+pub(crate) fn with(lens: Lens, property: LensProperty, v: f64) -> Lens {
+    match (lens, property) {
+        (
+            Lens::Perspective {
+                aspect,
+                znear,
+                zfar,
+                ..
+            },
+            LensProperty::Yfov,
+        ) => Lens::Perspective {
+            yfov: v,
+            aspect,
+            znear,
+            zfar,
+        },
+        (
+            Lens::Perspective {
+                yfov, znear, zfar, ..
+            },
+            LensProperty::AspectRatio,
+        ) => Lens::Perspective {
+            yfov,
+            aspect: Some(v),
+            znear,
+            zfar,
+        },
+        (
+            Lens::Perspective {
+                yfov, aspect, zfar, ..
+            },
+            LensProperty::Znear,
+        ) => Lens::Perspective {
+            yfov,
+            aspect,
+            znear: v,
+            zfar,
+        },
+        (
+            Lens::Perspective {
+                yfov,
+                aspect,
+                znear,
+                ..
+            },
+            LensProperty::Zfar,
+        ) => Lens::Perspective {
+            yfov,
+            aspect,
+            znear,
+            zfar: Some(v),
+        },
+        (
+            Lens::Orthographic {
+                ymag, znear, zfar, ..
+            },
+            LensProperty::Xmag,
+        ) => Lens::Orthographic {
+            xmag: v,
+            ymag,
+            znear,
+            zfar,
+        },
+        (
+            Lens::Orthographic {
+                xmag, znear, zfar, ..
+            },
+            LensProperty::Ymag,
+        ) => Lens::Orthographic {
+            xmag,
+            ymag: v,
+            znear,
+            zfar,
+        },
+        (
+            Lens::Orthographic {
+                xmag, ymag, zfar, ..
+            },
+            LensProperty::Znear,
+        ) => Lens::Orthographic {
+            xmag,
+            ymag,
+            znear: v,
+            zfar,
+        },
+        (
+            Lens::Orthographic {
+                xmag, ymag, znear, ..
+            },
+            LensProperty::Zfar,
+        ) => Lens::Orthographic {
+            xmag,
+            ymag,
+            znear,
+            zfar: v,
+        },
+        (l, _) => l,
+    }
+}
