@@ -934,3 +934,87 @@ fn the_window_looks_through_a_gltf_camera_until_a_drag() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `K` draws the Fox's skeleton over it (its 24 joints, bones in cyan)
+/// from the GPU's worlds; a click on a joint's dot selects that joint.
+#[test]
+fn k_shows_the_skeleton_and_a_click_on_a_joint_selects_it() {
+    if !window_tests_run("window skeleton") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("800x600x24");
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb"
+    );
+    let mut app = spawn_orrery(
+        &display,
+        &[
+            "--validation",
+            "view",
+            scene,
+            "--animation",
+            "none",
+            "--no-ui",
+            "--size",
+            "640x480",
+            "--quit-after",
+            "60",
+        ],
+    );
+    let window_id = wait_for_window(&display, &mut app);
+    std::thread::sleep(Duration::from_secs(2));
+    let (w, _, before) = screenshot(&display);
+    xdo(&display, &["windowfocus", "--sync", &window_id]);
+    xdo(&display, &["key", "k"]);
+    std::thread::sleep(Duration::from_secs(2));
+    let (_, _, shown) = screenshot(&display);
+    let px = |img: &[u8], x: usize, y: usize| {
+        let i = 3 * (y * w as usize + x);
+        (img[i], img[i + 1], img[i + 2])
+    };
+    let cyan = |(r, g, b): (u8, u8, u8)| r < 150 && g > 200 && b > 220;
+    let count = |img: &[u8]| {
+        (0..480)
+            .flat_map(|y| (0..640).map(move |x| (x, y)))
+            .filter(|&(x, y)| cyan(px(img, x, y)))
+            .count()
+    };
+    let (cyan_before, cyan_shown) = (count(&before), count(&shown));
+    assert!(
+        cyan_before < 20 && cyan_shown > 200,
+        "bone-coloured pixels: {cyan_before} before K, {cyan_shown} after"
+    );
+    // A joint: a white dot with a bone beside it.
+    let joint = (4..476)
+        .flat_map(|y| (4..636).map(move |x| (x, y)))
+        .find(|&(x, y)| {
+            let (r, g, b) = px(&shown, x, y);
+            r > 245
+                && g > 245
+                && b > 245
+                && (0..9).any(|k| cyan(px(&shown, x + k / 3 * 3 - 3, y + k % 3 * 3 - 3)))
+        })
+        .expect("a joint's dot beside a bone");
+    xdo(
+        &display,
+        &[
+            "mousemove",
+            "--window",
+            &window_id,
+            &joint.0.to_string(),
+            &joint.1.to_string(),
+        ],
+    );
+    xdo(&display, &["click", "1"]);
+    std::thread::sleep(Duration::from_secs(2));
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
+    assert!(status.success(), "{status}\n{out}\n{err}");
+    assert!(common::validated(&err), "{err}");
+    assert!(out.contains("skeleton: 24 joints"), "{out}");
+    let selected = out
+        .lines()
+        .find(|l| l.starts_with("selected:"))
+        .unwrap_or_else(|| panic!("a click at {joint:?} selects a joint:\n{out}"));
+    assert!(selected.contains("b_"), "a Fox joint (b_…): {selected}");
+}

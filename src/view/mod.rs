@@ -29,6 +29,8 @@ mod fade;
 mod overlay;
 mod panels;
 mod select;
+mod skeleton;
+mod ui;
 
 use crate::{
     anim::Wrap,
@@ -47,7 +49,7 @@ use crate::{
     scene::Scene,
 };
 use overlay::Overlay;
-use panels::{Action, Model, Panels, Selected};
+use panels::{Panels, Selected};
 
 pub const CONTROLS: &str = "\
 controls:
@@ -65,6 +67,8 @@ controls:
   V                    cycle the present mode (FIFO / mailbox / immediate, where supported)
   E                    error heat map: each placement coloured by its GPU error over
                        its tolerance against f64 (blue 0, yellow 0.5, red ≥ 1)
+  K                    skeleton overlay: every skinned placement's joints and bones,
+                       from the GPU's worlds (click a joint to select it)
   P                    write a screenshot (orrery-screenshot-N.png) and print its path
   U                    hide / show the panels (timeline, clips, view, hierarchy,
                        stats, selection); --no-ui starts without them
@@ -174,6 +178,8 @@ struct App<'a> {
     /// The error heat map, when on: the time it was last computed for,
     /// when, and how long that took (seconds).
     heat: Option<Option<(f64, Instant, f64)>>,
+    /// The skeleton overlay, when on (`K`).
+    skeleton: Option<skeleton::Skeleton>,
     // Input.
     cursor: DVec2,
     /// Where the left button went down (a click is a release near it).
@@ -236,6 +242,7 @@ pub fn run(
         ui_cpu: (0.0, 0),
         frame_at: Instant::now(),
         heat: None,
+        skeleton: None,
         left: false,
         middle: false,
         right: false,
@@ -452,7 +459,8 @@ impl App<'_> {
         }
         let refreshed = (self.refresh_heat())
             .and_then(|_| self.refresh_selection())
-            .and_then(|_| self.follow_camera());
+            .and_then(|_| self.follow_camera())
+            .and_then(|_| self.refresh_skeleton());
         if let Err(e) = refreshed {
             return self.fail(el, e.into());
         }
@@ -460,7 +468,7 @@ impl App<'_> {
         self.frame_at = now;
         self.panels
             .frame_time(self.started.elapsed().as_secs_f64(), frame_ms);
-        if self.ui
+        if (self.ui || self.skeleton.is_some())
             && let Err(e) = self.run_ui()
         {
             return self.fail(el, e.into());
@@ -480,7 +488,8 @@ impl App<'_> {
             lod_error,
             ..stage.view(&camera, aspect)
         };
-        let overlay = r.overlay.as_mut().filter(|_| self.ui).map(|o| &mut o.gpu);
+        let shown = self.ui || self.skeleton.is_some();
+        let overlay = r.overlay.as_mut().filter(|_| shown).map(|o| &mut o.gpu);
         match presenter.frame(
             &r.ctx,
             stage,
@@ -543,6 +552,7 @@ impl App<'_> {
                     self.ui = !self.ui;
                     println!("panels: {}", if self.ui { "shown" } else { "hidden" });
                 }
+                "k" | "K" => self.toggle_skeleton(),
                 "e" | "E" => {
                     if let Err(e) = self.set_heat(self.heat.is_none()) {
                         self.fail(el, e.into());
@@ -641,115 +651,6 @@ impl App<'_> {
             rebuilt?;
         }
         self.recolor()
-    }
-
-    /// Builds this frame's panels from the window's state and applies what
-    /// they ask for; their draws are recorded with the frame.
-    fn run_ui(&mut self) -> Result<(), GpuError> {
-        let Some(r) = self.running.as_mut() else {
-            return Ok(());
-        };
-        let (Some(presenter), Some(stage)) = (r.presenter.as_ref(), r.stage.as_ref()) else {
-            return Ok(());
-        };
-        if r.overlay.is_none() {
-            let gpu = crate::gpu::overlay::OverlayRenderer::new(&r.ctx, presenter.format)?;
-            r.overlay = Some(Overlay::new(&r.window, gpu));
-        }
-        let clip = self.clip.and_then(|c| self.scene.clips.get(c));
-        let model = Model {
-            scene: self.scene,
-            flat: self.flat,
-            clip: self.clip,
-            time: self.time,
-            paused: self.paused,
-            speed: self.speed,
-            wrap: self
-                .options
-                .wrap
-                .unwrap_or(clip.map_or(Wrap::Loop, |c| c.wrap)),
-            trackball: r.trackball.mode,
-            samples: presenter.samples,
-            sample_choices: [1, 2, 4, 8]
-                .into_iter()
-                .filter(|&n| r.ctx.info.samples(n) == n)
-                .collect(),
-            impostors_below: self.options.impostors_below,
-            skinning: self.options.skinning,
-            heat: self.heat.is_some(),
-            times: self.last_times,
-            drawn: presenter.last_drawn,
-            instances: stage.renderer.instance_count,
-            selected: self.selected.as_ref(),
-            camera: r.follow.map(|f| f.0),
-            mix: self.options.mix.as_ref(),
-            control: r
-                .binding
-                .as_ref()
-                .and_then(|b| b.travel.as_ref())
-                .map(|t| &*t.control),
-            ui_cpu_ms: self.ui_cpu.0 / self.ui_cpu.1.max(1) as f64,
-        };
-        let clock = Instant::now();
-        let mut actions = Vec::new();
-        let panels = &mut self.panels;
-        let overlay = r.overlay.as_mut().expect("made above");
-        overlay.run(&r.ctx, &r.window, |ui| actions = panels.show(ui, &model))?;
-        self.ui_cpu.0 += clock.elapsed().as_secs_f64() * 1e3;
-        self.ui_cpu.1 += 1;
-        for a in actions {
-            self.apply(a)?;
-        }
-        Ok(())
-    }
-
-    /// Does what a panel asked; prints what changed, as the keys do.
-    fn apply(&mut self, action: Action) -> Result<(), GpuError> {
-        match action {
-            Action::Seek { t, done } => {
-                self.time = t;
-                if done {
-                    println!("timeline: t = {t:.3} s");
-                }
-            }
-            Action::Pause(p) => self.paused = p,
-            Action::Speed(s) => self.speed = s,
-            Action::Wrap(w) => {
-                self.options.wrap = Some(w);
-                println!("wrap: {w:?}");
-                self.restage()?;
-            }
-            Action::Clip(n) => self.choose_clip(n)?,
-            Action::Crossfade { to, sync } => self.crossfade(to, sync)?,
-            Action::Trackball(mode) => {
-                if let Some(r) = self.running.as_mut() {
-                    r.trackball.mode = mode;
-                    println!("trackball: {mode:?}");
-                }
-            }
-            Action::Samples(n) => {
-                if let Some(r) = self.running.as_mut()
-                    && let Some(p) = r.presenter.as_mut()
-                {
-                    p.samples = n;
-                    let size = r.window.inner_size();
-                    p.resize(&r.ctx, size.width, size.height)?;
-                }
-                println!("drawing with {n}× MSAA");
-                self.restage()?;
-            }
-            Action::Impostors(px) => self.options.impostors_below = px,
-            Action::Skinning(k) => {
-                self.options.skinning = k;
-                println!("skinning: {}", k.name());
-                self.restage()?;
-            }
-            Action::Heat(on) => self.set_heat(on)?,
-            Action::Camera(c) => self.use_camera(c)?,
-            Action::Select(slot) => self.select(Some(slot), None)?,
-            Action::CrowdSpeed(..) | Action::Give(..) => fade::control(self, action),
-        }
-        Ok(())
     }
 }
 

@@ -149,6 +149,9 @@ impl App<'_> {
     /// at the shown time (recomputed, so they are exactly that time's) and
     /// selects it ([`Self::select`]); empty space clears the selection.
     pub(super) fn select_at(&mut self, at: DVec2) -> Result<(), GpuError> {
+        if self.pick_joint(at)? {
+            return Ok(());
+        }
         if !self.make_picker() {
             return Ok(());
         }
