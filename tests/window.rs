@@ -51,15 +51,22 @@ fn screenshot(display: &str) -> (u32, u32, Vec<u8>) {
         "import failed: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let mut reader = png::Decoder::new(std::io::Cursor::new(out.stdout))
-        .read_info()
-        .unwrap();
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(out.stdout));
+    // ImageMagick writes a picture of few colours with a palette, or grey.
+    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let info = reader.next_frame(&mut buf).unwrap();
     let channels = info.color_type.samples();
     let rgb: Vec<u8> = buf[..info.buffer_size()]
         .chunks_exact(channels)
-        .flat_map(|p| [p[0], p[1], p[2]])
+        .flat_map(|p| {
+            if p.len() < 3 {
+                [p[0]; 3]
+            } else {
+                [p[0], p[1], p[2]]
+            }
+        })
         .collect();
     (info.width, info.height, rgb)
 }
@@ -1017,4 +1024,95 @@ fn k_shows_the_skeleton_and_a_click_on_a_joint_selects_it() {
         .find(|l| l.starts_with("selected:"))
         .unwrap_or_else(|| panic!("a click at {joint:?} selects a joint:\n{out}"));
     assert!(selected.contains("b_"), "a Fox joint (b_…): {selected}");
+}
+
+/// `view --watch` reopens the scene when its file changes, keeping the
+/// camera (here the file's orthographic one) and the time: a red cube
+/// turned green is drawn green; a file that no longer parses leaves the
+/// green cube on screen, the error on stderr.
+#[test]
+fn watch_reopens_a_changed_file_and_keeps_the_last_good_scene() {
+    if !window_tests_run("window --watch") {
+        return;
+    }
+    let (_xvfb, display) = xvfb("800x600x24");
+    let dir = std::env::temp_dir().join(format!("orrery-watch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("cube.gltf");
+    let red = std::fs::read_to_string(common::repo("tests/data/cameras/cameras.gltf")).unwrap();
+    std::fs::write(&file, &red).unwrap();
+    let mut app = spawn_orrery(
+        &display,
+        &[
+            "--validation",
+            "view",
+            file.to_str().unwrap(),
+            "--watch",
+            "--camera",
+            "gltf:Ortho",
+            "--no-ui",
+            "--size",
+            "300x200",
+            "--quit-after",
+            "60",
+        ],
+    );
+    let window_id = wait_for_window(&display, &mut app);
+    std::thread::sleep(Duration::from_secs(2));
+    // Pixels of the cube's top face (75 × 100 at the centre), by colour.
+    let (w, _, before) = screenshot(&display);
+    let share = |img: &[u8], c: usize| {
+        let mut n = 0;
+        for y in 60..140usize {
+            for x in 120..180usize {
+                let p = &img[3 * (y * w as usize + x)..];
+                let others = (0..3)
+                    .filter(|&k| k != c)
+                    .map(|k| p[k] as u32)
+                    .max()
+                    .unwrap();
+                n += (p[c] > 60 && p[c] as u32 > 3 * others) as usize;
+            }
+        }
+        n as f64 / (80.0 * 60.0)
+    };
+    assert!(
+        share(&before, 0) > 0.95,
+        "red before: {}",
+        share(&before, 0)
+    );
+    let green = red.replace(
+        "\"baseColorFactor\": [\n     1,\n     0,\n     0,",
+        "\"baseColorFactor\": [\n     0,\n     1,\n     0,",
+    );
+    assert_ne!(green, red, "the file's colour edited");
+    std::fs::write(&file, &green).unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    let (_, _, after) = screenshot(&display);
+    std::fs::write(&file, "{ not json").unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    let (_, _, broken) = screenshot(&display);
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
+    assert!(status.success(), "{status}\n{out}\n{err}");
+    assert!(common::validated(&err), "{err}");
+    assert!(
+        share(&after, 1) > 0.95,
+        "green after the edit: {}\n{out}",
+        share(&after, 1)
+    );
+    assert!(
+        share(&broken, 1) > 0.95,
+        "still green with the file broken: {}",
+        share(&broken, 1)
+    );
+    assert_eq!(out.matches("watch: ").count(), 2, "{out}");
+    assert!(
+        out.contains("opened ") && out.contains("cube.gltf (scene 0 of 1): 4 nodes, 1 clips"),
+        "{out}"
+    );
+    assert!(
+        err.contains("cube.gltf: invalid glTF") && err.contains("the last good scene stays"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }

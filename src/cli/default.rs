@@ -20,9 +20,9 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
     if has_display {
         return view(
             desc,
-            &scene,
+            scene,
             (None, None, false),
-            None,
+            (None, false),
             None,
             Default::default(),
             Default::default(),

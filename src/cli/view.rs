@@ -46,6 +46,11 @@ pub struct Args {
     /// to the trackball (the View panel lists the cameras).
     #[arg(long, value_name = "gltf:N|gltf:NAME")]
     camera: Option<String>,
+    /// Reopen the scene when its file (or a glTF or buffer it reads)
+    /// changes, keeping the camera and the time; a file that fails to load
+    /// leaves the last good scene, with the error on stderr and in the panel.
+    #[arg(long)]
+    watch: bool,
 }
 
 pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode, Failure> {
@@ -65,11 +70,14 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
     }
     view(
         desc,
-        &scene,
+        scene,
         (args.animation.as_deref(), mix, args.layers.root_motion),
-        args.camera
-            .as_deref()
-            .and_then(crate::camera::scene_camera_key),
+        (
+            args.camera
+                .as_deref()
+                .and_then(crate::camera::scene_camera_key),
+            args.watch,
+        ),
         args.wrap,
         args.present_mode,
         args.trackball,
@@ -83,9 +91,9 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn view(
     desc: &ContextDesc,
-    scene: &Scene,
+    scene: Scene,
     (animation, mix, root_motion): (Option<&str>, Option<crate::bind::mix::MixSpec>, bool),
-    camera: Option<&str>,
+    (camera, watch): (Option<&str>, bool),
     wrap: Option<Wrap>,
     present_mode: crate::gpu::present::PresentMode,
     trackball: crate::camera::TrackballMode,
@@ -99,18 +107,24 @@ pub(crate) fn view(
             .layers
             .first()
             .map(|l| l.clip)
-            .or_else(|| crate::bind::locomotion::first_clip(scene)),
-        None => choose_clip(scene, animation)?,
+            .or_else(|| crate::bind::locomotion::first_clip(&scene)),
+        None => choose_clip(&scene, animation)?,
     };
-    super::common::check_host_memory(scene, super::common::HOST_BYTES_PER_NODE)?;
-    let flat = flat::flatten(scene);
+    super::common::check_host_memory(&scene, super::common::HOST_BYTES_PER_NODE)?;
+    let flat = flat::flatten(&scene);
     let camera = camera
-        .map(|key| crate::headless::find_scene_camera(scene, &flat, key))
+        .map(|key| crate::headless::find_scene_camera(&scene, &flat, key))
         .transpose()
         .map_err(super::common::usage)?
         .map(|(index, _)| index);
+    if watch && scene.file.to_string_lossy().starts_with("builtin:") {
+        return Err(super::common::usage(
+            "--watch: a built-in scene has no file to watch".into(),
+        ));
+    }
     let options = crate::view::ViewOptions {
         camera,
+        watch,
         present_mode,
         trackball,
         size,
@@ -125,7 +139,7 @@ pub(crate) fn view(
         skinning: drawing.skinning,
         ui,
     };
-    let summary = crate::view::run(scene, &flat, desc.clone(), options)?;
+    let summary = crate::view::run(scene, flat, desc.clone(), options)?;
     println!(
         "closed after {} frames in {:.1} s ({:.1} fps) on {}",
         summary.frames,

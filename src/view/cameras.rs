@@ -6,12 +6,12 @@
 use super::{App, Running};
 use crate::gpu::GpuError;
 
-impl App<'_> {
+impl App {
     /// Looks through scene camera `index` from now on (placed before the
     /// next frame), or through the orbit camera (`None`) from the pose
     /// shown.
     pub(super) fn use_camera(&mut self, index: Option<u32>) -> Result<(), GpuError> {
-        let (scene, flat) = (self.scene, self.flat);
+        let (scene, flat) = (&self.scene, &self.flat);
         let Some(r) = self.running.as_mut() else {
             return Ok(());
         };
@@ -43,14 +43,14 @@ impl App<'_> {
     /// Places the chosen scene camera at its node's GPU world at the shown
     /// time (a compute frame of its own, one world read back).
     pub(super) fn follow_camera(&mut self) -> Result<(), GpuError> {
-        let (time, scene, flat) = (self.time, self.scene, self.flat);
+        let (time, scene, flat) = (self.time, &self.scene, &self.flat);
         let Some(r) = self.running.as_mut() else {
             return Ok(());
         };
         let (Some(followed), Some(stage)) = (r.follow, r.stage.as_ref()) else {
             return Ok(());
         };
-        let of = (scene, flat, r.binding.as_ref());
+        let of = (&**scene, &**flat, r.binding.as_ref());
         match crate::headless::scene_camera_frame(&r.ctx, stage, of, followed, r.bounds, time) {
             Ok(c) => r.camera = c,
             Err(crate::headless::RenderError::Gpu(e)) => return Err(e),

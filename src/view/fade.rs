@@ -3,7 +3,7 @@
 use super::{App, panels};
 use crate::gpu::GpuError;
 
-impl App<'_> {
+impl App {
     /// Crossfades from what plays now to clip `to` over
     /// [`panels::FADE_SECONDS`] from the shown time: from the one clip, or
     /// from the heaviest normal layer of a blend, which keeps its clock.
@@ -67,7 +67,7 @@ impl App<'_> {
 /// The Layers panel's locomotion controls: the crowd's speed factor from
 /// the shown time on, or an event for the selected placement; the next
 /// frame's controls carry it (no stage rebuild).
-pub(super) fn control(app: &mut App<'_>, action: panels::Action) {
+pub(super) fn control(app: &mut App, action: panels::Action) {
     let Some(r) = app.running.as_ref() else {
         return;
     };

@@ -11,7 +11,7 @@
 //! the panels · `H` print the controls · `Esc` quit. Keys and the mouse act
 //! on the scene wherever the panels do not take them.
 
-use std::time::Instant;
+use std::{rc::Rc, time::Instant};
 
 use glam::{DVec2, DVec3};
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
@@ -28,6 +28,7 @@ mod clips_panel;
 mod fade;
 mod overlay;
 mod panels;
+mod reload;
 mod select;
 mod skeleton;
 mod ui;
@@ -112,6 +113,8 @@ pub struct ViewOptions {
     pub ui: bool,
     /// Start looking through this scene camera (`--camera gltf:N`).
     pub camera: Option<u32>,
+    /// Reopen the scene when its file, or a file it reads, changes.
+    pub watch: bool,
 }
 
 /// What the window session did, printed when it closes.
@@ -149,9 +152,11 @@ struct Running {
     overlay: Option<Overlay>,
 }
 
-struct App<'a> {
-    scene: &'a Scene,
-    flat: &'a Flat,
+struct App {
+    /// The scene shown, replaced whole when its file is reloaded (`--watch`,
+    /// a dropped file, another scene of the file).
+    scene: Rc<Scene>,
+    flat: Rc<Flat>,
     desc: ContextDesc,
     options: ViewOptions,
     running: Option<Running>,
@@ -180,6 +185,10 @@ struct App<'a> {
     heat: Option<Option<(f64, Instant, f64)>>,
     /// The skeleton overlay, when on (`K`).
     skeleton: Option<skeleton::Skeleton>,
+    /// The last file that failed to open, and why (shown in the panel).
+    load_error: Option<String>,
+    /// `--watch`: the files the scene was read from.
+    watch: Option<reload::Watch>,
     // Input.
     cursor: DVec2,
     /// Where the left button went down (a click is a release near it).
@@ -211,8 +220,8 @@ pub enum ViewError {
 
 /// Opens the window and runs until it is closed (or `quit_after`).
 pub fn run(
-    scene: &Scene,
-    flat: &Flat,
+    scene: Scene,
+    flat: Flat,
     desc: ContextDesc,
     options: ViewOptions,
 ) -> Result<ViewSummary, ViewError> {
@@ -220,8 +229,8 @@ pub fn run(
     let clip = options.animation;
     let ui = options.ui;
     let mut app = App {
-        scene,
-        flat,
+        scene: Rc::new(scene),
+        flat: Rc::new(flat),
         desc,
         options,
         running: None,
@@ -243,6 +252,8 @@ pub fn run(
         frame_at: Instant::now(),
         heat: None,
         skeleton: None,
+        load_error: None,
+        watch: None,
         left: false,
         middle: false,
         right: false,
@@ -253,6 +264,9 @@ pub fn run(
         last_times: None,
         summary: ViewSummary::default(),
     };
+    if app.options.watch {
+        app.watch = Some(reload::Watch::new(&app.scene.file));
+    }
     event_loop.run_app(&mut app)?;
     if let Some(r) = app.running.take() {
         app.summary = app.teardown(r);
@@ -285,7 +299,7 @@ fn close(ctx: Context, summary: ViewSummary) -> ViewSummary {
     }
 }
 
-impl App<'_> {
+impl App {
     fn start(&mut self, el: &ActiveEventLoop) -> Result<Running, ViewError> {
         let attrs = Window::default_attributes()
             .with_title(format!("orrery — {}", self.scene.file.display()))
@@ -354,8 +368,8 @@ impl App<'_> {
         let old = r.binding.take();
         r.binding = match (&self.options.mix, self.clip) {
             (Some(m), Some(_)) => Binding::mixed(
-                self.scene,
-                self.flat,
+                &self.scene,
+                &self.flat,
                 m,
                 self.options.wrap,
                 crate::bind::Keys::Full,
@@ -363,7 +377,7 @@ impl App<'_> {
             .ok()
             .map(|b| b.0),
             (None, Some(c)) if c < self.scene.clips.len() => {
-                Binding::new(self.scene, self.flat, c, self.options.wrap)
+                Binding::new(&self.scene, &self.flat, c, self.options.wrap)
                     .ok()
                     .map(|b| b.0)
             }
@@ -379,22 +393,22 @@ impl App<'_> {
         if self.options.root_motion
             && let Some(b) = r.binding.as_mut()
         {
-            match crate::bind::root_motion::RootMotion::new(self.scene, self.flat, b) {
+            match crate::bind::root_motion::RootMotion::new(&self.scene, &self.flat, b) {
                 Ok(rm) => b.root_motion = rm.map(Box::new),
                 Err(e) => println!("root motion: {e}"),
             }
         }
         let locals = match (&r.binding, self.clip) {
-            (Some(b), Some(_)) => b.locals_f64(&self.scene.clips, self.flat, self.time),
+            (Some(b), Some(_)) => b.locals_f64(&self.scene.clips, &self.flat, self.time),
             _ => self.flat.local.clone(),
         };
         let worlds = cpu::propagate_f64(&self.flat.parent, &locals);
-        r.bounds = scene_bounds(self.scene, self.flat, &worlds);
+        r.bounds = scene_bounds(&self.scene, &self.flat, &worlds);
         let format = r.presenter.as_ref().map(|p| p.format).expect("a presenter");
         r.stage = Some(Stage::new(
             &r.ctx,
-            self.scene,
-            self.flat,
+            &self.scene,
+            &self.flat,
             r.binding.as_ref(),
             &crate::gpu::stage::StageDesc {
                 color_format: format,
@@ -457,7 +471,8 @@ impl App<'_> {
             el.exit();
             return;
         }
-        let refreshed = (self.refresh_heat())
+        let refreshed = (self.poll_watch())
+            .and_then(|_| self.refresh_heat())
             .and_then(|_| self.refresh_selection())
             .and_then(|_| self.follow_camera())
             .and_then(|_| self.refresh_skeleton());
@@ -605,7 +620,7 @@ impl App<'_> {
     }
 }
 
-impl App<'_> {
+impl App {
     /// Turns the error heat map on or off (`E`, the View panel).
     fn set_heat(&mut self, on: bool) -> Result<(), GpuError> {
         self.heat = on.then_some(None);
@@ -654,7 +669,7 @@ impl App<'_> {
     }
 }
 
-impl ApplicationHandler for App<'_> {
+impl ApplicationHandler for App {
     fn resumed(&mut self, el: &ActiveEventLoop) {
         if self.running.is_some() {
             return;
@@ -697,6 +712,11 @@ impl ApplicationHandler for App<'_> {
         }
         match event {
             WindowEvent::CloseRequested => el.exit(),
+            WindowEvent::DroppedFile(path) => {
+                if let Err(e) = self.dropped(&path) {
+                    self.fail(el, e.into());
+                }
+            }
             WindowEvent::Resized(size) => {
                 if let Some(r) = self.running.as_mut() {
                     r.trackball.resize(size.width as f64, size.height as f64);

@@ -62,6 +62,8 @@ pub(super) struct Model<'a> {
     pub selected: Option<&'a Selected>,
     /// The scene camera looked through, if any (else the orbit camera).
     pub camera: Option<u32>,
+    /// The last file that failed to open, and why.
+    pub load_error: Option<&'a str>,
     /// The blended layers playing, if any.
     pub mix: Option<&'a crate::bind::mix::MixSpec>,
     /// A locomotion grid's controls (its speed factor, its events).
@@ -96,6 +98,8 @@ pub(super) enum Action {
     Heat(bool),
     /// Look through a scene camera, or the orbit camera (`None`).
     Camera(Option<u32>),
+    /// Open another scene of the file shown.
+    Scene(usize),
     Select(usize),
     /// The locomotion crowd's speed factor from now on.
     CrowdSpeed(f64),
@@ -603,7 +607,25 @@ fn camera_name(m: &Model, c: Option<u32>) -> String {
 }
 
 fn controls(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
+    if let Some(e) = m.load_error {
+        ui.colored_label(egui::Color32::from_rgb(255, 120, 90), e);
+    }
     egui::Grid::new("controls").num_columns(2).show(ui, |ui| {
+        if let Some((shown, count)) = m.scene.scene_index.filter(|s| s.1 > 1) {
+            ui.label("scene");
+            let mut chosen = shown;
+            egui::ComboBox::from_id_salt("scene")
+                .selected_text(format!("{shown} of {count}"))
+                .show_ui(ui, |ui| {
+                    for i in 0..count {
+                        ui.selectable_value(&mut chosen, i, format!("scene {i}"));
+                    }
+                });
+            if chosen != shown {
+                actions.push(Action::Scene(chosen));
+            }
+            ui.end_row();
+        }
         if !m.scene.cameras.is_empty() {
             ui.label("camera");
             let mut chosen = m.camera;

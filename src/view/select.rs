@@ -77,12 +77,12 @@ fn report(sel: &Selected) -> String {
     out
 }
 
-impl App<'_> {
+impl App {
     /// Uploads the placements' colours: the selection highlighted, the
     /// others by their error (heat map on, computed for the shown time) or
     /// their own tint.
     pub(super) fn recolor(&mut self) -> Result<(), GpuError> {
-        let (scene, flat, time) = (self.scene, self.flat, self.time);
+        let (scene, flat, time) = (&self.scene, &self.flat, self.time);
         let selected = self.selected.as_ref().map(|s| s.slot);
         let Some(r) = self.running.as_mut() else {
             return Ok(());
@@ -168,7 +168,7 @@ impl App<'_> {
             .ray(at.x, at.y, size.width as f64, size.height as f64);
         let worlds = crate::headless::gpu_worlds_at(&r.ctx, stage, self.time as f32)?;
         let hit = picker.pick(
-            self.scene,
+            &self.scene,
             &worlds,
             &Ray { origin, dir },
             self.options.skinning,
@@ -224,8 +224,8 @@ impl App<'_> {
         };
         let world = worlds[slot];
         let (local, reference, errors) = crate::headless::slot_check(
-            self.scene,
-            self.flat,
+            &self.scene,
+            &self.flat,
             r.binding.as_ref(),
             f64::from(time),
             slot,
@@ -233,7 +233,7 @@ impl App<'_> {
         );
         Ok(Some(Selected {
             slot,
-            path: self.flat.path(self.scene, slot),
+            path: self.flat.path(&self.scene, slot),
             time: f64::from(time),
             local,
             gpu: world.to_daffine(),
@@ -288,7 +288,7 @@ impl App<'_> {
     /// scene's meshes cannot be picked.
     fn make_picker(&mut self) -> bool {
         if self.picker.is_none() {
-            match Picker::new(self.scene, self.flat) {
+            match Picker::new(&self.scene, &self.flat) {
                 Ok(p) => self.picker = Some(p),
                 Err(e) => {
                     eprintln!("picking: {e}");
@@ -309,7 +309,7 @@ impl App<'_> {
         let stage = r.stage.as_ref()?;
         r.ctx.wait_idle().ok()?;
         let worlds = stage.propagator.read_worlds(&r.ctx).ok()?;
-        picker.bounds(self.scene, &worlds, slot, self.options.skinning)
+        picker.bounds(&self.scene, &worlds, slot, self.options.skinning)
     }
 
     /// Renders what the window shows (camera, time, size, drawing options)
@@ -345,8 +345,8 @@ impl App<'_> {
             .and_then(|()| {
                 crate::headless::render_pixels(
                     &r.ctx,
-                    self.scene,
-                    self.flat,
+                    &self.scene,
+                    &self.flat,
                     r.binding.as_ref(),
                     &shot,
                 )

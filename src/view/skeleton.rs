@@ -130,14 +130,14 @@ impl Skeleton {
     }
 }
 
-impl App<'_> {
+impl App {
     /// `K`: the skeleton overlay on or off.
     pub(super) fn toggle_skeleton(&mut self) {
         if self.skeleton.take().is_some() {
             println!("skeleton: off");
             return;
         }
-        let s = Skeleton::of(self.scene, self.flat);
+        let s = Skeleton::of(&self.scene, &self.flat);
         if s.joints() == 0 {
             println!("skeleton: the scene has no skinned joints");
             return;

@@ -9,7 +9,7 @@ use super::{
 };
 use crate::{anim::Wrap, gpu::GpuError};
 
-impl App<'_> {
+impl App {
     /// Builds this frame's panels from the window's state and applies what
     /// they ask for; their draws are recorded with the frame.
     pub(super) fn run_ui(&mut self) -> Result<(), GpuError> {
@@ -25,8 +25,8 @@ impl App<'_> {
         }
         let clip = self.clip.and_then(|c| self.scene.clips.get(c));
         let model = Model {
-            scene: self.scene,
-            flat: self.flat,
+            scene: &self.scene,
+            flat: &self.flat,
             clip: self.clip,
             time: self.time,
             paused: self.paused,
@@ -49,6 +49,7 @@ impl App<'_> {
             instances: stage.renderer.instance_count,
             selected: self.selected.as_ref(),
             camera: r.follow.map(|f| f.0),
+            load_error: self.load_error.as_deref(),
             mix: self.options.mix.as_ref(),
             control: r
                 .binding
@@ -119,6 +120,10 @@ impl App<'_> {
             }
             Action::Heat(on) => self.set_heat(on)?,
             Action::Camera(c) => self.use_camera(c)?,
+            Action::Scene(i) => {
+                let file = self.scene.file.clone();
+                self.open(&file, Some(i))?;
+            }
             Action::Select(slot) => self.select(Some(slot), None)?,
             Action::CrowdSpeed(..) | Action::Give(..) => fade::control(self, action),
         }
