@@ -153,29 +153,25 @@ fn out_dir(test: &str) -> PathBuf {
     dir
 }
 
-/// Renders the file through `camera` at `time` (300 × 200); the bounding
-/// box of the cube's red pixels (x0, y0, x1, y1, pixel edges) and stdout.
-fn red_box(camera: &str, time: &str, size: &str) -> ([f64; 4], String) {
-    let png = out_dir("render").join(format!("{}.png", camera.replace(':', "_")));
-    let o = common::orrery_output(
-        &[
-            "render",
-            FILE,
-            "--camera",
-            camera,
-            "--time",
-            time,
-            "--wrap",
-            "clamp",
-            "--size",
-            size,
-            "--msaa",
-            "1",
-            "-o",
-            png.to_str().unwrap(),
-        ],
-        true,
-    );
+/// Renders `file` through `camera` at `time` (clamped), with `extra`
+/// arguments, at `size`; the bounding box of the cube's red pixels (x0,
+/// y0, x1, y1, pixel edges) and stdout.
+fn red_box_of(file: &str, camera: &str, time: &str, extra: &[&str]) -> ([f64; 4], String) {
+    let png = out_dir("render").join(format!(
+        "{}-{}-{time}.png",
+        std::path::Path::new(file)
+            .file_stem()
+            .unwrap()
+            .to_string_lossy(),
+        camera.replace(':', "_")
+    ));
+    let mut args = vec![
+        "render", file, "--camera", camera, "--time", time, "--wrap", "clamp", "--size", "300x200",
+        "--msaa", "1", "-o",
+    ];
+    args.push(png.to_str().unwrap());
+    args.extend_from_slice(extra);
+    let o = common::orrery_output(&args, true);
     let (out, err) = (
         String::from_utf8_lossy(&o.stdout).into_owned(),
         String::from_utf8_lossy(&o.stderr).into_owned(),
@@ -205,6 +201,11 @@ fn red_box(camera: &str, time: &str, size: &str) -> ([f64; 4], String) {
     (b, out)
 }
 
+/// [`red_box_of`] for the hand-written file, 300 × 200.
+fn red_box(camera: &str, time: &str) -> ([f64; 4], String) {
+    red_box_of(FILE, camera, time, &[])
+}
+
 #[track_caller]
 fn boxed(got: [f64; 4], want: [f64; 4], what: &str) {
     let off = got
@@ -230,19 +231,19 @@ fn render_looks_through_each_camera_of_the_file() {
     let (sx, sy) = (f * 0.5 / 4.5 / 1.5, f * 0.5 / 4.5);
     let px = |ndc: f64| (ndc + 1.0) / 2.0 * 300.0;
     let py = |ndc: f64| (1.0 - ndc) / 2.0 * 200.0;
-    let (b, out) = red_box("gltf:Persp", "0", "300x200");
+    let (b, out) = red_box("gltf:Persp", "0");
     boxed(b, [px(-sx), py(sy), px(sx), py(-sy)], "Persp");
     assert!(out.contains("zfar infinite"), "{out}");
     // Ortho: from (0, 10, 0) looking down, xmag 2 and ymag 1 over
     // 300 × 200 pixels: the top face, 1 × 1, is 75 × 100 pixels (the
     // file's magnifications, not the viewport's aspect).
-    let (b, _) = red_box("gltf:1", "0", "300x200");
+    let (b, _) = red_box("gltf:1", "0");
     boxed(b, [112.5, 50.0, 187.5, 150.0], "Ortho");
     // Moving: its node travels from (0, 0, 5) to (1.5, 0, 5) over 1 s; at
     // t = 1 (clamped) the cube sits left of centre, its front face from
     // x = −2 to −1 at 4.5 away, its +x face to −1 at 5.5; aspect 1.5 fixed.
     let a = f / 1.5;
-    let (b, out) = red_box("gltf:Moving", "1", "300x200");
+    let (b, out) = red_box("gltf:Moving", "1");
     boxed(
         b,
         [px(-a * 2.0 / 4.5), py(sy), px(-a / 5.5), py(-sy)],
@@ -252,7 +253,7 @@ fn render_looks_through_each_camera_of_the_file() {
         out.contains("camera: eye (1.500, 0.000, 5.000)"),
         "the GPU's world places the camera: {out}"
     );
-    let (_, out) = red_box("gltf:Moving", "0.5", "300x200");
+    let (_, out) = red_box("gltf:Moving", "0.5");
     assert!(out.contains("camera: eye (0.750, 0.000, 5.000)"), "{out}");
 }
 
@@ -442,55 +443,13 @@ fn render_draws_through_an_animated_lens() {
     let dir = out_dir("lenses");
     let file = pointed(&dir, "render", |_| {});
     let red = |camera: &str, time: &str| {
-        let png = dir.join(format!("lens-{}-{time}.png", camera.replace(':', "_")));
-        let o = common::orrery_output(
-            &[
-                "render",
-                file.to_str().unwrap(),
-                "--camera",
-                camera,
-                "--animation",
-                "pointed",
-                "--time",
-                time,
-                "--wrap",
-                "clamp",
-                "--size",
-                "300x200",
-                "--msaa",
-                "1",
-                "-o",
-                png.to_str().unwrap(),
-            ],
-            true,
-        );
-        let (out, err) = (
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr),
-        );
-        assert_eq!(o.status.code(), Some(0), "{out}{err}");
-        assert!(common::validated(&err), "{err}");
-        let decoder =
-            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
-        let mut reader = decoder.read_info().unwrap();
-        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-        let info = reader.next_frame(&mut buf).unwrap();
-        let n = info.color_type.samples();
-        let mut b = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
-        for y in 0..info.height as usize {
-            for x in 0..info.width as usize {
-                let p = &buf[n * (y * info.width as usize + x)..];
-                if p[0] > 60 && p[0] as u32 > 3 * p[1] as u32 && p[0] as u32 > 3 * p[2] as u32 {
-                    b = [
-                        b[0].min(x as f64),
-                        b[1].min(y as f64),
-                        b[2].max(x as f64 + 1.0),
-                        b[3].max(y as f64 + 1.0),
-                    ];
-                }
-            }
-        }
-        b
+        red_box_of(
+            file.to_str().unwrap(),
+            camera,
+            time,
+            &["--animation", "pointed"],
+        )
+        .0
     };
     // Ortho at t = 1: xmag 4, so the 1-unit top face is 300 / 8 = 37.5
     // pixels wide (and still 100 high).

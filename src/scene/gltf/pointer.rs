@@ -244,102 +244,19 @@ fn key_problem(property: LensProperty, perspective: bool, v: f64) -> Option<Stri
 
 /// `lens` with `property` set to `v` (a property of the other kind of lens
 /// leaves it as it is).
-pub(crate) fn with(lens: Lens, property: LensProperty, v: f64) -> Lens {
-    match (lens, property) {
-        (
-            Lens::Perspective {
-                aspect,
-                znear,
-                zfar,
-                ..
-            },
-            LensProperty::Yfov,
-        ) => Lens::Perspective {
-            yfov: v,
-            aspect,
-            znear,
-            zfar,
-        },
-        (
-            Lens::Perspective {
-                yfov, znear, zfar, ..
-            },
-            LensProperty::AspectRatio,
-        ) => Lens::Perspective {
-            yfov,
-            aspect: Some(v),
-            znear,
-            zfar,
-        },
-        (
-            Lens::Perspective {
-                yfov, aspect, zfar, ..
-            },
-            LensProperty::Znear,
-        ) => Lens::Perspective {
-            yfov,
-            aspect,
-            znear: v,
-            zfar,
-        },
-        (
-            Lens::Perspective {
-                yfov,
-                aspect,
-                znear,
-                ..
-            },
-            LensProperty::Zfar,
-        ) => Lens::Perspective {
-            yfov,
-            aspect,
-            znear,
-            zfar: Some(v),
-        },
-        (
-            Lens::Orthographic {
-                ymag, znear, zfar, ..
-            },
-            LensProperty::Xmag,
-        ) => Lens::Orthographic {
-            xmag: v,
-            ymag,
-            znear,
-            zfar,
-        },
-        (
-            Lens::Orthographic {
-                xmag, znear, zfar, ..
-            },
-            LensProperty::Ymag,
-        ) => Lens::Orthographic {
-            xmag,
-            ymag: v,
-            znear,
-            zfar,
-        },
-        (
-            Lens::Orthographic {
-                xmag, ymag, zfar, ..
-            },
-            LensProperty::Znear,
-        ) => Lens::Orthographic {
-            xmag,
-            ymag,
-            znear: v,
-            zfar,
-        },
-        (
-            Lens::Orthographic {
-                xmag, ymag, znear, ..
-            },
-            LensProperty::Zfar,
-        ) => Lens::Orthographic {
-            xmag,
-            ymag,
-            znear,
-            zfar: v,
-        },
-        (l, _) => l,
+pub(crate) fn with(mut lens: Lens, property: LensProperty, v: f64) -> Lens {
+    use LensProperty as P;
+    match (&mut lens, property) {
+        (Lens::Perspective { yfov, .. }, P::Yfov) => *yfov = v,
+        (Lens::Perspective { aspect, .. }, P::AspectRatio) => *aspect = Some(v),
+        (Lens::Perspective { znear, .. } | Lens::Orthographic { znear, .. }, P::Znear) => {
+            *znear = v
+        }
+        (Lens::Perspective { zfar, .. }, P::Zfar) => *zfar = Some(v),
+        (Lens::Orthographic { zfar, .. }, P::Zfar) => *zfar = v,
+        (Lens::Orthographic { xmag, .. }, P::Xmag) => *xmag = v,
+        (Lens::Orthographic { ymag, .. }, P::Ymag) => *ymag = v,
+        _ => {}
     }
+    lens
 }
