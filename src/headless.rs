@@ -66,9 +66,10 @@ pub fn scene_bounds(scene: &Scene, flat: &Flat, worlds: &[DAffine3]) -> Option<(
                     .collect()
             });
             let frames = joints.iter().copied().chain([d.slot]);
+            let g = DVec3::splat(morph_reach(scene, d.node, d.mesh));
             for (slot, b) in frames.zip(per_joint.iter()) {
-                if let Some(b) = b {
-                    add_box(&worlds[slot], *b);
+                if let Some((lo, hi)) = b {
+                    add_box(&worlds[slot], (*lo - g, *hi + g));
                 }
             }
         }
@@ -91,6 +92,42 @@ pub fn scene_bounds(scene: &Scene, flat: &Flat, worlds: &[DAffine3]) -> Option<(
         }
     }
     (any && lo.is_finite() && hi.is_finite()).then_some((lo, hi))
+}
+
+/// How far morph targets can move a vertex of `mesh` on `node`, in the
+/// mesh's frame: `Σₖ wₖ·max|δₖ|`, `wₖ` bounding target k's weight (the
+/// mesh's and the node's weights, and every clip's weight channel on the
+/// node, its cubic tangents' reach included). 0 without targets.
+fn morph_reach(scene: &Scene, node: u32, mesh: u32) -> f64 {
+    let m = &scene.meshes[mesh as usize];
+    let targets = m.weights.len();
+    if targets == 0 {
+        return 0.0;
+    }
+    let mut w: Vec<f64> = m.weights.iter().map(|x| (*x as f64).abs()).collect();
+    let n = &scene.nodes[node as usize];
+    for (k, x) in n.weights.iter().flatten().enumerate().take(targets) {
+        w[k] = w[k].max((*x as f64).abs());
+    }
+    for c in scene.clips.iter().filter_map(|c| c.weights_of(node)) {
+        for (k, r) in c.reach().into_iter().enumerate().take(targets) {
+            w[k] = w[k].max(r);
+        }
+    }
+    let longest = |d: &[[f32; 3]]| {
+        d.iter()
+            .map(|v| DVec3::from_array(v.map(f64::from)).length())
+            .fold(0.0, f64::max)
+    };
+    (0..targets)
+        .map(|k| {
+            let delta = (m.primitives.iter())
+                .filter_map(|p| p.targets.get(k))
+                .map(|t| longest(&t.positions))
+                .fold(0.0, f64::max);
+            w[k] * delta
+        })
+        .sum()
 }
 
 /// An axis-aligned box `(lo, hi)`.

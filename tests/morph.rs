@@ -600,3 +600,37 @@ fn a_gltf_prototype_in_a_ron_scene_keeps_its_morph_weight_channels() {
     assert!(moved, "the placed cube morphs over time");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The box the fitted camera frames holds every morphed vertex: the
+/// mesh's bind box grown by how far its targets can move it, at any time
+/// of its clip.
+#[test]
+fn the_fitted_box_holds_every_morphed_vertex() {
+    for file in [
+        "scenes/gltf/khronos/AnimatedMorphCube/glTF/AnimatedMorphCube.gltf",
+        "scenes/gltf/khronos/MorphStressTest/glTF-Binary/MorphStressTest.glb",
+    ] {
+        let scene = common::load(file);
+        let flat = orrery::flat::flatten(&scene);
+        let binding = orrery::bind::Binding::new(&scene, &flat, 0, None)
+            .expect("bind clip 0")
+            .0;
+        let duration = scene.clips[0].duration;
+        for k in 0..7 {
+            let t = duration * k as f64 / 6.0;
+            let locals = binding.locals_f64(&scene.clips, &flat, t);
+            let worlds = orrery::cpu::propagate_f64(&flat.parent, &locals);
+            let (lo, hi) = orrery::headless::scene_bounds(&scene, &flat, &worlds).expect("a box");
+            let ts = format!("{t}");
+            for (_, positions) in dump_vertices(file, "f64", &["--time", &ts, "--animation", "0"]) {
+                for p in positions {
+                    let slack = 1e-9 * (1.0 + p.abs().max_element());
+                    assert!(
+                        p.cmpge(lo - slack).all() && p.cmple(hi + slack).all(),
+                        "{file} at t = {t}: vertex {p} outside the fitted box {lo} .. {hi}"
+                    );
+                }
+            }
+        }
+    }
+}
