@@ -501,7 +501,17 @@ pub fn scene_lens(
     lens
 }
 
-/// One slot's GPU world transform at global `time` ([`gpu_worlds_at`],
+/// Once the frames in flight are done, a compute frame of its own
+/// (animation and propagation) at global `time`, its worlds left on the GPU.
+fn compute_frame_at(ctx: &Context, stage: &Stage, time: f32) -> Result<(), GpuError> {
+    ctx.wait_idle()?;
+    stage
+        .propagator
+        .run_frame(ctx, stage.animator.as_ref().map(|a| (a, time)))?;
+    Ok(())
+}
+
+/// One slot's GPU world transform at global `time` ([`compute_frame_at`],
 /// one world read back).
 pub fn gpu_world_at(
     ctx: &Context,
@@ -509,25 +519,18 @@ pub fn gpu_world_at(
     slot: usize,
     time: f32,
 ) -> Result<crate::math::Affine32, GpuError> {
-    ctx.wait_idle()?;
-    stage
-        .propagator
-        .run_frame(ctx, stage.animator.as_ref().map(|a| (a, time)))?;
+    compute_frame_at(ctx, stage, time)?;
     stage.propagator.read_world(ctx, slot)
 }
 
-/// The GPU's world transforms at global `time`: once the frames in flight
-/// are done, a compute frame of its own (animation and propagation), read
-/// back.
+/// The GPU's world transforms at global `time` ([`compute_frame_at`], every
+/// world read back).
 pub fn gpu_worlds_at(
     ctx: &Context,
     stage: &Stage,
     time: f32,
 ) -> Result<Vec<crate::math::Affine32>, GpuError> {
-    ctx.wait_idle()?;
-    stage
-        .propagator
-        .run_frame(ctx, stage.animator.as_ref().map(|a| (a, time)))?;
+    compute_frame_at(ctx, stage, time)?;
     stage.propagator.read_worlds(ctx)
 }
 

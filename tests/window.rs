@@ -914,20 +914,7 @@ fn the_window_looks_through_a_gltf_camera_until_a_drag() {
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let info = reader.next_frame(&mut buf).unwrap();
     let n = info.color_type.samples();
-    let mut b = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
-    for y in 0..info.height as usize {
-        for x in 0..info.width as usize {
-            let p = &buf[n * (y * info.width as usize + x)..];
-            if p[0] > 60 && p[0] as u32 > 3 * p[1] as u32 && p[0] as u32 > 3 * p[2] as u32 {
-                b = [
-                    b[0].min(x as f64),
-                    b[1].min(y as f64),
-                    b[2].max(x as f64 + 1.0),
-                    b[3].max(y as f64 + 1.0),
-                ];
-            }
-        }
-    }
+    let b = common::red_box(&buf, n, info.width as usize, info.height as usize);
     // The top face, 1 × 1: 75 × 100 pixels of 300 × 200 (xmag 2, ymag 1).
     let want = [112.5, 50.0, 187.5, 150.0];
     let off = b

@@ -28,6 +28,7 @@ impl App {
         };
         r.camera.lens = Some(scene.cameras[index as usize].lens);
         r.follow = Some((index, slot));
+        r.placed_at = None;
         println!(
             "camera {index}{}: {}",
             scene.cameras[index as usize]
@@ -41,12 +42,17 @@ impl App {
     }
 
     /// Places the chosen scene camera at its node's GPU world at the shown
-    /// time (a compute frame of its own, one world read back).
+    /// time (a compute frame of its own, one world read back), unless it was
+    /// placed at that time already.
     pub(super) fn follow_camera(&mut self) -> Result<(), GpuError> {
         let (time, scene, flat) = (self.time, &self.scene, &self.flat);
         let Some(r) = self.running.as_mut() else {
             return Ok(());
         };
+        if r.placed_at == Some(time) {
+            return Ok(());
+        }
+        r.placed_at = Some(time);
         let (Some(followed), Some(stage)) = (r.follow, r.stage.as_ref()) else {
             return Ok(());
         };

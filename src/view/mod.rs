@@ -146,6 +146,9 @@ struct Running {
     camera: Camera,
     /// The scene camera followed (its index and its node's slot).
     follow: Option<(u32, usize)>,
+    /// The shown time the followed camera was last placed at, so a still
+    /// view does not place it again (`None` after a rebuild).
+    placed_at: Option<f64>,
     trackball: Trackball,
     bounds: Option<(DVec3, DVec3)>,
     /// Made when the panels are first shown.
@@ -339,6 +342,7 @@ impl App {
             binding: None,
             camera: Camera::new(),
             follow: None,
+            placed_at: None,
             trackball: Trackball::new(
                 self.options.trackball,
                 size.width as f64,
@@ -361,6 +365,10 @@ impl App {
 
     /// (Re)creates the GPU stage for the current clip.
     fn rebuild(&mut self, r: &mut Running) -> Result<(), GpuError> {
+        r.placed_at = None;
+        if let Some(s) = self.skeleton.as_mut() {
+            s.worlds_at = None;
+        }
         if let Some(old) = r.stage.take() {
             r.ctx.wait_idle()?;
             old.destroy(&r.ctx);

@@ -22,6 +22,10 @@ pub(super) struct Skeleton {
     bones: Vec<(usize, Option<usize>)>,
     /// Each joint's window pixel at the last refresh (`None`: behind the eye).
     pixels: Vec<Option<DVec2>>,
+    /// The GPU's worlds, and the shown time they were read at (`None`
+    /// after a rebuild): a still view reprojects them without a readback.
+    worlds: Vec<crate::math::Affine32>,
+    pub worlds_at: Option<f64>,
 }
 
 impl Skeleton {
@@ -59,6 +63,8 @@ impl Skeleton {
         Skeleton {
             pixels: vec![None; bones.len()],
             bones,
+            worlds: Vec::new(),
+            worlds_at: None,
         }
     }
 
@@ -67,15 +73,10 @@ impl Skeleton {
     }
 
     /// Projects every joint through `view_proj` into a `width × height`
-    /// window, from `worlds` (the GPU's, one per slot).
-    pub fn project(
-        &mut self,
-        worlds: &[crate::math::Affine32],
-        view_proj: DMat4,
-        (width, height): (f64, f64),
-    ) {
+    /// window, from the worlds last read.
+    pub fn project(&mut self, view_proj: DMat4, (width, height): (f64, f64)) {
         for (px, &(slot, _)) in self.pixels.iter_mut().zip(&self.bones) {
-            let t = worlds[slot].to_daffine().translation;
+            let t = self.worlds[slot].to_daffine().translation;
             let c = view_proj * DVec4::new(t.x, t.y, t.z, 1.0);
             *px = (c.w > 1e-9).then(|| {
                 DVec2::new(
@@ -146,8 +147,9 @@ impl App {
         self.skeleton = Some(s);
     }
 
-    /// Places the skeleton's joints at the shown time: a compute frame of
-    /// its own, the worlds read back and projected through the camera.
+    /// Places the skeleton's joints at the shown time: the worlds read back
+    /// (a compute frame of their own, where the time or the stage changed)
+    /// and projected through the camera.
     pub(super) fn refresh_skeleton(&mut self) -> Result<(), GpuError> {
         let time = self.time;
         let (Some(s), Some(r)) = (self.skeleton.as_mut(), self.running.as_ref()) else {
@@ -156,11 +158,14 @@ impl App {
         let Some(stage) = r.stage.as_ref() else {
             return Ok(());
         };
-        let worlds = crate::headless::gpu_worlds_at(&r.ctx, stage, time as f32)?;
+        if s.worlds_at != Some(time) {
+            s.worlds = crate::headless::gpu_worlds_at(&r.ctx, stage, time as f32)?;
+            s.worlds_at = Some(time);
+        }
         let size = r.window.inner_size();
         let (w, h) = (size.width.max(1) as f64, size.height.max(1) as f64);
         let vp = r.camera.projection(w / h) * r.camera.view();
-        s.project(&worlds, vp, (w, h));
+        s.project(vp, (w, h));
         Ok(())
     }
 

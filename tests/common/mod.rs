@@ -548,3 +548,24 @@ pub fn chain_ron(n: usize, seed: u64) -> String {
         nodes.join(",\n        ")
     )
 }
+
+/// The bounding box `[x0, y0, x1, y1]` (pixel edges) of an image's red
+/// pixels (red over 60 and over 3× green and blue), `channels` bytes a
+/// pixel; `[MAX, MAX, MIN, MIN]` when there are none.
+pub fn red_box(pixels: &[u8], channels: usize, width: usize, height: usize) -> [f64; 4] {
+    let mut b = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
+    for y in 0..height {
+        for x in 0..width {
+            let p = &pixels[channels * (y * width + x)..];
+            if p[0] > 60 && p[0] as u32 > 3 * p[1] as u32 && p[0] as u32 > 3 * p[2] as u32 {
+                b = [
+                    b[0].min(x as f64),
+                    b[1].min(y as f64),
+                    b[2].max(x as f64 + 1.0),
+                    b[3].max(y as f64 + 1.0),
+                ];
+            }
+        }
+    }
+    b
+}
