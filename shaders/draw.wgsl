@@ -28,7 +28,8 @@ struct Push {
     // a number (uniform, so a fragment runs only that kind's intersection;
     // a flat varying would run all five, masked, on a SIMD CPU device).
     solid: vec4<f32>,
-    // Camera position (xyz).
+    // Camera position (xyz); w: 1 where materials are lit as authored
+    // (`--shading pbr`), 0 where all are flat.
     eye: vec4<f32>,
     // Mesh draws: (first entry of the mesh's range, copies per instance,
     // counter holding the list's length, 0 for the full list). Impostor
@@ -53,10 +54,29 @@ const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 // (skin.wgsl sample_weights).
 @group(0) @binding(5) var<storage, read> deltas: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> morph_weights: array<f32>;
-// Mesh draws: the primitive's base-colour texture (sRGB; a white texel for
-// untextured primitives) and its sampler.
+// Mesh draws: the primitive's material (src/gpu/draw/texture.rs): its five
+// textures with their samplers (a white texel where it has none; colour
+// ones sRGB, data ones linear) and its factors.
+struct Material {
+    // Emitted radiance (rgb), alpha cutoff.
+    emissive: vec4<f32>,
+    // Metalness, roughness, normal scale, occlusion strength.
+    factors: vec4<f32>,
+    // Model (0 flat, 1 PBR, 2 unlit), alpha mode (0 opaque, 1 mask,
+    // 2 blend), 1 with a normal map.
+    flags: vec4<u32>,
+}
 @group(1) @binding(0) var base_texture: texture_2d<f32>;
 @group(1) @binding(1) var base_sampler: sampler;
+@group(1) @binding(2) var mr_texture: texture_2d<f32>;
+@group(1) @binding(3) var mr_sampler: sampler;
+@group(1) @binding(4) var normal_texture: texture_2d<f32>;
+@group(1) @binding(5) var normal_sampler: sampler;
+@group(1) @binding(6) var occlusion_texture: texture_2d<f32>;
+@group(1) @binding(7) var occlusion_sampler: sampler;
+@group(1) @binding(8) var emissive_texture: texture_2d<f32>;
+@group(1) @binding(9) var emissive_sampler: sampler;
+@group(1) @binding(10) var<uniform> material: Material;
 
 var<immediate> pc: Push;
 
@@ -189,13 +209,126 @@ fn shade(n: vec3<f32>, world: vec3<f32>, color: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(rgb, color.a);
 }
 
+// The light's radiance: a white Lambertian surface facing it reflects
+// `1 - LIGHT.w`, as the flat look's diffuse term does.
+const PI: f32 = 3.14159265;
+const RADIANCE: f32 = 0.7 * PI;
+
+// The split-sum environment BRDF's scale and bias, fitted analytically
+// (Karis, "Physically Based Shading on Mobile", 2014): the ambient term's
+// specular share without an environment map.
+fn env_brdf(f0: vec3<f32>, roughness: f32, nv: f32) -> vec3<f32> {
+    let r = roughness * vec4<f32>(-1.0, -0.0275, -0.572, 0.022) + vec4<f32>(1.0, 0.0425, 1.04, -0.04);
+    let a004 = min(r.x * r.x, exp2(-9.28 * nv)) * r.x + r.y;
+    let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
+    return f0 * ab.x + ab.y;
+}
+
+// glTF metallic-roughness (the specification's Appendix B: Schlick
+// Fresnel, GGX distribution, height-correlated Smith visibility) under the
+// one directional light, plus the flat look's sky ambient (diffuse, and
+// specular by env_brdf) darkened by occlusion, plus emission.
+fn shade_pbr(
+    n: vec3<f32>,
+    world: vec3<f32>,
+    base: vec3<f32>,
+    metallic: f32,
+    roughness: f32,
+    occlusion: f32,
+    emitted: vec3<f32>,
+) -> vec3<f32> {
+    let l = normalize(LIGHT.xyz);
+    let v = normalize(pc.eye.xyz - world);
+    let h = normalize(l + v);
+    let nl = max(dot(n, l), 0.0);
+    let nv = max(dot(n, v), 1e-4);
+    let nh = max(dot(n, h), 0.0);
+    let vh = max(dot(v, h), 0.0);
+    let c_diff = base * (1.0 - metallic);
+    let f0 = mix(vec3<f32>(0.04), base, metallic);
+    let fresnel = f0 + (vec3<f32>(1.0) - f0) * pow(1.0 - vh, 5.0);
+    let a = max(roughness * roughness, 1e-3);
+    let a2 = a * a;
+    let dd = nh * nh * (a2 - 1.0) + 1.0;
+    let distribution = a2 / (PI * dd * dd);
+    let smith = nl * sqrt(nv * nv * (1.0 - a2) + a2) + nv * sqrt(nl * nl * (1.0 - a2) + a2);
+    let visibility = select(0.0, 0.5 / smith, smith > 0.0);
+    let brdf = (vec3<f32>(1.0) - fresnel) * c_diff / PI + fresnel * (distribution * visibility);
+    let sky = 0.5 + 0.5 * n.y;
+    let ambient = LIGHT.w * (0.6 + 0.4 * sky);
+    let indirect = (c_diff + env_brdf(f0, roughness, nv)) * (ambient * occlusion);
+    return brdf * (RADIANCE * nl) + indirect + emitted;
+}
+
+// The normal map's normal: the tangent frame from the derivatives of the
+// position and coordinates (the glTF Sample Viewer's, for primitives
+// without tangents), on the side the fragment faces.
+fn mapped_normal(
+    normal: vec3<f32>,
+    front: bool,
+    texel: vec3<f32>,
+    scale: f32,
+    dp: mat2x3<f32>,
+    duv: mat2x2<f32>,
+) -> vec3<f32> {
+    var ng = normalize(normal);
+    let det = duv[0].x * duv[1].y - duv[1].x * duv[0].y;
+    let t0 = (duv[1].y * dp[0] - duv[0].y * dp[1]) * sign(det);
+    var t = t0 - ng * dot(ng, t0);
+    if !(dot(t, t) > 1e-30) {
+        return select(-ng, ng, front);
+    }
+    t = normalize(t);
+    var b = cross(ng, t);
+    if !front {
+        t = -t;
+        b = -b;
+        ng = -ng;
+    }
+    let m = (texel * 2.0 - vec3<f32>(1.0)) * vec3<f32>(scale, scale, 1.0);
+    return normalize(m.x * t + m.y * b + m.z * ng);
+}
+
 @fragment
 fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    // Every texture and derivative first, in uniform control flow.
+    var base = in.color * textureSample(base_texture, base_sampler, in.uv);
+    let mr = textureSample(mr_texture, mr_sampler, in.uv);
+    let texel = textureSample(normal_texture, normal_sampler, in.uv).xyz;
+    let ao = textureSample(occlusion_texture, occlusion_sampler, in.uv).r;
+    let glow = textureSample(emissive_texture, emissive_sampler, in.uv).rgb;
+    let dp = mat2x3<f32>(dpdx(in.world), dpdy(in.world));
+    let duv = mat2x2<f32>(dpdx(in.uv), dpdy(in.uv));
+    let alpha_mode = material.flags.y;
+    if alpha_mode == 1u && base.a < material.emissive.w {
+        discard;
+    }
+    if alpha_mode != 2u {
+        base.a = 1.0;
+    }
+    var model = material.flags.x;
+    if pc.eye.w < 0.5 {
+        model = 0u;
+    }
+    if model == 2u {
+        return base;
+    }
     var n = normalize(in.normal);
     if !front {
         n = -n;
     }
-    return shade(n, in.world, in.color * textureSample(base_texture, base_sampler, in.uv));
+    if model == 0u {
+        return shade(n, in.world, base);
+    }
+    if material.flags.z != 0u {
+        n = mapped_normal(in.normal, front, texel, material.factors.z, dp, duv);
+    }
+    let metallic = clamp(material.factors.x * mr.b, 0.0, 1.0);
+    let roughness = clamp(material.factors.y * mr.g, 0.0, 1.0);
+    let occlusion = 1.0 + material.factors.w * (ao - 1.0);
+    let emitted = material.emissive.rgb * glow;
+    let rgb = shade_pbr(n, in.world, base.rgb, metallic, roughness, occlusion, emitted);
+    return vec4<f32>(rgb, base.a);
 }
 
 struct SolidOut {

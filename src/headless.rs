@@ -197,6 +197,8 @@ pub struct Shot<'a> {
     pub lod_error: f32,
     /// How skinned meshes blend their joints.
     pub skinning: crate::skin::Skinning,
+    /// How materials are lit.
+    pub shading: crate::mesh::Shading,
     /// Tint each drawn placement by its GPU error over its tolerance (the
     /// error heat map, [`crate::gpu::draw::heat_tint`]).
     pub color_by_error: bool,
@@ -220,6 +222,7 @@ impl<'a> Shot<'a> {
             impostors_below: crate::gpu::draw::IMPOSTOR_BELOW_PIXELS,
             lod_error: crate::gpu::draw::LOD_PIXEL_ERROR,
             skinning: crate::skin::Skinning::Linear,
+            shading: crate::mesh::Shading::Pbr,
             color_by_error: false,
             follow: None,
         }
@@ -281,6 +284,7 @@ pub fn render_frames(
         impostors_below,
         lod_error,
         skinning: _,
+        shading,
         color_by_error,
         follow,
     } = shot;
@@ -308,6 +312,7 @@ pub fn render_frames(
     let view_of = |stage: &Stage, c: &Camera| View {
         impostors_below,
         lod_error,
+        shading,
         ..stage.view(c, aspect)
     };
     let mut camera = *camera;

@@ -33,6 +33,117 @@ pub struct Primitive {
     /// Morph targets (glTF `targets`): a vertex is `v + Σ wₖ·Δvₖ`, its
     /// normal `n + Σ wₖ·Δnₖ`, before skinning.
     pub targets: Vec<MorphTarget>,
+    /// The rest of its material (glTF metallic-roughness); the default is
+    /// the built-in shapes' flat look.
+    pub material: Material,
+}
+
+/// How the draw pass lights materials (`--shading`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Shading {
+    /// Each material as it is authored: glTF materials by the
+    /// metallic-roughness BRDF (or unlit), the built-in shapes flat.
+    #[default]
+    Pbr,
+    /// Every material in orrery's flat look (base colour, Lambert and a
+    /// highlight), as before materials were drawn.
+    Flat,
+}
+
+impl Shading {
+    /// As the draw shader is given it (`Push::eye`'s w).
+    pub fn code(self) -> f32 {
+        match self {
+            Shading::Pbr => 1.0,
+            Shading::Flat => 0.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Shading::Pbr => "pbr",
+            Shading::Flat => "flat",
+        }
+    }
+}
+
+/// How a material is lit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Model {
+    /// orrery's own look (the built-in shapes'; `--shading flat` for all):
+    /// Lambert and a Blinn highlight under the light, plus a sky ambient.
+    #[default]
+    Flat,
+    /// glTF metallic-roughness (the specification's Appendix B BRDF).
+    Pbr,
+    /// `KHR_materials_unlit`: the base colour as it is.
+    Unlit,
+}
+
+/// glTF `alphaMode`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum AlphaMode {
+    /// Alpha is ignored.
+    #[default]
+    Opaque,
+    /// Fragments under the cutoff are discarded, the rest opaque.
+    Mask(f32),
+    /// Blended over what is behind, drawn after every opaque draw.
+    Blend,
+}
+
+/// A primitive's material beyond its base colour, texture and sidedness
+/// ([`Primitive::base_color`], [`Primitive::texture`],
+/// [`Primitive::double_sided`]). Textures index the scene's textures and
+/// read the primitive's [`uvs`](Primitive::uvs).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Material {
+    pub model: Model,
+    pub metallic: f32,
+    pub roughness: f32,
+    /// Roughness in G, metalness in B (linear).
+    pub metallic_roughness: Option<u32>,
+    /// A tangent-space normal map and its `scale`.
+    pub normal: Option<(u32, f32)>,
+    /// Ambient occlusion in R and its `strength`.
+    pub occlusion: Option<(u32, f32)>,
+    /// Emitted radiance (linear RGB; `KHR_materials_emissive_strength`
+    /// folded in), times the sRGB emissive texture.
+    pub emissive: [f32; 3],
+    pub emissive_texture: Option<u32>,
+    pub alpha: AlphaMode,
+    /// The glTF material's index, where it came from one.
+    pub index: Option<usize>,
+}
+
+impl Material {
+    /// The material, with its textures dropped where `drop` (a primitive
+    /// without coordinates for them).
+    pub fn without_textures(&self, drop: bool) -> Material {
+        if !drop {
+            return self.clone();
+        }
+        Material {
+            metallic_roughness: None,
+            normal: None,
+            occlusion: None,
+            emissive_texture: None,
+            ..self.clone()
+        }
+    }
+
+    /// Every texture the material reads besides the base colour's, with
+    /// whether it holds colour (sRGB) rather than data.
+    pub fn textures(&self) -> impl Iterator<Item = (u32, bool)> + '_ {
+        [
+            self.metallic_roughness.map(|t| (t, false)),
+            self.normal.map(|(t, _)| (t, false)),
+            self.occlusion.map(|(t, _)| (t, false)),
+            self.emissive_texture.map(|t| (t, true)),
+        ]
+        .into_iter()
+        .flatten()
+    }
 }
 
 /// One morph target: per vertex, the displacement of its position and
@@ -412,6 +523,7 @@ fn solid(
         texture: None,
         lods: vec![],
         targets: vec![],
+        material: Material::default(),
     }
 }
 

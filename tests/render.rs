@@ -152,6 +152,22 @@ fn golden_images() {
             "scenes/gltf/khronos/NegativeScaleTest/glTF/NegativeScaleTest.gltf",
             0.0,
         );
+        // Materials (`--shading pbr`): COLOR_0 vertex colours against a
+        // textured reference; the hand-written material cases, MASK and
+        // BLEND among them (tests/materials.rs checks their pixels).
+        golden(
+            ctx,
+            "vertex_color_test",
+            "scenes/gltf/khronos/VertexColorTest/glTF-Binary/VertexColorTest.glb",
+            0.0,
+        );
+        golden_view(
+            ctx,
+            "materials",
+            &scene_from("tests/data/materials/materials.gltf"),
+            0.0,
+            Some(Camera::parse("eye=0,1.5,11;target=0,0,0").unwrap()),
+        );
         golden(ctx, "robot_arm_t0.7", "builtin:robot_arm", 0.7);
         golden(ctx, "dag_demo_t1", "builtin:dag_demo", 1.0);
     });

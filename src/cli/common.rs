@@ -244,6 +244,7 @@ pub struct Drawing {
     pub impostors_below: f32,
     pub lod_error: f32,
     pub skinning: crate::skin::Skinning,
+    pub shading: crate::mesh::Shading,
     /// `render --color-by error`: the error heat map.
     pub color_by_error: bool,
 }

@@ -74,6 +74,11 @@ pub struct Cli {
     /// chosen blend against f64 with its own derived tolerance.
     #[arg(long, global = true, value_enum, default_value = "linear")]
     skinning: crate::skin::Skinning,
+    /// How materials are lit: pbr (glTF materials by the metallic-roughness
+    /// BRDF with their normal, occlusion and emissive maps, or unlit; the
+    /// built-in shapes flat) or flat (every material in orrery's flat look).
+    #[arg(long, global = true, value_enum, default_value = "pbr")]
+    shading: crate::mesh::Shading,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -108,6 +113,7 @@ impl Cli {
             impostors_below: self.impostors_below,
             lod_error: self.lod_error,
             skinning: self.skinning,
+            shading: self.shading,
             color_by_error: false,
         }
     }

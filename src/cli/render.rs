@@ -343,6 +343,7 @@ fn shot<'a>(
         impostors_below: drawing.impostors_below,
         lod_error: drawing.lod_error,
         skinning: drawing.skinning,
+        shading: drawing.shading,
         color_by_error: drawing.color_by_error,
         follow: None,
     }

@@ -137,6 +137,7 @@ pub(crate) fn view(
         impostors_below: drawing.impostors_below,
         lod_error: drawing.lod_error,
         skinning: drawing.skinning,
+        shading: drawing.shading,
         ui,
     };
     let summary = crate::view::run(scene, flat, desc.clone(), options)?;

@@ -130,6 +130,7 @@ impl Stage {
             grid_radius: (self.extent * 3.0).max(camera.distance as f32 * 4.0),
             impostors_below: crate::gpu::draw::IMPOSTOR_BELOW_PIXELS,
             lod_error: crate::gpu::draw::LOD_PIXEL_ERROR,
+            shading: crate::mesh::Shading::Pbr,
         }
     }
 

@@ -109,6 +109,8 @@ pub struct ViewOptions {
     pub lod_error: f32,
     /// How skinned meshes blend their joints.
     pub skinning: crate::skin::Skinning,
+    /// How materials are lit (the View panel switches it live).
+    pub shading: crate::mesh::Shading,
     /// Start with the overlay panels shown (`U` toggles them).
     pub ui: bool,
     /// Start looking through this scene camera (`--camera gltf:N`).
@@ -506,9 +508,11 @@ impl App {
         let camera = r.camera;
         let below = self.options.impostors_below;
         let lod_error = self.options.lod_error;
+        let shading = self.options.shading;
         let view_of = |aspect: f64| crate::gpu::draw::View {
             impostors_below: below,
             lod_error,
+            shading,
             ..stage.view(&camera, aspect)
         };
         let shown = self.ui || self.skeleton.is_some();

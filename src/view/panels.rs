@@ -54,6 +54,7 @@ pub(super) struct Model<'a> {
     pub sample_choices: Vec<u32>,
     pub impostors_below: f32,
     pub skinning: Skinning,
+    pub shading: crate::mesh::Shading,
     pub heat: bool,
     pub times: Option<PassTimes>,
     pub drawn: Option<Drawn>,
@@ -94,6 +95,8 @@ pub(super) enum Action {
     Trackball(TrackballMode),
     Samples(u32),
     Impostors(f32),
+    /// Light materials as authored or flat.
+    Shading(crate::mesh::Shading),
     Skinning(Skinning),
     Heat(bool),
     /// Look through a scene camera, or the orbit camera (`None`).
@@ -680,6 +683,19 @@ fn controls(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
             .changed()
         {
             actions.push(Action::Impostors(below));
+        }
+        ui.end_row();
+        ui.label("shading");
+        let mut shading = m.shading;
+        egui::ComboBox::from_id_salt("shading")
+            .selected_text(shading.name())
+            .show_ui(ui, |ui| {
+                for s in [crate::mesh::Shading::Pbr, crate::mesh::Shading::Flat] {
+                    ui.selectable_value(&mut shading, s, s.name());
+                }
+            });
+        if shading != m.shading {
+            actions.push(Action::Shading(shading));
         }
         ui.end_row();
         if !m.scene.skins.is_empty() {

@@ -330,6 +330,7 @@ impl App {
             impostors_below: self.options.impostors_below,
             lod_error: self.options.lod_error,
             skinning: self.options.skinning,
+            shading: self.options.shading,
             color_by_error: self.heat.is_some(),
             // The window's camera as shown (a scene camera's pose included).
             follow: None,

@@ -43,6 +43,7 @@ impl App {
                 .collect(),
             impostors_below: self.options.impostors_below,
             skinning: self.options.skinning,
+            shading: self.options.shading,
             heat: self.heat.is_some(),
             times: self.last_times,
             drawn: presenter.last_drawn,
@@ -113,6 +114,10 @@ impl App {
                 self.restage()?;
             }
             Action::Impostors(px) => self.options.impostors_below = px,
+            Action::Shading(s) => {
+                self.options.shading = s;
+                println!("shading: {}", s.name());
+            }
             Action::Skinning(k) => {
                 self.options.skinning = k;
                 println!("skinning: {}", k.name());

@@ -7,14 +7,14 @@
 
 use ash::vk;
 
-use super::{Pass, for_each_placement, impostor};
+use super::{Pass, for_each_placement, impostor, texture::DrawMaterial};
 use crate::{
     flat::Flat,
     gpu::{
         skin::SkinDraw,
         storage_window::{ALIGN, Window, chunks},
     },
-    mesh::Mesh,
+    mesh::{AlphaMode, Mesh},
     scene::Scene,
 };
 
@@ -81,8 +81,14 @@ pub(super) struct Draw {
     pub(super) copies: u32,
     pub(super) cull: vk::CullModeFlags,
     pub(super) color: [f32; 4],
-    /// The base-colour texture (mesh and skinned draws).
-    pub(super) texture: Option<u32>,
+    /// Mesh and skinned draws: the index of its material in
+    /// [`Batches::materials`] (its textures and factors, set 1).
+    pub(super) material: u32,
+    /// Alpha-blended (`alphaMode` BLEND): drawn after every opaque draw,
+    /// farthest first by `centre`, the mean rest-pose world of its
+    /// placements' bounding-sphere centres.
+    pub(super) blended: bool,
+    pub(super) centre: [f32; 3],
     /// Impostor draws: the solid's size and kind (`Push::solid`). Skinned
     /// draws: the bits of (first vertex record, joints, blend mode) of the
     /// skinning pass.
@@ -136,6 +142,51 @@ pub(super) struct Batches {
     pub draws: Vec<Draw>,
     pub culls: Vec<MeshCull>,
     pub triangle_count: u64,
+    /// The draws' distinct materials (the first the built-in default).
+    pub materials: Vec<DrawMaterial>,
+}
+
+/// Primitive `p`'s draw material and the coordinates its vertices carry
+/// (zeros where it has no textures, or no coordinates for them: then it
+/// is drawn untextured).
+fn draw_material(p: &crate::mesh::Primitive) -> (DrawMaterial, Vec<[f32; 2]>) {
+    let textured = p.texture.is_some() || p.material.textures().next().is_some();
+    let has_uvs = textured && p.uvs.len() == p.positions.len();
+    let uvs = if has_uvs {
+        p.uvs.clone()
+    } else {
+        vec![[0.0; 2]; p.positions.len()]
+    };
+    let material = DrawMaterial {
+        texture: p.texture.filter(|_| has_uvs),
+        material: crate::mesh::Material {
+            index: None,
+            ..p.material.without_textures(!has_uvs)
+        },
+    };
+    (material, uvs)
+}
+
+/// The mean rest-pose world (`rest`) of the mesh-space point `centre`
+/// over a group's placements.
+fn rest_centre(rest: &[glam::DAffine3], group: &[[u32; 2]], centre: [f32; 3]) -> [f32; 3] {
+    let c = glam::Vec3::from(centre).as_dvec3();
+    let sum: glam::DVec3 = group
+        .iter()
+        .map(|&[slot, _]| rest[slot as usize].transform_point3(c))
+        .sum();
+    (sum / group.len().max(1) as f64).as_vec3().to_array()
+}
+
+/// The index of `m` in `materials`, added where new.
+fn material_index(materials: &mut Vec<DrawMaterial>, m: DrawMaterial) -> u32 {
+    match materials.iter().position(|x| *x == m) {
+        Some(i) => i as u32,
+        None => {
+            materials.push(m);
+            materials.len() as u32 - 1
+        }
+    }
 }
 
 /// Per coarser level, its measured error over the bounding radius (the
@@ -189,13 +240,13 @@ fn push_copies(
 /// Level `level` of primitive `p` as one batched draw of `copies` copies
 /// from `first_index` and `vertex_offset`, before its group sets its
 /// entries and counters: skinned (`skin`) or rigid, culling `facing` where
-/// single-sided and rigid, textured where it has its uvs (`uvs`).
+/// single-sided and rigid, with draw material `material`.
 fn template(
     p: &crate::mesh::Primitive,
     skin: Option<SkinDraw>,
     (first_index, vertex_offset, copies, level): (u32, i32, usize, usize),
     facing: vk::CullModeFlags,
-    uvs: usize,
+    material: u32,
 ) -> Draw {
     Draw {
         pipeline: if skin.is_some() {
@@ -217,7 +268,9 @@ fn template(
             facing
         },
         color: p.base_color,
-        texture: p.texture.filter(|_| uvs == p.positions.len()),
+        material,
+        blended: p.material.alpha == AlphaMode::Blend,
+        centre: [0.0; 3],
         solid: match skin {
             Some(d) => [
                 f32::from_bits(d.first_record),
@@ -284,6 +337,11 @@ impl Batches {
             (vec![], vec![], vec![], vec![], vec![]);
         let mut entry_slots: Vec<u32> = Vec::new();
         let mut triangle_count = 0u64;
+        let mut materials = vec![DrawMaterial::default()];
+        // Rest-pose worlds, where a blended draw needs its centre.
+        let blended = |p: &crate::mesh::Primitive| p.material.alpha == AlphaMode::Blend;
+        let rest = (meshes.iter().flat_map(|m| &m.primitives).any(blended))
+            .then(|| crate::cpu::propagate_f64(&flat.parent, &flat.local));
         let mut next_counter = 0u32;
         for (m, mesh) in meshes.iter().enumerate() {
             for class in 0..2 {
@@ -313,11 +371,8 @@ impl Batches {
                     for level in 0..levels {
                         let geometry = level_geometry(p, level);
                         let (p, sources) = (&geometry.0, &geometry.1);
-                        let uvs = if p.texture.is_some() && p.uvs.len() == p.positions.len() {
-                            p.uvs.clone()
-                        } else {
-                            vec![[0.0; 2]; p.positions.len()]
-                        };
+                        let (draw_material, uvs) = draw_material(p);
+                        let material = material_index(&mut materials, draw_material);
                         let vertex_offset = vertices.len() as i32;
                         let first_index = indices.len() as u32;
                         let copies = batch_copies(p.positions.len(), slots.len());
@@ -326,7 +381,7 @@ impl Batches {
                             triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
                         }
                         let at = (first_index, vertex_offset, copies, level);
-                        templates.push(template(p, skin, at, facing, uvs.len()));
+                        templates.push(template(p, skin, at, facing, material));
                     }
                 }
                 // Groups of placements that fit the windows: their entries (all
@@ -385,9 +440,13 @@ impl Batches {
                     };
                     next_counter += cull.counters();
                     culls.push(cull);
+                    let centre = rest
+                        .as_deref()
+                        .map_or([0.0; 3], |w| rest_centre(w, group, centre));
                     draws.extend(templates.iter().map(|t| Draw {
                         first: first + t.first * count,
                         counter: counter + t.counter,
+                        centre,
                         ..*t
                     }));
                     if let Some(solid) = &mesh.solid {
@@ -410,6 +469,7 @@ impl Batches {
             draws,
             culls,
             triangle_count,
+            materials,
         }
     }
 
@@ -508,6 +568,7 @@ fn level_geometry(
         texture: p.texture,
         base_color: p.base_color,
         double_sided: p.double_sided,
+        material: p.material.clone(),
         lods: Vec::new(),
         // Morphed by the file's vertex (`sources`), from the shared deltas.
         targets: Vec::new(),

@@ -47,7 +47,9 @@ pub(super) fn quad_draw(
         window: 0,
         cull: vk::CullModeFlags::NONE,
         color: solid.color,
-        texture: None,
+        material: 0,
+        blended: false,
+        centre: [0.0; 3],
         solid: [
             solid.size[0],
             solid.size[1],

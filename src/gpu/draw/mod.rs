@@ -80,6 +80,8 @@ pub struct View {
     /// error projects to at most this many pixels ([`LOD_PIXEL_ERROR`] by
     /// default; 0: always the full mesh).
     pub lod_error: f32,
+    /// How materials are lit.
+    pub shading: crate::mesh::Shading,
 }
 
 impl Push {
@@ -178,6 +180,8 @@ pub struct Renderer {
     set: StorageSet,
     mesh_pipeline: vk::Pipeline,
     skinned_pipeline: vk::Pipeline,
+    mesh_blend_pipeline: vk::Pipeline,
+    skinned_blend_pipeline: vk::Pipeline,
     /// Base-colour textures (descriptor set 1 of the mesh pipelines).
     textures: texture::Textures,
     solid_pipeline: vk::Pipeline,
@@ -310,6 +314,7 @@ impl Renderer {
             draws,
             culls,
             triangle_count,
+            materials,
         } = batches;
         instance_slots.resize(entries.padded as usize, [0; 2]);
         entry_slots.resize(entries.padded as usize, u32::MAX);
@@ -384,6 +389,8 @@ impl Renderer {
             set: StorageSet::null(),
             mesh_pipeline: vk::Pipeline::null(),
             skinned_pipeline: vk::Pipeline::null(),
+            mesh_blend_pipeline: vk::Pipeline::null(),
+            skinned_blend_pipeline: vk::Pipeline::null(),
             textures: texture::Textures::null(),
             solid_pipeline: vk::Pipeline::null(),
             grid_pipeline: vk::Pipeline::null(),
@@ -409,7 +416,7 @@ impl Renderer {
         // exists, so one `destroy` cleans up after a failure at any point
         // (destroying a null handle is a no-op).
         crate::gpu::build(ctx, renderer, |r| {
-            r.textures.create(ctx, &scene.textures)?;
+            r.textures.create(ctx, &scene.textures, &materials)?;
             r.create_pipelines(ctx, worlds, skinner.map(Skinner::draw_buffers))
         })
     }
@@ -456,6 +463,9 @@ impl Renderer {
             ctx.device.destroy_pipeline(self.grid_pipeline, None);
             ctx.device.destroy_pipeline(self.solid_pipeline, None);
             ctx.device.destroy_pipeline(self.skinned_pipeline, None);
+            ctx.device.destroy_pipeline(self.mesh_blend_pipeline, None);
+            ctx.device
+                .destroy_pipeline(self.skinned_blend_pipeline, None);
             ctx.device.destroy_pipeline(self.mesh_pipeline, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device

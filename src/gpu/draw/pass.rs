@@ -14,7 +14,8 @@ impl Renderer {
     /// Records the draws inside an active dynamic-rendering pass, after
     /// [`record_cull`](Self::record_cull) for the same view: the ground grid
     /// first when `grid` (not when the pass starts from a [`Backdrop`]),
-    /// then the meshes and impostors over it.
+    /// then the opaque meshes and impostors over it, then the blended
+    /// meshes, farthest first.
     pub fn record_draws(
         &self,
         ctx: &Context,
@@ -25,6 +26,7 @@ impl Renderer {
     ) {
         let d = &ctx.device;
         let mut push = Push::for_view(view);
+        push.eye[3] = view.shading.code();
         // SAFETY: handles owned by `self`, a recording command buffer inside
         // a rendering pass with formats matching the pipelines.
         unsafe {
@@ -36,69 +38,91 @@ impl Renderer {
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
                 d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
             }
-            // Set 0 is rebound where a draw's visible-list window changes.
-            let mut window = None;
-            // All triangle draws, then all impostor draws: one pipeline bind each.
-            for (pipeline, handle) in [
-                (Pass::Mesh, self.mesh_pipeline),
-                (Pass::Skinned, self.skinned_pipeline),
-                (Pass::Solid, self.solid_pipeline),
-            ] {
-                let mut bound = false;
-                for (i, draw) in self.draws.iter().enumerate() {
-                    if draw.pipeline != pipeline {
-                        continue;
-                    }
-                    if !bound {
-                        d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, handle);
-                        bound = true;
-                    }
-                    if window != Some(draw.window) {
-                        d.cmd_bind_descriptor_sets(
-                            cmd,
-                            vk::PipelineBindPoint::GRAPHICS,
-                            self.layout,
-                            0,
-                            &[self.set.set],
-                            &[self.entries.offset(draw.window)],
-                        );
-                        window = Some(draw.window);
-                    }
-                    if pipeline != Pass::Solid {
-                        d.cmd_bind_descriptor_sets(
-                            cmd,
-                            vk::PipelineBindPoint::GRAPHICS,
-                            self.layout,
-                            1,
-                            &[self.textures.set(draw.texture)],
-                            &[],
-                        );
-                    }
-                    push.color = draw.color;
-                    // Entries relative to the window (`end` 0: not an impostor).
-                    let (first, end) = match draw.end {
-                        0 => (draw.first - draw.window, 0),
-                        end => (0, end - draw.window),
-                    };
-                    push.batch = [first, draw.copies, draw.counter, end];
-                    push.solid = draw.solid;
-                    d.cmd_set_cull_mode(cmd, draw.cull);
-                    d.cmd_push_constants(
-                        cmd,
-                        self.layout,
-                        vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
-                        0,
-                        bytemuck::bytes_of(&push),
-                    );
-                    d.cmd_draw_indexed_indirect(
-                        cmd,
-                        self.buffers[INDIRECT].raw,
-                        i as u64 * 20,
-                        1,
-                        20,
-                    );
+        }
+        // The pipeline bound and the visible-list window set 0 was bound at.
+        let mut state = (None, None);
+        // All opaque triangle draws, then all impostor draws: one pipeline
+        // bind each.
+        for pipeline in [Pass::Mesh, Pass::Skinned, Pass::Solid] {
+            for (i, draw) in self.draws.iter().enumerate() {
+                if draw.pipeline == pipeline && !draw.blended {
+                    self.record_draw(ctx, cmd, &mut push, &mut state, i);
                 }
             }
+        }
+        let mut blended: Vec<(f32, usize)> = (self.draws.iter().enumerate())
+            .filter(|(_, d)| d.blended)
+            .map(|(i, d)| (glam::Vec3::from(d.centre).distance_squared(view.eye), i))
+            .collect();
+        blended.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        for (_, i) in blended {
+            self.record_draw(ctx, cmd, &mut push, &mut state, i);
+        }
+    }
+
+    /// Records draw `i` (binding its pipeline and sets where they change).
+    fn record_draw(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        push: &mut Push,
+        (bound, window): &mut (Option<vk::Pipeline>, Option<u32>),
+        i: usize,
+    ) {
+        let d = &ctx.device;
+        let draw = &self.draws[i];
+        let handle = match (draw.pipeline, draw.blended) {
+            (Pass::Mesh, false) => self.mesh_pipeline,
+            (Pass::Skinned, false) => self.skinned_pipeline,
+            (Pass::Mesh, true) => self.mesh_blend_pipeline,
+            (Pass::Skinned, true) => self.skinned_blend_pipeline,
+            _ => self.solid_pipeline,
+        };
+        // SAFETY: as for `record_draws`.
+        unsafe {
+            if *bound != Some(handle) {
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, handle);
+                *bound = Some(handle);
+            }
+            // Set 0 is rebound where a draw's visible-list window changes.
+            if *window != Some(draw.window) {
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.layout,
+                    0,
+                    &[self.set.set],
+                    &[self.entries.offset(draw.window)],
+                );
+                *window = Some(draw.window);
+            }
+            if draw.pipeline != Pass::Solid {
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.layout,
+                    1,
+                    &[self.textures.set(draw.material)],
+                    &[],
+                );
+            }
+            push.color = draw.color;
+            // Entries relative to the window (`end` 0: not an impostor).
+            let (first, end) = match draw.end {
+                0 => (draw.first - draw.window, 0),
+                end => (0, end - draw.window),
+            };
+            push.batch = [first, draw.copies, draw.counter, end];
+            push.solid = draw.solid;
+            d.cmd_set_cull_mode(cmd, draw.cull);
+            d.cmd_push_constants(
+                cmd,
+                self.layout,
+                vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(push),
+            );
+            d.cmd_draw_indexed_indirect(cmd, self.buffers[INDIRECT].raw, i as u64 * 20, 1, 20);
         }
     }
 

@@ -33,6 +33,9 @@ pub(super) fn shader(ctx: &Context, spirv: &[u8]) -> Result<vk::ShaderModule, Gp
 pub(super) enum Pass {
     Mesh,
     Skinned,
+    /// Alpha-blended meshes: depth tested, not written.
+    MeshBlend,
+    SkinnedBlend,
     Solid,
     Grid,
 }
@@ -69,7 +72,7 @@ fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 6] {
     ]
 }
 
-/// Opaque passes write colour; the grid blends by its alpha.
+/// Opaque passes write colour; the grid and blended meshes blend by alpha.
 fn blend_attachment(opaque: bool) -> vk::PipelineColorBlendAttachmentState {
     if opaque {
         vk::PipelineColorBlendAttachmentState::default()
@@ -95,8 +98,10 @@ pub(super) fn create_pipeline(
     pass: Pass,
 ) -> Result<vk::Pipeline, GpuError> {
     let ((vs_name, vs), (fs_name, fs)) = match pass {
-        Pass::Mesh => (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh")),
-        Pass::Skinned => (spirv!("draw", "vs_skinned"), spirv!("draw", "fs_mesh")),
+        Pass::Mesh | Pass::MeshBlend => (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh")),
+        Pass::Skinned | Pass::SkinnedBlend => {
+            (spirv!("draw", "vs_skinned"), spirv!("draw", "fs_mesh"))
+        }
         // Under MSAA one ray per sample, where the device can shade per sample.
         Pass::Solid if samples > 1 && ctx.info.sample_shading => (
             spirv!("draw", "vs_solid"),
@@ -105,8 +110,11 @@ pub(super) fn create_pipeline(
         Pass::Solid => (spirv!("draw", "vs_solid"), spirv!("draw", "fs_solid")),
         Pass::Grid => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
     };
-    let mesh = matches!(pass, Pass::Mesh | Pass::Skinned);
-    let opaque = pass != Pass::Grid;
+    let mesh = matches!(
+        pass,
+        Pass::Mesh | Pass::Skinned | Pass::MeshBlend | Pass::SkinnedBlend
+    );
+    let opaque = !matches!(pass, Pass::Grid | Pass::MeshBlend | Pass::SkinnedBlend);
     // The modules are destroyed when their guards drop: once the pipeline
     // exists (or failed), nothing needs them.
     let vs_module = Guard::new(ctx, shader(ctx, vs)?);
@@ -130,7 +138,11 @@ pub(super) fn create_pipeline(
         .stride(std::mem::size_of::<Vertex>() as u32)
         .input_rate(vk::VertexInputRate::VERTEX)];
     let attributes = vertex_attributes();
-    let used = if pass == Pass::Skinned { 6 } else { 5 };
+    let used = if matches!(pass, Pass::Skinned | Pass::SkinnedBlend) {
+        6
+    } else {
+        5
+    };
     let vertex_input = if mesh {
         vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)
@@ -153,9 +165,10 @@ pub(super) fn create_pipeline(
     let multisample = vk::PipelineMultisampleStateCreateInfo::default()
         .rasterization_samples(sample_flags(samples));
     // The grid is drawn first, on a cleared depth target, so testing its
-    // depth would only read the buffer for nothing.
+    // depth would only read the buffer for nothing; blended meshes test
+    // against the opaque ones but do not hide each other.
     let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-        .depth_test_enable(opaque)
+        .depth_test_enable(pass != Pass::Grid)
         .depth_write_enable(opaque)
         .depth_compare_op(vk::CompareOp::LESS_OR_EQUAL);
     let blend = [blend_attachment(opaque)];
@@ -262,6 +275,10 @@ impl Renderer {
         self.mesh_pipeline = pipeline(Pass::Mesh)?;
         self.skinned_pipeline = pipeline(Pass::Skinned)?;
         ctx.set_name(self.skinned_pipeline, "draw skinned meshes");
+        self.mesh_blend_pipeline = pipeline(Pass::MeshBlend)?;
+        self.skinned_blend_pipeline = pipeline(Pass::SkinnedBlend)?;
+        ctx.set_name(self.mesh_blend_pipeline, "draw blended meshes");
+        ctx.set_name(self.skinned_blend_pipeline, "draw blended skinned meshes");
         self.solid_pipeline = pipeline(Pass::Solid)?;
         self.grid_pipeline = pipeline(Pass::Grid)?;
         ctx.set_name(self.mesh_pipeline, "draw meshes");

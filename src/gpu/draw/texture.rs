@@ -1,29 +1,100 @@
-//! Base-colour textures of the draw pass: each scene texture as an sRGB
-//! image with its mipmaps (made at upload, each level a triangle-filtered
-//! half of the one above, in the sRGB bytes), a sampler from its glTF
-//! sampler, and a descriptor set (set 1: texture, sampler) bound per draw.
-//! Set 0 of the list is a 1×1 white texture for untextured primitives.
+//! Materials of the draw pass (descriptor set 1 of the mesh pipelines, one
+//! set per distinct material of the draws): five textures, each with its
+//! sampler — base colour, metallic-roughness, normal, occlusion, emissive;
+//! colour ones as sRGB images, data ones as UNORM; mipmaps made at upload,
+//! each level a triangle-filtered half of the one above — and the
+//! material's factors in a uniform buffer. A slot without a texture reads a
+//! 1×1 white one (1.0 in either encoding).
+
+use std::collections::HashMap;
 
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use crate::{
     gpu::{
-        BufferDesc, Context, GpuError, VkCall, fault,
+        Buffer, BufferDesc, Context, GpuError, VkCall, fault,
         image::{Image, ImageDesc},
     },
-    mesh::{Sampler, TexWrap, Texture},
+    mesh::{AlphaMode, Material, Model, Sampler, TexWrap, Texture},
 };
 
-const FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
+/// Bytes between materials in the uniform buffer: at least
+/// `minUniformBufferOffsetAlignment`, which is at most 256.
+const STRIDE: u64 = 256;
+
+/// One draw material: the base-colour texture and the rest.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(super) struct DrawMaterial {
+    pub(super) texture: Option<u32>,
+    pub(super) material: Material,
+}
+
+/// `draw.wgsl`'s `Material`, std140.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuMaterial {
+    /// Emitted radiance (rgb) and the alpha cutoff.
+    emissive: [f32; 4],
+    /// Metalness, roughness, normal scale, occlusion strength.
+    factors: [f32; 4],
+    /// Model (0 flat, 1 PBR, 2 unlit), alpha mode (0 opaque, 1 mask, 2
+    /// blend), 1 where it has a normal map, 0.
+    flags: [u32; 4],
+}
+
+impl GpuMaterial {
+    fn of(m: &Material) -> GpuMaterial {
+        let (mode, cutoff) = match m.alpha {
+            AlphaMode::Opaque => (0, 0.0),
+            AlphaMode::Mask(c) => (1, c),
+            AlphaMode::Blend => (2, 0.0),
+        };
+        GpuMaterial {
+            emissive: [m.emissive[0], m.emissive[1], m.emissive[2], cutoff],
+            factors: [
+                m.metallic,
+                m.roughness,
+                m.normal.map_or(1.0, |n| n.1),
+                m.occlusion.map_or(1.0, |o| o.1),
+            ],
+            flags: [
+                match m.model {
+                    Model::Flat => 0,
+                    Model::Pbr => 1,
+                    Model::Unlit => 2,
+                },
+                mode,
+                m.normal.is_some() as u32,
+                0,
+            ],
+        }
+    }
+}
+
+/// Textures per slot of a material: base colour, metallic-roughness,
+/// normal, occlusion, emissive; and whether each is colour (sRGB).
+fn slots(m: &DrawMaterial) -> [(Option<u32>, bool); 5] {
+    let d = &m.material;
+    [
+        (m.texture, true),
+        (d.metallic_roughness, false),
+        (d.normal.map(|n| n.0), false),
+        (d.occlusion.map(|o| o.0), false),
+        (d.emissive_texture, true),
+    ]
+}
 
 pub(super) struct Textures {
     pub(super) set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
-    /// The white texture's set, then one per scene texture.
+    /// One set per draw material.
     sets: Vec<vk::DescriptorSet>,
+    /// The white image first, then each (texture, encoding) in use, with
+    /// a sampler each.
     images: Vec<Image>,
     samplers: Vec<vk::Sampler>,
+    uniforms: Option<Buffer>,
 }
 
 impl Textures {
@@ -36,32 +107,50 @@ impl Textures {
             sets: Vec::new(),
             images: Vec::new(),
             samplers: Vec::new(),
+            uniforms: None,
         }
     }
 
-    /// Uploads `textures` (and the white one) into `self`, which must be
-    /// [`null`](Self::null).
-    pub(super) fn create(&mut self, ctx: &Context, textures: &[Texture]) -> Result<(), GpuError> {
+    /// Uploads the textures `materials` read (and the white one) and makes
+    /// a set per material, into `self`, which must be [`null`](Self::null).
+    pub(super) fn create(
+        &mut self,
+        ctx: &Context,
+        textures: &[Texture],
+        materials: &[DrawMaterial],
+    ) -> Result<(), GpuError> {
         let d = &ctx.device;
-        let bindings = [
+        let fragment = vk::ShaderStageFlags::FRAGMENT;
+        let mut bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..10)
+            .map(|b| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b)
+                    .descriptor_type(if b % 2 == 0 {
+                        vk::DescriptorType::SAMPLED_IMAGE
+                    } else {
+                        vk::DescriptorType::SAMPLER
+                    })
+                    .descriptor_count(1)
+                    .stage_flags(fragment)
+            })
+            .collect();
+        bindings.push(
             vk::DescriptorSetLayoutBinding::default()
-                .binding(0)
-                .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                .binding(10)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
                 .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(1)
-                .descriptor_type(vk::DescriptorType::SAMPLER)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::FRAGMENT),
-        ];
-        let count = textures.len() as u32 + 1;
+                .stage_flags(fragment),
+        );
+        let count = materials.len().max(1) as u32;
         let sizes = [
             vk::DescriptorPoolSize::default()
                 .ty(vk::DescriptorType::SAMPLED_IMAGE)
-                .descriptor_count(count),
+                .descriptor_count(5 * count),
             vk::DescriptorPoolSize::default()
                 .ty(vk::DescriptorType::SAMPLER)
+                .descriptor_count(5 * count),
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::UNIFORM_BUFFER)
                 .descriptor_count(count),
         ];
         // SAFETY: valid device and create infos; the handles are stored in
@@ -100,50 +189,150 @@ impl Textures {
             rgba: vec![255; 4],
             sampler: Sampler::default(),
         };
-        for (i, t) in std::iter::once(&white).chain(textures).enumerate() {
-            let name = format!("texture {}", t.name.as_deref().unwrap_or("(unnamed)"));
-            let levels = mip_chain(t);
-            let image = ctx.create_image(&ImageDesc {
-                name: &name,
-                width: t.width,
-                height: t.height,
-                format: FORMAT,
-                usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
-                samples: 1,
-                mip_levels: levels.len() as u32,
-            })?;
-            self.images.push(image);
-            upload(ctx, &self.images[i], &levels)?;
-            let sampler = sampler_info(&t.sampler, levels.len() as u32);
-            fault::check("vkCreateSampler")?;
-            // SAFETY: valid device and create info; stored and destroyed in `self`.
-            self.samplers
-                .push(unsafe { d.create_sampler(&sampler, None) }.call("vkCreateSampler")?);
-            let image_info = [vk::DescriptorImageInfo::default()
-                .image_view(self.images[i].view)
-                .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
-            let sampler_info = [vk::DescriptorImageInfo::default().sampler(self.samplers[i])];
-            let writes = [
-                vk::WriteDescriptorSet::default()
-                    .dst_set(self.sets[i])
-                    .dst_binding(0)
-                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                    .image_info(&image_info),
-                vk::WriteDescriptorSet::default()
-                    .dst_set(self.sets[i])
-                    .dst_binding(1)
-                    .descriptor_type(vk::DescriptorType::SAMPLER)
-                    .image_info(&sampler_info),
-            ];
-            // SAFETY: the set, view and sampler are alive.
-            unsafe { d.update_descriptor_sets(&writes, &[]) };
+        // Images by (scene texture, sRGB); the white one for `None`.
+        let mut image_of: HashMap<(Option<u32>, bool), usize> = HashMap::new();
+        let wanted = std::iter::once((None, true)).chain(
+            materials
+                .iter()
+                .flat_map(slots)
+                .filter(|(t, _)| t.is_some_and(|t| (t as usize) < textures.len())),
+        );
+        for (t, srgb) in wanted {
+            if image_of.contains_key(&(t, srgb)) {
+                continue;
+            }
+            let tex = t.map_or(&white, |t| &textures[t as usize]);
+            self.upload_texture(ctx, tex, srgb)?;
+            image_of.insert((t, srgb), self.images.len() - 1);
+        }
+        let list: Vec<GpuMaterial> = materials
+            .iter()
+            .map(|m| GpuMaterial::of(&m.material))
+            .collect();
+        let mut bytes = vec![0u8; (STRIDE as usize) * list.len().max(1)];
+        for (i, m) in list.iter().enumerate() {
+            let at = i * STRIDE as usize;
+            bytes[at..at + std::mem::size_of::<GpuMaterial>()]
+                .copy_from_slice(bytemuck::bytes_of(m));
+        }
+        let uniforms = ctx
+            .create_buffers(&[(
+                BufferDesc {
+                    name: "materials",
+                    size: bytes.len() as u64,
+                    usage: vk::BufferUsageFlags::UNIFORM_BUFFER
+                        | vk::BufferUsageFlags::TRANSFER_DST,
+                    location: MemoryLocation::GpuOnly,
+                },
+                Some(&bytes),
+            )])?
+            .pop()
+            .expect("one buffer made");
+        let raw = uniforms.raw;
+        self.uniforms = Some(uniforms);
+        let default = [DrawMaterial::default()];
+        let all = if materials.is_empty() {
+            &default[..]
+        } else {
+            materials
+        };
+        for (i, m) in all.iter().enumerate() {
+            let images: Vec<usize> = slots(m)
+                .iter()
+                .map(|&(t, srgb)| {
+                    let t = t.filter(|&t| (t as usize) < textures.len());
+                    image_of.get(&(t, srgb)).copied().unwrap_or(0)
+                })
+                .collect();
+            self.write_set(ctx, i, &images, (raw, i as u64 * STRIDE));
         }
         Ok(())
     }
 
-    /// The set of a primitive's texture (the white one for `None`).
-    pub(super) fn set(&self, texture: Option<u32>) -> vk::DescriptorSet {
-        self.sets[texture.map_or(0, |t| t as usize + 1)]
+    /// Points set `i` at its five images (indices into `self.images`, each
+    /// with its sampler) and its material's range of the uniform buffer.
+    fn write_set(
+        &self,
+        ctx: &Context,
+        i: usize,
+        images: &[usize],
+        (raw, offset): (vk::Buffer, u64),
+    ) {
+        let infos: Vec<[vk::DescriptorImageInfo; 2]> = images
+            .iter()
+            .map(|&k| {
+                [
+                    vk::DescriptorImageInfo::default()
+                        .image_view(self.images[k].view)
+                        .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL),
+                    vk::DescriptorImageInfo::default().sampler(self.samplers[k]),
+                ]
+            })
+            .collect();
+        let buffer = [vk::DescriptorBufferInfo::default()
+            .buffer(raw)
+            .offset(offset)
+            .range(std::mem::size_of::<GpuMaterial>() as u64)];
+        let mut writes: Vec<vk::WriteDescriptorSet> = Vec::with_capacity(11);
+        for (slot, info) in infos.iter().enumerate() {
+            for (k, ty) in [
+                vk::DescriptorType::SAMPLED_IMAGE,
+                vk::DescriptorType::SAMPLER,
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                writes.push(
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(self.sets[i])
+                        .dst_binding(2 * slot as u32 + k as u32)
+                        .descriptor_type(ty)
+                        .image_info(&info[k..k + 1]),
+                );
+            }
+        }
+        writes.push(
+            vk::WriteDescriptorSet::default()
+                .dst_set(self.sets[i])
+                .dst_binding(10)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .buffer_info(&buffer),
+        );
+        // SAFETY: the set, views, samplers and buffer are alive.
+        unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
+    }
+
+    /// Uploads one texture as an sRGB or UNORM image with its mipmaps, and
+    /// makes its sampler.
+    fn upload_texture(&mut self, ctx: &Context, t: &Texture, srgb: bool) -> Result<(), GpuError> {
+        let name = format!("texture {}", t.name.as_deref().unwrap_or("(unnamed)"));
+        let levels = mip_chain(t);
+        let image = ctx.create_image(&ImageDesc {
+            name: &name,
+            width: t.width,
+            height: t.height,
+            format: if srgb {
+                vk::Format::R8G8B8A8_SRGB
+            } else {
+                vk::Format::R8G8B8A8_UNORM
+            },
+            usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+            samples: 1,
+            mip_levels: levels.len() as u32,
+        })?;
+        self.images.push(image);
+        upload(ctx, self.images.last().expect("just pushed"), &levels)?;
+        let sampler = sampler_info(&t.sampler, levels.len() as u32);
+        fault::check("vkCreateSampler")?;
+        // SAFETY: valid device and create info; stored and destroyed in `self`.
+        self.samplers
+            .push(unsafe { ctx.device.create_sampler(&sampler, None) }.call("vkCreateSampler")?);
+        Ok(())
+    }
+
+    /// The set of draw material `material`.
+    pub(super) fn set(&self, material: u32) -> vk::DescriptorSet {
+        self.sets[(material as usize).min(self.sets.len() - 1)]
     }
 
     pub(super) fn destroy(self, ctx: &Context) {
@@ -159,6 +348,9 @@ impl Textures {
         }
         for i in self.images {
             ctx.destroy_image(i);
+        }
+        if let Some(b) = self.uniforms {
+            ctx.destroy_buffer(b);
         }
     }
 }

@@ -32,6 +32,7 @@ thread_local! {
 /// the file. The panic message is kept; the default hook's backtrace print
 /// is silenced for panics caught here only.
 mod cameras;
+mod materials;
 mod morph;
 pub(super) mod pointer;
 mod skins;
@@ -671,7 +672,7 @@ fn read_clips(
 
 /// What a primitive's accessors hold: positions, normals, colours,
 /// indices, the influence sets, whether it names skin attributes, the
-/// base-colour texture's coordinates, and its morph targets.
+/// coordinates its material's textures share, and its morph targets.
 type Attributes = (
     Option<Vec<[f32; 3]>>,
     Vec<[f32; 3]>,
@@ -705,19 +706,10 @@ fn read_attributes(prim: &gltf::Primitive, buffers: &[gltf::buffer::Data]) -> At
     let has_skin_attributes = prim
         .attributes()
         .any(|(s, _)| matches!(s, gltf::Semantic::Joints(_) | gltf::Semantic::Weights(_)));
-    let info = prim
-        .material()
-        .pbr_metallic_roughness()
-        .base_color_texture();
-    let uvs: Vec<[f32; 2]> = info
-        .as_ref()
-        .and_then(|i| {
-            let set = i
-                .texture_transform()
-                .and_then(|t| t.tex_coord())
-                .unwrap_or(i.tex_coord());
-            r.read_tex_coords(set)
-        })
+    // The coordinates the material's textures share.
+    let shared = materials::coordinates_of(&materials::references(&prim.material()));
+    let uvs: Vec<[f32; 2]> = shared
+        .and_then(|c| r.read_tex_coords(c.coordinates().0))
         .map(|t| t.into_f32().collect())
         .unwrap_or_default();
     // Morph targets' position and normal deltas (sparse
@@ -806,25 +798,16 @@ fn read_meshes(
                 });
             }
             let material = prim.material();
-            let pbr = material.pbr_metallic_roughness();
-            // The base-colour texture, where its image decoded and every
-            // vertex has coordinates; KHR_texture_transform applied here.
-            let (uvs, texture) = match pbr.base_color_texture() {
-                Some(info) if uvs.len() == positions.len() => {
-                    let t = info.texture().index();
-                    match textures.get(t).copied().flatten() {
-                        Some(index) => (texture_transform(&info, uvs), Some(index)),
-                        None => (vec![], None),
-                    }
+            let textured = uvs.len() == positions.len();
+            let (texture, rest) =
+                materials::material(file, &shown, &material, textures, textured, warnings);
+            // The shared coordinates, KHR_texture_transform applied, where
+            // a texture reads them.
+            let uvs = match materials::coordinates_of(&materials::references(&material)) {
+                Some(c) if textured && (texture.is_some() || rest.textures().next().is_some()) => {
+                    texture_transform(c.coordinates().1, uvs)
                 }
-                Some(_) => {
-                    warnings.push(format!(
-                        "{}: {shown}: has a base-colour texture but no texture coordinates for every vertex; drawn with its factor",
-                        file.display()
-                    ));
-                    (vec![], None)
-                }
-                None => (vec![], None),
+                _ => vec![],
             };
             let normals = if normals.len() == positions.len() {
                 normals
@@ -850,8 +833,9 @@ fn read_meshes(
                 weights,
                 uvs,
                 texture,
-                base_color: pbr.base_color_factor(),
+                base_color: material.pbr_metallic_roughness().base_color_factor(),
                 double_sided: material.double_sided(),
+                material: rest,
                 lods: vec![],
                 targets,
             };

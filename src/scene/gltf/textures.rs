@@ -1,4 +1,4 @@
-//! glTF base-colour textures: images decoded (PNG, JPEG) with their
+//! glTF textures: images decoded (PNG, JPEG) with their
 //! samplers, and `KHR_texture_transform` applied to texture coordinates.
 
 use std::path::Path;
@@ -9,11 +9,13 @@ use crate::scene::SceneError;
 /// `KHR_texture_transform` of a texture reference, applied to its
 /// coordinates: `uv' = T(offset) · R(rotation) · S(scale) · uv`, with the
 /// extension's rotation (counter-clockwise in uv space, whose v runs down).
-pub(super) fn texture_transform(info: &gltf::texture::Info, uvs: Vec<[f32; 2]>) -> Vec<[f32; 2]> {
-    let Some(t) = info.texture_transform() else {
+pub(super) fn texture_transform(
+    transform: Option<super::materials::Transform>,
+    uvs: Vec<[f32; 2]>,
+) -> Vec<[f32; 2]> {
+    let Some(([ox, oy], r, [sx, sy])) = transform else {
         return uvs;
     };
-    let ([ox, oy], r, [sx, sy]) = (t.offset(), t.rotation(), t.scale());
     let (s, c) = r.sin_cos();
     uvs.into_iter()
         .map(|[u, v]| {

@@ -1,0 +1,94 @@
+#!/usr/bin/env python3
+"""Writes materials.gltf: ten 0.8 x 0.8 quads in a row at x = -4.5 .. 4.5
+facing +Z, one material case each, seen by an orthographic camera
+(tests/materials.rs reads each quad's centre pixel). Run from this folder."""
+import base64, json, math, struct, zlib
+
+def png(w, h, rgba):
+    raw = b"".join(b"\0" + bytes(rgba[y * w * 4:(y + 1) * w * 4]) for y in range(h))
+    def chunk(t, d):
+        return struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d) & 0xFFFFFFFF)
+    data = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
+    data += chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
+    return "data:image/png;base64," + base64.b64encode(data).decode()
+
+h = 0.4
+pos = [(-h, -h, 0), (h, -h, 0), (h, h, 0), (-h, h, 0)]
+nrm = [(0, 0, 1)] * 4
+uv = [(0, 1), (1, 1), (1, 0), (0, 0)]
+idx = [0, 1, 2, 0, 2, 3]
+blob = b"".join(struct.pack("<3f", *p) for p in pos)
+blob += b"".join(struct.pack("<3f", *n) for n in nrm)
+blob += b"".join(struct.pack("<2f", *t) for t in uv)
+blob += struct.pack("<6H", *idx)
+
+tilt = 0.5
+images = [
+    # 0: emissive texel (sRGB)
+    png(1, 1, [128, 255, 64, 255]),
+    # 1: mask: left texel alpha 0.2, right 0.9
+    png(2, 1, [255, 255, 255, 51, 255, 255, 255, 230]),
+    # 2: normal map: tangent-space (sin t, 0, cos t)
+    png(1, 1, [round((0.5 + 0.5 * math.sin(tilt)) * 255), 128, round((0.5 + 0.5 * math.cos(tilt)) * 255), 255]),
+    # 3: occlusion 0 in R
+    png(1, 1, [0, 255, 255, 255]),
+]
+nearest = {"magFilter": 9728, "minFilter": 9728}
+gltf = {
+    "asset": {"version": "2.0", "generator": "orrery tests/data/materials/make.py"},
+    "extensionsUsed": ["KHR_materials_unlit", "KHR_materials_emissive_strength"],
+    "buffers": [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}],
+    "bufferViews": [
+        {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+        {"buffer": 0, "byteOffset": 48, "byteLength": 48},
+        {"buffer": 0, "byteOffset": 96, "byteLength": 32},
+        {"buffer": 0, "byteOffset": 128, "byteLength": 12},
+    ],
+    "accessors": [
+        {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-h, -h, 0], "max": [h, h, 0]},
+        {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3"},
+        {"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"},
+        {"bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR"},
+    ],
+    "images": [{"uri": u} for u in images],
+    "samplers": [nearest],
+    "textures": [{"source": i, "sampler": 0} for i in range(len(images))],
+    "materials": [
+        {"name": "dielectric", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.2, 0.2, 1], "metallicFactor": 0, "roughnessFactor": 0.5}},
+        {"name": "metal", "pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.8, 0.5, 1], "metallicFactor": 1, "roughnessFactor": 0.3}},
+        {"name": "emissive", "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0},
+         "emissiveFactor": [1, 0.5, 0.25], "emissiveTexture": {"index": 0},
+         "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 0.8}}},
+        {"name": "unlit", "pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.6, 0.9, 1]}, "extensions": {"KHR_materials_unlit": {}}},
+        {"name": "mask", "alphaMode": "MASK", "alphaCutoff": 0.5, "pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.6, 0.9, 1], "baseColorTexture": {"index": 1}}, "extensions": {"KHR_materials_unlit": {}}},
+        {"name": "blend red", "alphaMode": "BLEND", "pbrMetallicRoughness": {"baseColorFactor": [1, 0, 0, 0.5]}, "extensions": {"KHR_materials_unlit": {}}},
+        {"name": "opaque green", "pbrMetallicRoughness": {"baseColorFactor": [0, 1, 0, 1]}, "extensions": {"KHR_materials_unlit": {}}},
+        {"name": "blend blue", "alphaMode": "BLEND", "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 1, 0.5]}, "extensions": {"KHR_materials_unlit": {}}},
+        {"name": "normal map", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1], "metallicFactor": 0, "roughnessFactor": 1}, "normalTexture": {"index": 2}},
+        {"name": "occlusion", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1], "metallicFactor": 0, "roughnessFactor": 1}, "occlusionTexture": {"index": 3, "strength": 0.5}},
+        {"name": "double sided", "doubleSided": True, "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.2, 0.2, 1], "metallicFactor": 0, "roughnessFactor": 0.5}},
+    ],
+    "cameras": [{"name": "front", "type": "orthographic", "orthographic": {"xmag": 5, "ymag": 1.25, "znear": 0.1, "zfar": 100}}],
+}
+attrs = {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}
+gltf["meshes"] = [{"name": m["name"], "primitives": [{"attributes": attrs, "indices": 3, "material": i}]} for i, m in enumerate(gltf["materials"])]
+# (mesh, translation, rotation): the near blended quads come before the
+# far ones, so only sorting draws them in the right order.
+placed = [
+    (0, (-4.5, 0, 0), None), (1, (-3.5, 0, 0), None), (2, (-2.5, 0, 0), None),
+    (3, (-1.5, 0, 0), None), (4, (-0.5, 0, 0), None),
+    (5, (0.5, 0, 0), None), (6, (0.5, 0, -0.5), None),
+    (5, (1.5, 0, 0), None), (7, (1.5, 0, -0.3), None),
+    (8, (2.5, 0, 0), None), (9, (3.5, 0, 0), None),
+    (10, (4.5, 0, 0), (0, 1, 0, 0)),
+]
+gltf["nodes"] = []
+for mesh, t, r in placed:
+    n = {"name": gltf["meshes"][mesh]["name"], "mesh": mesh, "translation": list(t)}
+    if r:
+        n["rotation"] = list(r)
+    gltf["nodes"].append(n)
+gltf["nodes"].append({"name": "camera", "camera": 0, "translation": [0, 0, 10]})
+gltf["scenes"] = [{"nodes": list(range(len(gltf["nodes"])))}]
+gltf["scene"] = 0
+open("materials.gltf", "w").write(json.dumps(gltf, indent=1) + "\n")
