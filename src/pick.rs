@@ -2,7 +2,8 @@
 //! against world transforms the caller supplies (the window passes the ones
 //! the GPU computed this frame, read back). Rigid primitives are tested in
 //! their own frame (the ray moved by the inverse world), skinned ones after
-//! CPU skinning with the same worlds; both faces count. Exact for the
+//! CPU skinning with the same worlds, naming the joint that weighs most at
+//! the hit; both faces count. Exact for the
 //! triangles at full detail; a placement drawn at a coarser level of detail
 //! or as an impostor differs from them by at most that level's measured
 //! error or the solid's tessellation.
@@ -35,6 +36,9 @@ pub struct Hit {
     /// Distance along the ray, and the world point.
     pub distance: f64,
     pub point: DVec3,
+    /// A skinned primitive's hit: the slot of the joint that weighs most
+    /// at the hit point (its vertices' weights, by barycentric share).
+    pub joint: Option<usize>,
 }
 
 /// The scene's drawn primitives with their mesh-space bounding spheres,
@@ -46,8 +50,9 @@ pub struct Picker {
 }
 
 /// The smallest `t > 0` at which `o + t·d` crosses triangle `a b c`
-/// (Möller–Trumbore, either face).
-fn triangle(o: DVec3, d: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<f64> {
+/// (Möller–Trumbore, either face), and the barycentric `(u, v)` of `b`
+/// and `c` there.
+fn triangle(o: DVec3, d: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<(f64, f64, f64)> {
     let (e1, e2) = (b - a, c - a);
     let p = d.cross(e2);
     let det = e1.dot(p);
@@ -66,7 +71,7 @@ fn triangle(o: DVec3, d: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<f64> {
         return None;
     }
     let t = e2.dot(q) * inv;
-    (t > 0.0).then_some(t)
+    (t > 0.0).then_some((t, u, v))
 }
 
 /// Whether the ray passes within `radius` of `centre` ahead of its origin.
@@ -77,15 +82,43 @@ fn near_sphere(ray: &Ray, centre: DVec3, radius: f64) -> bool {
     miss2 <= radius * radius && (along >= 0.0 || to.length_squared() <= radius * radius)
 }
 
-/// The nearest crossing of the ray with triangles `indices` over `positions`.
-fn nearest(o: DVec3, d: DVec3, positions: &[DVec3], indices: &[u32]) -> Option<f64> {
+/// The nearest crossing of the ray with triangles `indices` over
+/// `positions`: distance, and each corner's vertex with its barycentric
+/// weight.
+fn nearest(
+    o: DVec3,
+    d: DVec3,
+    positions: &[DVec3],
+    indices: &[u32],
+) -> Option<(f64, [(u32, f64); 3])> {
     indices
         .chunks_exact(3)
         .filter_map(|t| {
             let [a, b, c] = [0, 1, 2].map(|k| positions[t[k] as usize]);
-            triangle(o, d, a, b, c)
+            let (at, u, v) = triangle(o, d, a, b, c)?;
+            Some((at, [(t[0], 1.0 - u - v), (t[1], u), (t[2], v)]))
         })
-        .min_by(f64::total_cmp)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// The joint (index into the skin's joints) that weighs most at a point of
+/// the triangle `corners` (vertex, barycentric weight) of `p`.
+fn heaviest_joint(p: &crate::mesh::Primitive, corners: &[(u32, f64); 3]) -> Option<usize> {
+    let mut total: Vec<(u32, f64)> = Vec::with_capacity(24);
+    for &(v, b) in corners {
+        let (joints, weights) = (p.joints.get(v as usize)?, p.weights.get(v as usize)?);
+        for (&j, &w) in joints.iter().zip(weights) {
+            match total.iter_mut().find(|(k, _)| *k == j) {
+                Some(e) => e.1 += b * w as f64,
+                None => total.push((j, b * w as f64)),
+            }
+        }
+    }
+    total
+        .into_iter()
+        .filter(|e| e.1 > 0.0)
+        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+        .map(|e| e.0 as usize)
 }
 
 impl Picker {
@@ -122,12 +155,14 @@ impl Picker {
             .zip(&self.spheres)
             .filter_map(|(d, &(centre, radius))| {
                 let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
-                let t = if d.skin.is_some() {
+                let (t, joint) = if let Some((_, joints)) = &d.skin {
                     let world: Vec<DVec3> = skin::positions_f32(scene, d, worlds, skinning)
                         .iter()
                         .map(|v| v.as_dvec3())
                         .collect();
-                    nearest(ray.origin, ray.dir, &world, &p.indices)?
+                    let (t, corners) = nearest(ray.origin, ray.dir, &world, &p.indices)?;
+                    let joint = heaviest_joint(p, &corners).and_then(|j| joints.get(j).copied());
+                    (t, joint)
                 } else {
                     let w = worlds.get(d.slot)?.to_daffine();
                     if !near_sphere(ray, w.transform_point3(centre), radius * frobenius(&w)) {
@@ -143,12 +178,13 @@ impl Picker {
                         .iter()
                         .map(|&v| glam::Vec3::from(v).as_dvec3())
                         .collect();
-                    nearest(
+                    let (t, _) = nearest(
                         inv.transform_point3(ray.origin),
                         inv.transform_vector3(ray.dir),
                         &local,
                         &p.indices,
-                    )?
+                    )?;
+                    (t, None)
                 };
                 Some(Hit {
                     slot: d.slot,
@@ -157,6 +193,7 @@ impl Picker {
                     primitive: d.primitive,
                     distance: t,
                     point: ray.origin + ray.dir * t,
+                    joint,
                 })
             })
             .min_by(|a, b| a.distance.total_cmp(&b.distance).then(a.slot.cmp(&b.slot)))

@@ -260,4 +260,22 @@ fn a_skinned_mesh_is_picked_where_skinning_put_it() {
         "the triangle is 10 from the ray's origin: distance {}",
         hit.distance
     );
+    // At the triangle's centroid each corner weighs a third: the joint of
+    // the largest summed weight is the one a click selects.
+    let mut sum = std::collections::BTreeMap::<u32, f64>::new();
+    for &v in tri {
+        for (&j, &wt) in p.joints[v as usize].iter().zip(&p.weights[v as usize]) {
+            *sum.entry(j).or_default() += wt as f64 / 3.0;
+        }
+    }
+    let (&heaviest, &weight) = sum.iter().max_by(|a, b| a.1.total_cmp(b.1)).unwrap();
+    let joints = &d.skin.as_ref().unwrap().1;
+    assert_eq!(
+        hit.joint,
+        Some(joints[heaviest as usize]),
+        "expected joint {heaviest} ({}, weight {weight:.3} of {sum:?}), picked {:?}",
+        f.path(&s, joints[heaviest as usize]),
+        hit.joint.map(|j| f.path(&s, j))
+    );
+    assert_ne!(hit.joint, Some(d.slot), "a joint, not the mesh's node");
 }

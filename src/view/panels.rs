@@ -788,10 +788,22 @@ fn frame_graph(ui: &mut egui::Ui, samples: &VecDeque<(f64, f64)>) {
     );
 }
 
-/// Monospaced text that keeps its lines (a matrix row is not wrapped).
+/// Monospaced text that keeps its lines (a matrix row is not wrapped),
+/// its font shrunk (to 7 points at least) until the widest line fits the
+/// panel's width.
 pub(super) fn mono(ui: &mut egui::Ui, text: impl Into<String>) {
+    let text = text.into();
+    let size = egui::TextStyle::Monospace.resolve(ui.style()).size;
+    let widest = text.lines().map(|l| l.chars().count()).max().unwrap_or(0) as f32;
+    let glyph = ui.fonts_mut(|f| f.glyph_width(&egui::FontId::monospace(size), '0'));
+    let needed = widest * glyph;
+    let fit = if needed > ui.available_width() && needed > 0.0 {
+        (size * ui.available_width() / needed).max(7.0)
+    } else {
+        size
+    };
     ui.add(
-        egui::Label::new(RichText::new(text.into()).monospace())
+        egui::Label::new(RichText::new(text).monospace().size(fit))
             .wrap_mode(egui::TextWrapMode::Extend),
     );
 }

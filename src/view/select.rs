@@ -173,7 +173,8 @@ impl App {
             &Ray { origin, dir },
             self.options.skinning,
         );
-        self.select(hit.map(|h| h.slot), Some(worlds))
+        // A skinned mesh's node does not move with it: its joint does.
+        self.select(hit.map(|h| h.joint.unwrap_or(h.slot)), Some(worlds))
     }
 
     /// Selects `slot` (or nothing), highlights it and prints
