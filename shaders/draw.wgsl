@@ -58,6 +58,13 @@ const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 // textures with their samplers (a white texel where it has none; colour
 // ones sRGB, data ones linear) and its factors.
 struct Material {
+    // A factor of the base colour: an animated material's base colour
+    // (its draws push white), else 1.
+    base: vec4<f32>,
+    // Rows of the 2x3 map from the coordinates as loaded to an animated
+    // texture transform's (the identity where none is).
+    uv0: vec4<f32>,
+    uv1: vec4<f32>,
     // Emitted radiance (rgb), alpha cutoff.
     emissive: vec4<f32>,
     // Metalness, roughness, normal scale, occlusion strength.
@@ -292,13 +299,14 @@ fn mapped_normal(
 @fragment
 fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     // Every texture and derivative first, in uniform control flow.
-    var base = in.color * textureSample(base_texture, base_sampler, in.uv);
-    let mr = textureSample(mr_texture, mr_sampler, in.uv);
-    let texel = textureSample(normal_texture, normal_sampler, in.uv).xyz;
-    let ao = textureSample(occlusion_texture, occlusion_sampler, in.uv).r;
-    let glow = textureSample(emissive_texture, emissive_sampler, in.uv).rgb;
+    let uv = vec2<f32>(dot(material.uv0.xyz, vec3<f32>(in.uv, 1.0)), dot(material.uv1.xyz, vec3<f32>(in.uv, 1.0)));
+    var base = in.color * material.base * textureSample(base_texture, base_sampler, uv);
+    let mr = textureSample(mr_texture, mr_sampler, uv);
+    let texel = textureSample(normal_texture, normal_sampler, uv).xyz;
+    let ao = textureSample(occlusion_texture, occlusion_sampler, uv).r;
+    let glow = textureSample(emissive_texture, emissive_sampler, uv).rgb;
     let dp = mat2x3<f32>(dpdx(in.world), dpdy(in.world));
-    let duv = mat2x2<f32>(dpdx(in.uv), dpdy(in.uv));
+    let duv = mat2x2<f32>(dpdx(uv), dpdy(uv));
     let alpha_mode = material.flags.y;
     if alpha_mode == 1u && base.a < material.emissive.w {
         discard;

@@ -371,6 +371,7 @@ pub fn render_frames(
                 break;
             }
         }
+        animate_materials(scene, flat, binding, &stage.renderer, time);
         let pixels = ctx
             .submit_and_wait("render", |cmd| {
                 stage.record_compute_own(ctx, cmd, time as f32);
@@ -504,6 +505,38 @@ pub fn scene_lens(
         warn(&format!("its animated lens is invalid at t = {time} s"));
     }
     lens
+}
+
+/// Sets the renderer's animated glTF materials (`KHR_animation_pointer`)
+/// to their state at global `time`: the clip and clip time of placement 0
+/// (materials are shared by every placement). Under blended layers or
+/// locomotion, whose clocks vary per frame, they keep the file's values
+/// (warned once).
+pub fn animate_materials(
+    scene: &Scene,
+    flat: &Flat,
+    binding: Option<&Binding>,
+    renderer: &crate::gpu::draw::Renderer,
+    time: f64,
+) {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static WARNED: AtomicBool = AtomicBool::new(false);
+    let Some(b) = binding else {
+        return;
+    };
+    if renderer.animated_materials().is_empty() || b.placements.is_empty() {
+        return;
+    }
+    if b.clocks_vary() {
+        if !WARNED.swap(true, Ordering::Relaxed) {
+            eprintln!(
+                "warning: animated materials are not played under blended layers or locomotion; drawing them as the file sets them"
+            );
+        }
+        return;
+    }
+    let (clip, clip_time) = (b.clip_of(0), b.placement_clock(flat, 0, time).0);
+    renderer.set_material_states(&|m| scene.material_at(m, Some(clip), clip_time));
 }
 
 /// Once the frames in flight are done, a compute frame of its own

@@ -112,8 +112,42 @@ pub struct Material {
     pub emissive: [f32; 3],
     pub emissive_texture: Option<u32>,
     pub alpha: AlphaMode,
+    /// The `KHR_texture_transform` already applied to the primitive's
+    /// [`uvs`](Primitive::uvs) (offset, rotation, scale).
+    pub uv_transform: Option<UvTransform>,
     /// The glTF material's index, where it came from one.
     pub index: Option<usize>,
+}
+
+/// `KHR_texture_transform`: offset, rotation (radians), scale.
+pub type UvTransform = ([f32; 2], f32, [f32; 2]);
+
+/// The affine map of a texture transform: `uv' = T(offset) · R(rotation) ·
+/// S(scale) · uv`, with the extension's rotation (counter-clockwise in uv
+/// space, whose v runs down).
+pub fn uv_affine((offset, rotation, scale): UvTransform) -> glam::DAffine2 {
+    let (s, c) = (rotation as f64).sin_cos();
+    let (sx, sy) = (scale[0] as f64, scale[1] as f64);
+    glam::DAffine2::from_mat2_translation(
+        glam::DMat2::from_cols(
+            glam::DVec2::new(c * sx, -s * sx),
+            glam::DVec2::new(s * sy, c * sy),
+        ),
+        glam::DVec2::new(offset[0] as f64, offset[1] as f64),
+    )
+}
+
+/// What a material's animation changes at one time (`KHR_animation_pointer`):
+/// its factors, and the map from the coordinates as loaded (their static
+/// transform applied) to the animated transform's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MaterialState {
+    pub base_color: [f32; 4],
+    pub emissive: [f32; 3],
+    /// `AlphaMode::Mask`'s cutoff (0 for other modes).
+    pub cutoff: f32,
+    /// Rows of the 2×3 map.
+    pub uv: [[f32; 3]; 2],
 }
 
 impl Material {

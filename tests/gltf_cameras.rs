@@ -348,7 +348,7 @@ fn pointed(dir: &std::path::Path, name: &str, edit: impl Fn(&mut serde_json::Val
                 pointer(0, "/nodes/3/translation"),
                 pointer(1, "/cameras/2/perspective/yfov"),
                 pointer(2, "/cameras/1/orthographic/xmag"),
-                pointer(3, "/materials/0/pbrMetallicRoughness/baseColorFactor"),
+                pointer(1, "/materials/0/pbrMetallicRoughness/metallicFactor"),
                 pointer(3, "/extensions/KHR_lights_punctual/lights/0/color"),
             ],
             "samplers": [sampler(4), sampler(a), sampler(a + 1), sampler(a + 2)],
@@ -411,9 +411,11 @@ fn animation_pointers_play_nodes_as_plain_channels_and_move_lenses() {
         // The plain clip moves no lens.
         assert_eq!(scene.lens_at(2, Some(0), t).0, scene.cameras[2].lens);
     }
-    // One warning per skipped pointer, naming it.
+    // Pointers orrery does not animate (tests/materials.rs plays the
+    // material ones it does) are skipped with one warning each, naming it.
+    assert!(pointed.materials.is_empty());
     for p in [
-        "/materials/0/pbrMetallicRoughness/baseColorFactor",
+        "/materials/0/pbrMetallicRoughness/metallicFactor",
         "/extensions/KHR_lights_punctual/lights/0/color",
     ] {
         let n = scene.warnings.iter().filter(|w| w.contains(p)).count();

@@ -102,13 +102,17 @@ fn pbr(s: &Surface, p: DVec3, eye: DVec3) -> DVec3 {
 /// Renders the file through its orthographic camera (1× MSAA, the
 /// validation layer on) with `extra` arguments: RGBA8 pixels.
 fn render(extra: &[&str], name: &str) -> Vec<u8> {
+    render_file(FILE, extra, name)
+}
+
+fn render_file(file: &str, extra: &[&str], name: &str) -> Vec<u8> {
     let dir = std::env::temp_dir().join(format!("orrery-materials-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let png = dir.join(format!("{name}.png"));
     let size = format!("{}x{}", SIZE.0, SIZE.1);
     let mut args = vec![
         "render",
-        FILE,
+        file,
         "--camera",
         "gltf:front",
         "--size",
@@ -368,4 +372,100 @@ fn flat_shading_keeps_the_look_from_before_materials() {
         mixed[0] > 60 && mixed[1] > 60 && mixed[2] < 30,
         "blend under flat: red over green gives {mixed:?}"
     );
+}
+
+const ANIMATED: &str = "tests/data/materials/animated.gltf";
+
+#[test]
+fn material_pointers_load_as_channels_and_one_is_skipped_with_a_warning() {
+    let s = common::load(ANIMATED);
+    use orrery::anim::material::MaterialProperty as P;
+    let got: Vec<(u32, P)> = s.clips[0]
+        .materials
+        .iter()
+        .map(|m| (m.material, m.property))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            (0, P::BaseColor),
+            (1, P::Emissive),
+            (2, P::AlphaCutoff),
+            (3, P::UvOffset)
+        ]
+    );
+    let skipped: Vec<&String> = s
+        .warnings
+        .iter()
+        .filter(|w| w.contains("emissiveTexture/extensions/KHR_texture_transform/offset"))
+        .collect();
+    assert_eq!(skipped.len(), 1, "{:?}", s.warnings);
+    // At t = 0.5: half-way along the first key interval of each.
+    let state = |m: usize, t: f64| s.material_at(m, Some(0), t).unwrap();
+    assert_eq!(state(0, 0.5).base_color, [0.75, 0.0, 0.25, 1.0]);
+    assert_eq!(state(1, 0.5).emissive, [0.0; 3], "STEP holds the first key");
+    assert_eq!(state(1, 1.5).emissive, [0.0, 1.0, 0.0]);
+    assert!((state(2, 0.5).cutoff - 0.35).abs() < 1e-6);
+    // The coordinates were loaded with the static offset 0.3: the map
+    // takes them to the animated offset's, 0.125 at t = 0.5.
+    let uv = state(3, 0.5).uv;
+    assert!(
+        (uv[0][2] - (0.125 - 0.3)).abs() < 1e-6 && uv[0][0] == 1.0 && uv[1] == [0.0, 1.0, 0.0],
+        "{uv:?}"
+    );
+}
+
+#[test]
+fn animated_materials_draw_their_value_at_each_time() {
+    if common::gpu_skipped("animated materials") {
+        return;
+    }
+    // 400 × 100 pixels over x ∈ [−2, 2], y ∈ [−0.5, 0.5]; quad k at
+    // x = −1.5 + k, its centre at column 50 + 100 k.
+    let at = |x: u32| DVec3::new((x as f64 + 0.5) / 100.0 - 2.0, 0.5 - 50.5 / 100.0, 0.0);
+    let eye = DVec3::new(0.0, 0.0, 10.0);
+    for (t, colour, glow, cut, texel) in [
+        (0.5, [0.75, 0.0, 0.25], 0.0, false, DVec3::X),
+        (1.5, [0.25, 0.0, 0.75], 1.0, true, DVec3::Y),
+    ] {
+        let img = render_file(
+            ANIMATED,
+            &["--time", &t.to_string()],
+            &format!("animated-{t}"),
+        );
+        matches(
+            pixel(&img, 50),
+            DVec3::from(colour),
+            &format!("base colour at t = {t}"),
+        );
+        let emissive = Surface {
+            emitted: DVec3::new(0.0, glow, 0.0),
+            ..Surface::dielectric([0.0; 3], 1.0)
+        };
+        matches(
+            pixel(&img, 150),
+            pbr(&emissive, at(150), eye),
+            &format!("emission at t = {t}"),
+        );
+        if cut {
+            assert_eq!(
+                pixel(&img, 250),
+                background(&img, 250),
+                "alpha 0.5 under the cutoff at t = {t}"
+            );
+        } else {
+            matches(
+                pixel(&img, 250),
+                DVec3::ONE,
+                &format!("alpha 0.5 over the cutoff at t = {t}"),
+            );
+        }
+        // u = 0.25 of the quad plus the animated offset (0.125, 0.375):
+        // the red texel, then the green one.
+        matches(
+            pixel(&img, 330),
+            texel,
+            &format!("texture offset at t = {t}"),
+        );
+    }
 }

@@ -15,6 +15,7 @@
 
 pub mod blend;
 pub mod lens;
+pub mod material;
 pub mod sample;
 pub mod spline;
 pub mod weights;
@@ -192,6 +193,8 @@ pub struct Clip {
     pub weights: Vec<weights::WeightChannel>,
     /// Scene cameras' animated lens properties (`KHR_animation_pointer`).
     pub lenses: Vec<lens::LensChannel>,
+    /// Animated material properties (`KHR_animation_pointer`).
+    pub materials: Vec<material::MaterialChannel>,
 }
 
 impl Clip {
@@ -207,7 +210,20 @@ impl Clip {
             wrap,
             weights: Vec::new(),
             lenses: Vec::new(),
+            materials: Vec::new(),
         }
+    }
+
+    /// The clip with animated material properties; its duration covers
+    /// their keys.
+    pub fn with_materials(mut self, materials: Vec<material::MaterialChannel>) -> Clip {
+        for m in &materials {
+            if let Some(&t) = m.keys.times.last() {
+                self.duration = self.duration.max(t);
+            }
+        }
+        self.materials = materials;
+        self
     }
 
     /// The clip with animated lens properties; its duration covers their

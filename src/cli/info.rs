@@ -184,16 +184,7 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
         }
         let keys: usize = c.channels.iter().map(|ch| ch.times.len()).sum::<usize>()
             + c.weights.iter().map(|w| w.times.len()).sum::<usize>();
-        let mut weights = match c.weights.len() {
-            0 => String::new(),
-            n => format!(" (and {n} of morph weights)"),
-        };
-        if !c.lenses.is_empty() {
-            let moved: Vec<String> = (c.lenses.iter())
-                .map(|l| format!("camera {} {:?}", l.camera, l.property))
-                .collect();
-            weights += &format!(" (and {} of lenses: {})", c.lenses.len(), moved.join(", "));
-        }
+        let weights = other_channels(c);
         writeln!(
             out,
             "  animation {i}: {} — {:.3} s, {} channels{weights}, {keys} keys, {}, wrap {:?}",
@@ -489,4 +480,29 @@ fn lod_chain(m: &crate::mesh::Mesh, levels: usize) -> Vec<(usize, f32)> {
             (tris, error)
         })
         .collect()
+}
+
+/// A clip's channels besides its node channels, as `info` lists them.
+fn other_channels(c: &crate::anim::Clip) -> String {
+    let mut weights = match c.weights.len() {
+        0 => String::new(),
+        n => format!(" (and {n} of morph weights)"),
+    };
+    if !c.lenses.is_empty() {
+        let moved: Vec<String> = (c.lenses.iter())
+            .map(|l| format!("camera {} {:?}", l.camera, l.property))
+            .collect();
+        weights += &format!(" (and {} of lenses: {})", c.lenses.len(), moved.join(", "));
+    }
+    if !c.materials.is_empty() {
+        let moved: Vec<String> = (c.materials.iter())
+            .map(|m| format!("material {} {:?}", m.material, m.property))
+            .collect();
+        weights += &format!(
+            " (and {} of materials: {})",
+            c.materials.len(),
+            moved.join(", ")
+        );
+    }
+    weights
 }

@@ -404,6 +404,65 @@ impl Scene {
         }
     }
 
+    /// Whether any clip animates glTF material `material`.
+    pub fn material_animated(&self, material: usize) -> bool {
+        self.clips
+            .iter()
+            .any(|c| c.materials.iter().any(|m| m.material as usize == material))
+    }
+
+    /// glTF material `material` with clip `clip`'s animated properties
+    /// (`KHR_animation_pointer`) at clip time `clip_time`; `None` where no
+    /// drawn primitive uses the material. Its static values are those of
+    /// the first primitive that does.
+    pub fn material_at(
+        &self,
+        material: usize,
+        clip: Option<usize>,
+        clip_time: f64,
+    ) -> Option<crate::mesh::MaterialState> {
+        use crate::{anim::material::MaterialProperty as P, mesh};
+        let p = (self.meshes.iter().flat_map(|m| &m.primitives))
+            .find(|p| p.material.index == Some(material))?;
+        let cutoff = match p.material.alpha {
+            mesh::AlphaMode::Mask(c) => c,
+            _ => 0.0,
+        };
+        let mut state = mesh::MaterialState {
+            base_color: p.base_color,
+            emissive: p.material.emissive,
+            cutoff,
+            uv: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        };
+        let fixed = p.material.uv_transform.unwrap_or(([0.0; 2], 0.0, [1.0; 2]));
+        let mut uv = fixed;
+        let clip = clip.and_then(|c| self.clips.get(c));
+        for c in clip.iter().flat_map(|c| &c.materials) {
+            if c.material as usize != material {
+                continue;
+            }
+            let v: Vec<f32> = c.sample(clip_time).into_iter().map(|x| x as f32).collect();
+            match c.property {
+                P::BaseColor => state.base_color.copy_from_slice(&v[..4]),
+                P::Emissive => state.emissive.copy_from_slice(&v[..3]),
+                P::AlphaCutoff => state.cutoff = v[0],
+                P::UvOffset => uv.0 = [v[0], v[1]],
+                P::UvRotation => uv.1 = v[0],
+                P::UvScale => uv.2 = [v[0], v[1]],
+            }
+        }
+        let before = mesh::uv_affine(fixed);
+        if uv != fixed && before.matrix2.determinant().abs() > 1e-12 {
+            let m = mesh::uv_affine(uv) * before.inverse();
+            let (a, t) = (m.matrix2, m.translation);
+            state.uv = [
+                [a.x_axis.x, a.y_axis.x, t.x].map(|x| x as f32),
+                [a.x_axis.y, a.y_axis.y, t.y].map(|x| x as f32),
+            ];
+        }
+        Some(state)
+    }
+
     pub fn label(&self, id: NodeId) -> NodeLabel {
         NodeLabel {
             index: id,

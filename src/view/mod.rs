@@ -517,6 +517,13 @@ impl App {
         };
         let shown = self.ui || self.skeleton.is_some();
         let overlay = r.overlay.as_mut().filter(|_| shown).map(|o| &mut o.gpu);
+        crate::headless::animate_materials(
+            &self.scene,
+            &self.flat,
+            r.binding.as_ref(),
+            &stage.renderer,
+            self.time,
+        );
         match presenter.frame(
             &r.ctx,
             stage,

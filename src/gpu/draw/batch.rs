@@ -7,7 +7,10 @@
 
 use ash::vk;
 
-use super::{Pass, for_each_placement, impostor, texture::DrawMaterial};
+use super::{
+    Pass, for_each_placement, impostor,
+    texture::{DrawMaterial, GpuMaterial},
+};
 use crate::{
     flat::Flat,
     gpu::{
@@ -149,7 +152,9 @@ pub(super) struct Batches {
 /// Primitive `p`'s draw material and the coordinates its vertices carry
 /// (zeros where it has no textures, or no coordinates for them: then it
 /// is drawn untextured).
-fn draw_material(p: &crate::mesh::Primitive) -> (DrawMaterial, Vec<[f32; 2]>) {
+/// Whether its glTF material is animated is returned too.
+fn draw_material(p: &crate::mesh::Primitive, scene: &Scene) -> (DrawMaterial, Vec<[f32; 2]>, bool) {
+    let animated = p.material.index.is_some_and(|m| scene.material_animated(m));
     let textured = p.texture.is_some() || p.material.textures().next().is_some();
     let has_uvs = textured && p.uvs.len() == p.positions.len();
     let uvs = if has_uvs {
@@ -157,14 +162,25 @@ fn draw_material(p: &crate::mesh::Primitive) -> (DrawMaterial, Vec<[f32; 2]>) {
     } else {
         vec![[0.0; 2]; p.positions.len()]
     };
+    let material = crate::mesh::Material {
+        index: p.material.index.filter(|_| animated),
+        ..p.material.without_textures(!has_uvs)
+    };
+    // An animated material's base colour comes from its uniform record.
+    let base = if animated { p.base_color } else { [1.0; 4] };
     let material = DrawMaterial {
         texture: p.texture.filter(|_| has_uvs),
-        material: crate::mesh::Material {
-            index: None,
-            ..p.material.without_textures(!has_uvs)
-        },
+        gpu: GpuMaterial::of(&material, base),
+        material,
     };
-    (material, uvs)
+    (material, uvs, animated)
+}
+
+/// The rest-pose worlds, where a blended draw needs its centre.
+fn rest_worlds(scene: &Scene, flat: &Flat) -> Option<Vec<glam::DAffine3>> {
+    let blended = |p: &crate::mesh::Primitive| p.material.alpha == AlphaMode::Blend;
+    (scene.meshes.iter().flat_map(|m| &m.primitives).any(blended))
+        .then(|| crate::cpu::propagate_f64(&flat.parent, &flat.local))
 }
 
 /// The mean rest-pose world (`rest`) of the mesh-space point `centre`
@@ -338,10 +354,7 @@ impl Batches {
         let mut entry_slots: Vec<u32> = Vec::new();
         let mut triangle_count = 0u64;
         let mut materials = vec![DrawMaterial::default()];
-        // Rest-pose worlds, where a blended draw needs its centre.
-        let blended = |p: &crate::mesh::Primitive| p.material.alpha == AlphaMode::Blend;
-        let rest = (meshes.iter().flat_map(|m| &m.primitives).any(blended))
-            .then(|| crate::cpu::propagate_f64(&flat.parent, &flat.local));
+        let rest = rest_worlds(scene, flat);
         let mut next_counter = 0u32;
         for (m, mesh) in meshes.iter().enumerate() {
             for class in 0..2 {
@@ -371,8 +384,8 @@ impl Batches {
                     for level in 0..levels {
                         let geometry = level_geometry(p, level);
                         let (p, sources) = (&geometry.0, &geometry.1);
-                        let (draw_material, uvs) = draw_material(p);
-                        let material = material_index(&mut materials, draw_material);
+                        let (m, uvs, animated) = draw_material(p, scene);
+                        let material = material_index(&mut materials, m);
                         let vertex_offset = vertices.len() as i32;
                         let first_index = indices.len() as u32;
                         let copies = batch_copies(p.positions.len(), slots.len());
@@ -381,7 +394,10 @@ impl Batches {
                             triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
                         }
                         let at = (first_index, vertex_offset, copies, level);
-                        templates.push(template(p, skin, at, facing, material));
+                        let t = template(p, skin, at, facing, material);
+                        // An animated material's base colour is its record's.
+                        let color = if animated { [1.0; 4] } else { t.color };
+                        templates.push(Draw { color, ..t });
                     }
                 }
                 // Groups of placements that fit the windows: their entries (all

@@ -60,6 +60,11 @@ impl Renderer {
             vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
             vk::AccessFlags::empty(),
         );
+        self.textures.record_updates(
+            ctx,
+            cmd,
+            &self.material_updates.lock().expect("material updates"),
+        );
         let counters = &self.buffers[COUNTERS];
         // SAFETY: the buffer is alive and TRANSFER_DST.
         unsafe { d.cmd_fill_buffer(cmd, counters.raw, 0, vk::WHOLE_SIZE, 0) };

@@ -182,8 +182,13 @@ pub struct Renderer {
     skinned_pipeline: vk::Pipeline,
     mesh_blend_pipeline: vk::Pipeline,
     skinned_blend_pipeline: vk::Pipeline,
-    /// Base-colour textures (descriptor set 1 of the mesh pipelines).
+    /// Materials (descriptor set 1 of the mesh pipelines).
     textures: texture::Textures,
+    /// The draws' materials, and the uniform records of the animated ones
+    /// at the time last set ([`Renderer::set_material_states`]), written
+    /// by every frame's [`record_cull`](Renderer::record_cull).
+    materials: Vec<texture::DrawMaterial>,
+    material_updates: std::sync::Mutex<Vec<(u32, texture::GpuMaterial)>>,
     solid_pipeline: vk::Pipeline,
     grid_pipeline: vk::Pipeline,
     cull_layout: ComputeLayout,
@@ -392,6 +397,8 @@ impl Renderer {
             mesh_blend_pipeline: vk::Pipeline::null(),
             skinned_blend_pipeline: vk::Pipeline::null(),
             textures: texture::Textures::null(),
+            materials: materials.clone(),
+            material_updates: std::sync::Mutex::new(Vec::new()),
             solid_pipeline: vk::Pipeline::null(),
             grid_pipeline: vk::Pipeline::null(),
             cull_layout: ComputeLayout::null(),
@@ -419,6 +426,34 @@ impl Renderer {
             r.textures.create(ctx, &scene.textures, &materials)?;
             r.create_pipelines(ctx, worlds, skinner.map(Skinner::draw_buffers))
         })
+    }
+
+    /// The glTF materials whose animation the draws follow
+    /// ([`crate::scene::Scene::material_animated`]), each once.
+    pub fn animated_materials(&self) -> Vec<usize> {
+        let mut out: Vec<usize> = self
+            .materials
+            .iter()
+            .filter_map(|m| m.material.index)
+            .collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// From the next frame recorded on, draws each animated glTF material
+    /// as `state_of` gives it (`None`: as before).
+    pub fn set_material_states(
+        &self,
+        state_of: &dyn Fn(usize) -> Option<crate::mesh::MaterialState>,
+    ) {
+        let updates = (self.materials.iter().enumerate())
+            .filter_map(|(i, m)| {
+                let s = state_of(m.material.index?)?;
+                Some((i as u32, texture::GpuMaterial::animated(&m.material, &s)))
+            })
+            .collect();
+        *self.material_updates.lock().expect("material updates") = updates;
     }
 
     /// From the next frame on, draws each placement whose slot `colour`

@@ -23,17 +23,68 @@ use crate::{
 /// `minUniformBufferOffsetAlignment`, which is at most 256.
 const STRIDE: u64 = 256;
 
-/// One draw material: the base-colour texture and the rest.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// One draw material: the base-colour texture, the rest, and what its
+/// uniform buffer holds at first.
+#[derive(Debug, Clone, PartialEq)]
 pub(super) struct DrawMaterial {
     pub(super) texture: Option<u32>,
     pub(super) material: Material,
+    pub(super) gpu: GpuMaterial,
+}
+
+impl Default for DrawMaterial {
+    fn default() -> DrawMaterial {
+        let material = Material::default();
+        DrawMaterial {
+            texture: None,
+            gpu: GpuMaterial::of(&material, [1.0; 4]),
+            material,
+        }
+    }
+}
+
+impl GpuMaterial {
+    /// The uniform buffer's record of draw material `m` in `state` (its
+    /// glTF material's animation at one time).
+    pub(super) fn animated(m: &Material, state: &crate::mesh::MaterialState) -> GpuMaterial {
+        let mut g = GpuMaterial::of(m, state.base_color);
+        g.emissive = [
+            state.emissive[0],
+            state.emissive[1],
+            state.emissive[2],
+            state.cutoff,
+        ];
+        let [r0, r1] = state.uv;
+        g.uv = [[r0[0], r0[1], r0[2], 0.0], [r1[0], r1[1], r1[2], 0.0]];
+        g
+    }
+}
+
+impl std::fmt::Debug for GpuMaterial {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuMaterial")
+            .field("base", &self.base)
+            .field("emissive", &self.emissive)
+            .finish_non_exhaustive()
+    }
+}
+
+impl PartialEq for GpuMaterial {
+    fn eq(&self, other: &GpuMaterial) -> bool {
+        bytemuck::bytes_of(self) == bytemuck::bytes_of(other)
+    }
 }
 
 /// `draw.wgsl`'s `Material`, std140.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct GpuMaterial {
+pub(super) struct GpuMaterial {
+    /// A factor of the base colour (the animated base colour where the
+    /// glTF material's is animated, whose draws then push white; else 1).
+    base: [f32; 4],
+    /// Rows of the 2×3 map from the coordinates as loaded to the animated
+    /// texture transform's (the identity where none is).
+    uv: [[f32; 4]; 2],
     /// Emitted radiance (rgb) and the alpha cutoff.
     emissive: [f32; 4],
     /// Metalness, roughness, normal scale, occlusion strength.
@@ -44,13 +95,16 @@ struct GpuMaterial {
 }
 
 impl GpuMaterial {
-    fn of(m: &Material) -> GpuMaterial {
+    /// `m` at its static values, `base` factoring its base colour.
+    pub(super) fn of(m: &Material, base: [f32; 4]) -> GpuMaterial {
         let (mode, cutoff) = match m.alpha {
             AlphaMode::Opaque => (0, 0.0),
             AlphaMode::Mask(c) => (1, c),
             AlphaMode::Blend => (2, 0.0),
         };
         GpuMaterial {
+            base,
+            uv: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]],
             emissive: [m.emissive[0], m.emissive[1], m.emissive[2], cutoff],
             factors: [
                 m.metallic,
@@ -205,10 +259,7 @@ impl Textures {
             self.upload_texture(ctx, tex, srgb)?;
             image_of.insert((t, srgb), self.images.len() - 1);
         }
-        let list: Vec<GpuMaterial> = materials
-            .iter()
-            .map(|m| GpuMaterial::of(&m.material))
-            .collect();
+        let list: Vec<GpuMaterial> = materials.iter().map(|m| m.gpu).collect();
         let mut bytes = vec![0u8; (STRIDE as usize) * list.len().max(1)];
         for (i, m) in list.iter().enumerate() {
             let at = i * STRIDE as usize;
@@ -328,6 +379,49 @@ impl Textures {
         self.samplers
             .push(unsafe { ctx.device.create_sampler(&sampler, None) }.call("vkCreateSampler")?);
         Ok(())
+    }
+
+    /// Records, outside a rendering pass, the uniform records of `updates`
+    /// (draw material, record) between barriers: after the draws before
+    /// have read them, before the fragment shaders after read them.
+    pub(super) fn record_updates(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        updates: &[(u32, GpuMaterial)],
+    ) {
+        let Some(buffer) = self.uniforms.as_ref().filter(|_| !updates.is_empty()) else {
+            return;
+        };
+        let d = &ctx.device;
+        crate::gpu::pipeline::memory_barrier(
+            d,
+            cmd,
+            (
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::AccessFlags::empty(),
+            ),
+            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::empty()),
+        );
+        for (i, g) in updates {
+            // SAFETY: a recording command buffer outside a pass; the
+            // buffer is alive, TRANSFER_DST, and the range inside it.
+            unsafe {
+                d.cmd_update_buffer(cmd, buffer.raw, *i as u64 * STRIDE, bytemuck::bytes_of(g));
+            }
+        }
+        crate::gpu::pipeline::memory_barrier(
+            d,
+            cmd,
+            (
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+            ),
+            (
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::AccessFlags::UNIFORM_READ,
+            ),
+        );
     }
 
     /// The set of draw material `material`.

@@ -10,8 +10,7 @@ use std::path::Path;
 
 use crate::mesh::{AlphaMode, Material, Model};
 
-/// `KHR_texture_transform`: offset, rotation, scale.
-pub(super) type Transform = ([f32; 2], f32, [f32; 2]);
+pub(super) use crate::mesh::UvTransform as Transform;
 
 /// One texture reference of a material: the glTF texture, its
 /// `TEXCOORD_n` set (the transform's override applied) and transform.
@@ -155,6 +154,7 @@ pub(super) fn material(
         occlusion: slots[3].map(|t| (t, m.occlusion_texture().map_or(1.0, |o| o.strength()))),
         emissive: m.emissive_factor().map(|c| c * strength),
         emissive_texture: slots[4],
+        uv_transform: shared.and_then(|s| s.1),
         alpha: match m.alpha_mode() {
             gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
             gltf::material::AlphaMode::Mask => AlphaMode::Mask(m.alpha_cutoff().unwrap_or(0.5)),

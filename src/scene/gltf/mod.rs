@@ -100,12 +100,25 @@ pub(crate) fn load_gltf(
             .as_ref()
             .map_err(|e| parse_err(format!("cannot read the buffers the animations need: {e}")))?;
         let mut clips = read_clips(file, &document, buffers, &nodes, &mut warnings)?;
-        let lenses = pointer::read_lens_channels(file, &document, buffers, pointers, &cameras)?;
+        let (lenses, materials) = pointer::read_pointer_channels(
+            file,
+            &document,
+            buffers,
+            pointers,
+            &cameras,
+            &mut warnings,
+        )?;
         for (a, lens) in lenses {
             let c = std::mem::replace(&mut clips[a], Clip::new(None, Vec::new(), Wrap::Loop));
             let mut all = c.lenses.clone();
             all.push(lens);
             clips[a] = c.with_lenses(all);
+        }
+        for (a, m) in materials {
+            let c = std::mem::replace(&mut clips[a], Clip::new(None, Vec::new(), Wrap::Loop));
+            let mut all = c.materials.clone();
+            all.push(m);
+            clips[a] = c.with_materials(all);
         }
         clips
     };

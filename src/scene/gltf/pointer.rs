@@ -6,9 +6,12 @@
 //! - `/cameras/N/perspective/{yfov, aspectRatio, znear, zfar}` and
 //!   `/cameras/N/orthographic/{xmag, ymag, znear, zfar}` become lens
 //!   channels of their animation's clip ([`crate::anim::lens`]);
-//! - any other pointer (materials and texture transforms among them: their
-//!   properties are not drawn animated) is skipped with one warning naming
-//!   it, and the rest of the clip plays.
+//! - `/materials/M/pbrMetallicRoughness/baseColorFactor`, `emissiveFactor`,
+//!   `alphaCutoff` and the `KHR_texture_transform` `offset`, `rotation` and
+//!   `scale` of the texture whose coordinates the material's textures share
+//!   become material channels ([`crate::anim::material`]);
+//! - any other pointer is skipped with one warning naming it, and the rest
+//!   of the clip plays.
 //!
 //! The rewrite runs on the JSON before the `gltf` crate parses it, which
 //! knows no `pointer` path.
@@ -19,6 +22,7 @@ use super::no_panic;
 use crate::{
     anim::{
         lens::{LensChannel, LensProperty},
+        material::{MaterialChannel, MaterialProperty},
         weights::WeightChannel,
     },
     camera::{Lens, SceneCamera},
@@ -27,14 +31,24 @@ use crate::{
 
 const EXTENSION: &str = "KHR_animation_pointer";
 
-/// A camera pointer channel taken out of animation `animation`.
+/// A camera or material pointer channel taken out of animation
+/// `animation`.
 pub(super) struct CameraPointer {
     animation: usize,
     sampler: usize,
-    camera: u32,
-    property: LensProperty,
-    perspective: bool,
+    target: Taken,
     pointer: String,
+}
+
+#[derive(Clone, Copy)]
+enum Taken {
+    Camera {
+        camera: u32,
+        property: LensProperty,
+        perspective: bool,
+    },
+    /// A material's property; a texture transform's texture slot.
+    Material(u32, MaterialProperty, Option<usize>),
 }
 
 /// Rewrites node pointers into plain channels and takes camera pointers
@@ -79,22 +93,17 @@ pub(super) fn take_pointers(
                     c["target"] = serde_json::json!({ "node": n, "path": path });
                     true
                 }
-                (Some(Target::Camera(camera, property, perspective)), Some(s)) => {
+                (Some(Target::Taken(target)), Some(s)) => {
                     cameras.push(CameraPointer {
                         animation: a,
                         sampler: s as usize,
-                        camera,
-                        property,
-                        perspective,
+                        target,
                         pointer,
                     });
                     false
                 }
                 (target, _) => {
                     let why = match target {
-                        Some(Target::Material) => {
-                            "material and texture-transform animation is not drawn yet"
-                        }
                         Some(_) => "the channel has no sampler",
                         None => "not a pointer orrery animates",
                     };
@@ -115,8 +124,7 @@ pub(super) fn take_pointers(
 
 enum Target {
     Node(u64, &'static str),
-    Camera(u32, LensProperty, bool),
-    Material,
+    Taken(Taken),
 }
 
 fn parse(pointer: &str) -> Option<Target> {
@@ -133,30 +141,43 @@ fn parse(pointer: &str) -> Option<Target> {
         }
         "cameras" => {
             let (property, perspective) = LensProperty::parse(tail)?;
-            Some(Target::Camera(
-                u32::try_from(index).ok()?,
+            Some(Target::Taken(Taken::Camera {
+                camera: u32::try_from(index).ok()?,
                 property,
                 perspective,
-            ))
+            }))
         }
-        "materials" => Some(Target::Material),
+        "materials" => {
+            let (property, slot) = MaterialProperty::parse(tail)?;
+            Some(Target::Taken(Taken::Material(
+                u32::try_from(index).ok()?,
+                property,
+                slot,
+            )))
+        }
         _ => None,
     }
 }
 
-/// Reads each camera pointer's keys: per animation, its lens channels.
-/// A pointer to a camera that is not there, to the other kind of lens, or
-/// keys that make the lens invalid is an error naming the animation and
-/// the pointer.
-pub(super) fn read_lens_channels(
+/// Animated lens and material channels, each with its animation.
+pub(super) type PointerChannels = (Vec<(usize, LensChannel)>, Vec<(usize, MaterialChannel)>);
+
+/// Reads each camera and material pointer's keys: per animation, its lens
+/// and material channels. A pointer to a camera or material that is not
+/// there, to the other kind of lens, keys of the wrong size or keys that
+/// make the lens invalid is an error naming the animation and the pointer;
+/// a texture transform of a texture whose coordinates the others do not
+/// share is skipped with a warning.
+pub(super) fn read_pointer_channels(
     file: &Path,
     document: &gltf::Document,
     buffers: &[gltf::buffer::Data],
     pointers: Vec<CameraPointer>,
     cameras: &[SceneCamera],
-) -> Result<Vec<(usize, LensChannel)>, SceneError> {
+    warnings: &mut Vec<String>,
+) -> Result<PointerChannels, SceneError> {
     let json = document.as_json();
-    let mut out = Vec::new();
+    let (mut lenses, mut materials) = (Vec::new(), Vec::new());
     for p in pointers {
         let err = |problem: String| SceneError::Parse {
             file: file.to_path_buf(),
@@ -165,16 +186,43 @@ pub(super) fn read_lens_channels(
                 p.animation, p.pointer
             ),
         };
-        let Some(camera) = cameras.get(p.camera as usize) else {
-            return Err(err(format!("the file has {} cameras", cameras.len())));
+        let components = match p.target {
+            Taken::Camera {
+                camera,
+                perspective,
+                ..
+            } => {
+                let Some(c) = cameras.get(camera as usize) else {
+                    return Err(err(format!("the file has {} cameras", cameras.len())));
+                };
+                if matches!(c.lens, Lens::Perspective { .. }) != perspective {
+                    return Err(err(format!("camera {camera} is {}", c.lens.describe())));
+                }
+                1
+            }
+            Taken::Material(m, property, slot) => {
+                let Some(material) = document.materials().nth(m as usize) else {
+                    return Err(err(format!(
+                        "the file has {} materials",
+                        json.materials.len()
+                    )));
+                };
+                if let Some(slot) = slot {
+                    let refs = super::materials::references(&material);
+                    let shared = super::materials::coordinates_of(&refs);
+                    if refs[slot].is_none() || refs[slot] != shared {
+                        warnings.push(format!(
+                            "{}: animation {}: pointer {:?} skipped (not the texture whose coordinates the material's textures read)",
+                            file.display(),
+                            p.animation,
+                            p.pointer
+                        ));
+                        continue;
+                    }
+                }
+                property.components()
+            }
         };
-        if matches!(camera.lens, Lens::Perspective { .. }) != p.perspective {
-            return Err(err(format!(
-                "camera {} is {}",
-                p.camera,
-                camera.lens.describe()
-            )));
-        }
         let sampler = json
             .animations
             .get(p.animation)
@@ -184,46 +232,97 @@ pub(super) fn read_lens_channels(
             Some(i) => i,
             None => return Err(err("unknown interpolation".into())),
         };
-        let scalars = |index: usize| -> Result<Vec<f64>, SceneError> {
+        let floats = |index: usize, n: usize| -> Result<Vec<f64>, SceneError> {
             let accessor = document
                 .accessors()
                 .nth(index)
                 .ok_or_else(|| err(format!("accessor {index} is out of range")))?;
-            if accessor.dimensions() != gltf::accessor::Dimensions::Scalar
+            if accessor.dimensions().multiplicity() != n
                 || accessor.data_type() != gltf::accessor::DataType::F32
             {
-                return Err(err(format!("accessor {index} is not SCALAR FLOAT")));
+                return Err(err(format!(
+                    "accessor {index} is not FLOAT with {n} component(s)"
+                )));
             }
             let read = no_panic(file, "reading a pointer channel", || {
-                gltf::accessor::Iter::<f32>::new(accessor.clone(), |b: gltf::Buffer| {
-                    buffers.get(b.index()).map(|d| &d.0[..])
-                })
-                .map(|i| i.map(f64::from).collect::<Vec<_>>())
+                components_of(&accessor, buffers, n)
             })?;
             read.ok_or_else(|| err(format!("accessor {index} cannot be read")))
         };
         let keys = WeightChannel {
             node: 0,
             interpolation,
-            times: scalars(sampler.input.value())?,
-            targets: 1,
-            values: scalars(sampler.output.value())?,
+            times: floats(sampler.input.value(), 1)?,
+            targets: components,
+            values: floats(sampler.output.value(), components)?,
         };
         keys.check().map_err(err)?;
-        let channel = LensChannel {
-            camera: p.camera,
-            property: p.property,
-            keys,
-        };
-        for k in 0..channel.keys.times.len() {
-            let v = channel.keys.key_value(k, 0);
-            if let Some(problem) = key_problem(p.property, p.perspective, v) {
-                return Err(err(format!("key {k}: {problem}")));
+        match p.target {
+            Taken::Camera {
+                camera,
+                property,
+                perspective,
+            } => {
+                for k in 0..keys.times.len() {
+                    let v = keys.key_value(k, 0);
+                    if let Some(problem) = key_problem(property, perspective, v) {
+                        return Err(err(format!("key {k}: {problem}")));
+                    }
+                }
+                let channel = LensChannel {
+                    camera,
+                    property,
+                    keys,
+                };
+                lenses.push((p.animation, channel));
+            }
+            Taken::Material(material, property, _) => {
+                if let Some(v) = keys.values.iter().find(|v| !v.is_finite()) {
+                    return Err(err(format!("a key value is {v}")));
+                }
+                let channel = MaterialChannel {
+                    material,
+                    property,
+                    keys,
+                };
+                materials.push((p.animation, channel));
             }
         }
-        out.push((p.animation, channel));
     }
-    Ok(out)
+    Ok((lenses, materials))
+}
+
+/// A SCALAR or VEC2/3/4 (`n` components) FLOAT accessor's components in
+/// order; `None` where it cannot be read.
+fn components_of(
+    accessor: &gltf::Accessor,
+    buffers: &[gltf::buffer::Data],
+    n: usize,
+) -> Option<Vec<f64>> {
+    use gltf::accessor::Iter;
+    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|d| &d.0[..]);
+    let wide = |v: Vec<Vec<f32>>| v.into_iter().flatten().map(f64::from).collect();
+    Some(match n {
+        1 => Iter::<f32>::new(accessor.clone(), get)?
+            .map(f64::from)
+            .collect(),
+        2 => wide(
+            Iter::<[f32; 2]>::new(accessor.clone(), get)?
+                .map(|a| a.to_vec())
+                .collect(),
+        ),
+        3 => wide(
+            Iter::<[f32; 3]>::new(accessor.clone(), get)?
+                .map(|a| a.to_vec())
+                .collect(),
+        ),
+        4 => wide(
+            Iter::<[f32; 4]>::new(accessor.clone(), get)?
+                .map(|a| a.to_vec())
+                .collect(),
+        ),
+        _ => return None,
+    })
 }
 
 /// What is wrong with `v` as a key of `property` (of a perspective lens, or

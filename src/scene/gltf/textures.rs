@@ -13,14 +13,14 @@ pub(super) fn texture_transform(
     transform: Option<super::materials::Transform>,
     uvs: Vec<[f32; 2]>,
 ) -> Vec<[f32; 2]> {
-    let Some(([ox, oy], r, [sx, sy])) = transform else {
+    let Some(t) = transform else {
         return uvs;
     };
-    let (s, c) = r.sin_cos();
+    let m = crate::mesh::uv_affine(t);
     uvs.into_iter()
         .map(|[u, v]| {
-            let (u, v) = (u * sx, v * sy);
-            [c * u + s * v + ox, -s * u + c * v + oy]
+            let p = m.transform_point2(glam::DVec2::new(u as f64, v as f64));
+            [p.x as f32, p.y as f32]
         })
         .collect()
 }

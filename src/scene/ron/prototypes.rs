@@ -107,6 +107,13 @@ pub(super) fn merge(
     for mut m in g.meshes {
         for p in &mut m.primitives {
             p.texture = p.texture.map(|t| t + tb);
+            let m = &mut p.material;
+            m.metallic_roughness = m.metallic_roughness.map(|t| t + tb);
+            m.normal = m.normal.map(|(t, s)| (t + tb, s));
+            m.occlusion = m.occlusion.map(|(t, s)| (t + tb, s));
+            m.emissive_texture = m.emissive_texture.map(|t| t + tb);
+            // Indices of the file's materials name nothing in the scene.
+            m.index = None;
         }
         meshes.push(m);
     }
@@ -125,8 +132,11 @@ pub(super) fn merge(
         for w in &mut c.weights {
             w.node += nb;
         }
-        // The prototype's cameras are not brought (see the nodes above).
+        // The prototype's cameras are not brought (see the nodes above),
+        // nor its material animation (materials are shared by placements
+        // on their own clocks, and their indices are the file's).
         c.lenses.clear();
+        c.materials.clear();
         let own = c.name.take().unwrap_or_else(|| format!("#{i}"));
         c.name = Some(format!("{prototype}/{own}"));
         clips.push(c);

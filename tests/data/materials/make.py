@@ -92,3 +92,77 @@ gltf["nodes"].append({"name": "camera", "camera": 0, "translation": [0, 0, 10]})
 gltf["scenes"] = [{"nodes": list(range(len(gltf["nodes"])))}]
 gltf["scene"] = 0
 open("materials.gltf", "w").write(json.dumps(gltf, indent=1) + "\n")
+
+# animated.gltf: four unlit or emissive quads at x = -1.5 .. 1.5 whose
+# materials KHR_animation_pointer animates over 2 s (tests/materials.rs):
+# 0 baseColorFactor LINEAR red -> blue; 1 emissiveFactor STEP black ->
+# green at t = 1; 2 alphaCutoff LINEAR 0.2 -> 0.8 over a texel of alpha
+# 0.5; 3 the base texture's KHR_texture_transform offset LINEAR (0, 0) ->
+# (0.5, 0) over a static offset of (0.3, 0), the texture red | green.
+times = [0.0, 1.0, 2.0]
+def floats(v):
+    return b"".join(struct.pack("<f", x) for x in v)
+anim_data = [
+    floats(times),                                   # 0 times
+    floats([1, 0, 0, 1, 0.5, 0, 0.5, 1, 0, 0, 1, 1]),  # 1 base colour VEC4
+    floats([0, 0, 0, 0, 1, 0, 0, 1, 0]),             # 2 emissive VEC3
+    floats([0.2, 0.5, 0.8]),                         # 3 cutoff SCALAR
+    floats([0, 0, 0.25, 0, 0.5, 0]),                 # 4 offset VEC2
+]
+blob2 = bytearray(blob)
+while len(blob2) % 4:
+    blob2 += b"\0"
+views, accessors = list(gltf["bufferViews"]), list(gltf["accessors"])
+kinds = ["SCALAR", "VEC4", "VEC3", "SCALAR", "VEC2"]
+for d, kind in zip(anim_data, kinds):
+    views.append({"buffer": 0, "byteOffset": len(blob2), "byteLength": len(d)})
+    n = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[kind]
+    acc = {"bufferView": len(views) - 1, "componentType": 5126, "count": len(d) // 4 // n, "type": kind}
+    if kind == "SCALAR" and d == anim_data[0]:
+        acc["min"], acc["max"] = [0.0], [2.0]
+    accessors.append(acc)
+    blob2 += d
+first = len(gltf["accessors"])
+unlit = {"KHR_materials_unlit": {}}
+animated = {
+    "asset": {"version": "2.0", "generator": "orrery tests/data/materials/make.py"},
+    "extensionsUsed": ["KHR_materials_unlit", "KHR_animation_pointer", "KHR_texture_transform"],
+    "buffers": [{"byteLength": len(blob2), "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(blob2)).decode()}],
+    "bufferViews": views,
+    "accessors": accessors,
+    "images": [{"uri": png(1, 1, [255, 255, 255, 128])}, {"uri": png(2, 1, [255, 0, 0, 255, 0, 255, 0, 255])}],
+    "samplers": [nearest],
+    "textures": [{"source": 0, "sampler": 0}, {"source": 1, "sampler": 0}],
+    "materials": [
+        {"name": "colour", "pbrMetallicRoughness": {"baseColorFactor": [1, 0, 0, 1]}, "extensions": unlit},
+        {"name": "glow", "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}, "emissiveFactor": [0, 0, 0]},
+        {"name": "cutoff", "alphaMode": "MASK", "alphaCutoff": 0.2, "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 1], "baseColorTexture": {"index": 0}}, "extensions": unlit},
+        {"name": "offset", "pbrMetallicRoughness": {"baseColorTexture": {"index": 1, "extensions": {"KHR_texture_transform": {"offset": [0.3, 0]}}}}, "extensions": unlit},
+    ],
+    "cameras": [{"name": "front", "type": "orthographic", "orthographic": {"xmag": 2, "ymag": 0.5, "znear": 0.1, "zfar": 100}}],
+}
+animated["meshes"] = [{"name": m["name"], "primitives": [{"attributes": attrs, "indices": 3, "material": i}]} for i, m in enumerate(animated["materials"])]
+animated["nodes"] = [{"name": m["name"], "mesh": i, "translation": [-1.5 + i, 0, 0]} for i, m in enumerate(animated["materials"])]
+animated["nodes"].append({"name": "camera", "camera": 0, "translation": [0, 0, 10]})
+animated["scenes"] = [{"nodes": list(range(len(animated["nodes"])))}]
+animated["scene"] = 0
+def pointer(p, sampler):
+    return {"sampler": sampler, "target": {"path": "pointer", "extensions": {"KHR_animation_pointer": {"pointer": p}}}}
+animated["animations"] = [{
+    "name": "materials",
+    "samplers": [
+        {"input": first, "output": first + 1, "interpolation": "LINEAR"},
+        {"input": first, "output": first + 2, "interpolation": "STEP"},
+        {"input": first, "output": first + 3, "interpolation": "LINEAR"},
+        {"input": first, "output": first + 4, "interpolation": "LINEAR"},
+    ],
+    "channels": [
+        pointer("/materials/0/pbrMetallicRoughness/baseColorFactor", 0),
+        pointer("/materials/1/emissiveFactor", 1),
+        pointer("/materials/2/alphaCutoff", 2),
+        pointer("/materials/3/pbrMetallicRoughness/baseColorTexture/extensions/KHR_texture_transform/offset", 3),
+        # Not the texture whose coordinates are shared: skipped, warned.
+        pointer("/materials/3/emissiveTexture/extensions/KHR_texture_transform/offset", 3),
+    ],
+}]
+open("animated.gltf", "w").write(json.dumps(animated, indent=1) + "\n")
