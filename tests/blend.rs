@@ -660,3 +660,112 @@ fn every_layer_count_blends_on_the_gpu_as_in_f64() {
         }
     }
 }
+
+/// The window's crossfade of one placement (`bind::mix::placement_fades`,
+/// the Clips panel's `sel` buttons): before its start every placement
+/// plays its own clip; once over, the faded placement plays the new clip
+/// on the clock started at the fade, exactly, and every other placement
+/// its own clip throughout; mid-fade the faded placement is the even
+/// crossfade of the two. In f64, the CPU's f32 and on the GPU.
+#[test]
+fn a_crossfade_given_to_one_placement_leaves_the_others_playing() {
+    use orrery::bind::mix::{PlacementFade, placement_fades};
+    let mut s = common::animated_crowd(3, 2, 17);
+    // A second clip: the first at half speed.
+    let mut slow = s.clips[0].clone();
+    for c in &mut slow.channels {
+        for t in &mut c.times {
+            *t *= 2.0;
+        }
+    }
+    s.clips
+        .push(Clip::new(Some("slow".into()), slow.channels, Wrap::Loop));
+    let f = flat::flatten(&s);
+    let placements = f.placement_time.len();
+    assert!(placements >= 6, "{placements} placements");
+    let base = vec![0usize; placements];
+    let (p, start, length) = (4u32, 0.7, 0.5);
+    let fade = PlacementFade {
+        placement: p,
+        from: 0,
+        from_start: 0.0,
+        to: 1,
+        start,
+    };
+    let layers = placement_fades(&base, &[fade], length, 0.0);
+    assert_eq!(layers.len(), 3, "the base, then the fade's two clips");
+    let faded = mixed(&s, layers, BlendMode::Slerp);
+    let plain = mixed(&s, vec![layer(0, 1.0)], BlendMode::Slerp);
+    let after = mixed(
+        &s,
+        vec![LayerSpec {
+            clock: Clock::From(start),
+            ..layer(1, 1.0)
+        }],
+        BlendMode::Slerp,
+    );
+    let even = mixed(
+        &s,
+        LayerSpec::crossfade(
+            (0, s.clips[0].duration),
+            (1, s.clips[1].duration),
+            start,
+            length,
+            false,
+        )
+        .to_vec(),
+        BlendMode::Slerp,
+    );
+    let mine = |slot: usize| f.source[slot].placement == p;
+    let differs = |a: &DAffine3, b: &DAffine3| {
+        (a.to_cols_array().iter())
+            .zip(b.to_cols_array().iter())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    for (t, want_mine) in [
+        (0.3, &plain),
+        (start + 0.5 * length, &even),
+        (start + length + 0.4, &after),
+    ] {
+        let got = faded.locals_f64(&s.clips, &f, t);
+        let others = plain.locals_f64(&s.clips, &f, t);
+        let own = want_mine.locals_f64(&s.clips, &f, t);
+        let mut moved = 0;
+        for slot in 0..f.len() {
+            let want = if mine(slot) {
+                &own[slot]
+            } else {
+                &others[slot]
+            };
+            let d = differs(&got[slot], want);
+            assert!(
+                d < 1e-9,
+                "t = {t}: slot {slot} (placement {}) off by {d:.3e}",
+                f.source[slot].placement
+            );
+            moved += usize::from(mine(slot) && differs(&got[slot], &others[slot]) > 1e-6);
+        }
+        if t > start {
+            assert!(moved > 0, "t = {t}: the faded placement plays another pose");
+        }
+        let rest = cpu::locals_f32(&f.local);
+        let l32 = faded.locals_f32(&rest, t as f32);
+        for slot in 0..f.len() {
+            let d = differs(&l32[slot].to_daffine(), &got[slot]);
+            assert!(d < 1e-5, "t = {t}: f32 local of slot {slot} off by {d:.3e}");
+        }
+        common::with_gpu("a placement's crossfade", |ctx| {
+            let pr = Propagator::new(ctx, &f.parent, &f.level_offsets, &rest).unwrap();
+            let a = Animator::new(ctx, &faded, pr.locals_buffer()).unwrap();
+            let worlds = pr.run_checked_frame(ctx, Some((&a, t as f32))).map(|r| r.1);
+            a.destroy(ctx);
+            pr.destroy(ctx);
+            let truth = cpu::propagate_f64(&f.parent, &got);
+            for (slot, (g, w)) in worlds.unwrap().iter().zip(&truth).enumerate() {
+                let d = differs(&g.to_daffine(), w);
+                assert!(d < 1e-4, "t = {t}: GPU world of slot {slot} off by {d:.3e}");
+            }
+        });
+    }
+}

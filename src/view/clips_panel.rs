@@ -24,6 +24,18 @@ pub(super) fn clips(ui: &mut egui::Ui, m: &Model, sync: &mut bool, actions: &mut
             if fade.clicked() {
                 actions.push(Action::Crossfade { to: i, sync: *sync });
             }
+            // The selected placement alone (outside locomotion, whose
+            // Layers panel gives the selection its own events).
+            let alone = m.flat.placements > 1 && !m.mix.is_some_and(|x| x.locomotion);
+            if let Some(s) = m.selected.filter(|_| alone) {
+                let p = m.flat.source[s.slot].placement;
+                let sel = ui.small_button("sel").on_hover_text(format!(
+                    "crossfade placement {p} alone to this clip over {FADE_SECONDS} s"
+                ));
+                if sel.clicked() {
+                    actions.push(Action::FadeSelection(i));
+                }
+            }
             if ui.selectable_label(m.clip == Some(i), text).clicked()
                 && (m.clip != Some(i) || m.mix.is_some())
             {
@@ -55,7 +67,11 @@ pub(super) fn layers(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
     };
     egui::Grid::new("layers").num_columns(4).show(ui, |ui| {
         ui.strong("layer");
-        ui.strong("weight");
+        ui.strong(if m.selected.is_some() {
+            "weight (selection)"
+        } else {
+            "weight"
+        });
         ui.strong("clock");
         ui.strong("limits");
         ui.end_row();
@@ -72,7 +88,12 @@ pub(super) fn layers(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
                 ui,
                 format!("{i}. {}{kind}", clip.name.as_deref().unwrap_or("(unnamed)")),
             );
-            mono(ui, format!("{:.3}", l.weight.at(m.time)));
+            // The selection's weight where the layer weighs placements apart.
+            let factor = match (&l.placement_weights, m.selected) {
+                (Some(w), Some(sel)) => w[m.flat.source[sel.slot].placement as usize] as f64,
+                _ => 1.0,
+            };
+            mono(ui, format!("{:.3}", l.weight.at(m.time) * factor));
             let sync = if matches!(l.clock, Clock::Sync { .. }) {
                 " sync"
             } else {
@@ -89,6 +110,13 @@ pub(super) fn layers(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
                     .iter()
                     .map(|&(n, w)| format!("{}×{w}", node(n))),
             );
+            if let Some(w) = &l.placement_weights {
+                let on: Vec<usize> = (0..w.len()).filter(|&p| w[p] > 0.0).collect();
+                limits.push(match on.as_slice() {
+                    [p] => format!("placement {p}"),
+                    _ => format!("{} placements", on.len()),
+                });
+            }
             mono(
                 ui,
                 if limits.is_empty() {

@@ -190,6 +190,9 @@ struct App {
     heat: Option<Option<(f64, Instant, f64)>>,
     /// The skeleton overlay, when on (`K`).
     skeleton: Option<skeleton::Skeleton>,
+    /// Crossfades given to single placements (the Clips panel's `sel`
+    /// buttons) and the clip each placement played before them.
+    fades: fade::SelectionFades,
     /// The last file that failed to open, and why (shown in the panel).
     load_error: Option<String>,
     /// `--watch`: the files the scene was read from.
@@ -257,6 +260,7 @@ pub fn run(
         frame_at: Instant::now(),
         heat: None,
         skeleton: None,
+        fades: Default::default(),
         load_error: None,
         watch: None,
         left: false,
@@ -667,6 +671,7 @@ impl App {
         }
         self.clip = Some(n);
         self.options.mix = None;
+        self.fades = Default::default();
         self.time = 0.0;
         self.restage()?;
         println!(

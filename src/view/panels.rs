@@ -92,6 +92,8 @@ pub(super) enum Action {
         to: usize,
         sync: bool,
     },
+    /// Crossfade the selected placement alone to a clip.
+    FadeSelection(usize),
     Trackball(TrackballMode),
     Samples(u32),
     Impostors(f32),
@@ -489,11 +491,11 @@ impl Panels {
                     ui.selectable_value(&mut self.repr, r, label);
                 }
             });
-        mono(ui, rotation_text(q, self.repr));
+        mono_fit(ui, rotation_text(q, self.repr));
         ui.label("world, GPU");
-        mono(ui, matrix_text(&s.gpu));
+        mono_fit(ui, matrix_text(&s.gpu));
         ui.label("world, f64 reference");
-        mono(ui, matrix_text(&s.reference));
+        mono_fit(ui, matrix_text(&s.reference));
         let e = &s.errors;
         let ratio = e.ratio();
         mono(
@@ -788,10 +790,17 @@ fn frame_graph(ui: &mut egui::Ui, samples: &VecDeque<(f64, f64)>) {
     );
 }
 
-/// Monospaced text that keeps its lines (a matrix row is not wrapped),
-/// its font shrunk (to 7 points at least) until the widest line fits the
-/// panel's width.
+/// Monospaced text that keeps its lines (a matrix row is not wrapped).
 pub(super) fn mono(ui: &mut egui::Ui, text: impl Into<String>) {
+    ui.add(
+        egui::Label::new(RichText::new(text.into()).monospace())
+            .wrap_mode(egui::TextWrapMode::Extend),
+    );
+}
+
+/// [`mono`], its font shrunk (to 7 points at least) until the widest line
+/// fits the panel's width (the selection's matrices).
+pub(super) fn mono_fit(ui: &mut egui::Ui, text: impl Into<String>) {
     let text = text.into();
     let size = egui::TextStyle::Monospace.resolve(ui.style()).size;
     let widest = text.lines().map(|l| l.chars().count()).max().unwrap_or(0) as f32;

@@ -123,6 +123,7 @@ impl App {
         {
             println!("blended layers: dropped (the new scene lacks their clips)");
             self.options.mix = None;
+            self.fades = Default::default();
         }
         let camera = self.running.as_ref().and_then(|r| r.follow).map(|f| f.0);
         self.scene = Rc::new(scene);

@@ -95,7 +95,11 @@ impl App {
                 self.restage()?;
             }
             Action::Clip(n) => self.choose_clip(n)?,
-            Action::Crossfade { to, sync } => self.crossfade(to, sync)?,
+            Action::Crossfade { to, sync } => {
+                self.fades = Default::default();
+                self.crossfade(to, sync)?
+            }
+            Action::FadeSelection(to) => self.fade_selection(to)?,
             Action::Trackball(mode) => {
                 if let Some(r) = self.running.as_mut() {
                     r.trackball.mode = mode;

@@ -116,6 +116,78 @@ impl LayerSpec {
     }
 }
 
+/// One placement's crossfade (the window's `sel` buttons): from clip
+/// `from`, on its clock started at `from_start` (0: the placement's own
+/// clock), to clip `to` from `start`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlacementFade {
+    pub placement: u32,
+    pub from: usize,
+    pub from_start: f64,
+    pub to: usize,
+    pub start: f64,
+}
+
+/// The layers (slerp mode) that play `fades`, each over `length` seconds,
+/// while every other placement plays its clip of `base` (one a
+/// placement): per clip of `base`, one layer for the placements without a
+/// fade that play it; per fade, its `from` clip fading out (left out once
+/// over by `now`) and its `to` clip fading in, for its placement alone, so
+/// that its two weights sum to 1.
+pub fn placement_fades(
+    base: &[usize],
+    fades: &[PlacementFade],
+    length: f64,
+    now: f64,
+) -> Vec<LayerSpec> {
+    let placements = base.len();
+    let only = |p: u32| {
+        let mut w = vec![0.0f32; placements];
+        if let Some(x) = w.get_mut(p as usize) {
+            *x = 1.0;
+        }
+        Some(w)
+    };
+    let faded = |p: usize| fades.iter().any(|f| f.placement as usize == p);
+    let mut clips: Vec<usize> = base.to_vec();
+    clips.sort_unstable();
+    clips.dedup();
+    let mut layers: Vec<LayerSpec> = clips
+        .into_iter()
+        .map(|c| LayerSpec {
+            placement_weights: Some(
+                (0..placements)
+                    .map(|p| f32::from(base[p] == c && !faded(p)))
+                    .collect(),
+            ),
+            ..LayerSpec::clip(c)
+        })
+        .collect();
+    for f in fades {
+        let ramp = |from: f64, to: f64| Weight {
+            from,
+            to,
+            start: f.start,
+            end: f.start + length,
+        };
+        if now < f.start + length {
+            layers.push(LayerSpec {
+                weight: ramp(1.0, 0.0),
+                clock: Clock::From(f.from_start),
+                placement_weights: only(f.placement),
+                ..LayerSpec::clip(f.from)
+            });
+        }
+        layers.push(LayerSpec {
+            weight: ramp(0.0, 1.0),
+            clock: Clock::From(f.start),
+            placement_weights: only(f.placement),
+            ..LayerSpec::clip(f.to)
+        });
+    }
+    layers
+}
+
 /// Layers (normal ones in order, additive ones after) and the blend mode;
 /// or, with `locomotion`, the layers and travel of the scene's locomotion
 /// grid ([`super::locomotion`]) in place of `layers`.
