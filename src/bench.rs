@@ -57,6 +57,9 @@ pub struct Measurement {
     pub stage: &'static str,
     pub ms_per_frame: f64,
     pub ns_per_node: f64,
+    /// Placements of the shape's prototype (characters of the skinned and
+    /// morph crowds; 0 where it has none).
+    pub placements: usize,
     /// Skinning stages: the time per palette entry ("joint") or per skinned
     /// vertex ("vertex").
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -315,6 +318,7 @@ pub fn measure(
     let mut sink = Sink {
         shape,
         nodes: n,
+        placements: flat.placement_time.len().min(flat.placements as usize),
         out: Vec::new(),
     };
 
@@ -367,6 +371,7 @@ pub fn measure(
 struct Sink {
     shape: Shape,
     nodes: usize,
+    placements: usize,
     out: Vec<Measurement>,
 }
 
@@ -378,6 +383,7 @@ impl Sink {
             stage,
             ms_per_frame: ms,
             ns_per_node: ms * 1e6 / self.nodes as f64,
+            placements: self.placements,
             per_item,
         })
     }

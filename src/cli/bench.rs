@@ -216,8 +216,15 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
                 .iter()
                 .filter_map(|s| get(s))
                 .map(|m| {
+                    // Characters: the time per placement beside per node.
+                    let each = match (shape, m.placements) {
+                        (crate::bench::Shape::Skinned | crate::bench::Shape::Morph, p) if p > 0 => {
+                            format!(", {:.3} µs/placement", m.ms_per_frame * 1e3 / p as f64)
+                        }
+                        _ => String::new(),
+                    };
                     format!(
-                        "{} {:.1} ns/node ({:.2} ms)",
+                        "{} {:.1} ns/node ({:.2} ms{each})",
                         m.stage, m.ns_per_node, m.ms_per_frame
                     )
                 })
