@@ -634,3 +634,72 @@ fn the_fitted_box_holds_every_morphed_vertex() {
         }
     }
 }
+
+/// Animated weights blend under layers as a lerp (issue 26): a crossfade
+/// from MorphStressTest's TheWave to Pulse over 1 .. 1.5 s, on the GPU, the
+/// CPU and in f64 (`dump --vertices`), is TheWave before it, Pulse on the
+/// clock started at 1 s after it, and the even mix of the two midway (the
+/// morph is linear in the weights); `validate` checks every frame of it.
+#[test]
+fn animated_weights_blend_under_a_crossfade() {
+    if common::gpu_skipped("morph crossfade") {
+        return;
+    }
+    let file = "scenes/gltf/khronos/MorphStressTest/glTF-Binary/MorphStressTest.glb";
+    let path = common::repo(file);
+    let fade = ["--crossfade", "TheWave:Pulse:1:0.5"];
+    let sorted = |mut v: Vertices| {
+        v.sort_by_key(|g| g.0);
+        v
+    };
+    type Vertices = Vec<((u64, u64), Vec<DVec3>)>;
+    let cases: [(f64, Vertices); 3] = [
+        (0.9, reference(&path, Some("TheWave"), 0.9)),
+        (1.9, reference(&path, Some("Pulse"), 0.9)),
+        (1.25, {
+            let (a, b) = (
+                reference(&path, Some("TheWave"), 1.25),
+                reference(&path, Some("Pulse"), 0.25),
+            );
+            a.into_iter()
+                .zip(b)
+                .map(|((k, va), (_, vb))| {
+                    (
+                        k,
+                        va.iter().zip(&vb).map(|(x, y)| (*x + *y) * 0.5).collect(),
+                    )
+                })
+                .collect()
+        }),
+    ];
+    for (t, want) in cases {
+        let time = t.to_string();
+        let mut args = vec!["--time", time.as_str()];
+        args.extend_from_slice(&fade);
+        for backend in ["gpu", "cpu", "f64"] {
+            let got = sorted(dump_vertices(file, backend, &args));
+            assert_eq!(got.len(), want.len(), "{backend} t {t}: drawn primitives");
+            for ((key, g), (wkey, w)) in got.iter().zip(&want) {
+                assert_eq!(key, wkey);
+                for (i, (a, b)) in g.iter().zip(w).enumerate() {
+                    let d = a.distance(*b);
+                    assert!(
+                        d <= 2e-6 * (1.0 + b.length()),
+                        "crossfade t {t} {backend} {key:?} vertex {i}: got {a}, expected {b} (off by {d:e})"
+                    );
+                }
+            }
+        }
+    }
+    let (code, out, err) = common::orrery(&[
+        "validate",
+        file,
+        "--crossfade",
+        "TheWave:Pulse:1:0.5",
+        "--frames",
+        "0..30",
+        "--fps",
+        "15",
+    ]);
+    assert_eq!(code, Some(0), "validate under the crossfade:\n{out}{err}");
+}

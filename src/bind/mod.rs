@@ -367,6 +367,15 @@ impl Binding {
         (wrap_time(m.apply(t), duration, wrap), t32, err)
     }
 
+    /// Placement `p`'s f32 clock as the GPU reads it (offset, speed,
+    /// duration, _) and its clip's wrap.
+    pub fn placement_clock_record(&self, p: u32) -> ([f32; 4], Wrap) {
+        (
+            self.placements[p as usize],
+            self.placement_clip[p as usize].2,
+        )
+    }
+
     /// Placement `p`'s clip time at `t` in f32, as the GPU forms it.
     pub fn placement_clock_f32(&self, p: u32, t: f32) -> f32 {
         let [offset, speed, duration, _] = self.placements[p as usize];

@@ -4,12 +4,23 @@
 //! `weights`, else the mesh's (glTF 2.0 §3.7.2.2). In f64 (the truth), in f32
 //! from the packed keys as `shaders/morph.wgsl` samples them, with a bound
 //! on the f32 weights' error; packed for the GPU.
+//!
+//! Under blended layers (`--blend`, `--crossfade`, a placement's crossfade)
+//! a slot's weights blend, as a lerp, the layers whose clips animate them
+//! (each at its layer's clock and weight, its mask and joint and placement
+//! factors), the static weights filling what the weights leave, as
+//! [`crate::anim::blend::blend_vector_f64`] blends translations. The f32
+//! blend runs on the CPU and is uploaded each frame (`gpu::skin`).
 
 use bytemuck::{Pod, Zeroable};
 
 use super::Binding;
 use crate::{
-    anim::weights::{WeightChannel, sample_packed},
+    anim::{
+        Wrap,
+        blend::{self, BlendMode, Clock, Weight},
+        weights::{WeightChannel, sample_packed},
+    },
     flat::{Flat, NOT_A_CELL},
     scene::{Scene, SceneError},
 };
@@ -57,7 +68,34 @@ pub struct Morphs {
     pub clocks: Vec<[f32; 4]>,
     /// Per entry of `channels`: (scene clip, weight channel within it).
     sources: Vec<(u32, u32)>,
+    /// Under blended layers: per slot the layers that animate its weights
+    /// (empty where none does, or without layers), and what the f32 blend
+    /// needs of the layers.
+    mixed: Vec<Vec<MixedInput>>,
+    layers: Option<MixedLayers>,
 }
+
+/// One layer of a slot's blended weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MixedInput {
+    layer: u32,
+    channel: u32,
+    /// Its mask, joint and placement factors at the slot.
+    factor: f32,
+}
+
+/// The blend's mode, and per layer its weight, clock and per-placement
+/// f32 clocks (offset, speed, duration, _; wrap), as the GPU sampler forms
+/// clip times.
+#[derive(Debug, Clone, PartialEq)]
+struct MixedLayers {
+    mode: BlendMode,
+    layers: Vec<(Weight, Clock, Vec<PlacementClock>)>,
+}
+
+/// A placement's f32 clock as the GPU reads it (offset, speed, duration,
+/// _) and its clip's wrap.
+type PlacementClock = ([f32; 4], Wrap);
 
 impl Morphs {
     /// The morphed slots of `flat` and the weight channels their
@@ -71,6 +109,12 @@ impl Morphs {
     ) -> Result<Morphs, SceneError> {
         let mut m = Morphs::default();
         let mut packed: std::collections::HashMap<(u32, u32), u32> = Default::default();
+        // Blended layers without per-frame controls blend the weights too.
+        let mix = binding
+            .filter(|b| b.travel.is_none() && b.maps.is_none())
+            .and_then(|b| b.mix.as_deref())
+            .filter(|x| x.control.is_none());
+        let factors = mix.map(|x| layer_factors(scene, x)).unwrap_or_default();
         for (slot, src) in flat.source.iter().enumerate() {
             let node = &scene.nodes[src.node as usize];
             let (Some(mesh), true) = (node.mesh, src.cell == NOT_A_CELL) else {
@@ -95,6 +139,20 @@ impl Morphs {
                 }
                 None => defaults,
             };
+            if let Some(x) = mix {
+                let inputs = m.mixed_inputs(scene, x, &factors, src, k, &mut packed)?;
+                let first = m.defaults.len() as u32;
+                m.defaults.extend_from_slice(weights);
+                m.slots.push(MorphSlot {
+                    slot: slot as u32,
+                    placement: src.placement,
+                    first,
+                    channel: STATIC,
+                });
+                m.meshes.push((mesh, k as u32));
+                m.mixed.push(inputs);
+                continue;
+            }
             let clip = binding.map(|b| b.clip_of(src.placement) as u32);
             let found = clip.and_then(|c| {
                 let clip = &scene.clips[c as usize];
@@ -110,7 +168,7 @@ impl Morphs {
                         return Err(SceneError::Node {
                             file: scene.file.clone(),
                             node: scene.label(src.node),
-                            problem: "its morph weights are animated, which blended layers, crossfades, locomotion and travel do not support yet; play one clip".into(),
+                            problem: "its morph weights are animated, which locomotion and travel do not blend yet; play one clip or blend layers".into(),
                         });
                     }
                     if w.targets != k {
@@ -135,11 +193,202 @@ impl Morphs {
                 channel,
             });
             m.meshes.push((mesh, k as u32));
+            m.mixed.push(Vec::new());
         }
         if let Some(b) = binding {
             m.clocks = b.placements.clone();
         }
+        if let Some(x) = mix.filter(|_| m.mixed.iter().any(|i| !i.is_empty())) {
+            m.layers = Some(MixedLayers {
+                mode: x.mode,
+                layers: (x.layers.iter())
+                    .map(|l| {
+                        let clocks = (0..l.binding.placements.len() as u32)
+                            .map(|p| l.binding.placement_clock_record(p))
+                            .collect();
+                        (l.spec.weight, l.spec.clock, clocks)
+                    })
+                    .collect(),
+            });
+        }
         Ok(m)
+    }
+
+    /// The layers of `mix` whose clips animate the weights of `src`'s node
+    /// (`k` of them), each with its factor there; their channels packed.
+    fn mixed_inputs(
+        &mut self,
+        scene: &Scene,
+        mix: &super::mix::Mix,
+        factors: &[Vec<f32>],
+        src: &crate::flat::SlotSource,
+        k: usize,
+        packed: &mut std::collections::HashMap<(u32, u32), u32>,
+    ) -> Result<Vec<MixedInput>, SceneError> {
+        let mut inputs = Vec::new();
+        for (l, layer) in mix.layers.iter().enumerate() {
+            let c = layer.spec.clip as u32;
+            let clip = &scene.clips[c as usize];
+            let Some(i) = clip.weights.iter().position(|w| w.node == src.node) else {
+                continue;
+            };
+            let bad = |problem: String| SceneError::Node {
+                file: scene.file.clone(),
+                node: scene.label(src.node),
+                problem,
+            };
+            let w = &clip.weights[i];
+            if w.targets != k {
+                return Err(bad(format!(
+                    "clip {c} animates {} morph weights of its mesh's {k} targets",
+                    w.targets
+                )));
+            }
+            if layer.spec.additive.is_some() {
+                return Err(bad(format!(
+                    "its morph weights are animated by the additive layer {l}, and additive layers do not add morph weights yet"
+                )));
+            }
+            let placement = layer.spec.placement_weights.as_ref().map_or(1.0, |pw| {
+                pw.get(src.placement as usize).copied().unwrap_or(0.0)
+            });
+            let factor = factors[l][src.node as usize] * placement;
+            if factor == 0.0 {
+                continue;
+            }
+            let channel = *packed
+                .entry((c, i as u32))
+                .or_insert_with(|| self.pack(c, i as u32, w));
+            inputs.push(MixedInput {
+                layer: l as u32,
+                channel,
+                factor,
+            });
+        }
+        Ok(inputs)
+    }
+
+    /// Whether some slot's weights blend layers (uploaded each frame).
+    pub fn is_mixed(&self) -> bool {
+        self.layers.is_some()
+    }
+
+    /// Entry `i`'s blended weights at global time `t` in f64, and per
+    /// weight a bound on the f32 blend's error: each layer's sampling
+    /// error (clock included) carried by the convex blend, and the blend's
+    /// rounding.
+    fn mixed_f64(
+        &self,
+        scene: &Scene,
+        flat: &Flat,
+        mix: &super::mix::Mix,
+        i: usize,
+        t: f64,
+    ) -> (Vec<f64>, Vec<f64>) {
+        const U: f64 = 1.0 / (1u64 << 24) as f64;
+        let m = &self.slots[i];
+        let k = self.meshes[i].1 as usize;
+        let first = m.first as usize;
+        let rest: Vec<f64> = self.defaults[first..first + k]
+            .iter()
+            .map(|&w| w as f64)
+            .collect();
+        let mut layers: Vec<(f64, Vec<f64>)> = Vec::new();
+        let mut err = vec![0.0f64; k];
+        let mut largest = rest.iter().map(|v| v.abs()).collect::<Vec<f64>>();
+        for inp in &self.mixed[i] {
+            let layer = &mix.layers[inp.layer as usize];
+            let w = layer.spec.weight.at(t) * inp.factor as f64;
+            if w == 0.0 {
+                continue;
+            }
+            let tau = layer.spec.clock.at(t);
+            let (tc, _, clock_err) = layer.binding.placement_clock(flat, m.placement, tau);
+            let ch = self.source(scene, inp.channel);
+            let (mut v, mut e) = (vec![0.0; k], vec![0.0; k]);
+            ch.sample_f64(tc, &mut v);
+            ch.error_f32(tc, clock_err, &mut e);
+            for j in 0..k {
+                err[j] = err[j].max(e[j]);
+                largest[j] = largest[j].max(v[j].abs());
+            }
+            layers.push((w, v));
+        }
+        let n = layers.len() as f64;
+        let blended = blend_chunks(k, |j, out: &mut [f64; 3]| {
+            let inputs: Vec<(f64, glam::DVec3)> = layers
+                .iter()
+                .map(|(w, v)| (*w, glam::DVec3::from_array(chunk(v, j))))
+                .collect();
+            let r = blend::blend_vector_f64(
+                self.mixed_mode(),
+                &inputs,
+                glam::DVec3::from_array(chunk(&rest, j)),
+            );
+            *out = r.to_array();
+        });
+        for j in 0..k {
+            err[j] += (4.0 + 4.0 * n) * U * (largest[j] + rest[j].abs()) * 2.0;
+        }
+        (blended, err)
+    }
+
+    fn mixed_mode(&self) -> BlendMode {
+        self.layers.as_ref().map_or(BlendMode::Slerp, |l| l.mode)
+    }
+
+    /// Writes every blended slot's f32 weights into `out` (laid out as the
+    /// weights buffer), as the GPU is given them each frame.
+    pub fn mixed_into(&self, t: f32, out: &mut [f32]) {
+        let Some(layers) = &self.layers else {
+            return;
+        };
+        for (i, inputs) in self.mixed.iter().enumerate() {
+            if inputs.is_empty() {
+                continue;
+            }
+            let m = &self.slots[i];
+            let k = self.meshes[i].1 as usize;
+            let first = m.first as usize;
+            let rest: Vec<f32> = self.defaults[first..first + k].to_vec();
+            let mut sampled: Vec<(f32, Vec<f32>)> = Vec::new();
+            for inp in inputs {
+                let (weight, clock, clocks) = &layers.layers[inp.layer as usize];
+                let w = weight.at(t as f64) as f32 * inp.factor;
+                if w == 0.0 {
+                    continue;
+                }
+                let tau = clock.at(t as f64) as f32;
+                let (rec, wrap) = clocks[m.placement as usize];
+                let tc = super::wrap_f32(rec[0] + rec[1] * tau, rec[2], wrap);
+                let ch = &self.channels[inp.channel as usize];
+                let times =
+                    &self.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
+                let mut v = vec![0.0f32; k];
+                sample_packed(
+                    times,
+                    &self.values[ch.value_start as usize..],
+                    ch.code & 3,
+                    k,
+                    tc,
+                    &mut v,
+                );
+                sampled.push((w, v));
+            }
+            let blended = blend_chunks(k, |j, o: &mut [f32; 3]| {
+                let inputs: Vec<(f32, glam::Vec3)> = sampled
+                    .iter()
+                    .map(|(w, v)| (*w, glam::Vec3::from_array(chunk(v, j))))
+                    .collect();
+                *o = blend::blend_vector_f32(
+                    layers.mode,
+                    &inputs,
+                    glam::Vec3::from_array(chunk(&rest, j)),
+                )
+                .to_array();
+            });
+            out[first..first + k].copy_from_slice(&blended);
+        }
     }
 
     fn pack(&mut self, clip: u32, index: u32, w: &WeightChannel) -> u32 {
@@ -207,6 +456,14 @@ impl Morphs {
         self.defaults.len()
     }
 
+    /// The f32 weights buffer with only the blended slots' weights at `t`
+    /// (the others static; the GPU samples those with a channel).
+    pub fn mixed_upload(&self, t: f32) -> Vec<f32> {
+        let mut out = self.defaults.clone();
+        self.mixed_into(t, &mut out);
+        out
+    }
+
     fn source<'s>(&self, scene: &'s Scene, channel: u32) -> &'s WeightChannel {
         let (c, i) = self.sources[channel as usize];
         &scene.clips[c as usize].weights[i as usize]
@@ -226,6 +483,11 @@ impl Morphs {
         let k = self.meshes[i].1 as usize;
         let first = m.first as usize;
         let statics = &self.defaults[first..first + k];
+        if !self.mixed[i].is_empty()
+            && let Some(x) = binding.and_then(|b| b.mix.as_deref())
+        {
+            return self.mixed_f64(scene, flat, x, i, t);
+        }
         match binding.filter(|_| m.channel != STATIC) {
             None => (
                 statics.iter().map(|&w| w as f64).collect(),
@@ -250,6 +512,7 @@ impl Morphs {
         let Some(b) = binding else {
             return out;
         };
+        self.mixed_into(t, &mut out);
         for m in self.slots.iter().filter(|m| m.channel != STATIC) {
             let ch = &self.channels[m.channel as usize];
             let tc = b.placement_clock_f32(m.placement, t);
@@ -284,17 +547,63 @@ impl Morphs {
             for (j, w) in self.defaults[first..first + k as usize].iter().enumerate() {
                 r[j] = r[j].max((*w as f64).abs());
             }
-            if m.channel != STATIC {
-                for (j, x) in self
-                    .source(scene, m.channel)
-                    .reach()
-                    .into_iter()
-                    .enumerate()
-                {
+            // A blend stays within its inputs and the static weights.
+            let channels = (m.channel != STATIC)
+                .then_some(m.channel)
+                .into_iter()
+                .chain(self.mixed[i].iter().map(|x| x.channel));
+            for c in channels {
+                for (j, x) in self.source(scene, c).reach().into_iter().enumerate() {
                     r[j] = r[j].max(x);
                 }
             }
         }
         reach
     }
+}
+
+/// Per layer of `mix`, its factor at each scene node: 0 outside its mask's
+/// subtree, its joint weights' (the last whose subtree holds the node), 1
+/// elsewhere.
+fn layer_factors(scene: &Scene, mix: &super::mix::Mix) -> Vec<Vec<f32>> {
+    mix.layers
+        .iter()
+        .map(|l| {
+            let mut f = vec![1.0f32; scene.nodes.len()];
+            for &(node, w) in &l.spec.joint_weights {
+                let inside = super::mix::subtree(scene, node);
+                for (x, i) in f.iter_mut().zip(inside) {
+                    if i {
+                        *x = w;
+                    }
+                }
+            }
+            if let Some(root) = l.spec.mask {
+                let inside = super::mix::subtree(scene, root);
+                for (x, i) in f.iter_mut().zip(inside) {
+                    if !i {
+                        *x = 0.0;
+                    }
+                }
+            }
+            f
+        })
+        .collect()
+}
+
+/// Weights `3j .. 3j + 3` of `v`, zero past its end.
+fn chunk<T: Copy + Default>(v: &[T], j: usize) -> [T; 3] {
+    std::array::from_fn(|c| v.get(3 * j + c).copied().unwrap_or_default())
+}
+
+/// `k` blended weights, three at a time (`blend` writes chunk `j`).
+fn blend_chunks<T: Copy + Default>(k: usize, mut blend: impl FnMut(usize, &mut [T; 3])) -> Vec<T> {
+    let mut out = Vec::with_capacity(k + 2);
+    for j in 0..k.div_ceil(3) {
+        let mut c = [T::default(); 3];
+        blend(j, &mut c);
+        out.extend_from_slice(&c);
+    }
+    out.truncate(k);
+    out
 }

@@ -272,7 +272,7 @@ impl Binding {
 
 /// Per scene node, whether it is `root` or below it (children, instance
 /// targets, grid prototypes), without recursion.
-fn subtree(scene: &Scene, root: u32) -> Vec<bool> {
+pub(in crate::bind) fn subtree(scene: &Scene, root: u32) -> Vec<bool> {
     let mut inside = vec![false; scene.nodes.len()];
     let mut stack = vec![root];
     while let Some(n) = stack.pop() {

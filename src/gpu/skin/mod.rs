@@ -117,6 +117,9 @@ pub struct Skinner {
     records: HashMap<(u32, usize), (u32, u32, bool, u32)>,
     /// Morphed slots whose weights are sampled each frame.
     morph_slots: u32,
+    /// Under blended layers, the morphed slots whose weights blend them:
+    /// their f32 blend is computed here each frame and uploaded.
+    mixed: Option<Box<crate::bind::morph::Morphs>>,
     /// Per skinned slot: its palette's index (the order of `skin_bounds`).
     palette_of: HashMap<usize, u32>,
     /// Readback only: per drawn primitive, its first output vertex and
@@ -470,14 +473,12 @@ impl Skinner {
         let skinned_window = Window::new(out_base, 16, ctx.max_storage_range());
         let steps = split_vertex_steps(&steps, skinned_window)?;
         // Every other buffer is one storage binding: refuse what does not fit one.
-        let vertices = (records_data.len() / RECORD_WORDS) as u64;
-        let fits = (vertices, deltas.len() as u64 / 2);
-        check_fits(
-            ctx.max_storage_range(),
-            palette_src.len() as u64,
-            mode,
-            fits,
-        )?;
+        let fits = (
+            (records_data.len() / RECORD_WORDS) as u64,
+            deltas.len() as u64 / 2,
+        );
+        let entries = palette_src.len() as u64;
+        check_fits(ctx.max_storage_range(), entries, mode, fits)?;
         let bytes = |b: &[u8]| (b.len().max(16) as u64, b.to_vec());
         let specs: Vec<(&str, (u64, Vec<u8>))> = vec![
             ("palette_src", bytes(bytemuck::cast_slice(&palette_src))),
@@ -541,6 +542,7 @@ impl Skinner {
             skinned_window,
             records,
             morph_slots: morphs.slots.len() as u32,
+            mixed: morphs.is_mixed().then(|| Box::new(morphs.clone())),
             palette_of,
             outputs,
             skinned_vertices: out_base,
@@ -583,6 +585,40 @@ impl Skinner {
     /// transfer reads. Record it after the propagation pass.
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
         self.record_with(ctx, cmd, None, time);
+    }
+
+    /// Records the write of the whole weights buffer (`weights`, laid out
+    /// as it is), after the reads of the frame before and before this
+    /// frame's passes and draws read it.
+    fn upload_weights(&self, ctx: &Context, cmd: vk::CommandBuffer, weights: &[f32]) {
+        let d = &ctx.device;
+        let shaders =
+            vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::VERTEX_SHADER;
+        crate::gpu::pipeline::memory_barrier(
+            d,
+            cmd,
+            (shaders, vk::AccessFlags::empty()),
+            (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::empty()),
+        );
+        let bytes: &[u8] = bytemuck::cast_slice(weights);
+        // vkCmdUpdateBuffer writes at most 65,536 bytes a call.
+        for (i, part) in bytes.chunks(65536).enumerate() {
+            // SAFETY: a recording command buffer outside a pass; the buffer
+            // is alive, TRANSFER_DST, and as long as the weights.
+            unsafe { d.cmd_update_buffer(cmd, self.buffers[WEIGHTS].raw, i as u64 * 65536, part) };
+        }
+        crate::gpu::pipeline::memory_barrier(
+            d,
+            cmd,
+            (
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+            ),
+            (
+                shaders,
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            ),
+        );
     }
 
     /// Palette entries and readback output vertices, for per-item figures.
@@ -715,6 +751,9 @@ impl Skinner {
             };
         };
         bind(0);
+        if let Some(m) = &self.mixed {
+            self.upload_weights(ctx, cmd, &m.mixed_upload(time));
+        }
         if self.morph_slots > 0 {
             let weights = Params {
                 a: self.morph_slots,
