@@ -12,6 +12,7 @@ use glam::{DAffine3, DVec3};
 use rayon::prelude::*;
 
 use crate::{
+    bind::morph::Morphs,
     flat::Flat,
     math::Affine32,
     scene::{NodeId, Scene, SceneError},
@@ -142,30 +143,39 @@ impl Picker {
     }
 
     /// The drawn primitive the ray meets first under `worlds` (one per
-    /// slot), skinned primitives blended as `skinning` says.
+    /// slot), skinned primitives blended as `skinning` says, morphed ones
+    /// by the weights `morph` gives (the morphed slots and the weights
+    /// buffer, [`Morphs::weights_f32`]; `None`: unmorphed).
     pub fn pick(
         &self,
         scene: &Scene,
         worlds: &[Affine32],
         ray: &Ray,
         skinning: Skinning,
+        morph: Option<(&Morphs, &[f32])>,
     ) -> Option<Hit> {
         self.drawn
             .par_iter()
             .zip(&self.spheres)
             .filter_map(|(d, &(centre, radius))| {
                 let p = &scene.meshes[d.mesh as usize].primitives[d.primitive];
+                let weights = morph.and_then(|(m, all)| m.of(all, d.slot));
                 let (t, joint) = if let Some((_, joints)) = &d.skin {
-                    let world: Vec<DVec3> = skin::positions_f32(scene, d, worlds, skinning)
-                        .iter()
-                        .map(|v| v.as_dvec3())
-                        .collect();
+                    let world: Vec<DVec3> =
+                        skin::morphed_positions_f32(scene, d, worlds, skinning, weights)
+                            .iter()
+                            .map(|v| v.as_dvec3())
+                            .collect();
                     let (t, corners) = nearest(ray.origin, ray.dir, &world, &p.indices)?;
                     let joint = heaviest_joint(p, &corners).and_then(|j| joints.get(j).copied());
                     (t, joint)
                 } else {
                     let w = worlds.get(d.slot)?.to_daffine();
-                    if !near_sphere(ray, w.transform_point3(centre), radius * frobenius(&w)) {
+                    // A morphed primitive's sphere would need its targets'
+                    // reach: its triangles are tested whole.
+                    if weights.is_none()
+                        && !near_sphere(ray, w.transform_point3(centre), radius * frobenius(&w))
+                    {
                         return None;
                     }
                     // The ray in the primitive's frame: the same parameter t.
@@ -173,10 +183,9 @@ impl Picker {
                         return None;
                     }
                     let inv = w.inverse();
-                    let local: Vec<DVec3> = p
-                        .positions
+                    let local: Vec<DVec3> = skin::morph_f32(p, weights)
                         .iter()
-                        .map(|&v| glam::Vec3::from(v).as_dvec3())
+                        .map(|v| v.as_dvec3())
                         .collect();
                     let (t, _) = nearest(
                         inv.transform_point3(ray.origin),

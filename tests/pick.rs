@@ -46,7 +46,7 @@ fn a_ray_at_the_box_hits_it_and_one_beside_it_misses() {
         dir: DVec3::NEG_Z,
     };
     let hit = picker
-        .pick(&s, &w, &ray, Skinning::Linear)
+        .pick(&s, &w, &ray, Skinning::Linear, None)
         .expect("the box is hit");
     assert_eq!(f.path(&s, hit.slot), "#0/#1", "hit {hit:?}");
     assert!(
@@ -58,13 +58,13 @@ fn a_ray_at_the_box_hits_it_and_one_beside_it_misses() {
         origin: DVec3::new(0.8, 0.0, 5.0),
         dir: DVec3::NEG_Z,
     };
-    assert_eq!(picker.pick(&s, &w, &beside, Skinning::Linear), None);
+    assert_eq!(picker.pick(&s, &w, &beside, Skinning::Linear, None), None);
     let behind = Ray {
         origin: DVec3::new(0.0, 0.0, 5.0),
         dir: DVec3::Z,
     };
     assert_eq!(
-        picker.pick(&s, &w, &behind, Skinning::Linear),
+        picker.pick(&s, &w, &behind, Skinning::Linear, None),
         None,
         "nothing behind the eye"
     );
@@ -99,7 +99,7 @@ fn picking_tells_placements_of_one_prototype_apart() {
             dir: DVec3::NEG_Y,
         };
         let hit = picker
-            .pick(&s, &w, &ray, Skinning::Linear)
+            .pick(&s, &w, &ray, Skinning::Linear, None)
             .unwrap_or_else(|| panic!("the head of {} is hit", f.path(&s, head)));
         assert_eq!(
             hit.slot,
@@ -127,7 +127,7 @@ fn picking_tells_placements_of_one_prototype_apart() {
         origin: pa - dir * 0.5,
         dir,
     };
-    let hit = picker.pick(&s, &w, &ray, Skinning::Linear).unwrap();
+    let hit = picker.pick(&s, &w, &ray, Skinning::Linear, None).unwrap();
     assert_eq!(hit.slot, a, "picked {}", f.path(&s, hit.slot));
 }
 
@@ -252,7 +252,7 @@ fn a_skinned_mesh_is_picked_where_skinning_put_it() {
         dir: -n,
     };
     let hit = picker
-        .pick(&s, &w, &ray, Skinning::Linear)
+        .pick(&s, &w, &ray, Skinning::Linear, None)
         .expect("the skinned mesh is hit where it is drawn");
     assert_eq!(hit.slot, d.slot, "{hit:?}");
     assert!(
@@ -278,4 +278,77 @@ fn a_skinned_mesh_is_picked_where_skinning_put_it() {
         hit.joint.map(|j| f.path(&s, j))
     );
     assert_ne!(hit.joint, Some(d.slot), "a joint, not the mesh's node");
+}
+
+/// A morphed mesh is picked where its weights put it (AnimatedMorphCube
+/// mid-animation): a ray along the outward normal of the triangle the
+/// morph moved farthest hits it at the distance it started from, and
+/// without the weights the same ray meets the unmorphed cube elsewhere.
+#[test]
+fn a_morphed_mesh_is_picked_where_its_weights_put_it() {
+    use orrery::bind::morph::Morphs;
+    let s = scene::load(
+        std::path::Path::new("scenes/gltf/khronos/AnimatedMorphCube/glTF/AnimatedMorphCube.gltf"),
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let f = flat::flatten(&s);
+    let t = 1.3;
+    let w = worlds_f32(&s, &f, t);
+    let b = Binding::new(&s, &f, 0, None).unwrap().0;
+    let morphs = Morphs::new(&s, &f, Some(&b)).unwrap();
+    let weights = morphs.weights_f32(Some(&b), t as f32);
+    let picker = Picker::new(&s, &f).unwrap();
+    let drawn = orrery::skin::drawn_primitives(&s, &f).unwrap();
+    let d = &drawn[0];
+    let own = morphs.of(&weights, d.slot).expect("the cube is morphed");
+    assert!(
+        own.iter().any(|&x| x.abs() > 0.1),
+        "weights at {t}: {own:?}"
+    );
+    let p = &s.meshes[d.mesh as usize].primitives[d.primitive];
+    let world = |m: Option<&[f32]>| -> Vec<DVec3> {
+        orrery::skin::morphed_positions_f32(&s, d, &w, Skinning::Linear, m)
+            .iter()
+            .map(|v| v.as_dvec3())
+            .collect()
+    };
+    let (morphed, rest) = (world(Some(own)), world(None));
+    let (tri, moved) = p
+        .indices
+        .chunks_exact(3)
+        .map(|c| {
+            let m = c
+                .iter()
+                .map(|&i| (morphed[i as usize] - rest[i as usize]).length())
+                .fold(f64::INFINITY, f64::min);
+            (c, m)
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    assert!(moved > 0.05, "the morph moved the triangle by only {moved}");
+    let [a, bb, c] = [0, 1, 2].map(|k| morphed[tri[k] as usize]);
+    let mid = (a + bb + c) / 3.0;
+    let centre = morphed.iter().sum::<DVec3>() / morphed.len() as f64;
+    let mut n = (bb - a).cross(c - a).normalize();
+    if (mid + n - centre).length() < (mid - centre).length() {
+        n = -n;
+    }
+    let ray = Ray {
+        origin: mid + n * 10.0,
+        dir: -n,
+    };
+    let hit = picker
+        .pick(&s, &w, &ray, Skinning::Linear, Some((&morphs, &weights)))
+        .expect("the morphed cube is hit where it is drawn");
+    assert!(
+        (hit.distance - 10.0).abs() < 1e-3,
+        "the morphed triangle is 10 from the ray's origin: distance {}",
+        hit.distance
+    );
+    let unmorphed = picker.pick(&s, &w, &ray, Skinning::Linear, None);
+    assert!(
+        unmorphed.is_none_or(|h| (h.distance - 10.0).abs() > 1e-2),
+        "without its weights the cube is elsewhere: {unmorphed:?}"
+    );
 }

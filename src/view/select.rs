@@ -167,11 +167,20 @@ impl App {
             .camera
             .ray(at.x, at.y, size.width as f64, size.height as f64);
         let worlds = crate::headless::gpu_worlds_at(&r.ctx, stage, self.time as f32)?;
+        // Morphed meshes are picked where their weights at the shown time
+        // put them.
+        let morphs = crate::bind::morph::Morphs::new(&self.scene, &self.flat, r.binding.as_ref())
+            .ok()
+            .filter(|m| !m.slots.is_empty());
+        let weights = morphs
+            .as_ref()
+            .map(|m| m.weights_f32(r.binding.as_ref(), self.time as f32));
         let hit = picker.pick(
             &self.scene,
             &worlds,
             &Ray { origin, dir },
             self.options.skinning,
+            morphs.as_ref().zip(weights.as_deref()),
         );
         // A skinned mesh's node does not move with it: its joint does.
         self.select(hit.map(|h| h.joint.unwrap_or(h.slot)), Some(worlds))
