@@ -46,7 +46,8 @@ struct Params {
     h: u32,
     // sample_weights: the frame's time.
     time: f32,
-    pad0: u32,
+    // skin_palette, skin_bounds: the first slot of the worlds window.
+    worlds_base: u32,
     pad1: u32,
 }
 
@@ -112,7 +113,7 @@ fn skin_palette(
         return;
     }
     let src = palette_src[i];
-    let w = worlds[src.x];
+    let w = worlds[src.x - params.worlds_base];
     let b = inverse_bind[src.y];
     let p = Affine(compose_row(w.r0, b), compose_row(w.r1, b), compose_row(w.r2, b));
     palette[i] = p;
@@ -185,7 +186,7 @@ fn joint_sphere(k: u32) -> vec4<f32> {
     if s.w < 0.0 {
         return s;
     }
-    let w = worlds[palette_src[k].x];
+    let w = worlds[palette_src[k].x - params.worlds_base];
     let c = vec3<f32>(dot(w.r0.xyz, s.xyz) + w.r0.w, dot(w.r1.xyz, s.xyz) + w.r1.w, dot(w.r2.xyz, s.xyz) + w.r2.w);
     let frobenius = sqrt(dot(w.r0.xyz, w.r0.xyz) + dot(w.r1.xyz, w.r1.xyz) + dot(w.r2.xyz, w.r2.xyz));
     return vec4<f32>(c, s.w * frobenius);

@@ -60,10 +60,25 @@ pub struct Measurement {
     /// Placements of the shape's prototype (characters of the skinned and
     /// morph crowds; 0 where it has none).
     pub placements: usize,
+    /// `gpu_draw`: the last frame's placements drawn in full, simplified
+    /// and as impostors, of `meshes` placed, and its triangles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drawn: Option<DrawnCounts>,
     /// Skinning stages: the time per palette entry ("joint") or per skinned
     /// vertex ("vertex").
     #[serde(skip_serializing_if = "Option::is_none")]
     pub per_item: Option<(&'static str, f64)>,
+}
+
+/// What one drawn frame drew (`gpu_draw`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct DrawnCounts {
+    pub full: u64,
+    pub simplified: u64,
+    pub impostors: u64,
+    /// Placements with a mesh (the rest of them were culled).
+    pub meshes: u64,
+    pub triangles: u64,
 }
 
 /// Every stage `bench` measures, in table and legend order.
@@ -360,8 +375,11 @@ pub fn measure(
         if errors > 0 {
             return Err(GpuError::ValidationErrors(errors).into());
         }
-        if let Some(ms) = draws? {
+        if let Some((ms, drawn)) = draws? {
             sink.push("gpu_draw", ms, None);
+            if let Some(m) = sink.out.last_mut() {
+                m.drawn = Some(drawn);
+            }
         }
     }
     Ok((sink.out, compressed.map(|c| c.keys)))
@@ -384,6 +402,7 @@ impl Sink {
             ms_per_frame: ms,
             ns_per_node: ms * 1e6 / self.nodes as f64,
             placements: self.placements,
+            drawn: None,
             per_item,
         })
     }
@@ -656,7 +675,7 @@ fn measure_draw(
     flat: &Flat,
     binding: Option<&Binding>,
     opts: &Options,
-) -> Result<Option<f64>, GpuError> {
+) -> Result<Option<(f64, DrawnCounts)>, GpuError> {
     let (frames, draw_size) = (opts.frames, opts.draw_size);
     let worlds = cpu::propagate_f64(&flat.parent, &flat.local);
     let bounds = crate::headless::scene_bounds(scene, flat, &worlds);
@@ -706,7 +725,15 @@ fn measure_draw(
         }
     }
     result?;
-    Ok((!draws.is_empty()).then(|| median(draws)))
+    let d = stage.renderer.read_drawn(ctx)?;
+    let counts = DrawnCounts {
+        full: d.full,
+        simplified: d.simplified,
+        impostors: d.impostors,
+        meshes: stage.renderer.instance_count,
+        triangles: d.triangles,
+    };
+    Ok((!draws.is_empty()).then(|| (median(draws), counts)))
 }
 
 /// One skinning stage: its name, ms per frame, and (item, ns per item).

@@ -239,6 +239,19 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
                 ratio("cpu_sample_mt", "cpu_sample_1t")
             );
         }
+        // What the draw drew.
+        if let Some(d) = get("gpu_draw").and_then(|m| m.drawn) {
+            let culled = d.meshes.saturating_sub(d.full + d.simplified + d.impostors);
+            let impostor_error = if shape == crate::bench::Shape::Skinned {
+                "; skinned meshes have no impostors"
+            } else {
+                ""
+            };
+            println!(
+                "{:<7} {:>9}  drawn: {} in full, {} simplified, {} impostors, {culled} culled of {} placements; {} triangles{impostor_error}",
+                "", "", d.full, d.simplified, d.impostors, d.meshes, d.triangles
+            );
+        }
         // Blended layers beside one clip.
         if get("gpu_blend").is_some() {
             println!(

@@ -60,7 +60,9 @@ struct Params {
     /// frame's time (f32 bits).
     h: u32,
     time: f32,
-    pad: [u32; 2],
+    /// skin_palette, skin_bounds: the first slot of the worlds window.
+    worlds_base: u32,
+    pad: u32,
 }
 
 /// u32 words per vertex record (four vec4).
@@ -117,6 +119,9 @@ pub struct Skinner {
     records: HashMap<(u32, usize), (u32, u32, bool, u32)>,
     /// Morphed slots whose weights are sampled each frame.
     morph_slots: u32,
+    /// The worlds window's first slot and its dynamic offset: every joint
+    /// of every palette lies in it.
+    worlds_base: (u32, u32),
     /// Under blended layers, the morphed slots whose weights blend them:
     /// their f32 blend is computed here each frame and uploaded.
     mixed: Option<Box<crate::bind::morph::Morphs>>,
@@ -301,15 +306,23 @@ fn check_fits(
     Ok(())
 }
 
-/// The palette pass reads any joint's world: the skinned scene's worlds
-/// must fit one binding (the one size limit left; see
-/// `super::storage_window`).
-fn whole_worlds(ctx: &Context, w: Window) -> Result<(), GpuError> {
-    w.require_whole(
-        "worlds (of a skinned scene)",
-        "nodes",
-        ctx.max_storage_range(),
-    )
+/// The palette and bounds passes read any joint's world, through one
+/// window of the worlds: its first slot, where every joint slot of the
+/// palettes fits one (joints span the levels below the placements, not
+/// the placements and the levels above them); else the scene is refused.
+fn joint_window(w: Window, palette_src: &[[u32; 2]], limit: u64) -> Result<u32, GpuError> {
+    let lo = palette_src.iter().map(|p| p[0]).min().unwrap_or(0);
+    let hi = palette_src.iter().map(|p| p[0] + 1).max().unwrap_or(1);
+    if hi - lo > w.span() {
+        return Err(GpuError::too_large(
+            "worlds (the joints of a skinned scene)",
+            "nodes",
+            (hi - lo) as u64,
+            w.item_bytes,
+            limit,
+        ));
+    }
+    Ok(w.base(lo, hi))
 }
 
 /// Appends `p`'s vertex records: the position and its first morph delta's
@@ -451,7 +464,7 @@ impl Skinner {
         if groups.is_empty() {
             return Ok(None);
         }
-        whole_worlds(ctx, world_window)?;
+        let worlds_base = joint_window(world_window, &palette_src, ctx.max_storage_range())?;
         let Groups {
             records_data,
             deltas,
@@ -542,6 +555,7 @@ impl Skinner {
             skinned_window,
             records,
             morph_slots: morphs.slots.len() as u32,
+            worlds_base: (worlds_base, world_window.offset(worlds_base)),
             mixed: morphs.is_mixed().then(|| Box::new(morphs.clone())),
             palette_of,
             outputs,
@@ -554,7 +568,7 @@ impl Skinner {
             s.layout = ctx.create_windowed_layout(
                 "skin",
                 BUFFERS as u32 + 1,
-                &[SKINNED as u32 + 1],
+                &[0, SKINNED as u32 + 1],
                 std::mem::size_of::<Params>() as u32,
             )?;
             s.weights_pipeline =
@@ -565,7 +579,7 @@ impl Skinner {
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_bounds"))?;
             s.vertex_pipeline =
                 ctx.create_compute_pipeline(&s.layout, spirv!("skin", "skin_vertices"))?;
-            let mut set: Vec<Bound> = vec![Bound::Whole(worlds)];
+            let mut set: Vec<Bound> = vec![Bound::Window(worlds, world_window)];
             set.extend(s.buffers.iter().enumerate().map(|(i, b)| {
                 if i == SKINNED {
                     Bound::Window(b, s.skinned_window)
@@ -737,8 +751,8 @@ impl Skinner {
             vk::AccessFlags::SHADER_READ,
         );
         let bind = |skinned_base: u32| {
-            // SAFETY: the set is alive and matches the layout; one dynamic
-            // offset, the `skinned` window's.
+            // SAFETY: the set is alive and matches the layout; two dynamic
+            // offsets, the worlds window's and the `skinned` window's.
             unsafe {
                 d.cmd_bind_descriptor_sets(
                     cmd,
@@ -746,7 +760,7 @@ impl Skinner {
                     self.layout.layout,
                     0,
                     &[self.set.set],
-                    &[self.skinned_window.offset(skinned_base)],
+                    &[self.worlds_base.1, self.skinned_window.offset(skinned_base)],
                 )
             };
         };
@@ -769,6 +783,7 @@ impl Skinner {
         let palette = Params {
             a: self.entries,
             mode: self.mode,
+            worlds_base: self.worlds_base.0,
             ..Default::default()
         };
         stamp(0);
@@ -776,6 +791,7 @@ impl Skinner {
         let bounds = Params {
             a: self.palettes,
             mode: self.mode,
+            worlds_base: self.worlds_base.0,
             ..Default::default()
         };
         dispatch(self.bounds_pipeline, &bounds, self.palettes);
