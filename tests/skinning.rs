@@ -840,3 +840,32 @@ fn the_fitted_camera_holds_every_skinned_vertex() {
         }
     }
 }
+
+/// `validate --vertex-placements N` checks the vertices of at most N
+/// placements, evenly spaced, and says so (the 100,000-fox crowd samples
+/// itself so when reading every vertex back would pass 1 GiB); the worlds
+/// of every slot are still checked.
+#[test]
+fn validate_samples_the_placements_whose_vertices_it_checks() {
+    if common::gpu_skipped("vertex sampling") {
+        return;
+    }
+    let (code, out, err) =
+        common::orrery(&["validate", "scenes/foxes.ron", "--vertex-placements", "40"]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    assert!(
+        err.contains(
+            "vertices: checking one placement in 26 (38 of 1000 with meshes; --vertex-placements)"
+        ),
+        "{err}"
+    );
+    let drawn: usize = out
+        .lines()
+        .find_map(|l| l.strip_prefix("vertices (linear skinning): "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("a vertex report:\n{out}"));
+    assert_eq!(drawn, 38, "drawn primitives checked:\n{out}");
+    assert!(out.contains("gpu vertices: PASS"), "{out}");
+    assert!(out.contains("gpu: PASS"), "every slot's world still checked:\n{out}");
+}

@@ -31,6 +31,12 @@ pub struct Args {
     /// ARCHITECTURE.md, "Tolerances"). Both bounds are always reported.
     #[arg(long)]
     strict: bool,
+    /// Check the drawn vertices of at most N placements, evenly spaced
+    /// (default: all of them, unless reading them back would take more
+    /// than 1 GiB: then as many as fit, said in the report). The worlds
+    /// of every slot are checked whatever N is.
+    #[arg(long, value_name = "N")]
+    vertex_placements: Option<u64>,
     #[command(flatten)]
     anim: AnimArgs,
 }
@@ -45,6 +51,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
         json: args.check.json,
         strict: args.strict,
         mode,
+        vertex_placements: args.vertex_placements,
     };
     validate(desc, &scene, &how, &args.anim, &times)
 }
@@ -55,6 +62,66 @@ struct How {
     json: bool,
     strict: bool,
     mode: Skinning,
+    vertex_placements: Option<u64>,
+}
+
+/// Bytes of vertex readback past which `validate` samples placements.
+const VERTEX_READBACK: u64 = 1 << 30;
+
+/// The drawn primitives whose vertices are checked: those of every
+/// `k`-th placement, `k` the smallest that keeps at most `limit`
+/// placements (or, without one, a readback within [`VERTEX_READBACK`]);
+/// and a line saying so when some are left out.
+fn sampled(
+    scene: &Scene,
+    drawn: Vec<skin::DrawnPrimitive>,
+    limit: Option<u64>,
+) -> (Vec<skin::DrawnPrimitive>, Option<String>) {
+    let placements = drawn
+        .iter()
+        .filter_map(|d| d.placement)
+        .max()
+        .map_or(0, |p| p as u64 + 1);
+    let vertices = |d: &skin::DrawnPrimitive| {
+        scene.meshes[d.mesh as usize].primitives[d.primitive]
+            .positions
+            .len() as u64
+    };
+    let bytes: u64 = drawn.iter().map(|d| vertices(d) * 16).sum();
+    let keep = match limit {
+        Some(n) => n.max(1),
+        None if bytes > VERTEX_READBACK => (VERTEX_READBACK * placements / bytes).max(1),
+        None => placements,
+    };
+    if placements <= 1 || keep >= placements {
+        return (drawn, None);
+    }
+    let k = placements.div_ceil(keep);
+    let total = distinct_placements(&drawn);
+    let kept: Vec<skin::DrawnPrimitive> = drawn
+        .into_iter()
+        .filter(|d| d.placement.is_none_or(|p| (p as u64).is_multiple_of(k)))
+        .collect();
+    let why = match limit {
+        Some(_) => "--vertex-placements".to_string(),
+        None => format!(
+            "all would read back {:.2} GiB; --vertex-placements N sets how many",
+            bytes as f64 / (1u64 << 30) as f64
+        ),
+    };
+    let line = format!(
+        "vertices: checking one placement in {k} ({} of {total} with meshes; {why})",
+        distinct_placements(&kept)
+    );
+    (kept, Some(line))
+}
+
+/// How many placements `drawn` draws.
+fn distinct_placements(drawn: &[skin::DrawnPrimitive]) -> usize {
+    let mut p: Vec<u32> = drawn.iter().filter_map(|d| d.placement).collect();
+    p.sort_unstable();
+    p.dedup();
+    p.len()
 }
 
 fn validate(
@@ -75,7 +142,14 @@ fn validate(
     // The same against the probabilistic bound.
     let (mut cpu_probable, mut gpu_probable) = (report("cpu-f32"), report("gpu"));
     // Skinned scenes also check every drawn vertex (in the --skinning mode).
-    let drawn = skin::drawn_primitives(scene, flat)?;
+    let (drawn, sampling) = sampled(
+        scene,
+        skin::drawn_primitives(scene, flat)?,
+        how.vertex_placements,
+    );
+    if let Some(line) = &sampling {
+        eprintln!("{line}");
+    }
     let skinned = drawn.iter().any(|d| d.skin.is_some());
     let mut vertex_reports = skinned.then(|| vertex_reports(scene, &drawn, mode));
     let mut timing = Timing::default();
