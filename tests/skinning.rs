@@ -867,5 +867,8 @@ fn validate_samples_the_placements_whose_vertices_it_checks() {
         .unwrap_or_else(|| panic!("a vertex report:\n{out}"));
     assert_eq!(drawn, 38, "drawn primitives checked:\n{out}");
     assert!(out.contains("gpu vertices: PASS"), "{out}");
-    assert!(out.contains("gpu: PASS"), "every slot's world still checked:\n{out}");
+    assert!(
+        out.contains("gpu: PASS"),
+        "every slot's world still checked:\n{out}"
+    );
 }

@@ -139,50 +139,15 @@ impl Morphs {
                 }
                 None => defaults,
             };
-            if let Some(x) = mix {
-                let inputs = m.mixed_inputs(scene, x, &factors, src, k, &mut packed)?;
-                let first = m.defaults.len() as u32;
-                m.defaults.extend_from_slice(weights);
-                m.slots.push(MorphSlot {
-                    slot: slot as u32,
-                    placement: src.placement,
-                    first,
-                    channel: STATIC,
-                });
-                m.meshes.push((mesh, k as u32));
-                m.mixed.push(inputs);
-                continue;
-            }
-            let clip = binding.map(|b| b.clip_of(src.placement) as u32);
-            let found = clip.and_then(|c| {
-                let clip = &scene.clips[c as usize];
-                clip.weights
-                    .iter()
-                    .position(|w| w.node == src.node)
-                    .map(|i| (c, i as u32, &clip.weights[i]))
-            });
-            let channel = match found {
-                None => STATIC,
-                Some((c, i, w)) => {
-                    if binding.is_some_and(Binding::clocks_vary) {
-                        return Err(SceneError::Node {
-                            file: scene.file.clone(),
-                            node: scene.label(src.node),
-                            problem: "its morph weights are animated, which locomotion and travel do not blend yet; play one clip or blend layers".into(),
-                        });
-                    }
-                    if w.targets != k {
-                        return Err(SceneError::Node {
-                            file: scene.file.clone(),
-                            node: scene.label(src.node),
-                            problem: format!(
-                                "clip {c} animates {} morph weights of its mesh's {k} targets",
-                                w.targets
-                            ),
-                        });
-                    }
-                    *packed.entry((c, i)).or_insert_with(|| m.pack(c, i, w))
-                }
+            let (channel, inputs) = match mix {
+                Some(x) => (
+                    STATIC,
+                    m.mixed_inputs(scene, x, &factors, src, k, &mut packed)?,
+                ),
+                None => (
+                    m.clip_channel(scene, binding, src, k, &mut packed)?,
+                    Vec::new(),
+                ),
             };
             let first = m.defaults.len() as u32;
             m.defaults.extend_from_slice(weights);
@@ -193,7 +158,7 @@ impl Morphs {
                 channel,
             });
             m.meshes.push((mesh, k as u32));
-            m.mixed.push(Vec::new());
+            m.mixed.push(inputs);
         }
         if let Some(b) = binding {
             m.clocks = b.placements.clone();
@@ -212,6 +177,49 @@ impl Morphs {
             });
         }
         Ok(m)
+    }
+
+    /// The weight channel of the clip `src`'s placement plays for its node
+    /// (`k` weights), packed; [`STATIC`] where it has none.
+    fn clip_channel(
+        &mut self,
+        scene: &Scene,
+        binding: Option<&Binding>,
+        src: &crate::flat::SlotSource,
+        k: usize,
+        packed: &mut std::collections::HashMap<(u32, u32), u32>,
+    ) -> Result<u32, SceneError> {
+        let clip = binding.map(|b| b.clip_of(src.placement) as u32);
+        let found = clip.and_then(|c| {
+            let clip = &scene.clips[c as usize];
+            clip.weights
+                .iter()
+                .position(|w| w.node == src.node)
+                .map(|i| (c, i as u32, &clip.weights[i]))
+        });
+        Ok(match found {
+            None => STATIC,
+            Some((c, i, w)) => {
+                if binding.is_some_and(Binding::clocks_vary) {
+                    return Err(SceneError::Node {
+                        file: scene.file.clone(),
+                        node: scene.label(src.node),
+                        problem: "its morph weights are animated, which locomotion and travel do not blend yet; play one clip or blend layers".into(),
+                    });
+                }
+                if w.targets != k {
+                    return Err(SceneError::Node {
+                        file: scene.file.clone(),
+                        node: scene.label(src.node),
+                        problem: format!(
+                            "clip {c} animates {} morph weights of its mesh's {k} targets",
+                            w.targets
+                        ),
+                    });
+                }
+                *packed.entry((c, i)).or_insert_with(|| self.pack(c, i, w))
+            }
+        })
     }
 
     /// The layers of `mix` whose clips animate the weights of `src`'s node
