@@ -241,16 +241,7 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
         }
         // What the draw drew.
         if let Some(d) = get("gpu_draw").and_then(|m| m.drawn) {
-            let culled = d.meshes.saturating_sub(d.full + d.simplified + d.impostors);
-            let impostor_error = if shape == crate::bench::Shape::Skinned {
-                "; skinned meshes have no impostors"
-            } else {
-                ""
-            };
-            println!(
-                "{:<7} {:>9}  drawn: {} in full, {} simplified, {} impostors, {culled} culled of {} placements; {} triangles{impostor_error}",
-                "", "", d.full, d.simplified, d.impostors, d.meshes, d.triangles
-            );
+            print_drawn(shape, &d);
         }
         // Blended layers beside one clip.
         if get("gpu_blend").is_some() {
@@ -304,4 +295,18 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
             );
         }
     }
+}
+
+/// A `gpu_draw` frame's placements by class, and its triangles.
+fn print_drawn(shape: crate::bench::Shape, d: &crate::bench::DrawnCounts) {
+    let culled = d.meshes.saturating_sub(d.full + d.simplified + d.impostors);
+    let impostor_error = if shape == crate::bench::Shape::Skinned {
+        "; skinned meshes have no impostors"
+    } else {
+        ""
+    };
+    println!(
+        "{:<7} {:>9}  drawn: {} in full, {} simplified, {} impostors, {culled} culled of {} placements; {} triangles{impostor_error}",
+        "", "", d.full, d.simplified, d.impostors, d.meshes, d.triangles
+    );
 }

@@ -71,12 +71,13 @@ const VERTEX_READBACK: u64 = 1 << 30;
 /// The drawn primitives whose vertices are checked: those of every
 /// `k`-th placement, `k` the smallest that keeps at most `limit`
 /// placements (or, without one, a readback within [`VERTEX_READBACK`]);
-/// and a line saying so when some are left out.
+/// said on stderr when some are left out.
 fn sampled(
     scene: &Scene,
-    drawn: Vec<skin::DrawnPrimitive>,
+    flat: &crate::flat::Flat,
     limit: Option<u64>,
-) -> (Vec<skin::DrawnPrimitive>, Option<String>) {
+) -> Result<Vec<skin::DrawnPrimitive>, Failure> {
+    let drawn = skin::drawn_primitives(scene, flat)?;
     let placements = drawn
         .iter()
         .filter_map(|d| d.placement)
@@ -94,7 +95,7 @@ fn sampled(
         None => placements,
     };
     if placements <= 1 || keep >= placements {
-        return (drawn, None);
+        return Ok(drawn);
     }
     let k = placements.div_ceil(keep);
     let total = distinct_placements(&drawn);
@@ -109,11 +110,11 @@ fn sampled(
             bytes as f64 / (1u64 << 30) as f64
         ),
     };
-    let line = format!(
+    eprintln!(
         "vertices: checking one placement in {k} ({} of {total} with meshes; {why})",
         distinct_placements(&kept)
     );
-    (kept, Some(line))
+    Ok(kept)
 }
 
 /// How many placements `drawn` draws.
@@ -142,14 +143,7 @@ fn validate(
     // The same against the probabilistic bound.
     let (mut cpu_probable, mut gpu_probable) = (report("cpu-f32"), report("gpu"));
     // Skinned scenes also check every drawn vertex (in the --skinning mode).
-    let (drawn, sampling) = sampled(
-        scene,
-        skin::drawn_primitives(scene, flat)?,
-        how.vertex_placements,
-    );
-    if let Some(line) = &sampling {
-        eprintln!("{line}");
-    }
+    let drawn = sampled(scene, flat, how.vertex_placements)?;
     let skinned = drawn.iter().any(|d| d.skin.is_some());
     let mut vertex_reports = skinned.then(|| vertex_reports(scene, &drawn, mode));
     let mut timing = Timing::default();
