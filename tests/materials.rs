@@ -469,3 +469,48 @@ fn animated_materials_draw_their_value_at_each_time() {
         );
     }
 }
+
+/// Bad material pointers exit 2 naming the file, the animation and the
+/// pointer: a material the file lacks, and keys of the wrong size.
+#[test]
+fn bad_material_pointers_exit_2_naming_the_pointer() {
+    let dir = std::env::temp_dir().join(format!("orrery-bad-materials-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(common::repo(ANIMATED)).unwrap();
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit, &str); 2] = [
+        (
+            "range",
+            |g| {
+                g["animations"][0]["channels"][1]["target"]["extensions"]["KHR_animation_pointer"]
+                    ["pointer"] = "/materials/9/emissiveFactor".into();
+            },
+            "animation 0, pointer \"/materials/9/emissiveFactor\": the file has 4 materials",
+        ),
+        (
+            "size",
+            |g| {
+                // The base colour (4 a key) from the emission's VEC3 keys.
+                let emission = g["animations"][0]["samplers"][1]["output"].clone();
+                g["animations"][0]["samplers"][0]["output"] = emission;
+            },
+            "pointer \"/materials/0/pbrMetallicRoughness/baseColorFactor\": accessor",
+        ),
+    ];
+    for (name, edit, want) in cases {
+        let mut g: serde_json::Value = serde_json::from_str(&text).unwrap();
+        edit(&mut g);
+        let file = dir.join(format!("{name}.gltf"));
+        std::fs::write(&file, serde_json::to_string(&g).unwrap()).unwrap();
+        let (code, out, err) = common::orrery(&["info", file.to_str().unwrap()]);
+        assert_eq!(code, Some(2), "{name}: {out}{err}");
+        assert!(
+            err.contains(&format!("{name}.gltf")) && err.contains(want),
+            "{name}: {err}"
+        );
+        if name == "size" {
+            assert!(err.contains("is not FLOAT with 4 component(s)"), "{err}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

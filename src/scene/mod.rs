@@ -503,9 +503,9 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+    let bytes = std::fs::read(path).map_err(|error| SceneError::Io {
         file: path.to_path_buf(),
-        source,
+        error,
     })?;
     match ext.as_deref() {
         Some("gltf") | Some("glb") => gltf::load_gltf(path, &bytes, options),
@@ -562,10 +562,12 @@ pub struct Skin {
 /// Bad input. Every variant names the file; node problems name the node.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{}: cannot read: {source}", file.display())]
+    // Not a `source`: the message holds it, so a printed chain does not
+    // repeat it.
+    #[error("{}: cannot read: {error}", file.display())]
     Io {
         file: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{}: {message}", file.display())]
     Parse { file: PathBuf, message: String },
