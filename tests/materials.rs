@@ -514,3 +514,17 @@ fn bad_material_pointers_exit_2_naming_the_pointer() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `info` lists each primitive's material as drawn.
+#[test]
+fn info_lists_the_materials() {
+    let (code, out, err) = common::orrery(&["info", FILE]);
+    assert_eq!(code, Some(0), "{err}");
+    for want in [
+        "primitive 0: material 4 — unlit, base (0.200, 0.600, 0.900, 1.000), metallic 1, roughness 1, emissive [0.0, 0.0, 0.0], mask < 0.5; textures: base colour",
+        "primitive 0: material 10 — metallic-roughness, base (0.800, 0.200, 0.200, 1.000), metallic 0, roughness 0.5, emissive [0.0, 0.0, 0.0], opaque, double-sided; textures: none",
+        "metallic 0, roughness 1, emissive [0.0, 0.0, 0.0], opaque; textures: normal",
+    ] {
+        assert!(out.contains(want), "missing {want:?} in:\n{out}");
+    }
+}

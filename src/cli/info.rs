@@ -155,6 +155,7 @@ pub fn write_info(out: &mut dyn Write, scene: &Scene) -> anyhow::Result<()> {
                 )
             }
         )?;
+        write_materials(out, m)?;
         let levels = m.primitives.iter().map(|p| p.lods.len()).max().unwrap_or(0);
         if levels > 0 && m.solid.is_none() {
             let (radius, lods) = (
@@ -505,4 +506,56 @@ fn other_channels(c: &crate::anim::Clip) -> String {
         );
     }
     weights
+}
+
+/// Each glTF-material primitive of `m`: its material as drawn (model,
+/// factors, alpha mode, sides, textures).
+fn write_materials(out: &mut dyn std::io::Write, m: &crate::mesh::Mesh) -> std::io::Result<()> {
+    use crate::mesh::{AlphaMode, Model};
+    for (k, p) in m.primitives.iter().enumerate() {
+        let mat = &p.material;
+        if mat.model == Model::Flat {
+            continue;
+        }
+        let alpha = match mat.alpha {
+            AlphaMode::Opaque => "opaque".to_string(),
+            AlphaMode::Mask(c) => format!("mask < {c}"),
+            AlphaMode::Blend => "blend".to_string(),
+        };
+        let textures: Vec<&str> = [
+            (p.texture.is_some(), "base colour"),
+            (mat.metallic_roughness.is_some(), "metallic-roughness"),
+            (mat.normal.is_some(), "normal"),
+            (mat.occlusion.is_some(), "occlusion"),
+            (mat.emissive_texture.is_some(), "emissive"),
+        ]
+        .into_iter()
+        .filter_map(|(on, name)| on.then_some(name))
+        .collect();
+        let c = p.base_color;
+        writeln!(
+            out,
+            "    primitive {k}: material {} — {}, base ({:.3}, {:.3}, {:.3}, {:.3}), metallic {}, roughness {}, emissive {:?}, {alpha}{}; textures: {}",
+            mat.index.map_or("(default)".to_string(), |i| i.to_string()),
+            if mat.model == Model::Unlit {
+                "unlit"
+            } else {
+                "metallic-roughness"
+            },
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            mat.metallic,
+            mat.roughness,
+            mat.emissive,
+            if p.double_sided { ", double-sided" } else { "" },
+            if textures.is_empty() {
+                "none".to_string()
+            } else {
+                textures.join(", ")
+            }
+        )?;
+    }
+    Ok(())
 }
