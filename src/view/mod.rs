@@ -31,6 +31,7 @@ mod panels;
 mod reload;
 mod select;
 mod skeleton;
+mod text;
 mod ui;
 
 use crate::{
