@@ -188,6 +188,8 @@ pub struct Renderer {
     /// at the time last set ([`Renderer::set_material_states`]), written
     /// by every frame's [`record_cull`](Renderer::record_cull).
     materials: Vec<texture::DrawMaterial>,
+    /// The glTF materials among them that animate, each once.
+    animated: Vec<usize>,
     material_updates: std::sync::Mutex<Vec<(u32, texture::GpuMaterial)>>,
     solid_pipeline: vk::Pipeline,
     grid_pipeline: vk::Pipeline,
@@ -397,6 +399,12 @@ impl Renderer {
             mesh_blend_pipeline: vk::Pipeline::null(),
             skinned_blend_pipeline: vk::Pipeline::null(),
             textures: texture::Textures::null(),
+            animated: {
+                let mut a: Vec<usize> = materials.iter().filter_map(|m| m.material.index).collect();
+                a.sort_unstable();
+                a.dedup();
+                a
+            },
             materials: materials.clone(),
             material_updates: std::sync::Mutex::new(Vec::new()),
             solid_pipeline: vk::Pipeline::null(),
@@ -430,15 +438,8 @@ impl Renderer {
 
     /// The glTF materials whose animation the draws follow
     /// ([`crate::scene::Scene::material_animated`]), each once.
-    pub fn animated_materials(&self) -> Vec<usize> {
-        let mut out: Vec<usize> = self
-            .materials
-            .iter()
-            .filter_map(|m| m.material.index)
-            .collect();
-        out.sort_unstable();
-        out.dedup();
-        out
+    pub fn animated_materials(&self) -> &[usize] {
+        &self.animated
     }
 
     /// From the next frame recorded on, draws each animated glTF material
