@@ -703,3 +703,41 @@ fn animated_weights_blend_under_a_crossfade() {
     ]);
     assert_eq!(code, Some(0), "validate under the crossfade:\n{out}{err}");
 }
+
+/// Blended weights past one `vkCmdUpdateBuffer` (65,536 bytes): 2,100
+/// MorphStressTest placements × 8 weights × 4 bytes, mid-crossfade. The
+/// sampled placements reach past the first 64 KiB of weights (one in 36,
+/// up to placement 2,088), and their GPU vertices match f64 under the
+/// validation layer.
+#[test]
+fn blended_weights_past_one_update_reach_the_gpu() {
+    if common::gpu_skipped("morph weights past 64 KiB") {
+        return;
+    }
+    let o = common::orrery_output(
+        &[
+            "--instances",
+            "2100",
+            "validate",
+            "scenes/gltf/khronos/MorphStressTest/glTF-Binary/MorphStressTest.glb",
+            "--crossfade",
+            "TheWave:Pulse:1:0.5",
+            "--time",
+            "1.25",
+            "--vertex-placements",
+            "60",
+        ],
+        true,
+    );
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(0), "{out}{err}");
+    assert!(common::validated(&err), "{err}");
+    assert!(
+        err.contains("checking one placement in 36 (58 of 2100"),
+        "{err}"
+    );
+    assert!(out.contains("gpu vertices: PASS"), "{out}");
+}
