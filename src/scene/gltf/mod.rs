@@ -173,7 +173,7 @@ pub(crate) fn load_gltf(
 
 /// A parsed document, a GLB's binary chunk and the camera pointers taken
 /// out of its animations.
-type Parsed = (gltf::Document, Option<Vec<u8>>, Vec<pointer::CameraPointer>);
+type Parsed = (gltf::Document, Option<Vec<u8>>, Vec<pointer::TakenPointer>);
 
 /// The roots shown, and the chosen scene with the file's scene count.
 type SceneRoots = (Vec<u32>, Option<(usize, usize)>);

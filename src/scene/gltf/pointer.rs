@@ -33,7 +33,7 @@ const EXTENSION: &str = "KHR_animation_pointer";
 
 /// A camera or material pointer channel taken out of animation
 /// `animation`.
-pub(super) struct CameraPointer {
+pub(super) struct TakenPointer {
     animation: usize,
     sampler: usize,
     target: Taken,
@@ -59,7 +59,7 @@ pub(super) fn take_pointers(
     file: &Path,
     value: &mut serde_json::Value,
     warnings: &mut Vec<String>,
-) -> Vec<CameraPointer> {
+) -> Vec<TakenPointer> {
     if let Some(req) = value
         .get_mut("extensionsRequired")
         .and_then(|r| r.as_array_mut())
@@ -94,7 +94,7 @@ pub(super) fn take_pointers(
                     true
                 }
                 (Some(Target::Taken(target)), Some(s)) => {
-                    cameras.push(CameraPointer {
+                    cameras.push(TakenPointer {
                         animation: a,
                         sampler: s as usize,
                         target,
@@ -172,7 +172,7 @@ pub(super) fn read_pointer_channels(
     file: &Path,
     document: &gltf::Document,
     buffers: &[gltf::buffer::Data],
-    pointers: Vec<CameraPointer>,
+    pointers: Vec<TakenPointer>,
     cameras: &[SceneCamera],
     warnings: &mut Vec<String>,
 ) -> Result<PointerChannels, SceneError> {
