@@ -96,6 +96,28 @@ struct MeshOut {
     @location(3) uv: vec2<f32>,
 }
 
+// The tangent pipelines' (primitives with TANGENTs and a normal map): as
+// MeshOut, with the world tangent and its bitangent sign.
+struct MeshTangentOut {
+    @builtin(position) position: vec4<f32>,
+    @location(0) normal: vec3<f32>,
+    @location(1) color: vec4<f32>,
+    @location(2) world: vec3<f32>,
+    @location(3) uv: vec2<f32>,
+    @location(4) tangent: vec4<f32>,
+}
+
+fn with_tangent(o: MeshOut, t: vec4<f32>) -> MeshTangentOut {
+    return MeshTangentOut(o.position, o.normal, o.color, o.world, o.uv, t);
+}
+
+// A tangent placed by `w`: its direction by L (a tangent is a surface
+// vector, as an edge is), its sign kept: B = w·N×T still holds with the
+// cofactor normal, mirrored or not, as (Lt)×(Lb) = cof(L)(t×b).
+fn place_tangent(w: Affine, t: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(dot(w.r0.xyz, t.xyz), dot(w.r1.xyz, t.xyz), dot(w.r2.xyz, t.xyz), t.w);
+}
+
 // The first vec4 of the visible entry that copy `copy` of `instance` draws,
 // and whether that copy is past the list's end.
 fn mesh_entry(instance: u32, copy: u32) -> vec2<u32> {
@@ -109,6 +131,21 @@ fn mesh_entry(instance: u32, copy: u32) -> vec2<u32> {
     return vec2<u32>(entry * 4u, u32(k >= count));
 }
 
+// The world of the placement that copy `copy` of `instance` draws, its
+// tint, and whether that copy is past the list's end.
+struct Placed {
+    w: Affine,
+    tint: u32,
+    past_end: bool,
+}
+
+fn mesh_placed(instance: u32, copy: u32) -> Placed {
+    let entry = mesh_entry(instance, copy);
+    let e = entry.x;
+    let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
+    return Placed(w, bitcast<u32>(entries[e + 3u].x), entry.y != 0u);
+}
+
 @vertex
 fn vs_mesh(
     @location(0) p: vec3<f32>,
@@ -118,11 +155,22 @@ fn vs_mesh(
     @location(5) uv: vec2<f32>,
     @builtin(instance_index) instance: u32,
 ) -> MeshOut {
-    let entry = mesh_entry(instance, copy);
-    let e = entry.x;
-    let w = Affine(entries[e], entries[e + 1u], entries[e + 2u]);
-    let tint = bitcast<u32>(entries[e + 3u].x);
-    return place(w, p, n, c, uv, tint, entry.y != 0u);
+    let m = mesh_placed(instance, copy);
+    return place(m.w, p, n, c, uv, m.tint, m.past_end);
+}
+
+@vertex
+fn vs_mesh_tangent(
+    @location(0) p: vec3<f32>,
+    @location(1) n: vec3<f32>,
+    @location(2) c: vec4<f32>,
+    @location(3) copy: u32,
+    @location(5) uv: vec2<f32>,
+    @location(6) t: vec4<f32>,
+    @builtin(instance_index) instance: u32,
+) -> MeshTangentOut {
+    let m = mesh_placed(instance, copy);
+    return with_tangent(place(m.w, p, n, c, uv, m.tint, m.past_end), place_tangent(m.w, t));
 }
 
 // vs_skinned: as vs_mesh, placed by the vertex's blend of its placement's
@@ -133,16 +181,21 @@ fn vs_mesh(
 // from the placement's bounds), and pc.solid's bits (first vertex record
 // of the primitive, joints of its skin, blend mode, 1 where it has
 // influences 5-8 | its morph targets << 1).
-@vertex
-fn vs_skinned(
-    @location(0) p: vec3<f32>,
-    @location(1) n: vec3<f32>,
-    @location(2) c: vec4<f32>,
-    @location(3) copy: u32,
-    @location(4) source: u32,
-    @location(5) uv: vec2<f32>,
-    @builtin(instance_index) instance: u32,
-) -> MeshOut {
+// A skinned vertex: its blended matrix, morphed position and normal, tint,
+// whether its copy is past the list's end, and what morph_tangent needs:
+// its record, its first morph weight and its targets (0: not morphed).
+struct Skinned {
+    w: Affine,
+    p: vec3<f32>,
+    n: vec3<f32>,
+    tint: u32,
+    past_end: bool,
+    rec: u32,
+    weights: u32,
+    targets: u32,
+}
+
+fn skinned_vertex(p: vec3<f32>, n: vec3<f32>, copy: u32, source: u32, instance: u32) -> Skinned {
     let entry = mesh_entry(instance, copy);
     let e = entry.x;
     let tail = bitcast<vec4<u32>>(entries[e + 3u]);
@@ -156,14 +209,65 @@ fn vs_skinned(
         bitcast<u32>(pc.solid.z),
         (bits & 1u) != 0u,
     );
-    let targets = bits >> 1u;
+    var targets = bits >> 1u;
     var pm = p;
     var nm = n;
     if targets > 0u && tail.z != 0xffffffffu {
         pm = morph_position(p, rec, tail.z, targets);
         nm = morph_normal(n, rec, tail.z, targets);
+    } else {
+        targets = 0u;
     }
-    return place(w, pm, nm, c, uv, tail.x, entry.y != 0u);
+    return Skinned(w, pm, nm, tail.x, entry.y != 0u, rec, tail.z, targets);
+}
+
+// The tangent after the morph targets: a primitive with tangents stores,
+// after its vertex's position and normal deltas, one tangent delta per
+// target (src/gpu/skin/mod.rs vertex_records).
+fn morph_tangent(t: vec3<f32>, rec: u32, weights: u32, k: u32) -> vec3<f32> {
+    var m = t;
+    let first = skin_records[rec].w + 2u * k;
+    for (var j = 0u; j < k; j++) {
+        let w = morph_weights[weights + j];
+        if w != 0.0 {
+            m = m + deltas[first + j].xyz * w;
+        }
+    }
+    return m;
+}
+
+@vertex
+fn vs_skinned(
+    @location(0) p: vec3<f32>,
+    @location(1) n: vec3<f32>,
+    @location(2) c: vec4<f32>,
+    @location(3) copy: u32,
+    @location(4) source: u32,
+    @location(5) uv: vec2<f32>,
+    @builtin(instance_index) instance: u32,
+) -> MeshOut {
+    let s = skinned_vertex(p, n, copy, source, instance);
+    return place(s.w, s.p, s.n, c, uv, s.tint, s.past_end);
+}
+
+@vertex
+fn vs_skinned_tangent(
+    @location(0) p: vec3<f32>,
+    @location(1) n: vec3<f32>,
+    @location(2) c: vec4<f32>,
+    @location(3) copy: u32,
+    @location(4) source: u32,
+    @location(5) uv: vec2<f32>,
+    @location(6) t: vec4<f32>,
+    @builtin(instance_index) instance: u32,
+) -> MeshTangentOut {
+    let s = skinned_vertex(p, n, copy, source, instance);
+    var tm = t.xyz;
+    if s.targets > 0u {
+        tm = morph_tangent(t.xyz, s.rec, s.weights, s.targets);
+    }
+    let out = place(s.w, s.p, s.n, c, uv, s.tint, s.past_end);
+    return with_tangent(out, place_tangent(s.w, vec4<f32>(tm, t.w)));
 }
 
 // A placement's tint multiplies its colour; a tint whose alpha byte is 1
@@ -202,10 +306,22 @@ fn place(
     return out;
 }
 
+// The unit vector from `world` towards the viewer: towards the eye under a
+// perspective projection; under an orthographic one (clip w independent of
+// the point: row 3 of view_proj is (0, 0, 0, 1)) the constant direction
+// against which depth (row 2) decreases.
+fn toward_viewer(world: vec3<f32>) -> vec3<f32> {
+    let m = pc.view_proj;
+    if m[0].w == 0.0 && m[1].w == 0.0 && m[2].w == 0.0 {
+        return -normalize(vec3<f32>(m[0].z, m[1].z, m[2].z));
+    }
+    return normalize(pc.eye.xyz - world);
+}
+
 // Lit colour of a surface point `world` with unit normal `n`.
 fn shade(n: vec3<f32>, world: vec3<f32>, color: vec4<f32>) -> vec4<f32> {
     let l = normalize(LIGHT.xyz);
-    let v = normalize(pc.eye.xyz - world);
+    let v = toward_viewer(world);
     let diffuse = max(dot(n, l), 0.0);
     let h = normalize(l + v);
     let specular = pow(max(dot(n, h), 0.0), 48.0) * 0.25;
@@ -245,7 +361,7 @@ fn shade_pbr(
     emitted: vec3<f32>,
 ) -> vec3<f32> {
     let l = normalize(LIGHT.xyz);
-    let v = normalize(pc.eye.xyz - world);
+    let v = toward_viewer(world);
     let h = normalize(l + v);
     let nl = max(dot(n, l), 0.0);
     let nv = max(dot(n, v), 1e-4);
@@ -267,11 +383,13 @@ fn shade_pbr(
     return brdf * (RADIANCE * nl) + indirect + emitted;
 }
 
-// The normal map's normal: the tangent frame from the derivatives of the
-// position and coordinates (the glTF Sample Viewer's, for primitives
-// without tangents), on the side the fragment faces.
+// The normal map's normal, on the side the fragment faces: the tangent
+// frame of the vertex's TANGENT (`tangent.w` ±1, B = w·N×T, glTF §3.7.2.1)
+// where it has one (w ≠ 0), else from the derivatives of the position and
+// coordinates (the glTF Sample Viewer's, for primitives without tangents).
 fn mapped_normal(
     normal: vec3<f32>,
+    tangent: vec4<f32>,
     front: bool,
     texel: vec3<f32>,
     scale: f32,
@@ -279,14 +397,19 @@ fn mapped_normal(
     duv: mat2x2<f32>,
 ) -> vec3<f32> {
     var ng = normalize(normal);
-    let det = duv[0].x * duv[1].y - duv[1].x * duv[0].y;
-    let t0 = (duv[1].y * dp[0] - duv[0].y * dp[1]) * sign(det);
+    var t0 = tangent.xyz;
+    var handed = sign(tangent.w);
+    if tangent.w == 0.0 {
+        let det = duv[0].x * duv[1].y - duv[1].x * duv[0].y;
+        t0 = (duv[1].y * dp[0] - duv[0].y * dp[1]) * sign(det);
+        handed = 1.0;
+    }
     var t = t0 - ng * dot(ng, t0);
     if !(dot(t, t) > 1e-30) {
         return select(-ng, ng, front);
     }
     t = normalize(t);
-    var b = cross(ng, t);
+    var b = cross(ng, t) * handed;
     if !front {
         t = -t;
         b = -b;
@@ -298,6 +421,18 @@ fn mapped_normal(
 
 @fragment
 fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    return mesh_fragment(in, vec4<f32>(0.0), front);
+}
+
+@fragment
+fn fs_mesh_tangent(in: MeshTangentOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let m = MeshOut(in.position, in.normal, in.color, in.world, in.uv);
+    return mesh_fragment(m, in.tangent, front);
+}
+
+// A mesh fragment's colour; `tangent` is its interpolated TANGENT (w 0
+// where it has none).
+fn mesh_fragment(in: MeshOut, tangent: vec4<f32>, front: bool) -> vec4<f32> {
     // Every texture and derivative first, in uniform control flow.
     let uv = vec2<f32>(dot(material.uv0.xyz, vec3<f32>(in.uv, 1.0)), dot(material.uv1.xyz, vec3<f32>(in.uv, 1.0)));
     var base = in.color * material.base * textureSample(base_texture, base_sampler, uv);
@@ -329,7 +464,7 @@ fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4
         return shade(n, in.world, base);
     }
     if material.flags.z != 0u {
-        n = mapped_normal(in.normal, front, texel, material.factors.z, dp, duv);
+        n = mapped_normal(in.normal, tangent, front, texel, material.factors.z, dp, duv);
     }
     let metallic = clamp(material.factors.x * mr.b, 0.0, 1.0);
     let roughness = clamp(material.factors.y * mr.g, 0.0, 1.0);

@@ -10,6 +10,11 @@ use std::f32::consts::{PI, TAU};
 pub struct Primitive {
     pub positions: Vec<[f32; 3]>,
     pub normals: Vec<[f32; 3]>,
+    /// glTF `TANGENT`: per vertex a unit tangent (xyz, along +u of the
+    /// normal texture's coordinates) and the bitangent's sign (w = ±1,
+    /// `B = w·N×T`); empty where the file gives none (or no normals), and
+    /// a normal map then takes its frame from derivatives.
+    pub tangents: Vec<[f32; 4]>,
     /// Per-vertex colour (linear RGBA), multiplied by `base_color`.
     pub colors: Vec<[f32; 4]>,
     pub indices: Vec<u32>,
@@ -181,11 +186,12 @@ impl Material {
 }
 
 /// One morph target: per vertex, the displacement of its position and
-/// (empty where the file gives none) of its normal.
+/// (empty where the file gives none) of its normal and its tangent.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MorphTarget {
     pub positions: Vec<[f32; 3]>,
     pub normals: Vec<[f32; 3]>,
+    pub tangents: Vec<[f32; 3]>,
 }
 
 /// One simplified level of a primitive: a subset of its vertices in fewer
@@ -475,7 +481,10 @@ impl Primitive {
 
     /// Whether every vertex has a normal and a colour.
     pub fn is_complete(&self) -> bool {
-        self.normals.len() == self.positions.len() && self.colors.len() == self.positions.len()
+        let n = self.positions.len();
+        self.normals.len() == n
+            && self.colors.len() == n
+            && (self.tangents.is_empty() || self.tangents.len() == n)
     }
 
     /// Fills missing normals with flat ones (one normal per triangle, the
@@ -507,6 +516,8 @@ impl Primitive {
                 }
             }
             self.indices = (0..p.len() as u32).collect();
+            // Without normals glTF ignores tangents (§3.7.2.1).
+            self.tangents.clear();
             self.positions = p;
             self.normals = n;
             self.colors = c;
@@ -519,6 +530,9 @@ impl Primitive {
         }
         if self.colors.len() != self.positions.len() {
             self.colors = vec![[1.0; 4]; self.positions.len()];
+        }
+        if self.tangents.len() != self.positions.len() {
+            self.tangents.clear();
         }
         self
     }
@@ -548,6 +562,7 @@ fn solid(
         colors: vec![[1.0; 4]; positions.len()],
         positions,
         normals,
+        tangents: vec![],
         indices,
         base_color: color,
         double_sided: false,

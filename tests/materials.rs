@@ -4,7 +4,8 @@
 //! case — metallic-roughness dielectric and metal, emissive (factor,
 //! texture and `KHR_materials_emissive_strength`), `KHR_materials_unlit`,
 //! MASK, BLEND over an opaque quad, two BLEND quads listed near-first, a
-//! normal map, an occlusion map and a double-sided quad seen from behind.
+//! normal map, an occlusion map and a double-sided quad seen from behind;
+//! below them, normal maps framed by `TANGENT`s, one morphed.
 //! Each quad's centre pixel is checked against the glTF specification's
 //! BRDF (Appendix B) evaluated here in f64 under orrery's light, and the
 //! blends against hand-computed compositing; `--shading flat` keeps the
@@ -62,14 +63,14 @@ impl Surface {
     }
 }
 
-/// glTF metallic-roughness at world point `p` seen from `eye`, in linear
-/// RGB: Schlick Fresnel, GGX, height-correlated Smith visibility under the
-/// directional light; the sky ambient with Karis's analytic environment
-/// BRDF, times occlusion; plus emission.
-fn pbr(s: &Surface, p: DVec3, eye: DVec3) -> DVec3 {
+/// glTF metallic-roughness seen from the unit direction `v` (towards the
+/// viewer: under the files' orthographic cameras, +Z at every point), in
+/// linear RGB: Schlick Fresnel, GGX, height-correlated Smith visibility
+/// under the directional light; the sky ambient with Karis's analytic
+/// environment BRDF, times occlusion; plus emission.
+fn pbr(s: &Surface, v: DVec3) -> DVec3 {
     let pi = std::f64::consts::PI;
     let l = DVec3::new(LIGHT[0], LIGHT[1], LIGHT[2]).normalize();
-    let v = (eye - p).normalize();
     let h = (l + v).normalize();
     let n = s.n;
     let (nl, nv, nh, vh) = (
@@ -142,9 +143,14 @@ fn render_file(file: &str, extra: &[&str], name: &str) -> Vec<u8> {
     buf
 }
 
-/// Pixel `x` of row 50 (a quad's centre row).
+/// Pixel `x` of row 50 (the first row of quads' centre row).
 fn pixel(img: &[u8], x: u32) -> [u8; 3] {
-    let i = 4 * (50 * SIZE.0 + x) as usize;
+    pixel_in(img, x, 50)
+}
+
+/// Pixel `x` of row `row`; row 84 is the second row of quads' centre row.
+fn pixel_in(img: &[u8], x: u32, row: u32) -> [u8; 3] {
+    let i = 4 * (row * SIZE.0 + x) as usize;
     [img[i], img[i + 1], img[i + 2]]
 }
 
@@ -152,16 +158,6 @@ fn pixel(img: &[u8], x: u32) -> [u8; 3] {
 fn background(img: &[u8], x: u32) -> [u8; 3] {
     let i = 4 * (5 * SIZE.0 + x) as usize;
     [img[i], img[i + 1], img[i + 2]]
-}
-
-/// The world point pixel `x` of row 50 shows on the plane z = 0 (the
-/// camera spans x ∈ [−5, 5], y ∈ [−1.25, 1.25] over 400 × 100 pixels).
-fn world_at(x: u32) -> DVec3 {
-    DVec3::new(
-        (x as f64 + 0.5) / SIZE.0 as f64 * 10.0 - 5.0,
-        1.25 - 50.5 / SIZE.1 as f64 * 2.5,
-        0.0,
-    )
 }
 
 /// The centre pixel's column of quad `k` (at x = −4.5 + k).
@@ -243,19 +239,18 @@ fn each_material_shades_as_the_gltf_brdf_gives() {
         return;
     }
     let img = render(&[], "pbr");
-    let eye = DVec3::new(0.0, 0.0, 10.0);
-    let at = |k: u32| world_at(column(k));
-    let shaded = |k: u32, s: &Surface| pbr(s, at(k), eye);
+    // The orthographic camera looks down −Z: every point is seen along +Z.
+    let shaded = |s: &Surface| pbr(s, DVec3::Z);
     matches(
         pixel(&img, column(0)),
-        shaded(0, &Surface::dielectric([0.8, 0.2, 0.2], 0.5)),
+        shaded(&Surface::dielectric([0.8, 0.2, 0.2], 0.5)),
         "dielectric",
     );
     let metal = Surface {
         metallic: 1.0,
         ..Surface::dielectric([0.9, 0.8, 0.5], 0.3)
     };
-    matches(pixel(&img, column(1)), shaded(1, &metal), "metal");
+    matches(pixel(&img, column(1)), shaded(&metal), "metal");
     // Emission: factor × strength × the sRGB texel (128, 255, 64).
     let texel = DVec3::new(128.0, 255.0, 64.0) / 255.0;
     let glow = DVec3::new(1.0, 0.5, 0.25)
@@ -269,7 +264,7 @@ fn each_material_shades_as_the_gltf_brdf_gives() {
         emitted: glow,
         ..Surface::dielectric([0.0; 3], 1.0)
     };
-    matches(pixel(&img, column(2)), shaded(2, &emissive), "emissive");
+    matches(pixel(&img, column(2)), shaded(&emissive), "emissive");
     let unlit = DVec3::new(0.2, 0.6, 0.9);
     matches(
         pixel(&img, column(3)),
@@ -306,18 +301,13 @@ fn each_material_shades_as_the_gltf_brdf_gives() {
     );
     // The normal map tilts the normal towards +u = +x by 0.5 rad (the
     // texel as stored: 8 bits a channel).
-    let texel = DVec3::new(
-        (((0.5 + 0.5 * 0.5f64.sin()) * 255.0).round()) / 255.0,
-        128.0 / 255.0,
-        (((0.5 + 0.5 * 0.5f64.cos()) * 255.0).round()) / 255.0,
-    ) * 2.0
-        - DVec3::ONE;
+    let texel = tilt_texel();
     let tilted = Surface {
         n: texel.normalize(),
         ..Surface::dielectric([0.8, 0.8, 0.8], 1.0)
     };
-    matches(pixel(&img, column(7)), shaded(7, &tilted), "normal map");
-    let flat_normal = shaded(7, &Surface::dielectric([0.8, 0.8, 0.8], 1.0));
+    matches(pixel(&img, column(7)), shaded(&tilted), "normal map");
+    let flat_normal = shaded(&Surface::dielectric([0.8, 0.8, 0.8], 1.0));
     let got = decode(pixel(&img, column(7)));
     assert!(
         (got - flat_normal).abs().max_element() > 0.02,
@@ -329,15 +319,90 @@ fn each_material_shades_as_the_gltf_brdf_gives() {
     };
     matches(
         pixel(&img, column(8)),
-        shaded(8, &occluded),
+        shaded(&occluded),
         "occlusion 0 at strength 0.5",
     );
     // Seen from behind, double-sided: the normal flips to face the eye.
     matches(
         pixel(&img, column(9)),
-        shaded(9, &Surface::dielectric([0.8, 0.2, 0.2], 0.5)),
+        shaded(&Surface::dielectric([0.8, 0.2, 0.2], 0.5)),
         "double sided, from behind",
     );
+}
+
+/// The normal map's texel (tangent-space (sin 0.5, 0, cos 0.5) as stored:
+/// 8 bits a channel), unpacked to [−1, 1].
+fn tilt_texel() -> DVec3 {
+    DVec3::new(
+        (((0.5 + 0.5 * 0.5f64.sin()) * 255.0).round()) / 255.0,
+        128.0 / 255.0,
+        (((0.5 + 0.5 * 0.5f64.cos()) * 255.0).round()) / 255.0,
+    ) * 2.0
+        - DVec3::ONE
+}
+
+/// `TANGENT`s give the normal map its frame, not the coordinates'
+/// derivatives: the second row's quads map the same texel as quad 7 of the
+/// first, with the tangent +Y (not the coordinates' +u = +X), and, morphed
+/// at weight 0.5 by a target whose tangent delta is (−1, 1, 0), (½, ½, 0).
+#[test]
+fn tangents_give_the_normal_map_its_frame_and_morph_with_their_targets() {
+    if common::gpu_skipped("tangents") {
+        return;
+    }
+    let img = render(&[], "tangents");
+    let m = tilt_texel();
+    // n = m.x·T + m.y·B + m.z·N, B = w·N×T (w = 1), N = +Z.
+    let mapped = |t: DVec3| {
+        let t = t.normalize();
+        let b = DVec3::Z.cross(t);
+        Surface {
+            n: (t * m.x + b * m.y + DVec3::Z * m.z).normalize(),
+            ..Surface::dielectric([0.8, 0.8, 0.8], 1.0)
+        }
+    };
+    let by_derivatives = pbr(&mapped(DVec3::X), DVec3::Z);
+    for (k, tangent, what) in [
+        (0, DVec3::Y, "TANGENT +Y"),
+        (
+            1,
+            DVec3::new(0.5, 0.5, 0.0),
+            "TANGENT +X morphed by (-1, 1, 0) at 0.5",
+        ),
+    ] {
+        let want = pbr(&mapped(tangent), DVec3::Z);
+        let got = pixel_in(&img, column(k), 84);
+        matches(got, want, what);
+        assert!(
+            (decode(got) - by_derivatives).abs().max_element() > 0.02,
+            "{what}: {got:?} is not the derivatives' frame's {by_derivatives}"
+        );
+    }
+}
+
+/// Under an orthographic camera every point is seen along its axis: the
+/// second row's third quad, glossy and turned to face the half vector of
+/// the light and +Z, shows its highlight's peak all across (a view vector
+/// towards the camera's position, 2.7 units to the side, would lose it).
+#[test]
+fn an_orthographic_camera_sees_every_point_along_its_axis() {
+    if common::gpu_skipped("orthographic view") {
+        return;
+    }
+    let img = render(&[], "orthographic");
+    let l = DVec3::new(LIGHT[0], LIGHT[1], LIGHT[2]).normalize();
+    let glossy = Surface {
+        n: (l + DVec3::Z).normalize(),
+        ..Surface::dielectric([0.1, 0.1, 0.1], 0.4)
+    };
+    let want = pbr(&glossy, DVec3::Z);
+    for x in [column(2) - 8, column(2), column(2) + 8] {
+        matches(
+            pixel_in(&img, x, 84),
+            want,
+            &format!("the highlight at column {x}"),
+        );
+    }
 }
 
 #[test]
@@ -422,8 +487,6 @@ fn animated_materials_draw_their_value_at_each_time() {
     }
     // 400 × 100 pixels over x ∈ [−2, 2], y ∈ [−0.5, 0.5]; quad k at
     // x = −1.5 + k, its centre at column 50 + 100 k.
-    let at = |x: u32| DVec3::new((x as f64 + 0.5) / 100.0 - 2.0, 0.5 - 50.5 / 100.0, 0.0);
-    let eye = DVec3::new(0.0, 0.0, 10.0);
     for (t, colour, glow, cut, texel) in [
         (0.5, [0.75, 0.0, 0.25], 0.0, false, DVec3::X),
         (1.5, [0.25, 0.0, 0.75], 1.0, true, DVec3::Y),
@@ -444,7 +507,7 @@ fn animated_materials_draw_their_value_at_each_time() {
         };
         matches(
             pixel(&img, 150),
-            pbr(&emissive, at(150), eye),
+            pbr(&emissive, DVec3::Z),
             &format!("emission at t = {t}"),
         );
         if cut {
@@ -515,6 +578,40 @@ fn bad_material_pointers_exit_2_naming_the_pointer() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Tangents load as the file writes them (w as its sign), with the morph
+/// target's tangent deltas; a TANGENT accessor of another count than the
+/// positions' exits 2 naming the primitive.
+#[test]
+fn tangents_load_and_a_bad_count_exits_2() {
+    let s = common::load(FILE);
+    let prim = |name: &str| {
+        let m = (s.meshes.iter())
+            .find(|m| m.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("mesh {name}"));
+        m.primitives[0].clone()
+    };
+    assert_eq!(prim("tangent").tangents, vec![[0.0, 1.0, 0.0, 1.0]; 4]);
+    let morphed = prim("morphed tangent");
+    assert_eq!(morphed.tangents, vec![[1.0, 0.0, 0.0, 1.0]; 4]);
+    assert_eq!(morphed.targets[0].tangents, vec![[-1.0, 1.0, 0.0]; 4]);
+    assert!(prim("dielectric").tangents.is_empty());
+    let dir = std::env::temp_dir().join(format!("orrery-bad-tangents-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut g: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(common::repo(FILE)).unwrap()).unwrap();
+    g["accessors"][4]["count"] = 3.into();
+    let file = dir.join("count.gltf");
+    std::fs::write(&file, serde_json::to_string(&g).unwrap()).unwrap();
+    let (code, out, err) = common::orrery(&["info", file.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{out}{err}");
+    assert!(
+        err.contains("count.gltf")
+            && err.contains("mesh 12 primitive 0: has 3 TANGENTs for 4 vertices"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// `info` lists each primitive's material as drawn.
 #[test]
 fn info_lists_the_materials() {
@@ -523,7 +620,8 @@ fn info_lists_the_materials() {
     for want in [
         "primitive 0: material 4 — unlit, base (0.200, 0.600, 0.900, 1.000), metallic 1, roughness 1, emissive [0.0, 0.0, 0.0], mask < 0.5; textures: base colour",
         "primitive 0: material 10 — metallic-roughness, base (0.800, 0.200, 0.200, 1.000), metallic 0, roughness 0.5, emissive [0.0, 0.0, 0.0], opaque, double-sided; textures: none",
-        "metallic 0, roughness 1, emissive [0.0, 0.0, 0.0], opaque; textures: normal",
+        "metallic 0, roughness 1, emissive [0.0, 0.0, 0.0], opaque; textures: normal\n",
+        "metallic 0, roughness 1, emissive [0.0, 0.0, 0.0], opaque; textures: normal (framed by TANGENTs)\n",
     ] {
         assert!(out.contains(want), "missing {want:?} in:\n{out}");
     }

@@ -522,10 +522,15 @@ fn write_materials(out: &mut dyn std::io::Write, m: &crate::mesh::Mesh) -> std::
             AlphaMode::Mask(c) => format!("mask < {c}"),
             AlphaMode::Blend => "blend".to_string(),
         };
+        let tangents = !p.tangents.is_empty();
         let textures: Vec<&str> = [
             (p.texture.is_some(), "base colour"),
             (mat.metallic_roughness.is_some(), "metallic-roughness"),
-            (mat.normal.is_some(), "normal"),
+            (
+                mat.normal.is_some() && tangents,
+                "normal (framed by TANGENTs)",
+            ),
+            (mat.normal.is_some() && !tangents, "normal"),
             (mat.occlusion.is_some(), "occlusion"),
             (mat.emissive_texture.is_some(), "emissive"),
         ]

@@ -91,6 +91,9 @@ pub(super) struct Draw {
     /// farthest first by `centre`, the mean rest-pose world of its
     /// placements' bounding-sphere centres.
     pub(super) blended: bool,
+    /// Mesh and skinned draws of a normal-mapped primitive with `TANGENT`s:
+    /// drawn by the pipelines that read them (vertex binding 1).
+    pub(super) tangents: bool,
     pub(super) centre: [f32; 3],
     /// Impostor draws: the solid's size and kind (`Push::solid`). Skinned
     /// draws: the bits of (first vertex record, joints, blend mode) of the
@@ -136,6 +139,9 @@ impl MeshCull {
 /// impostor quad draw per built-in shape. Pure data, built on the CPU.
 pub(super) struct Batches {
     pub vertices: Vec<Vertex>,
+    /// Per vertex its tangent (zero where its primitive has none): vertex
+    /// binding 1, read by the tangent pipelines only.
+    pub tangents: Vec<[f32; 4]>,
     pub indices: Vec<u32>,
     /// `[slot, tint]` per placement, grouped by mesh.
     pub instance_slots: Vec<[u32; 2]>,
@@ -223,15 +229,21 @@ fn lod_errors(mesh: &Mesh, radius: f32, levels: usize) -> [f32; 4] {
 }
 
 /// Appends `copies` copies of primitive `p`'s vertices (with their source
-/// indices and uvs) and indices, copy `c` numbered `c` in its vertices.
+/// indices, uvs and tangents) and indices, copy `c` numbered `c` in its
+/// vertices.
 fn push_copies(
-    (vertices, indices): (&mut Vec<Vertex>, &mut Vec<u32>),
+    (vertices, tangents, indices): (&mut Vec<Vertex>, &mut Vec<[f32; 4]>, &mut Vec<u32>),
     p: &crate::mesh::Primitive,
     sources: &[u32],
     uvs: &[[f32; 2]],
     copies: usize,
 ) {
     for copy in 0..copies as u32 {
+        if p.tangents.len() == p.positions.len() {
+            tangents.extend_from_slice(&p.tangents);
+        } else {
+            tangents.resize(tangents.len() + p.positions.len(), [0.0; 4]);
+        }
         vertices.extend(
             p.positions
                 .iter()
@@ -286,6 +298,7 @@ fn template(
         color: p.base_color,
         material,
         blended: p.material.alpha == AlphaMode::Blend,
+        tangents: p.material.normal.is_some() && p.tangents.len() == p.positions.len(),
         centre: [0.0; 3],
         solid: match skin {
             Some(d) => [
@@ -349,8 +362,8 @@ impl Batches {
     ) -> Batches {
         let meshes: &[Mesh] = &scene.meshes;
         let (per_mesh, sign) = placements_by_mesh(scene, flat, palette);
-        let (mut vertices, mut indices, mut instance_slots, mut draws, mut culls) =
-            (vec![], vec![], vec![], vec![], vec![]);
+        let (mut vertices, mut tangents, mut indices) = (vec![], vec![], vec![]);
+        let (mut instance_slots, mut draws, mut culls) = (vec![], vec![], vec![]);
         let mut entry_slots: Vec<u32> = Vec::new();
         let mut triangle_count = 0u64;
         let mut materials = vec![DrawMaterial::default()];
@@ -389,7 +402,8 @@ impl Batches {
                         let vertex_offset = vertices.len() as i32;
                         let first_index = indices.len() as u32;
                         let copies = batch_copies(p.positions.len(), slots.len());
-                        push_copies((&mut vertices, &mut indices), p, sources, &uvs, copies);
+                        let out = (&mut vertices, &mut tangents, &mut indices);
+                        push_copies(out, p, sources, &uvs, copies);
                         if level == 0 {
                             triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
                         }
@@ -479,6 +493,7 @@ impl Batches {
         }
         Batches {
             vertices,
+            tangents,
             indices,
             instance_slots,
             entry_slots,
@@ -575,6 +590,11 @@ fn level_geometry(
     };
     let sub = crate::mesh::Primitive {
         positions: pick(&p.positions, &used, n),
+        tangents: if normals.is_empty() {
+            Vec::new()
+        } else {
+            pick(&p.tangents, &used, n)
+        },
         normals,
         colors: pick(&p.colors, &used, n),
         indices,

@@ -49,6 +49,7 @@ pub(super) fn quad_draw(
         color: solid.color,
         material: 0,
         blended: false,
+        tangents: false,
         centre: [0.0; 3],
         solid: [
             solid.size[0],

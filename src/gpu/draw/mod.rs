@@ -150,7 +150,8 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
                 .map(|p| {
                     let copies = batch_copies(p.positions.len(), n);
                     copies
-                        * (p.positions.len() * std::mem::size_of::<Vertex>() + p.indices.len() * 4)
+                        * (p.positions.len() * (std::mem::size_of::<Vertex>() + 16)
+                            + p.indices.len() * 4)
                         + 28
                 })
                 .sum();
@@ -159,6 +160,43 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
         })
         .sum();
     (lists, meshes)
+}
+
+/// The vertex buffer (the vertices, then their tangents from the returned
+/// offset) and the index buffer of a renderer's batches.
+fn geometry_buffers(
+    ctx: &Context,
+    vertices: &[batch::Vertex],
+    tangents: &[[f32; 4]],
+    indices: &[u32],
+) -> Result<(Vec<Buffer>, u64), GpuError> {
+    let tangents_at = std::mem::size_of_val(vertices) as u64;
+    let bytes: Vec<u8> = [
+        bytemuck::cast_slice(vertices),
+        bytemuck::cast_slice(tangents),
+    ]
+    .concat();
+    let buffers = ctx.create_buffers(&[
+        (
+            BufferDesc {
+                name: "vertices",
+                size: bytes.len().max(16) as u64,
+                usage: vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocation::GpuOnly,
+            },
+            Some(&bytes),
+        ),
+        (
+            BufferDesc {
+                name: "indices",
+                size: std::mem::size_of_val(indices).max(16) as u64,
+                usage: vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocation::GpuOnly,
+            },
+            Some(bytemuck::cast_slice(indices)),
+        ),
+    ])?;
+    Ok((buffers, tangents_at))
 }
 
 /// Calls `f(mesh, slot)` for every slot that places a mesh (generated grid
@@ -178,10 +216,10 @@ pub struct Renderer {
     layout: vk::PipelineLayout,
     /// The visible entries and the counters, for the vertex shader.
     set: StorageSet,
-    mesh_pipeline: vk::Pipeline,
-    skinned_pipeline: vk::Pipeline,
-    mesh_blend_pipeline: vk::Pipeline,
-    skinned_blend_pipeline: vk::Pipeline,
+    /// The mesh pipelines, by [`pipelines::mesh_index`] (skinned,
+    /// blended, reading tangents); those reading tangents only where a
+    /// draw does.
+    mesh_pipelines: [vk::Pipeline; 8],
     /// Materials (descriptor set 1 of the mesh pipelines).
     textures: texture::Textures,
     /// The draws' materials, and the uniform records of the animated ones
@@ -197,7 +235,9 @@ pub struct Renderer {
     cull_pipeline: vk::Pipeline,
     finish_pipeline: vk::Pipeline,
     cull_set: StorageSet,
+    /// The vertices, then their tangents (from `tangents_at`).
     vertices: Buffer,
+    tangents_at: u64,
     indices: Buffer,
     /// instances, the two visible lists, counters, draw_counter, indirect.
     buffers: Vec<Buffer>,
@@ -315,6 +355,7 @@ impl Renderer {
         let (indirect, draw_counter) = (batches.indirect(), batches.draw_counter());
         let Batches {
             vertices,
+            tangents,
             indices,
             mut instance_slots,
             mut entry_slots,
@@ -332,31 +373,8 @@ impl Renderer {
             desc
         };
         let none = vk::BufferUsageFlags::empty();
-        let geometry = crate::gpu::Guard::new(
-            ctx,
-            ctx.create_buffers(&[
-                (
-                    BufferDesc {
-                        name: "vertices",
-                        size: std::mem::size_of_val(vertices.as_slice()).max(16) as u64,
-                        usage: vk::BufferUsageFlags::VERTEX_BUFFER
-                            | vk::BufferUsageFlags::TRANSFER_DST,
-                        location: MemoryLocation::GpuOnly,
-                    },
-                    Some(bytemuck::cast_slice(&vertices)),
-                ),
-                (
-                    BufferDesc {
-                        name: "indices",
-                        size: std::mem::size_of_val(indices.as_slice()).max(16) as u64,
-                        usage: vk::BufferUsageFlags::INDEX_BUFFER
-                            | vk::BufferUsageFlags::TRANSFER_DST,
-                        location: MemoryLocation::GpuOnly,
-                    },
-                    Some(bytemuck::cast_slice(&indices)),
-                ),
-            ])?,
-        );
+        let (geometry, tangents_at) = geometry_buffers(ctx, &vertices, &tangents, &indices)?;
+        let geometry = crate::gpu::Guard::new(ctx, geometry);
         let buffers = ctx.create_buffers(&[
             (
                 storage("instance_slots", total * 8, none),
@@ -394,10 +412,7 @@ impl Renderer {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
             set: StorageSet::null(),
-            mesh_pipeline: vk::Pipeline::null(),
-            skinned_pipeline: vk::Pipeline::null(),
-            mesh_blend_pipeline: vk::Pipeline::null(),
-            skinned_blend_pipeline: vk::Pipeline::null(),
+            mesh_pipelines: [vk::Pipeline::null(); 8],
             textures: texture::Textures::null(),
             animated: {
                 let mut a: Vec<usize> = materials.iter().filter_map(|m| m.material.index).collect();
@@ -414,6 +429,7 @@ impl Renderer {
             finish_pipeline: vk::Pipeline::null(),
             cull_set: StorageSet::null(),
             vertices: vertices_buf,
+            tangents_at,
             indices: indices_buf,
             buffers,
             meshes: culls,
@@ -498,11 +514,9 @@ impl Renderer {
         unsafe {
             ctx.device.destroy_pipeline(self.grid_pipeline, None);
             ctx.device.destroy_pipeline(self.solid_pipeline, None);
-            ctx.device.destroy_pipeline(self.skinned_pipeline, None);
-            ctx.device.destroy_pipeline(self.mesh_blend_pipeline, None);
-            ctx.device
-                .destroy_pipeline(self.skinned_blend_pipeline, None);
-            ctx.device.destroy_pipeline(self.mesh_pipeline, None);
+            for p in self.mesh_pipelines {
+                ctx.device.destroy_pipeline(p, None);
+            }
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device
                 .destroy_descriptor_set_layout(self.set_layout, None);

@@ -4,7 +4,9 @@
 
 use ash::vk;
 
-use super::{Backdrop, BackdropUse, CLEAR, INDIRECT, Pass, Push, Renderer, View};
+use super::{
+    Backdrop, BackdropUse, CLEAR, INDIRECT, Pass, Push, Renderer, View, pipelines::mesh_index,
+};
 use crate::gpu::{
     Context,
     image::{Image, aspect_of, color_layers, transition, whole},
@@ -36,7 +38,12 @@ impl Renderer {
             }
             if !self.draws.is_empty() {
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
-                d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
+                d.cmd_bind_vertex_buffers(
+                    cmd,
+                    0,
+                    &[self.vertices.raw, self.vertices.raw],
+                    &[0, self.tangents_at],
+                );
             }
         }
         // The pipeline bound and the visible-list window set 0 was bound at.
@@ -52,7 +59,11 @@ impl Renderer {
         }
         let mut blended: Vec<(f32, usize)> = (self.draws.iter().enumerate())
             .filter(|(_, d)| d.blended)
-            .map(|(i, d)| (glam::Vec3::from(d.centre).distance_squared(view.eye), i))
+            .map(|(i, d)| {
+                // Clip z + w grows with view depth under either projection.
+                let clip = view.view_proj * glam::Vec3::from(d.centre).extend(1.0);
+                (clip.z + clip.w, i)
+            })
             .collect();
         blended.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         for (_, i) in blended {
@@ -71,11 +82,10 @@ impl Renderer {
     ) {
         let d = &ctx.device;
         let draw = &self.draws[i];
-        let handle = match (draw.pipeline, draw.blended) {
-            (Pass::Mesh, false) => self.mesh_pipeline,
-            (Pass::Skinned, false) => self.skinned_pipeline,
-            (Pass::Mesh, true) => self.mesh_blend_pipeline,
-            (Pass::Skinned, true) => self.skinned_blend_pipeline,
+        let handle = match draw.pipeline {
+            Pass::Mesh | Pass::Skinned => {
+                self.mesh_pipelines[mesh_index(draw.pipeline, draw.blended, draw.tangents)]
+            }
             _ => self.solid_pipeline,
         };
         // SAFETY: as for `record_draws`.

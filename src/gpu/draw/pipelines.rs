@@ -40,9 +40,17 @@ pub(super) enum Pass {
     Grid,
 }
 
+/// The index in `Renderer::mesh_pipelines` of the mesh pipeline for
+/// `pass` (`Mesh` or `Skinned`), alpha-blended or not, reading tangents or
+/// not.
+pub(super) fn mesh_index(pass: Pass, blended: bool, tangents: bool) -> usize {
+    4 * usize::from(pass == Pass::Skinned) + 2 * usize::from(blended) + usize::from(tangents)
+}
+
 /// The mesh vertex's attributes (`Vertex`): position, normal, colour,
-/// tint index, uv and, last, the source index that only skinned draws read.
-fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 6] {
+/// tint index, uv, the source index that only skinned draws read and, from
+/// binding 1, the tangent that only the tangent pipelines read.
+fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 7] {
     [
         vk::VertexInputAttributeDescription::default()
             .location(0)
@@ -69,6 +77,11 @@ fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 6] {
             .location(4)
             .format(vk::Format::R32_UINT)
             .offset(44),
+        vk::VertexInputAttributeDescription::default()
+            .binding(1)
+            .location(6)
+            .format(vk::Format::R32G32B32A32_SFLOAT)
+            .offset(0),
     ]
 }
 
@@ -95,20 +108,30 @@ pub(super) fn create_pipeline(
     layout: vk::PipelineLayout,
     color_format: vk::Format,
     samples: u32,
-    pass: Pass,
+    (pass, tangents): (Pass, bool),
 ) -> Result<vk::Pipeline, GpuError> {
-    let ((vs_name, vs), (fs_name, fs)) = match pass {
-        Pass::Mesh | Pass::MeshBlend => (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh")),
-        Pass::Skinned | Pass::SkinnedBlend => {
+    let ((vs_name, vs), (fs_name, fs)) = match (pass, tangents) {
+        (Pass::Mesh | Pass::MeshBlend, false) => {
+            (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh"))
+        }
+        (Pass::Skinned | Pass::SkinnedBlend, false) => {
             (spirv!("draw", "vs_skinned"), spirv!("draw", "fs_mesh"))
         }
+        (Pass::Mesh | Pass::MeshBlend, true) => (
+            spirv!("draw", "vs_mesh_tangent"),
+            spirv!("draw", "fs_mesh_tangent"),
+        ),
+        (Pass::Skinned | Pass::SkinnedBlend, true) => (
+            spirv!("draw", "vs_skinned_tangent"),
+            spirv!("draw", "fs_mesh_tangent"),
+        ),
         // Under MSAA one ray per sample, where the device can shade per sample.
-        Pass::Solid if samples > 1 && ctx.info.sample_shading => (
+        (Pass::Solid, _) if samples > 1 && ctx.info.sample_shading => (
             spirv!("draw", "vs_solid"),
             spirv!("draw", "fs_solid_per_sample"),
         ),
-        Pass::Solid => (spirv!("draw", "vs_solid"), spirv!("draw", "fs_solid")),
-        Pass::Grid => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
+        (Pass::Solid, _) => (spirv!("draw", "vs_solid"), spirv!("draw", "fs_solid")),
+        (Pass::Grid, _) => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
     };
     let mesh = matches!(
         pass,
@@ -133,20 +156,26 @@ pub(super) fn create_pipeline(
             .module(*fs_module)
             .name(&fs_c),
     ];
-    let bindings = [vk::VertexInputBindingDescription::default()
-        .binding(0)
-        .stride(std::mem::size_of::<Vertex>() as u32)
-        .input_rate(vk::VertexInputRate::VERTEX)];
-    let attributes = vertex_attributes();
-    let used = if matches!(pass, Pass::Skinned | Pass::SkinnedBlend) {
-        6
-    } else {
-        5
-    };
+    let bindings = [
+        vk::VertexInputBindingDescription::default()
+            .binding(0)
+            .stride(std::mem::size_of::<Vertex>() as u32)
+            .input_rate(vk::VertexInputRate::VERTEX),
+        vk::VertexInputBindingDescription::default()
+            .binding(1)
+            .stride(16)
+            .input_rate(vk::VertexInputRate::VERTEX),
+    ];
+    let all = vertex_attributes();
+    let skinned = matches!(pass, Pass::Skinned | Pass::SkinnedBlend);
+    let attributes: Vec<_> = (all.iter().enumerate())
+        .filter(|&(i, _)| i < 5 || (i == 5 && skinned) || (i == 6 && tangents))
+        .map(|(_, a)| *a)
+        .collect();
     let vertex_input = if mesh {
         vk::PipelineVertexInputStateCreateInfo::default()
-            .vertex_binding_descriptions(&bindings)
-            .vertex_attribute_descriptions(&attributes[..used])
+            .vertex_binding_descriptions(&bindings[..1 + usize::from(tangents)])
+            .vertex_attribute_descriptions(&attributes)
     } else {
         vk::PipelineVertexInputStateCreateInfo::default()
     };
@@ -272,16 +301,28 @@ impl Renderer {
         )?;
         let pipeline =
             |kind| create_pipeline(ctx, self.layout, self.color_format, self.samples, kind);
-        self.mesh_pipeline = pipeline(Pass::Mesh)?;
-        self.skinned_pipeline = pipeline(Pass::Skinned)?;
-        ctx.set_name(self.skinned_pipeline, "draw skinned meshes");
-        self.mesh_blend_pipeline = pipeline(Pass::MeshBlend)?;
-        self.skinned_blend_pipeline = pipeline(Pass::SkinnedBlend)?;
-        ctx.set_name(self.mesh_blend_pipeline, "draw blended meshes");
-        ctx.set_name(self.skinned_blend_pipeline, "draw blended skinned meshes");
-        self.solid_pipeline = pipeline(Pass::Solid)?;
-        self.grid_pipeline = pipeline(Pass::Grid)?;
-        ctx.set_name(self.mesh_pipeline, "draw meshes");
+        // The tangent pipelines only where a draw reads tangents.
+        let tangents = self.draws.iter().any(|d| d.tangents);
+        for (pass, base, blended, name) in [
+            (Pass::Mesh, Pass::Mesh, false, "draw meshes"),
+            (Pass::MeshBlend, Pass::Mesh, true, "draw blended meshes"),
+            (Pass::Skinned, Pass::Skinned, false, "draw skinned meshes"),
+            (
+                Pass::SkinnedBlend,
+                Pass::Skinned,
+                true,
+                "draw blended skinned meshes",
+            ),
+        ] {
+            for t in [false, true].into_iter().filter(|&t| !t || tangents) {
+                let p = pipeline((pass, t))?;
+                self.mesh_pipelines[mesh_index(base, blended, t)] = p;
+                let named = format!("{name}{}", if t { " with tangents" } else { "" });
+                ctx.set_name(p, &named);
+            }
+        }
+        self.solid_pipeline = pipeline((Pass::Solid, false))?;
+        self.grid_pipeline = pipeline((Pass::Grid, false))?;
         ctx.set_name(self.solid_pipeline, "draw impostors");
         ctx.set_name(self.grid_pipeline, "draw grid");
         self.cull_layout = ctx.create_windowed_layout(

@@ -281,7 +281,7 @@ fn inverse_binds(scene: &Scene) -> (Vec<Affine32>, Vec<u32>) {
 }
 
 /// Refuses a palette, vertex or morph buffer past one storage binding
-/// (`limit`); `vertices`: records, and (vertex, target) deltas.
+/// (`limit`); `vertices`: records, and morph delta vectors.
 fn check_fits(
     limit: u64,
     entries: u64,
@@ -289,7 +289,7 @@ fn check_fits(
     (vertices, deltas): (u64, u64),
 ) -> Result<(), GpuError> {
     for (buffer, unit, items, per) in [
-        ("morph deltas", "vertex targets", deltas, 32),
+        ("morph deltas", "delta vectors", deltas, 16),
         (
             "palette rigid parts",
             "palette entries",
@@ -328,7 +328,8 @@ fn joint_window(w: Window, palette_src: &[[u32; 2]], limit: u64) -> Result<u32, 
 /// Appends `p`'s vertex records: the position and its first morph delta's
 /// index (a vec4), the eight joint indices two a word, the eight weights;
 /// and its morph deltas, per vertex per target a position and a normal
-/// delta (two vec4).
+/// delta (two vec4), then, where it has tangents, per target a tangent
+/// delta (one vec4; `draw.wgsl` `morph_tangent`).
 fn vertex_records(p: &crate::mesh::Primitive, out: &mut Vec<u32>, deltas: &mut Vec<[f32; 4]>) {
     for (v, ((pos, j), w)) in p
         .positions
@@ -344,6 +345,12 @@ fn vertex_records(p: &crate::mesh::Primitive, out: &mut Vec<u32>, deltas: &mut V
             let [a, b, c] = t.normals.get(v).copied().unwrap_or([0.0; 3]);
             deltas.push([x, y, z, 0.0]);
             deltas.push([a, b, c, 0.0]);
+        }
+        if p.tangents.len() == p.positions.len() {
+            for t in &p.targets {
+                let [x, y, z] = t.tangents.get(v).copied().unwrap_or([0.0; 3]);
+                deltas.push([x, y, z, 0.0]);
+            }
         }
         for k in 0..4 {
             out.push((j[2 * k] & 0xffff) | (j[2 * k + 1] << 16));
@@ -488,7 +495,7 @@ impl Skinner {
         // Every other buffer is one storage binding: refuse what does not fit one.
         let fits = (
             (records_data.len() / RECORD_WORDS) as u64,
-            deltas.len() as u64 / 2,
+            deltas.len() as u64,
         );
         let entries = palette_src.len() as u64;
         check_fits(ctx.max_storage_range(), entries, mode, fits)?;

@@ -34,12 +34,12 @@ pub(super) fn one_a_node(
 /// A primitive's morph targets, checked: at most [`MAX_MORPH_TARGETS`],
 /// each delta finite and one a vertex (a missing attribute is zero); normal
 /// deltas are dropped where the primitive has no normals (they are made
-/// flat for drawing).
+/// flat for drawing), tangent deltas where it has no tangents.
 pub(super) fn check_targets(
     file: &Path,
     shown: &str,
     vertices: usize,
-    has_normals: bool,
+    (has_normals, has_tangents): (bool, bool),
     mut targets: Vec<MorphTarget>,
 ) -> Result<Vec<MorphTarget>, SceneError> {
     let err = |message: String| SceneError::Parse {
@@ -53,7 +53,11 @@ pub(super) fn check_targets(
         )));
     }
     for (k, t) in targets.iter_mut().enumerate() {
-        for (what, d) in [("POSITION", &mut t.positions), ("NORMAL", &mut t.normals)] {
+        for (what, d) in [
+            ("POSITION", &mut t.positions),
+            ("NORMAL", &mut t.normals),
+            ("TANGENT", &mut t.tangents),
+        ] {
             if d.is_empty() {
                 continue;
             }
@@ -74,6 +78,9 @@ pub(super) fn check_targets(
         }
         if !has_normals {
             t.normals.clear();
+        }
+        if !has_tangents {
+            t.tangents.clear();
         }
     }
     Ok(targets)

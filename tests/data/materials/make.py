@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Writes materials.gltf: ten 0.8 x 0.8 quads in a row at x = -4.5 .. 4.5
-facing +Z, one material case each, seen by an orthographic camera
-(tests/materials.rs reads each quad's centre pixel). Run from this folder."""
+facing +Z, one material case each, and below them, at y = -0.85, two
+normal-mapped quads with TANGENTs (one morphed), seen by an orthographic
+camera (tests/materials.rs reads each quad's centre pixel). Run from this
+folder."""
 import base64, json, math, struct, zlib
 
 def png(w, h, rgba):
@@ -21,6 +23,14 @@ blob = b"".join(struct.pack("<3f", *p) for p in pos)
 blob += b"".join(struct.pack("<3f", *n) for n in nrm)
 blob += b"".join(struct.pack("<2f", *t) for t in uv)
 blob += struct.pack("<6H", *idx)
+# 4: TANGENT (0, 1, 0, 1): +Y, not the coordinates' +u = +X. 5: TANGENT
+# (1, 0, 0, 1) and 6: a morph target's deltas, position 0 and tangent
+# (-1, 1, 0): at weight 0.5 the tangent is (0.5, 0.5, 0).
+quad_bytes = len(blob)
+blob += b"".join(struct.pack("<4f", 0, 1, 0, 1) for _ in range(4))
+blob += b"".join(struct.pack("<4f", 1, 0, 0, 1) for _ in range(4))
+blob += b"".join(struct.pack("<3f", 0, 0, 0) for _ in range(4))
+blob += b"".join(struct.pack("<3f", -1, 1, 0) for _ in range(4))
 
 tilt = 0.5
 images = [
@@ -43,12 +53,20 @@ gltf = {
         {"buffer": 0, "byteOffset": 48, "byteLength": 48},
         {"buffer": 0, "byteOffset": 96, "byteLength": 32},
         {"buffer": 0, "byteOffset": 128, "byteLength": 12},
+        {"buffer": 0, "byteOffset": 140, "byteLength": 64},
+        {"buffer": 0, "byteOffset": 204, "byteLength": 64},
+        {"buffer": 0, "byteOffset": 268, "byteLength": 48},
+        {"buffer": 0, "byteOffset": 316, "byteLength": 48},
     ],
     "accessors": [
         {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-h, -h, 0], "max": [h, h, 0]},
         {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3"},
         {"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"},
         {"bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR"},
+        {"bufferView": 4, "componentType": 5126, "count": 4, "type": "VEC4"},
+        {"bufferView": 5, "componentType": 5126, "count": 4, "type": "VEC4"},
+        {"bufferView": 6, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [0, 0, 0]},
+        {"bufferView": 7, "componentType": 5126, "count": 4, "type": "VEC3"},
     ],
     "images": [{"uri": u} for u in images],
     "samplers": [nearest],
@@ -67,11 +85,26 @@ gltf = {
         {"name": "normal map", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1], "metallicFactor": 0, "roughnessFactor": 1}, "normalTexture": {"index": 2}},
         {"name": "occlusion", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1], "metallicFactor": 0, "roughnessFactor": 1}, "occlusionTexture": {"index": 3, "strength": 0.5}},
         {"name": "double sided", "doubleSided": True, "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.2, 0.2, 1], "metallicFactor": 0, "roughnessFactor": 0.5}},
+        {"name": "glossy", "pbrMetallicRoughness": {"baseColorFactor": [0.1, 0.1, 0.1, 1], "metallicFactor": 0, "roughnessFactor": 0.4}},
     ],
     "cameras": [{"name": "front", "type": "orthographic", "orthographic": {"xmag": 5, "ymag": 1.25, "znear": 0.1, "zfar": 100}}],
 }
 attrs = {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}
 gltf["meshes"] = [{"name": m["name"], "primitives": [{"attributes": attrs, "indices": 3, "material": i}]} for i, m in enumerate(gltf["materials"])]
+gltf["meshes"][11]["name"] = "glossy"
+gltf["meshes"].append({"name": "tangent", "primitives": [{"attributes": dict(attrs, TANGENT=4), "indices": 3, "material": 8}]})
+gltf["meshes"].append({"name": "morphed tangent", "weights": [0.5], "primitives": [{
+    "attributes": dict(attrs, TANGENT=5), "indices": 3, "material": 8,
+    "targets": [{"POSITION": 6, "TANGENT": 7}]}]})
+light = [0.45, 0.8, 0.35]
+l = [x / math.sqrt(sum(y * y for y in light)) for x in light]
+half = [l[0], l[1], l[2] + 1]
+half = [x / math.sqrt(sum(y * y for y in half)) for x in half]
+# The rotation taking +Z to `half`: about Z x half, by acos(half.z).
+axis = [-half[1], half[0], 0]
+axis = [x / math.sqrt(sum(y * y for y in axis)) for x in axis]
+angle = math.acos(half[2])
+glossy_turn = tuple([x * math.sin(angle / 2) for x in axis] + [math.cos(angle / 2)])
 # (mesh, translation, rotation): the near blended quads come before the
 # far ones, so only sorting draws them in the right order.
 placed = [
@@ -81,6 +114,10 @@ placed = [
     (5, (1.5, 0, 0), None), (7, (1.5, 0, -0.3), None),
     (8, (2.5, 0, 0), None), (9, (3.5, 0, 0), None),
     (10, (4.5, 0, 0), (0, 1, 0, 0)),
+    (12, (-4.5, -0.85, 0), None), (13, (-3.5, -0.85, 0), None),
+    # Facing the half vector of the light and +Z (the orthographic view
+    # direction): its highlight's peak, seen only along the camera's axis.
+    (11, (-2.5, -0.85, 0), glossy_turn),
 ]
 gltf["nodes"] = []
 for mesh, t, r in placed:
@@ -109,10 +146,11 @@ anim_data = [
     floats([0.2, 0.5, 0.8]),                         # 3 cutoff SCALAR
     floats([0, 0, 0.25, 0, 0.5, 0]),                 # 4 offset VEC2
 ]
-blob2 = bytearray(blob)
+# The quad alone (no tangent data).
+blob2 = bytearray(blob[:quad_bytes])
 while len(blob2) % 4:
     blob2 += b"\0"
-views, accessors = list(gltf["bufferViews"]), list(gltf["accessors"])
+views, accessors = list(gltf["bufferViews"][:4]), list(gltf["accessors"][:4])
 kinds = ["SCALAR", "VEC4", "VEC3", "SCALAR", "VEC2"]
 for d, kind in zip(anim_data, kinds):
     views.append({"buffer": 0, "byteOffset": len(blob2), "byteLength": len(d)})
@@ -122,7 +160,7 @@ for d, kind in zip(anim_data, kinds):
         acc["min"], acc["max"] = [0.0], [2.0]
     accessors.append(acc)
     blob2 += d
-first = len(gltf["accessors"])
+first = 4
 unlit = {"KHR_materials_unlit": {}}
 animated = {
     "asset": {"version": "2.0", "generator": "orrery tests/data/materials/make.py"},
