@@ -741,3 +741,72 @@ fn blended_weights_past_one_update_reach_the_gpu() {
     );
     assert!(out.contains("gpu vertices: PASS"), "{out}");
 }
+
+/// A locomotion grid's gaits animate morph weights too
+/// (`tests/data/morph_walker`): each walker's face weight is the lerp of
+/// Walk's (LINEAR 0 → 1 → 0 over 1 s) and Run's (1 → 0.25 → 1 over
+/// 0.5 s) at the clip times and weights its controls give, the mesh's 0.5
+/// filling what they leave, in f64 and f32; `validate` checks the morphed
+/// vertices on the GPU and the CPU against f64.
+#[test]
+fn morph_weights_follow_a_locomotion_blend() {
+    use orrery::bind::{Binding, Keys, mix::MixSpec, morph::Morphs};
+    let file = "tests/data/morph_walker/walkers.ron";
+    let scene = orrery::scene::load(&common::repo(file), &Default::default()).expect(file);
+    let flat = orrery::flat::flatten(&scene);
+    let spec = MixSpec {
+        layers: Vec::new(),
+        mode: orrery::anim::blend::BlendMode::Slerp,
+        locomotion: true,
+    };
+    let (b, _) = Binding::mixed(&scene, &flat, &spec, None, Keys::Full).expect("bind");
+    let morphs = Morphs::new(&scene, &flat, Some(&b)).expect("morphs");
+    assert_eq!(morphs.slots.len(), 12, "one face a walker");
+    let control = &b.travel.as_ref().expect("travellers").control;
+    let n = flat.placement_time.len();
+    let tri = |u: f64| if u < 0.5 { 2.0 * u } else { 2.0 * (1.0 - u) };
+    let walk = |tc: f64| tri(tc.rem_euclid(1.0));
+    let run = |tc: f64| 1.0 - 0.75 * tri(tc.rem_euclid(0.5) / 0.5);
+    for t in [0.3, 1.7, 4.1] {
+        let frame = control.frame(t as f32);
+        let w32 = morphs.weights_f32(Some(&b), t as f32);
+        let mut seen = Vec::new();
+        for (i, slot) in morphs.slots.iter().enumerate() {
+            let p = slot.placement as usize;
+            // Layer 0 is Walk, the slower gait; layer 1 Run.
+            let (ww, wr) = (frame.weight[p], frame.weight[n + p]);
+            let sum = ww + wr;
+            let mut want = (ww * walk(frame.tau[p]) + wr * run(frame.tau[n + p])) / sum;
+            if sum < 1.0 {
+                want += (0.5 - want) * (1.0 - sum);
+            }
+            let (got, bound) = morphs.weights_f64(&scene, &flat, Some(&b), i, t);
+            assert!(
+                (got[0] - want).abs() < 1e-9,
+                "t {t}, placement {p} (Walk {ww} at {}, Run {wr} at {}): f64 weight {}, expected {want}",
+                frame.tau[p],
+                frame.tau[n + p],
+                got[0]
+            );
+            let f32_weight = w32[slot.first as usize] as f64;
+            assert!(
+                (f32_weight - got[0]).abs() <= bound[0],
+                "t {t}, placement {p}: f32 weight {f32_weight} is {:e} from f64 {}, past its bound {:e}",
+                (f32_weight - got[0]).abs(),
+                got[0],
+                bound[0]
+            );
+            seen.push(want);
+        }
+        seen.sort_by(f64::total_cmp);
+        assert!(
+            seen[11] - seen[0] > 0.05,
+            "t {t}: the walkers' weights vary: {seen:?}"
+        );
+    }
+    let (code, out, err) = common::orrery(&["validate", file, "--frames", "0..30", "--fps", "10"]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    for want in ["gpu vertices: PASS", "cpu-f32 vertices: PASS"] {
+        assert!(out.contains(want), "{want:?} missing:\n{out}");
+    }
+}

@@ -5,11 +5,12 @@
 //! from the packed keys as `shaders/morph.wgsl` samples them, with a bound
 //! on the f32 weights' error; packed for the GPU.
 //!
-//! Under blended layers (`--blend`, `--crossfade`, a placement's crossfade)
-//! a slot's weights blend, as a lerp, the layers whose clips animate them
-//! (each at its layer's clock and weight, its mask and joint and placement
-//! factors), the static weights filling what the weights leave, as
-//! [`crate::anim::blend::blend_vector_f64`] blends translations. The f32
+//! Under blended layers (`--blend`, `--crossfade`, a placement's crossfade,
+//! a locomotion grid) a slot's weights blend, as a lerp, the layers whose
+//! clips animate them (each at its layer's clock and weight, or its
+//! placement's controlled clip time and weight, with its mask and joint and
+//! placement factors), the static weights filling what the weights leave,
+//! as [`crate::anim::blend::blend_vector_f64`] blends translations. The f32
 //! blend runs on the CPU and is uploaded each frame (`gpu::skin`).
 
 use bytemuck::{Pod, Zeroable};
@@ -84,13 +85,29 @@ struct MixedInput {
     factor: f32,
 }
 
-/// The blend's mode, and per layer its weight, clock and per-placement
-/// f32 clocks (offset, speed, duration, _; wrap), as the GPU sampler forms
-/// clip times.
-#[derive(Debug, Clone, PartialEq)]
+/// The blend's mode, per layer its weight, clock and per-placement f32
+/// clocks (offset, speed, duration, _; wrap), as the GPU sampler forms
+/// clip times, and a locomotion grid's controls (per placement and layer
+/// a clip time and a weight factor, frame by frame).
+#[derive(Debug, Clone)]
 struct MixedLayers {
     mode: BlendMode,
     layers: Vec<(Weight, Clock, Vec<PlacementClock>)>,
+    control: Option<std::sync::Arc<super::control::Control>>,
+}
+
+/// Layer `l`'s clip time (before the placement's clock) and weight factor
+/// for placement `p` under `control`'s frame at `t`, if a control drives it.
+fn controlled(
+    control: Option<&super::control::Control>,
+    l: usize,
+    p: u32,
+    t: f32,
+) -> Option<(f64, f64)> {
+    let c = control.filter(|c| l < c.layers())?;
+    let f = c.frame(t);
+    let i = l * c.placements + p as usize;
+    Some((f.tau[i], f.weight[i]))
 }
 
 /// A placement's f32 clock as the GPU reads it (offset, speed, duration,
@@ -99,9 +116,8 @@ type PlacementClock = ([f32; 4], Wrap);
 
 impl Morphs {
     /// The morphed slots of `flat` and the weight channels their
-    /// placements' clips hold. Weight channels whose clocks change per
-    /// frame (blended layers, locomotion, travel) are refused: they would
-    /// need the blend's weights too.
+    /// placements' clips hold, or, under blended layers, the layers that
+    /// animate each slot's weights.
     pub fn new(
         scene: &Scene,
         flat: &Flat,
@@ -109,11 +125,10 @@ impl Morphs {
     ) -> Result<Morphs, SceneError> {
         let mut m = Morphs::default();
         let mut packed: std::collections::HashMap<(u32, u32), u32> = Default::default();
-        // Blended layers without per-frame controls blend the weights too.
+        // Blended layers (a locomotion grid's too) blend the weights.
         let mix = binding
-            .filter(|b| b.travel.is_none() && b.maps.is_none())
-            .and_then(|b| b.mix.as_deref())
-            .filter(|x| x.control.is_none());
+            .filter(|b| b.maps.is_none())
+            .and_then(|b| b.mix.as_deref());
         let factors = mix.map(|x| layer_factors(scene, x)).unwrap_or_default();
         for (slot, src) in flat.source.iter().enumerate() {
             let node = &scene.nodes[src.node as usize];
@@ -174,6 +189,7 @@ impl Morphs {
                         (l.spec.weight, l.spec.clock, clocks)
                     })
                     .collect(),
+                control: x.control.clone(),
             });
         }
         Ok(m)
@@ -204,7 +220,7 @@ impl Morphs {
                     return Err(SceneError::Node {
                         file: scene.file.clone(),
                         node: scene.label(src.node),
-                        problem: "its morph weights are animated, which locomotion and travel do not blend yet; play one clip or blend layers".into(),
+                        problem: "its morph weights are animated, and its placements' clocks are remapped per frame without blended layers, which morph weights do not follow".into(),
                     });
                 }
                 if w.targets != k {
@@ -305,12 +321,19 @@ impl Morphs {
         let mut err = vec![0.0f64; k];
         let mut largest = rest.iter().map(|v| v.abs()).collect::<Vec<f64>>();
         for inp in &self.mixed[i] {
-            let layer = &mix.layers[inp.layer as usize];
-            let w = layer.spec.weight.at(t) * inp.factor as f64;
+            let l = inp.layer as usize;
+            let layer = &mix.layers[l];
+            let mut w = layer.spec.weight.at(t) * inp.factor as f64;
+            let tau = match controlled(mix.control.as_deref(), l, m.placement, t as f32) {
+                Some((tau, factor)) => {
+                    w *= factor;
+                    tau
+                }
+                None => layer.spec.clock.at(t),
+            };
             if w == 0.0 {
                 continue;
             }
-            let tau = layer.spec.clock.at(t);
             let (tc, _, clock_err) = layer.binding.placement_clock(flat, m.placement, tau);
             let ch = self.source(scene, inp.channel);
             let (mut v, mut e) = (vec![0.0; k], vec![0.0; k]);
@@ -361,12 +384,17 @@ impl Morphs {
             let rest: Vec<f32> = self.defaults[first..first + k].to_vec();
             let mut sampled: Vec<(f32, Vec<f32>)> = Vec::new();
             for inp in inputs {
-                let (weight, clock, clocks) = &layers.layers[inp.layer as usize];
-                let w = weight.at(t as f64) as f32 * inp.factor;
+                let l = inp.layer as usize;
+                let (weight, clock, clocks) = &layers.layers[l];
+                let (factor, tau) = match controlled(layers.control.as_deref(), l, m.placement, t) {
+                    // As the GPU's blend forms a controlled factor and clock.
+                    Some((tau, f)) => (inp.factor * f as f32, tau as f32),
+                    None => (inp.factor, clock.at(t as f64) as f32),
+                };
+                let w = weight.at(t as f64) as f32 * factor;
                 if w == 0.0 {
                     continue;
                 }
-                let tau = clock.at(t as f64) as f32;
                 let (rec, wrap) = clocks[m.placement as usize];
                 let tc = super::wrap_f32(rec[0] + rec[1] * tau, rec[2], wrap);
                 let ch = &self.channels[inp.channel as usize];
