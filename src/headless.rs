@@ -465,10 +465,9 @@ pub fn scene_camera_frame(
 }
 
 /// Scene camera `camera`'s lens at global `time`: with the animated lens
-/// properties of the clip its slot's placement plays, at that placement's
-/// clip time ([`Scene::lens_at`]); the file's lens under blended layers or
-/// locomotion (whose clocks vary per frame), or where the animated numbers
-/// make the lens invalid (each case warned once).
+/// properties of what its slot's placement plays, its clip or its blended
+/// layers ([`Binding::property_layers`], [`Scene::lens_blended`]); the
+/// file's lens where the animated numbers make it invalid (warned once).
 pub fn scene_lens(
     scene: &Scene,
     flat: &Flat,
@@ -491,16 +490,8 @@ pub fn scene_lens(
             eprintln!("warning: camera {camera}: {why}; drawing its lens as the file sets it");
         }
     };
-    if b.clocks_vary() {
-        warn("its animated lens is not played under blended layers or locomotion");
-        return fixed;
-    }
-    let p = flat.source[slot].placement;
-    let (lens, dropped) = scene.lens_at(
-        camera,
-        Some(b.clip_of(p)),
-        b.placement_clock(flat, p, time).0,
-    );
+    let (mode, layers) = b.property_layers(flat, flat.source[slot].placement, time);
+    let (lens, dropped) = scene.lens_blended(camera, &layers, mode);
     if dropped {
         warn(&format!("its animated lens is invalid at t = {time} s"));
     }
@@ -508,10 +499,9 @@ pub fn scene_lens(
 }
 
 /// Sets the renderer's animated glTF materials (`KHR_animation_pointer`)
-/// to their state at global `time`: the clip and clip time of placement 0
-/// (materials are shared by every placement). Under blended layers or
-/// locomotion, whose clocks vary per frame, they keep the file's values
-/// (warned once).
+/// to their state at global `time`: what placement 0 plays (materials are
+/// shared by every placement), its clip or its blended layers
+/// ([`Binding::property_layers`], [`Scene::material_blended`]).
 pub fn animate_materials(
     scene: &Scene,
     flat: &Flat,
@@ -519,24 +509,14 @@ pub fn animate_materials(
     renderer: &crate::gpu::draw::Renderer,
     time: f64,
 ) {
-    use std::sync::atomic::{AtomicBool, Ordering};
-    static WARNED: AtomicBool = AtomicBool::new(false);
     let Some(b) = binding else {
         return;
     };
     if renderer.animated_materials().is_empty() || b.placements.is_empty() {
         return;
     }
-    if b.clocks_vary() {
-        if !WARNED.swap(true, Ordering::Relaxed) {
-            eprintln!(
-                "warning: animated materials are not played under blended layers or locomotion; drawing them as the file sets them"
-            );
-        }
-        return;
-    }
-    let (clip, clip_time) = (b.clip_of(0), b.placement_clock(flat, 0, time).0);
-    renderer.set_material_states(&|m| scene.material_at(m, Some(clip), clip_time));
+    let (mode, layers) = b.property_layers(flat, 0, time);
+    renderer.set_material_states(&|m| scene.material_blended(m, &layers, mode));
 }
 
 /// Once the frames in flight are done, a compute frame of its own

@@ -411,6 +411,53 @@ fn animation_pointers_play_nodes_as_plain_channels_and_move_lenses() {
         // The plain clip moves no lens.
         assert_eq!(scene.lens_at(2, Some(0), t).0, scene.cameras[2].lens);
     }
+    // Under blended layers a lens number blends as a translation does: a
+    // half-weight layer with the file's value filling the rest (nlerp
+    // normalises it instead, past its threshold of 0.1), two layers at their
+    // own times, and an additive layer's delta from its reference.
+    use orrery::anim::blend::{BlendMode, PropertyLayer};
+    let Lens::Perspective {
+        yfov: file_yfov, ..
+    } = scene.cameras[2].lens
+    else {
+        panic!("camera 2 is perspective");
+    };
+    let layer = |time: f64, weight: f64, reference: Option<(usize, f64)>| PropertyLayer {
+        clip: 1,
+        time,
+        weight,
+        reference,
+    };
+    for (layers, slerp, nlerp, what) in [
+        (
+            vec![layer(0.5, 0.5, None)],
+            0.5 * 0.6 + 0.5 * file_yfov,
+            0.6,
+            "half of 0.6",
+        ),
+        (
+            vec![layer(0.25, 0.5, None), layer(1.0, 0.5, None)],
+            0.55,
+            0.55,
+            "(0.7 + 0.4) / 2",
+        ),
+        (
+            vec![layer(0.5, 1.0, None), layer(1.0, 0.5, Some((1, 0.0)))],
+            0.6 + 0.5 * (0.4 - 0.8),
+            0.6 + 0.5 * (0.4 - 0.8),
+            "0.6 + 0.5 (0.4 - 0.8), additive",
+        ),
+    ] {
+        for (mode, want) in [(BlendMode::Slerp, slerp), (BlendMode::Nlerp, nlerp)] {
+            match scene.lens_blended(2, &layers, mode).0 {
+                Lens::Perspective { yfov, .. } => assert!(
+                    (yfov - want).abs() < 1e-7,
+                    "{what} ({mode:?}): expected yfov {want}, actual {yfov}"
+                ),
+                l => panic!("camera 2 became {l:?}"),
+            }
+        }
+    }
     // Pointers orrery does not animate (tests/materials.rs plays the
     // material ones it does) are skipped with one warning each, naming it.
     assert!(pointed.materials.is_empty());

@@ -535,6 +535,22 @@ fn animated_materials_draw_their_value_at_each_time() {
 
 /// Bad material pointers exit 2 naming the file, the animation and the
 /// pointer: a material the file lacks, and keys of the wrong size.
+/// Under blended layers an animated material blends as a translation does:
+/// the colour quad's base colour at t = 0.5 under `--blend 0:0.5` is half
+/// the clip's (0.75, 0, 0.25) and half the file's (1, 0, 0).
+#[test]
+fn animated_materials_blend_under_layers() {
+    if common::gpu_skipped("blended materials") {
+        return;
+    }
+    let img = render_file(ANIMATED, &["--time", "0.5", "--blend", "0:0.5"], "blended");
+    matches(
+        pixel(&img, 50),
+        DVec3::new(0.875, 0.0, 0.125),
+        "base colour, half the clip's at t = 0.5",
+    );
+}
+
 #[test]
 fn bad_material_pointers_exit_2_naming_the_pointer() {
     let dir = std::env::temp_dir().join(format!("orrery-bad-materials-{}", std::process::id()));

@@ -384,3 +384,68 @@ pub fn add_scale_f32(s: Vec3, w: f32, reference: Vec3, sa: Vec3) -> Vec3 {
         f(s.z, reference.z, sa.z),
     )
 }
+
+/// One clip a blended property (a material's or a lens's number, not a
+/// node's path) plays: its clip time and weight, and for an additive layer
+/// the reference (clip, clip time) its delta is taken against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PropertyLayer {
+    pub clip: usize,
+    pub time: f64,
+    pub weight: f64,
+    pub reference: Option<(usize, f64)>,
+}
+
+impl PropertyLayer {
+    /// One clip at `time`, whole: what a placement without layers plays.
+    pub fn single(clip: usize, time: f64) -> PropertyLayer {
+        PropertyLayer {
+            clip,
+            time,
+            weight: 1.0,
+            reference: None,
+        }
+    }
+}
+
+/// A property's value under `layers`, as translations blend: the normal
+/// layers whose clips animate it (`value(clip, time)`, `None` where a clip
+/// does not) by [`blend_vector_f64`], its static value `rest` filling what
+/// weight they leave; then each additive layer adds `w·(v − v_ref)`, `v_ref`
+/// its reference clip's value at the reference time (the static value
+/// where that clip does not animate it). Values are as long as `rest`.
+pub fn blend_property_f64(
+    mode: BlendMode,
+    layers: &[PropertyLayer],
+    rest: &[f64],
+    value: impl Fn(usize, f64) -> Option<Vec<f64>>,
+) -> Vec<f64> {
+    let normal: Vec<(f64, Vec<f64>)> = (layers.iter())
+        .filter(|l| l.reference.is_none() && l.weight != 0.0)
+        .filter_map(|l| Some((l.weight, value(l.clip, l.time)?)))
+        .collect();
+    let mut out = Vec::with_capacity(rest.len());
+    for j in (0..rest.len()).step_by(3) {
+        let at = |v: &[f64]| {
+            DVec3::from_array(std::array::from_fn(|c| {
+                v.get(j + c).copied().unwrap_or(0.0)
+            }))
+        };
+        let inputs: Vec<(f64, DVec3)> = normal.iter().map(|(w, v)| (*w, at(v))).collect();
+        out.extend_from_slice(&blend_vector_f64(mode, &inputs, at(rest)).to_array());
+    }
+    out.truncate(rest.len());
+    for l in layers.iter().filter(|l| l.weight != 0.0) {
+        let Some((clip, time)) = l.reference else {
+            continue;
+        };
+        let Some(v) = value(l.clip, l.time) else {
+            continue;
+        };
+        let r = value(clip, time).unwrap_or_else(|| rest.to_vec());
+        for (o, (a, b)) in out.iter_mut().zip(v.iter().zip(&r)) {
+            *o += l.weight * (a - b);
+        }
+    }
+    out
+}

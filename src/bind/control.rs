@@ -234,6 +234,17 @@ impl Control {
         self.gaits.len() + self.event_clips.len()
     }
 
+    /// Layer `l`'s clip time (before its clock wraps it) and weight factor
+    /// for placement `p` in the frame at `t`; `None` past the layers.
+    pub fn layer_at(&self, l: usize, p: u32, t: f32) -> Option<(f64, f64)> {
+        if l >= self.layers() {
+            return None;
+        }
+        let f = self.frame(t);
+        let i = l * self.placements + p as usize;
+        Some((f.tau[i], f.weight[i]))
+    }
+
     fn inputs(&self) -> Inputs {
         Inputs {
             factors: self.factors.lock().expect("control factors").clone(),

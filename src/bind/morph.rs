@@ -96,20 +96,6 @@ struct MixedLayers {
     control: Option<std::sync::Arc<super::control::Control>>,
 }
 
-/// Layer `l`'s clip time (before the placement's clock) and weight factor
-/// for placement `p` under `control`'s frame at `t`, if a control drives it.
-fn controlled(
-    control: Option<&super::control::Control>,
-    l: usize,
-    p: u32,
-    t: f32,
-) -> Option<(f64, f64)> {
-    let c = control.filter(|c| l < c.layers())?;
-    let f = c.frame(t);
-    let i = l * c.placements + p as usize;
-    Some((f.tau[i], f.weight[i]))
-}
-
 /// A placement's f32 clock as the GPU reads it (offset, speed, duration,
 /// _) and its clip's wrap.
 type PlacementClock = ([f32; 4], Wrap);
@@ -324,7 +310,11 @@ impl Morphs {
             let l = inp.layer as usize;
             let layer = &mix.layers[l];
             let mut w = layer.spec.weight.at(t) * inp.factor as f64;
-            let tau = match controlled(mix.control.as_deref(), l, m.placement, t as f32) {
+            let tau = match mix
+                .control
+                .as_deref()
+                .and_then(|c| c.layer_at(l, m.placement, t as f32))
+            {
                 Some((tau, factor)) => {
                     w *= factor;
                     tau
@@ -386,11 +376,12 @@ impl Morphs {
             for inp in inputs {
                 let l = inp.layer as usize;
                 let (weight, clock, clocks) = &layers.layers[l];
-                let (factor, tau) = match controlled(layers.control.as_deref(), l, m.placement, t) {
-                    // As the GPU's blend forms a controlled factor and clock.
-                    Some((tau, f)) => (inp.factor * f as f32, tau as f32),
-                    None => (inp.factor, clock.at(t as f64) as f32),
-                };
+                let (factor, tau) =
+                    match (layers.control.as_deref()).and_then(|c| c.layer_at(l, m.placement, t)) {
+                        // As the GPU's blend forms a controlled factor and clock.
+                        Some((tau, f)) => (inp.factor * f as f32, tau as f32),
+                        None => (inp.factor, clock.at(t as f64) as f32),
+                    };
                 let w = weight.at(t as f64) as f32 * factor;
                 if w == 0.0 {
                     continue;

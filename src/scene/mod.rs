@@ -21,6 +21,7 @@ use std::{
 use glam::{DAffine3, DMat4, DQuat, DVec3};
 
 pub use crate::anim::NodeId;
+use crate::anim::blend::{self, BlendMode, PropertyLayer};
 
 /// A node's transform relative to its parent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -390,13 +391,52 @@ impl Scene {
         clip: Option<usize>,
         clip_time: f64,
     ) -> (crate::camera::Lens, bool) {
+        let layers: Vec<PropertyLayer> = clip
+            .map(|c| PropertyLayer::single(c, clip_time))
+            .into_iter()
+            .collect();
+        self.lens_blended(camera, &layers, BlendMode::Slerp)
+    }
+
+    /// Camera `camera`'s lens under blended `layers`: each animated number
+    /// blended as translations are ([`crate::anim::blend::blend_property_f64`]),
+    /// the file's value filling; a number the file leaves unset (an aspect
+    /// ratio, an infinite far plane) is the normal layers' weighted mean.
+    /// Whether the result had to be dropped, as [`Scene::lens_at`].
+    pub fn lens_blended(
+        &self,
+        camera: u32,
+        layers: &[PropertyLayer],
+        mode: BlendMode,
+    ) -> (crate::camera::Lens, bool) {
+        use crate::anim::lens::LensProperty as P;
         let lens = self.cameras[camera as usize].lens;
-        let Some(clip) = clip.and_then(|c| self.clips.get(c)) else {
-            return (lens, false);
-        };
         let mut animated = lens;
-        for l in clip.lenses.iter().filter(|l| l.camera == camera) {
-            animated = gltf::pointer::with(animated, l.property, l.sample(clip_time));
+        for property in [P::Yfov, P::AspectRatio, P::Znear, P::Zfar, P::Xmag, P::Ymag] {
+            let value = |clip: usize, time: f64| {
+                let c = self.clips.get(clip)?;
+                (c.lenses.iter())
+                    .rfind(|l| l.camera == camera && l.property == property)
+                    .map(|l| vec![l.sample(time)])
+            };
+            if !layers.iter().any(|l| value(l.clip, l.time).is_some()) {
+                continue;
+            }
+            let v = match gltf::pointer::get(lens, property) {
+                Some(rest) => blend::blend_property_f64(mode, layers, &[rest], value)[0],
+                None => {
+                    let normal: Vec<(f64, f64)> = (layers.iter())
+                        .filter(|l| l.reference.is_none())
+                        .filter_map(|l| Some((l.weight, value(l.clip, l.time)?[0])))
+                        .collect();
+                    let sum: f64 = normal.iter().map(|x| x.0).sum();
+                    if sum <= 0.0 {
+                        continue;
+                    }
+                    normal.iter().map(|(w, v)| w * v).sum::<f64>() / sum
+                }
+            };
+            animated = gltf::pointer::with(animated, property, v);
         }
         match animated.problem() {
             None => (animated, false),
@@ -421,6 +461,23 @@ impl Scene {
         clip: Option<usize>,
         clip_time: f64,
     ) -> Option<crate::mesh::MaterialState> {
+        let layers: Vec<PropertyLayer> = clip
+            .map(|c| PropertyLayer::single(c, clip_time))
+            .into_iter()
+            .collect();
+        self.material_blended(material, &layers, BlendMode::Slerp)
+    }
+
+    /// glTF material `material` under blended `layers`: each animated
+    /// property blended as translations are
+    /// ([`crate::anim::blend::blend_property_f64`]), the file's value
+    /// filling; `None` as for [`Scene::material_at`].
+    pub fn material_blended(
+        &self,
+        material: usize,
+        layers: &[PropertyLayer],
+        mode: BlendMode,
+    ) -> Option<crate::mesh::MaterialState> {
         use crate::{anim::material::MaterialProperty as P, mesh};
         let p = (self.meshes.iter().flat_map(|m| &m.primitives))
             .find(|p| p.material.index == Some(material))?;
@@ -436,13 +493,39 @@ impl Scene {
         };
         let fixed = p.material.uv_transform.unwrap_or(([0.0; 2], 0.0, [1.0; 2]));
         let mut uv = fixed;
-        let clip = clip.and_then(|c| self.clips.get(c));
-        for c in clip.iter().flat_map(|c| &c.materials) {
-            if c.material as usize != material {
+        for property in [
+            P::BaseColor,
+            P::Emissive,
+            P::AlphaCutoff,
+            P::UvOffset,
+            P::UvRotation,
+            P::UvScale,
+        ] {
+            let value = |clip: usize, time: f64| {
+                let c = self.clips.get(clip)?;
+                (c.materials.iter())
+                    .rfind(|m| m.material as usize == material && m.property == property)
+                    .map(|m| m.sample(time))
+            };
+            if !layers.iter().any(|l| value(l.clip, l.time).is_some()) {
                 continue;
             }
-            let v: Vec<f32> = c.sample(clip_time).into_iter().map(|x| x as f32).collect();
-            match c.property {
+            let rest: Vec<f64> = match property {
+                P::BaseColor => state.base_color.to_vec(),
+                P::Emissive => state.emissive.to_vec(),
+                P::AlphaCutoff => vec![state.cutoff],
+                P::UvOffset => fixed.0.to_vec(),
+                P::UvRotation => vec![fixed.1],
+                P::UvScale => fixed.2.to_vec(),
+            }
+            .into_iter()
+            .map(f64::from)
+            .collect();
+            let v: Vec<f32> = blend::blend_property_f64(mode, layers, &rest, value)
+                .into_iter()
+                .map(|x| x as f32)
+                .collect();
+            match property {
                 P::BaseColor => state.base_color.copy_from_slice(&v[..4]),
                 P::Emissive => state.emissive.copy_from_slice(&v[..3]),
                 P::AlphaCutoff => state.cutoff = v[0],

@@ -17,7 +17,7 @@ use super::{AnimSlot, Binding, GpuTrs, Keys, LocalError, control::Control, trs_t
 use crate::{
     anim::{
         Clip, Wrap,
-        blend::{self, BlendMode, Clock, MAX_LAYERS, Weight},
+        blend::{self, BlendMode, Clock, MAX_LAYERS, PropertyLayer, Weight},
     },
     flat::Flat,
     math::Affine32,
@@ -244,6 +244,50 @@ struct Input<T> {
 }
 
 impl Binding {
+    /// What placement `p` plays at global time `t`, for the properties
+    /// that blend as translations outside the node tree (materials,
+    /// lenses): its one clip at its clip time, or its layers, each at its
+    /// clip time (its clock, or its controlled clip time) and weight (with
+    /// its placement's factor and controlled weight; masks and joint
+    /// weights limit node channels only), and the blend's mode.
+    pub fn property_layers(&self, flat: &Flat, p: u32, t: f64) -> (BlendMode, Vec<PropertyLayer>) {
+        let Some(x) = self.mix.as_deref() else {
+            let time = self.placement_clock(flat, p, t).0;
+            return (
+                BlendMode::Slerp,
+                vec![PropertyLayer::single(self.clip_of(p), time)],
+            );
+        };
+        let layers = (x.layers.iter().enumerate())
+            .map(|(l, layer)| {
+                let spec = &layer.spec;
+                let mut weight = spec.weight.at(t)
+                    * spec
+                        .placement_weights
+                        .as_ref()
+                        .map_or(1.0, |w| w.get(p as usize).copied().unwrap_or(0.0) as f64);
+                let tau = match x
+                    .control
+                    .as_deref()
+                    .and_then(|c| c.layer_at(l, p, t as f32))
+                {
+                    Some((tau, f)) => {
+                        weight *= f;
+                        tau
+                    }
+                    None => spec.clock.at(t),
+                };
+                PropertyLayer {
+                    clip: spec.clip,
+                    time: layer.binding.placement_clock(flat, p, tau).0,
+                    weight,
+                    reference: spec.additive,
+                }
+            })
+            .collect();
+        (x.mode, layers)
+    }
+
     /// Binds the layers of `spec` (at most [`MAX_LAYERS`]) to `flat`: every
     /// placement plays every layer's clip on that layer's clock.
     pub fn mixed(

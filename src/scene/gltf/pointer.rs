@@ -343,6 +343,24 @@ fn key_problem(property: LensProperty, perspective: bool, v: f64) -> Option<Stri
 
 /// `lens` with `property` set to `v` (a property of the other kind of lens
 /// leaves it as it is).
+/// `lens`'s value of `property`, where it has one (an unset aspect ratio,
+/// an infinite far plane, another kind's number: `None`).
+pub(crate) fn get(lens: Lens, property: LensProperty) -> Option<f64> {
+    use LensProperty as P;
+    match (lens, property) {
+        (Lens::Perspective { yfov, .. }, P::Yfov) => Some(yfov),
+        (Lens::Perspective { aspect, .. }, P::AspectRatio) => aspect,
+        (Lens::Perspective { znear, .. } | Lens::Orthographic { znear, .. }, P::Znear) => {
+            Some(znear)
+        }
+        (Lens::Perspective { zfar, .. }, P::Zfar) => zfar,
+        (Lens::Orthographic { zfar, .. }, P::Zfar) => Some(zfar),
+        (Lens::Orthographic { xmag, .. }, P::Xmag) => Some(xmag),
+        (Lens::Orthographic { ymag, .. }, P::Ymag) => Some(ymag),
+        _ => None,
+    }
+}
+
 pub(crate) fn with(mut lens: Lens, property: LensProperty, v: f64) -> Lens {
     use LensProperty as P;
     match (&mut lens, property) {
