@@ -810,3 +810,77 @@ fn morph_weights_follow_a_locomotion_blend() {
         assert!(out.contains(want), "{want:?} missing:\n{out}");
     }
 }
+
+/// An additive layer adds its weights' delta from its reference pose (the
+/// clip at time 0 by default), as ozz adds translations: MorphStressTest's
+/// vertices under `--animation TheWave --additive Pulse:0.5` at 0.9 s are
+/// TheWave's plus half of (Pulse's at 0.9 s less Pulse's at 0), since a
+/// morphed vertex is linear in the weights; on the GPU, the CPU and f64,
+/// and `validate` passes.
+#[test]
+fn an_additive_layer_adds_its_weights_delta() {
+    if common::gpu_skipped("additive morph weights") {
+        return;
+    }
+    let file = "scenes/gltf/khronos/MorphStressTest/glTF-Binary/MorphStressTest.glb";
+    let path = common::repo(file);
+    let t = 0.9;
+    let (base, added, reference0) = (
+        reference(&path, Some("TheWave"), t),
+        reference(&path, Some("Pulse"), t),
+        reference(&path, Some("Pulse"), 0.0),
+    );
+    let mut want: Vec<((u64, u64), Vec<DVec3>)> = base
+        .into_iter()
+        .zip(added.into_iter().zip(reference0))
+        .map(|((k, a), ((_, b), (_, r)))| {
+            (
+                k,
+                a.iter()
+                    .zip(b.iter().zip(&r))
+                    .map(|(a, (b, r))| *a + (*b - *r) * 0.5)
+                    .collect(),
+            )
+        })
+        .collect();
+    want.sort_by_key(|g| g.0);
+    let args = [
+        "--time",
+        "0.9",
+        "--animation",
+        "TheWave",
+        "--additive",
+        "Pulse:0.5",
+    ];
+    for backend in ["gpu", "cpu", "f64"] {
+        let mut got = dump_vertices(file, backend, &args);
+        got.sort_by_key(|g| g.0);
+        assert_eq!(got.len(), want.len(), "{backend}: drawn primitives");
+        for ((key, g), (_, w)) in got.iter().zip(&want) {
+            for (i, (a, b)) in g.iter().zip(w).enumerate() {
+                let d = a.distance(*b);
+                assert!(
+                    d <= 2e-6 * (1.0 + b.length()),
+                    "additive {backend} {key:?} vertex {i}: got {a}, expected {b} (off by {d:e})"
+                );
+            }
+        }
+    }
+    let (code, out, err) = common::orrery(&[
+        "validate",
+        file,
+        "--animation",
+        "TheWave",
+        "--additive",
+        "Pulse:0.5",
+        "--frames",
+        "0..20",
+        "--fps",
+        "10",
+    ]);
+    assert_eq!(
+        code,
+        Some(0),
+        "validate with the additive layer:\n{out}{err}"
+    );
+}

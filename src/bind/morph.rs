@@ -10,7 +10,9 @@
 //! clips animate them (each at its layer's clock and weight, or its
 //! placement's controlled clip time and weight, with its mask and joint and
 //! placement factors), the static weights filling what the weights leave,
-//! as [`crate::anim::blend::blend_vector_f64`] blends translations. The f32
+//! as [`crate::anim::blend::blend_vector_f64`] blends translations; then
+//! each additive layer adds `w·(v − v_ref)` (its reference clip's weights at
+//! the reference time, the static ones where that clip has none). The f32
 //! blend runs on the CPU and is uploaded each frame (`gpu::skin`).
 
 use bytemuck::{Pod, Zeroable};
@@ -83,6 +85,10 @@ struct MixedInput {
     channel: u32,
     /// Its mask, joint and placement factors at the slot.
     factor: f32,
+    /// An additive layer's reference: the weight channel of its reference
+    /// clip ([`STATIC`] where that clip does not animate the slot: the
+    /// static weights are the reference) and the reference clip time.
+    reference: Option<(u32, f64)>,
 }
 
 /// The blend's mode, per layer its weight, clock and per-placement f32
@@ -254,11 +260,25 @@ impl Morphs {
                     w.targets
                 )));
             }
-            if layer.spec.additive.is_some() {
-                return Err(bad(format!(
-                    "its morph weights are animated by the additive layer {l}, and additive layers do not add morph weights yet"
-                )));
-            }
+            let reference = match layer.spec.additive {
+                None => None,
+                Some((rc, rt)) => {
+                    let r = &scene.clips[rc];
+                    let channel = match r.weights.iter().position(|w| w.node == src.node) {
+                        None => STATIC,
+                        Some(j) if r.weights[j].targets != k => {
+                            return Err(bad(format!(
+                                "the additive layer {l}'s reference clip {rc} animates {} morph weights of its mesh's {k} targets",
+                                r.weights[j].targets
+                            )));
+                        }
+                        Some(j) => *packed
+                            .entry((rc as u32, j as u32))
+                            .or_insert_with(|| self.pack(rc as u32, j as u32, &r.weights[j])),
+                    };
+                    Some((channel, rt))
+                }
+            };
             let placement = layer.spec.placement_weights.as_ref().map_or(1.0, |pw| {
                 pw.get(src.placement as usize).copied().unwrap_or(0.0)
             });
@@ -273,6 +293,7 @@ impl Morphs {
                 layer: l as u32,
                 channel,
                 factor,
+                reference,
             });
         }
         Ok(inputs)
@@ -304,6 +325,8 @@ impl Morphs {
             .map(|&w| w as f64)
             .collect();
         let mut layers: Vec<(f64, Vec<f64>)> = Vec::new();
+        // Additive layers: weight, value and its reference value.
+        let mut added: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
         let mut err = vec![0.0f64; k];
         let mut largest = rest.iter().map(|v| v.abs()).collect::<Vec<f64>>();
         for inp in &self.mixed[i] {
@@ -329,6 +352,20 @@ impl Morphs {
             let (mut v, mut e) = (vec![0.0; k], vec![0.0; k]);
             ch.sample_f64(tc, &mut v);
             ch.error_f32(tc, clock_err, &mut e);
+            if let Some((rc, rt)) = inp.reference {
+                let (mut r, mut re) = (rest.clone(), vec![0.0; k]);
+                if rc != STATIC {
+                    let ch = self.source(scene, rc);
+                    ch.sample_f64(rt, &mut r);
+                    ch.error_f32(rt, U * rt.abs(), &mut re);
+                }
+                for j in 0..k {
+                    err[j] +=
+                        w.abs() * (e[j] + re[j]) + 4.0 * U * w.abs() * (v[j].abs() + r[j].abs());
+                }
+                added.push((w, v, r));
+                continue;
+            }
             for j in 0..k {
                 err[j] = err[j].max(e[j]);
                 largest[j] = largest[j].max(v[j].abs());
@@ -336,7 +373,7 @@ impl Morphs {
             layers.push((w, v));
         }
         let n = layers.len() as f64;
-        let blended = blend_chunks(k, |j, out: &mut [f64; 3]| {
+        let mut blended = blend_chunks(k, |j, out: &mut [f64; 3]| {
             let inputs: Vec<(f64, glam::DVec3)> = layers
                 .iter()
                 .map(|(w, v)| (*w, glam::DVec3::from_array(chunk(v, j))))
@@ -350,6 +387,13 @@ impl Morphs {
         });
         for j in 0..k {
             err[j] += (4.0 + 4.0 * n) * U * (largest[j] + rest[j].abs()) * 2.0;
+        }
+        // Then each additive layer's delta, as ozz adds translations.
+        for (w, v, r) in &added {
+            for j in 0..k {
+                blended[j] += w * (v[j] - r[j]);
+                err[j] += 2.0 * U * blended[j].abs();
+            }
         }
         (blended, err)
     }
@@ -373,6 +417,7 @@ impl Morphs {
             let first = m.first as usize;
             let rest: Vec<f32> = self.defaults[first..first + k].to_vec();
             let mut sampled: Vec<(f32, Vec<f32>)> = Vec::new();
+            let mut added: Vec<(f32, Vec<f32>, Vec<f32>)> = Vec::new();
             for inp in inputs {
                 let l = inp.layer as usize;
                 let (weight, clock, clocks) = &layers.layers[l];
@@ -388,19 +433,18 @@ impl Morphs {
                 }
                 let (rec, wrap) = clocks[m.placement as usize];
                 let tc = super::wrap_f32(rec[0] + rec[1] * tau, rec[2], wrap);
-                let ch = &self.channels[inp.channel as usize];
-                let times =
-                    &self.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
-                let mut v = vec![0.0f32; k];
-                sample_packed(
-                    times,
-                    &self.values[ch.value_start as usize..],
-                    ch.code & 3,
-                    k,
-                    tc,
-                    &mut v,
-                );
-                sampled.push((w, v));
+                let v = self.sample_channel(inp.channel, k, tc);
+                match inp.reference {
+                    Some((rc, rt)) => {
+                        let r = if rc == STATIC {
+                            rest.clone()
+                        } else {
+                            self.sample_channel(rc, k, rt as f32)
+                        };
+                        added.push((w, v, r));
+                    }
+                    None => sampled.push((w, v)),
+                }
             }
             let blended = blend_chunks(k, |j, o: &mut [f32; 3]| {
                 let inputs: Vec<(f32, glam::Vec3)> = sampled
@@ -415,7 +459,29 @@ impl Morphs {
                 .to_array();
             });
             out[first..first + k].copy_from_slice(&blended);
+            for (w, v, r) in &added {
+                for j in 0..k {
+                    out[first + j] += w * (v[j] - r[j]);
+                }
+            }
         }
+    }
+
+    /// Packed weight channel `channel`'s `k` weights at clip time `tc`, in
+    /// f32 as the GPU samples them.
+    fn sample_channel(&self, channel: u32, k: usize, tc: f32) -> Vec<f32> {
+        let ch = &self.channels[channel as usize];
+        let times = &self.times[ch.time_start as usize..(ch.time_start + ch.key_count) as usize];
+        let mut v = vec![0.0f32; k];
+        sample_packed(
+            times,
+            &self.values[ch.value_start as usize..],
+            ch.code & 3,
+            k,
+            tc,
+            &mut v,
+        );
+        v
     }
 
     fn pack(&mut self, clip: u32, index: u32, w: &WeightChannel) -> u32 {
@@ -578,11 +644,43 @@ impl Morphs {
             let channels = (m.channel != STATIC)
                 .then_some(m.channel)
                 .into_iter()
-                .chain(self.mixed[i].iter().map(|x| x.channel));
+                .chain(
+                    self.mixed[i]
+                        .iter()
+                        .filter(|x| x.reference.is_none())
+                        .map(|x| x.channel),
+                );
+            let mut own: Vec<f64> = self.defaults[first..first + k as usize]
+                .iter()
+                .map(|w| (*w as f64).abs())
+                .collect();
             for c in channels {
                 for (j, x) in self.source(scene, c).reach().into_iter().enumerate() {
-                    r[j] = r[j].max(x);
+                    own[j] = own[j].max(x);
                 }
+            }
+            // Each additive layer then adds up to |w|·(|v| + |v_ref|).
+            for x in self.mixed[i].iter() {
+                let (Some((rc, _)), Some(layers)) = (x.reference, &self.layers) else {
+                    continue;
+                };
+                let weight = &layers.layers[x.layer as usize].0;
+                let w = weight.from.abs().max(weight.to.abs()) * (x.factor as f64).abs();
+                let v = self.source(scene, x.channel).reach();
+                let rv = if rc == STATIC {
+                    self.defaults[first..first + k as usize]
+                        .iter()
+                        .map(|w| (*w as f64).abs())
+                        .collect()
+                } else {
+                    self.source(scene, rc).reach()
+                };
+                for j in 0..k as usize {
+                    own[j] += w * (v[j] + rv[j]);
+                }
+            }
+            for (r, o) in r.iter_mut().zip(own) {
+                *r = r.max(o);
             }
         }
         reach
