@@ -1103,3 +1103,122 @@ fn watch_reopens_a_changed_file_and_keeps_the_last_good_scene() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The Python that has python3-xlib: Debian's (a pyenv or venv `python3`
+/// first on the PATH may not see it).
+fn python_with_xlib() -> String {
+    for p in ["/usr/bin/python3", "python3"] {
+        let ok = Command::new(p)
+            .args(["-c", "import Xlib"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if ok {
+            return p.to_string();
+        }
+    }
+    panic!(
+        "the drop test needs python3-xlib (`apt-get install python3-xlib`), or set ORRERY_SKIP_WINDOW_TESTS=1"
+    );
+}
+
+/// A file dropped on the window opens (XDND, as a file manager drops:
+/// `tests/xdnd_drop.py`): a red cube's window shows the dropped green one;
+/// a dropped file of another kind is named on stderr and changes nothing.
+#[test]
+fn a_dropped_file_opens_in_the_window() {
+    if !window_tests_run("window drop") {
+        return;
+    }
+    let python = python_with_xlib();
+    let (_xvfb, display) = xvfb("800x600x24");
+    let dir = std::env::temp_dir().join(format!("orrery-drop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let red = std::fs::read_to_string(common::repo("tests/data/cameras/cameras.gltf")).unwrap();
+    let green = red.replace(
+        "\"baseColorFactor\": [\n     1,\n     0,\n     0,",
+        "\"baseColorFactor\": [\n     0,\n     1,\n     0,",
+    );
+    assert_ne!(green, red, "the file's colour edited");
+    let (red_file, green_file, notes) = (
+        dir.join("red.gltf"),
+        dir.join("green.gltf"),
+        dir.join("notes.txt"),
+    );
+    std::fs::write(&red_file, &red).unwrap();
+    std::fs::write(&green_file, &green).unwrap();
+    std::fs::write(&notes, "not a scene\n").unwrap();
+    let mut app = spawn_orrery(
+        &display,
+        &[
+            "--validation",
+            "view",
+            red_file.to_str().unwrap(),
+            "--no-ui",
+            "--size",
+            "300x200",
+            "--quit-after",
+            "60",
+        ],
+    );
+    let window_id = wait_for_window(&display, &mut app);
+    std::thread::sleep(Duration::from_secs(2));
+    // Strongly red and strongly green pixels of the window (top left).
+    let counts = |img: &[u8], w: u32| {
+        let (mut r, mut g) = (0, 0);
+        for y in 0..200usize {
+            for x in 0..300usize {
+                let p = &img[3 * (y * w as usize + x)..];
+                let (a, b, c) = (p[0] as u32, p[1] as u32, p[2] as u32);
+                r += (a > 60 && a > 3 * b.max(c)) as usize;
+                g += (b > 60 && b > 3 * a.max(c)) as usize;
+            }
+        }
+        (r, g)
+    };
+    let drop = |file: &std::path::Path| {
+        let o = Command::new(&python)
+            .args([
+                common::repo("tests/xdnd_drop.py").to_str().unwrap(),
+                &window_id,
+                file.to_str().unwrap(),
+            ])
+            .env("DISPLAY", &display)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "dropping {}: {}",
+            file.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    let (w, _, before) = screenshot(&display);
+    drop(&green_file);
+    std::thread::sleep(Duration::from_secs(3));
+    let (_, _, after) = screenshot(&display);
+    drop(&notes);
+    std::thread::sleep(Duration::from_secs(1));
+    let (_, _, last) = screenshot(&display);
+    let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
+    assert!(status.success(), "{status}\n{out}\n{err}");
+    assert!(common::validated(&err), "{err}");
+    let (b, a, l) = (counts(&before, w), counts(&after, w), counts(&last, w));
+    assert!(
+        b.0 > 2000 && b.1 == 0,
+        "red before the drop: (red, green) pixels {b:?}"
+    );
+    assert!(a.1 > 2000 && a.0 == 0, "green after it: {a:?}");
+    assert!(
+        l.0 == 0 && l.1.abs_diff(a.1) * 10 < a.1,
+        "still green after the text file: {l:?} against {a:?}"
+    );
+    assert!(
+        out.contains("opened ") && out.contains("green.gltf (scene 0 of 1)"),
+        "{out}"
+    );
+    assert!(
+        err.contains("notes.txt: not a .gltf, .glb or .ron file"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
