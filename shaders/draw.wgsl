@@ -221,9 +221,10 @@ fn skinned_vertex(p: vec3<f32>, n: vec3<f32>, copy: u32, source: u32, instance: 
     return Skinned(w, pm, nm, tail.x, entry.y != 0u, rec, tail.z, targets);
 }
 
-// The tangent after the morph targets: a primitive with tangents stores,
-// after its vertex's position and normal deltas, one tangent delta per
-// target (src/gpu/skin/mod.rs vertex_records).
+// The tangent after the morph targets: a primitive whose normal map its
+// tangents frame (the only ones these pipelines draw) stores, after its
+// vertex's position and normal deltas, one tangent delta per target
+// (src/gpu/skin/mod.rs vertex_records).
 fn morph_tangent(t: vec3<f32>, rec: u32, weights: u32, k: u32) -> vec3<f32> {
     var m = t;
     let first = skin_records[rec].w + 2u * k;

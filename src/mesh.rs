@@ -480,6 +480,12 @@ impl Primitive {
     }
 
     /// Whether every vertex has a normal and a colour.
+    /// Whether its normal map is framed by its `TANGENT`s (the draw's
+    /// tangent pipelines, and the tangent deltas of its morph targets).
+    pub fn draws_tangents(&self) -> bool {
+        self.material.normal.is_some() && self.tangents.len() == self.positions.len()
+    }
+
     pub fn is_complete(&self) -> bool {
         let n = self.positions.len();
         self.normals.len() == n

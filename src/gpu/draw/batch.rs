@@ -298,7 +298,7 @@ fn template(
         color: p.base_color,
         material,
         blended: p.material.alpha == AlphaMode::Blend,
-        tangents: p.material.normal.is_some() && p.tangents.len() == p.positions.len(),
+        tangents: p.draws_tangents(),
         centre: [0.0; 3],
         solid: match skin {
             Some(d) => [

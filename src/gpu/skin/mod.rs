@@ -328,8 +328,8 @@ fn joint_window(w: Window, palette_src: &[[u32; 2]], limit: u64) -> Result<u32, 
 /// Appends `p`'s vertex records: the position and its first morph delta's
 /// index (a vec4), the eight joint indices two a word, the eight weights;
 /// and its morph deltas, per vertex per target a position and a normal
-/// delta (two vec4), then, where it has tangents, per target a tangent
-/// delta (one vec4; `draw.wgsl` `morph_tangent`).
+/// delta (two vec4), then, where its normal map is framed by tangents, per
+/// target a tangent delta (one vec4; `draw.wgsl` `morph_tangent`).
 fn vertex_records(p: &crate::mesh::Primitive, out: &mut Vec<u32>, deltas: &mut Vec<[f32; 4]>) {
     for (v, ((pos, j), w)) in p
         .positions
@@ -346,7 +346,7 @@ fn vertex_records(p: &crate::mesh::Primitive, out: &mut Vec<u32>, deltas: &mut V
             deltas.push([x, y, z, 0.0]);
             deltas.push([a, b, c, 0.0]);
         }
-        if p.tangents.len() == p.positions.len() {
+        if p.draws_tangents() {
             for t in &p.targets {
                 let [x, y, z] = t.tangents.get(v).copied().unwrap_or([0.0; 3]);
                 deltas.push([x, y, z, 0.0]);
