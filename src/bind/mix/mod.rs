@@ -5,6 +5,7 @@
 //! runs it per slot in f64 (the reference) and in f32 (the GPU's formula,
 //! `shaders/mix.wgsl`), and bounds the f32 result's error.
 
+use arrayvec::ArrayVec;
 use glam::{DAffine3, DQuat, DVec3, Quat, Vec3, Vec4};
 use rayon::prelude::*;
 
@@ -234,6 +235,10 @@ pub struct Mix {
     /// then the identity.
     pub control: Option<Arc<Control>>,
 }
+
+/// At most one item a layer, on the stack (a union entry is blended per
+/// call, millions of times a frame).
+type PerLayer<T> = ArrayVec<T, MAX_LAYERS>;
 
 /// One layer's value of one union entry: weight, and per path the value
 /// where the layer animates it.
@@ -499,7 +504,7 @@ impl Mix {
         }
     }
 
-    fn inputs(&self, u: usize, weight: impl Fn(usize) -> f64) -> Vec<Input<f64>> {
+    fn inputs(&self, u: usize, weight: impl Fn(usize) -> f64) -> PerLayer<Input<f64>> {
         let mask = self.masks[u];
         self.layers
             .iter()
@@ -527,7 +532,7 @@ impl Mix {
     ) -> (DVec3, DQuat, DVec3) {
         let (rt, rq, rs) = top.rest64[top.slots[u].rest as usize];
         let inputs = self.inputs(u, |l| self.weight_f64(top, l, u, t));
-        let values: Vec<(DVec3, DQuat, DVec3)> = inputs
+        let values: PerLayer<(DVec3, DQuat, DVec3)> = inputs
             .iter()
             .map(|i| {
                 let layer = &self.layers[i.layer];
@@ -548,17 +553,23 @@ impl Mix {
         };
         let mut tr = blend::blend_vector_f64(
             self.mode,
-            &normal(0).map(|(i, v)| (i.weight, v.0)).collect::<Vec<_>>(),
+            &normal(0)
+                .map(|(i, v)| (i.weight, v.0))
+                .collect::<PerLayer<_>>(),
             rt,
         );
         let mut q = blend::blend_rotation_f64(
             self.mode,
-            &normal(1).map(|(i, v)| (i.weight, v.1)).collect::<Vec<_>>(),
+            &normal(1)
+                .map(|(i, v)| (i.weight, v.1))
+                .collect::<PerLayer<_>>(),
             rq,
         );
         let mut s = blend::blend_vector_f64(
             self.mode,
-            &normal(2).map(|(i, v)| (i.weight, v.2)).collect::<Vec<_>>(),
+            &normal(2)
+                .map(|(i, v)| (i.weight, v.2))
+                .collect::<PerLayer<_>>(),
             rs,
         );
         for (i, v) in inputs.iter().zip(&values) {
@@ -589,7 +600,7 @@ impl Mix {
             Vec4::from_array(rest.s).truncate(),
         );
         let inputs = self.inputs(u, |l| self.weight_f32(l, u, t) as f64);
-        let values: Vec<(Vec4, Vec4, Vec4)> = inputs
+        let values: PerLayer<(Vec4, Vec4, Vec4)> = inputs
             .iter()
             .map(|i| {
                 let layer = &self.layers[i.layer];
@@ -609,19 +620,21 @@ impl Mix {
             self.mode,
             &normal(0)
                 .map(|(i, v)| (w32(i), v.0.truncate()))
-                .collect::<Vec<_>>(),
+                .collect::<PerLayer<_>>(),
             rt,
         );
         let mut q = blend::blend_rotation_f32(
             self.mode,
-            &normal(1).map(|(i, v)| (w32(i), v.1)).collect::<Vec<_>>(),
+            &normal(1)
+                .map(|(i, v)| (w32(i), v.1))
+                .collect::<PerLayer<_>>(),
             rq,
         );
         let mut s = blend::blend_vector_f32(
             self.mode,
             &normal(2)
                 .map(|(i, v)| (w32(i), v.2.truncate()))
-                .collect::<Vec<_>>(),
+                .collect::<PerLayer<_>>(),
             rs,
         );
         for (i, v) in inputs.iter().zip(&values) {
