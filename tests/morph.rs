@@ -88,6 +88,26 @@ fn weights_at(
 
 /// Per node with a mesh (node order) and primitive, its morphed world
 /// positions at `t` (looped by the clip's duration) of clip `clip`, from the
+/// `dump --vertices` of `file` with `args` on the GPU, the f32 CPU and f64
+/// gives `want` (sorted by primitive), each vertex within 2e-6 relative.
+fn dumps_match(file: &str, args: &[&str], want: &[((u64, u64), Vec<DVec3>)], what: &str) {
+    for backend in ["gpu", "cpu", "f64"] {
+        let mut got = dump_vertices(file, backend, args);
+        got.sort_by_key(|g| g.0);
+        assert_eq!(got.len(), want.len(), "{what} {backend}: drawn primitives");
+        for ((key, g), (wkey, w)) in got.iter().zip(want) {
+            assert_eq!(key, wkey);
+            for (i, (a, b)) in g.iter().zip(w).enumerate() {
+                let d = a.distance(*b);
+                assert!(
+                    d <= 2e-6 * (1.0 + b.length()),
+                    "{what} {backend} {key:?} vertex {i}: got {a}, expected {b} (off by {d:e})"
+                );
+            }
+        }
+    }
+}
+
 /// `gltf` crate's accessors alone.
 fn reference(file: &Path, clip: Option<&str>, t: f64) -> Vec<((u64, u64), Vec<DVec3>)> {
     let (doc, buffers, _) = gltf::import(file).expect("the sample imports");
@@ -648,10 +668,6 @@ fn animated_weights_blend_under_a_crossfade() {
     let file = "scenes/gltf/khronos/MorphStressTest/glTF-Binary/MorphStressTest.glb";
     let path = common::repo(file);
     let fade = ["--crossfade", "TheWave:Pulse:1:0.5"];
-    let sorted = |mut v: Vertices| {
-        v.sort_by_key(|g| g.0);
-        v
-    };
     type Vertices = Vec<((u64, u64), Vec<DVec3>)>;
     let cases: [(f64, Vertices); 3] = [
         (0.9, reference(&path, Some("TheWave"), 0.9)),
@@ -676,20 +692,7 @@ fn animated_weights_blend_under_a_crossfade() {
         let time = t.to_string();
         let mut args = vec!["--time", time.as_str()];
         args.extend_from_slice(&fade);
-        for backend in ["gpu", "cpu", "f64"] {
-            let got = sorted(dump_vertices(file, backend, &args));
-            assert_eq!(got.len(), want.len(), "{backend} t {t}: drawn primitives");
-            for ((key, g), (wkey, w)) in got.iter().zip(&want) {
-                assert_eq!(key, wkey);
-                for (i, (a, b)) in g.iter().zip(w).enumerate() {
-                    let d = a.distance(*b);
-                    assert!(
-                        d <= 2e-6 * (1.0 + b.length()),
-                        "crossfade t {t} {backend} {key:?} vertex {i}: got {a}, expected {b} (off by {d:e})"
-                    );
-                }
-            }
-        }
+        dumps_match(file, &args, &want, &format!("crossfade t {t}"));
     }
     let (code, out, err) = common::orrery(&[
         "validate",
@@ -852,20 +855,7 @@ fn an_additive_layer_adds_its_weights_delta() {
         "--additive",
         "Pulse:0.5",
     ];
-    for backend in ["gpu", "cpu", "f64"] {
-        let mut got = dump_vertices(file, backend, &args);
-        got.sort_by_key(|g| g.0);
-        assert_eq!(got.len(), want.len(), "{backend}: drawn primitives");
-        for ((key, g), (_, w)) in got.iter().zip(&want) {
-            for (i, (a, b)) in g.iter().zip(w).enumerate() {
-                let d = a.distance(*b);
-                assert!(
-                    d <= 2e-6 * (1.0 + b.length()),
-                    "additive {backend} {key:?} vertex {i}: got {a}, expected {b} (off by {d:e})"
-                );
-            }
-        }
-    }
+    dumps_match(file, &args, &want, "additive");
     let (code, out, err) = common::orrery(&[
         "validate",
         file,

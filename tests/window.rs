@@ -1016,6 +1016,18 @@ fn k_shows_the_skeleton_and_a_click_on_a_joint_selects_it() {
 /// `view --watch` reopens the scene when its file changes, keeping the
 /// camera (here the file's orthographic one) and the time: a red cube
 /// turned green is drawn green; a file that no longer parses leaves the
+/// `tests/data/cameras/cameras.gltf` (a red cube), and the same file with
+/// the cube green.
+fn red_and_green_cubes() -> (String, String) {
+    let red = std::fs::read_to_string(common::repo("tests/data/cameras/cameras.gltf")).unwrap();
+    let green = red.replace(
+        "\"baseColorFactor\": [\n     1,\n     0,\n     0,",
+        "\"baseColorFactor\": [\n     0,\n     1,\n     0,",
+    );
+    assert_ne!(green, red, "the file's colour edited");
+    (red, green)
+}
+
 /// green cube on screen, the error on stderr.
 #[test]
 fn watch_reopens_a_changed_file_and_keeps_the_last_good_scene() {
@@ -1026,7 +1038,7 @@ fn watch_reopens_a_changed_file_and_keeps_the_last_good_scene() {
     let dir = std::env::temp_dir().join(format!("orrery-watch-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("cube.gltf");
-    let red = std::fs::read_to_string(common::repo("tests/data/cameras/cameras.gltf")).unwrap();
+    let (red, green) = red_and_green_cubes();
     std::fs::write(&file, &red).unwrap();
     let mut app = spawn_orrery(
         &display,
@@ -1068,11 +1080,6 @@ fn watch_reopens_a_changed_file_and_keeps_the_last_good_scene() {
         "red before: {}",
         share(&before, 0)
     );
-    let green = red.replace(
-        "\"baseColorFactor\": [\n     1,\n     0,\n     0,",
-        "\"baseColorFactor\": [\n     0,\n     1,\n     0,",
-    );
-    assert_ne!(green, red, "the file's colour edited");
     std::fs::write(&file, &green).unwrap();
     std::thread::sleep(Duration::from_secs(3));
     let (_, _, after) = screenshot(&display);
@@ -1133,12 +1140,7 @@ fn a_dropped_file_opens_in_the_window() {
     let (_xvfb, display) = xvfb("800x600x24");
     let dir = std::env::temp_dir().join(format!("orrery-drop-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let red = std::fs::read_to_string(common::repo("tests/data/cameras/cameras.gltf")).unwrap();
-    let green = red.replace(
-        "\"baseColorFactor\": [\n     1,\n     0,\n     0,",
-        "\"baseColorFactor\": [\n     0,\n     1,\n     0,",
-    );
-    assert_ne!(green, red, "the file's colour edited");
+    let (red, green) = red_and_green_cubes();
     let (red_file, green_file, notes) = (
         dir.join("red.gltf"),
         dir.join("green.gltf"),

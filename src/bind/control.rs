@@ -235,14 +235,14 @@ impl Control {
     }
 
     /// Layer `l`'s clip time (before its clock wraps it) and weight factor
-    /// for placement `p` in the frame at `t`; `None` past the layers.
-    pub fn layer_at(&self, l: usize, p: u32, t: f32) -> Option<(f64, f64)> {
+    /// for placement `p` in `frame` (one of [`Control::frame`]'s); `None`
+    /// past the layers.
+    pub fn layer_in(&self, frame: &Frame, l: usize, p: u32) -> Option<(f64, f64)> {
         if l >= self.layers() {
             return None;
         }
-        let f = self.frame(t);
         let i = l * self.placements + p as usize;
-        Some((f.tau[i], f.weight[i]))
+        Some((frame.tau[i], frame.weight[i]))
     }
 
     fn inputs(&self) -> Inputs {

@@ -329,14 +329,14 @@ impl Morphs {
         let mut added: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
         let mut err = vec![0.0f64; k];
         let mut largest = rest.iter().map(|v| v.abs()).collect::<Vec<f64>>();
+        let control = (mix.control.as_deref()).map(|c| (c, c.frame(t as f32)));
         for inp in &self.mixed[i] {
             let l = inp.layer as usize;
             let layer = &mix.layers[l];
             let mut w = layer.spec.weight.at(t) * inp.factor as f64;
-            let tau = match mix
-                .control
-                .as_deref()
-                .and_then(|c| c.layer_at(l, m.placement, t as f32))
+            let tau = match control
+                .as_ref()
+                .and_then(|(c, f)| c.layer_in(f, l, m.placement))
             {
                 Some((tau, factor)) => {
                     w *= factor;
@@ -408,6 +408,8 @@ impl Morphs {
         let Some(layers) = &self.layers else {
             return;
         };
+        // The controls' frame once for every slot.
+        let control = (layers.control.as_deref()).map(|c| (c, c.frame(t)));
         for (i, inputs) in self.mixed.iter().enumerate() {
             if inputs.is_empty() {
                 continue;
@@ -421,12 +423,14 @@ impl Morphs {
             for inp in inputs {
                 let l = inp.layer as usize;
                 let (weight, clock, clocks) = &layers.layers[l];
-                let (factor, tau) =
-                    match (layers.control.as_deref()).and_then(|c| c.layer_at(l, m.placement, t)) {
-                        // As the GPU's blend forms a controlled factor and clock.
-                        Some((tau, f)) => (inp.factor * f as f32, tau as f32),
-                        None => (inp.factor, clock.at(t as f64) as f32),
-                    };
+                let (factor, tau) = match control
+                    .as_ref()
+                    .and_then(|(c, f)| c.layer_in(f, l, m.placement))
+                {
+                    // As the GPU's blend forms a controlled factor and clock.
+                    Some((tau, f)) => (inp.factor * f as f32, tau as f32),
+                    None => (inp.factor, clock.at(t as f64) as f32),
+                };
                 let w = weight.at(t as f64) as f32 * factor;
                 if w == 0.0 {
                     continue;

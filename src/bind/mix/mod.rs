@@ -263,6 +263,7 @@ impl Binding {
                 vec![PropertyLayer::single(self.clip_of(p), time)],
             );
         };
+        let control = (x.control.as_deref()).map(|c| (c, c.frame(t as f32)));
         let layers = (x.layers.iter().enumerate())
             .map(|(l, layer)| {
                 let spec = &layer.spec;
@@ -271,11 +272,7 @@ impl Binding {
                         .placement_weights
                         .as_ref()
                         .map_or(1.0, |w| w.get(p as usize).copied().unwrap_or(0.0) as f64);
-                let tau = match x
-                    .control
-                    .as_deref()
-                    .and_then(|c| c.layer_at(l, p, t as f32))
-                {
+                let tau = match control.as_ref().and_then(|(c, f)| c.layer_in(f, l, p)) {
                     Some((tau, f)) => {
                         weight *= f;
                         tau

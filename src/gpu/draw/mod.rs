@@ -149,10 +149,10 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
                 .iter()
                 .map(|p| {
                     let copies = batch_copies(p.positions.len(), n);
-                    copies
-                        * (p.positions.len() * (std::mem::size_of::<Vertex>() + 16)
-                            + p.indices.len() * 4)
-                        + 28
+                    // A tangent a vertex where the primitive's draw reads them.
+                    let vertex =
+                        std::mem::size_of::<Vertex>() + 16 * usize::from(p.draws_tangents());
+                    copies * (p.positions.len() * vertex + p.indices.len() * 4) + 28
                 })
                 .sum();
             let quads = m.solid.map_or(0, |_| batch_copies(4, n) * 6 * 4 + 28);
@@ -162,15 +162,15 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
     (lists, meshes)
 }
 
-/// The vertex buffer (the vertices, then their tangents from the returned
-/// offset) and the index buffer of a renderer's batches.
+/// The vertex buffer (the vertices, then their tangents, if any, from the
+/// returned offset) and the index buffer of a renderer's batches.
 fn geometry_buffers(
     ctx: &Context,
     vertices: &[batch::Vertex],
     tangents: &[[f32; 4]],
     indices: &[u32],
-) -> Result<(Vec<Buffer>, u64), GpuError> {
-    let tangents_at = std::mem::size_of_val(vertices) as u64;
+) -> Result<(Vec<Buffer>, Option<u64>), GpuError> {
+    let tangents_at = (!tangents.is_empty()).then_some(std::mem::size_of_val(vertices) as u64);
     let bytes: Vec<u8> = [
         bytemuck::cast_slice(vertices),
         bytemuck::cast_slice(tangents),
@@ -235,9 +235,10 @@ pub struct Renderer {
     cull_pipeline: vk::Pipeline,
     finish_pipeline: vk::Pipeline,
     cull_set: StorageSet,
-    /// The vertices, then their tangents (from `tangents_at`).
+    /// The vertices, then their tangents (from `tangents_at`, where a draw
+    /// reads them).
     vertices: Buffer,
-    tangents_at: u64,
+    tangents_at: Option<u64>,
     indices: Buffer,
     /// instances, the two visible lists, counters, draw_counter, indirect.
     buffers: Vec<Buffer>,
@@ -373,7 +374,13 @@ impl Renderer {
             desc
         };
         let none = vk::BufferUsageFlags::empty();
-        let (geometry, tangents_at) = geometry_buffers(ctx, &vertices, &tangents, &indices)?;
+        // Tangents only where a draw reads them.
+        let tangents: &[[f32; 4]] = if draws.iter().any(|d| d.tangents) {
+            &tangents
+        } else {
+            &[]
+        };
+        let (geometry, tangents_at) = geometry_buffers(ctx, &vertices, tangents, &indices)?;
         let geometry = crate::gpu::Guard::new(ctx, geometry);
         let buffers = ctx.create_buffers(&[
             (

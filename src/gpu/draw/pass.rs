@@ -38,12 +38,10 @@ impl Renderer {
             }
             if !self.draws.is_empty() {
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
-                d.cmd_bind_vertex_buffers(
-                    cmd,
-                    0,
-                    &[self.vertices.raw, self.vertices.raw],
-                    &[0, self.tangents_at],
-                );
+                d.cmd_bind_vertex_buffers(cmd, 0, &[self.vertices.raw], &[0]);
+                if let Some(at) = self.tangents_at {
+                    d.cmd_bind_vertex_buffers(cmd, 1, &[self.vertices.raw], &[at]);
+                }
             }
         }
         // The pipeline bound and the visible-list window set 0 was bound at.
