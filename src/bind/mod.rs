@@ -543,16 +543,27 @@ impl Binding {
     }
 
     fn sample_slots(&self, locals: &mut [Affine32], t: f32, parallel: bool, lanes: Lanes) {
+        self.sample_batches(locals, &self.placements, t, parallel, lanes);
+    }
+
+    /// Samples every record into `out`, indexed by its `slot` (a blended
+    /// layer's: its union entry), in SIMD lanes: `Affine32` locals, or the
+    /// [`batch::Pose`]s a blend reads. Each placement's clock is read from
+    /// `clocks` (this binding's own, or a layer's controlled clip times).
+    pub(in crate::bind) fn sample_batches<O: batch::Output + Send>(
+        &self,
+        out: &mut [O],
+        clocks: &[[f32; 4]],
+        t: f32,
+        parallel: bool,
+        lanes: Lanes,
+    ) {
         assert!(lanes.available(), "{lanes:?} sampling on a CPU without it");
-        let chunk =
-            |(c, out): (usize, &mut [Affine32])| self.batches.sample(self, c, out, t, lanes);
+        let chunk = |c| self.batches.sample(self, c, clocks, t, lanes);
         if parallel {
-            locals
-                .par_chunks_mut(batch::CHUNK)
-                .enumerate()
-                .for_each(chunk);
+            out.par_chunks_mut(batch::CHUNK).enumerate().for_each(chunk);
         } else {
-            locals.chunks_mut(batch::CHUNK).enumerate().for_each(chunk);
+            out.chunks_mut(batch::CHUNK).enumerate().for_each(chunk);
         }
     }
 

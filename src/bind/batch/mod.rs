@@ -11,7 +11,9 @@
 //! interpolation, the normalisation and `T·R·S` run on all lanes at once,
 //! with polynomial sines and arctangents in place of libm's scalar calls
 //! (within 2 ulp of them; `tests::lane_sines_and_arctangents`), and the
-//! locals are transposed back and stored.
+//! locals are transposed back and stored. A blended layer's records are
+//! sampled the same way into [`Pose`]s, its sampled `(t, q, s)`, for the
+//! blend to read.
 
 mod simd;
 
@@ -21,7 +23,7 @@ use super::{AnimSlot, Binding, GpuChannel, code, pack};
 use crate::{anim::sample, math::Affine32};
 
 /// Slots per parallel task: each task writes its own range of the locals.
-pub(super) const CHUNK: usize = 16_384;
+pub(in crate::bind) const CHUNK: usize = 16_384;
 /// The code of a path a record leaves at its rest value.
 const REST: u32 = u32::MAX;
 
@@ -62,6 +64,34 @@ impl Lanes {
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
+    }
+}
+
+/// A layer record's sampled translation, rotation and scale, a vec4 each:
+/// what a blended layer's GPU sampler writes into its pose buffer (48
+/// bytes, as many as a local), indexed by the record's `slot`, its union
+/// entry.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(in crate::bind) struct Pose(pub [[f32; 4]; 3]);
+
+/// What the sampler stores per record: a local's rows, or a pose.
+pub(super) trait Output: Copy {
+    /// Whether the rows stored are `(t, q, s)`, not `T·R·S`.
+    const POSE: bool;
+    fn set(&mut self, rows: [[f32; 4]; 3]);
+}
+
+impl Output for Affine32 {
+    const POSE: bool = false;
+    fn set(&mut self, rows: [[f32; 4]; 3]) {
+        self.rows = rows;
+    }
+}
+
+impl Output for Pose {
+    const POSE: bool = true;
+    fn set(&mut self, rows: [[f32; 4]; 3]) {
+        self.0 = rows;
     }
 }
 
@@ -116,8 +146,16 @@ impl Batches {
     }
 
     /// Samples the records whose slots lie in chunk `c`, `out` holding the
-    /// locals of its slots.
-    pub(super) fn sample(&self, b: &Binding, c: usize, out: &mut [Affine32], t: f32, lanes: Lanes) {
+    /// locals (or poses) of its slots, each lane's placement clock read
+    /// from `clocks` (offset, speed, duration, wrap code per placement).
+    pub(super) fn sample<O: Output>(
+        &self,
+        b: &Binding,
+        (c, out): (usize, &mut [O]),
+        clocks: &[[f32; 4]],
+        t: f32,
+        lanes: Lanes,
+    ) {
         let lo = self.runs.partition_point(|r| (r.chunk as usize) < c);
         let hi = self.runs.partition_point(|r| (r.chunk as usize) <= c);
         let base = c * CHUNK;
@@ -126,12 +164,12 @@ impl Batches {
             match lanes {
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: `sample_into_with` checked that the CPU has AVX2.
-                Lanes::Avx2 => unsafe { x86::avx2(b, recs, r.kind, t, base, out) },
+                Lanes::Avx2 => unsafe { x86::avx2(b, (recs, r.kind), clocks, t, base, out) },
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: as above, for AVX-512F.
-                Lanes::Avx512 => unsafe { x86::avx512(b, recs, r.kind, t, base, out) },
+                Lanes::Avx512 => unsafe { x86::avx512(b, (recs, r.kind), clocks, t, base, out) },
                 // SAFETY: the portable lanes need no instruction set.
-                _ => unsafe { run::<simd::Array<8>>(b, recs, r.kind, t, base, out) },
+                _ => unsafe { run::<simd::Array<8>, O>(b, (recs, r.kind), clocks, t, base, out) },
             }
         }
     }
@@ -142,30 +180,30 @@ mod x86 {
     use super::*;
 
     #[target_feature(enable = "avx2")]
-    pub(super) fn avx2(
+    pub(super) fn avx2<O: Output>(
         b: &Binding,
-        recs: &[u32],
-        kind: [u32; 3],
+        run_of: (&[u32], [u32; 3]),
+        clocks: &[[f32; 4]],
         t: f32,
         base: usize,
-        out: &mut [Affine32],
+        out: &mut [O],
     ) {
         // SAFETY: compiled for AVX2 and, by its callers' checks, run where
         // the CPU has it.
-        unsafe { run::<simd::Pair<simd::x86::Avx2>>(b, recs, kind, t, base, out) }
+        unsafe { run::<simd::Pair<simd::x86::Avx2>, O>(b, run_of, clocks, t, base, out) }
     }
 
     #[target_feature(enable = "avx512f")]
-    pub(super) fn avx512(
+    pub(super) fn avx512<O: Output>(
         b: &Binding,
-        recs: &[u32],
-        kind: [u32; 3],
+        run_of: (&[u32], [u32; 3]),
+        clocks: &[[f32; 4]],
         t: f32,
         base: usize,
-        out: &mut [Affine32],
+        out: &mut [O],
     ) {
         // SAFETY: as above, for AVX-512F.
-        unsafe { run::<simd::Pair<simd::x86::Avx512>>(b, recs, kind, t, base, out) }
+        unsafe { run::<simd::Pair<simd::x86::Avx512>, O>(b, run_of, clocks, t, base, out) }
     }
 }
 
@@ -199,20 +237,20 @@ struct Gathered {
 }
 
 /// Samples records `recs` (of one kind) `S::N` at a time into `out`, the
-/// locals of slots `base ..`. The last batch repeats its last record in
-/// the spare lanes and stores only the real ones.
+/// locals (or poses) of slots `base ..`. The last batch repeats its last
+/// record in the spare lanes and stores only the real ones.
 ///
 /// # Safety
 /// The CPU has `S`'s instruction set: `run` makes the kernel's first lanes,
 /// which every later lane operation takes as its proof.
 #[inline(always)]
-unsafe fn run<S: Simd>(
+unsafe fn run<S: Simd, O: Output>(
     b: &Binding,
-    recs: &[u32],
-    kind: [u32; 3],
+    (recs, kind): (&[u32], [u32; 3]),
+    clock_of: &[[f32; 4]],
     t: f32,
     base: usize,
-    out: &mut [Affine32],
+    out: &mut [O],
 ) {
     let path = Gathered {
         ops: [[[0.0; 4]; MAX]; 5],
@@ -229,16 +267,22 @@ unsafe fn run<S: Simd>(
     // SAFETY: the caller's contract.
     let proof = unsafe { S::splat(0.0) };
     for batch in recs.chunks(S::N) {
-        clocks(b, batch, S::N, &mut w.clock);
+        clocks(b, batch, clock_of, S::N, &mut w.clock);
         clip_times(proof.transpose_in_as(&w.clock), t).store(&mut w.tc);
         gather(b, kind, batch, S::N, &mut w);
         let tr = evaluate(proof, kind[0], 0, &w.paths[0]);
         let q = evaluate(proof, kind[1], 1, &w.paths[1]);
         let s = evaluate(proof, kind[2], 2, &w.paths[2]);
-        let m = trs(&tr, &q, &s);
-        S::transpose_out([m[0], m[1], m[2], m[3]], &mut w.rows[0]);
-        S::transpose_out([m[4], m[5], m[6], m[7]], &mut w.rows[1]);
-        S::transpose_out([m[8], m[9], m[10], m[11]], &mut w.rows[2]);
+        if O::POSE {
+            for (r, v) in w.rows.iter_mut().zip([tr, q, s]) {
+                S::transpose_out([v.x, v.y, v.z, v.w], r);
+            }
+        } else {
+            let m = trs(&tr, &q, &s);
+            S::transpose_out([m[0], m[1], m[2], m[3]], &mut w.rows[0]);
+            S::transpose_out([m[4], m[5], m[6], m[7]], &mut w.rows[1]);
+            S::transpose_out([m[8], m[9], m[10], m[11]], &mut w.rows[2]);
+        }
         store(b, batch, base, &w.rows, out);
     }
 }
@@ -249,26 +293,32 @@ fn record<'a>(b: &'a Binding, batch: &[u32], l: usize) -> &'a AnimSlot {
     &b.slots[batch[l.min(batch.len() - 1)] as usize]
 }
 
-/// Each of `n` lanes' placement clock.
+/// Each of `n` lanes' placement clock, from `clock_of`.
 #[inline(never)]
-fn clocks(b: &Binding, batch: &[u32], n: usize, clock: &mut [[f32; 4]; MAX]) {
+fn clocks(
+    b: &Binding,
+    batch: &[u32],
+    clock_of: &[[f32; 4]],
+    n: usize,
+    clock: &mut [[f32; 4]; MAX],
+) {
     for (l, c) in clock[..n].iter_mut().enumerate() {
-        *c = b.placements[record(b, batch, l).placement as usize];
+        *c = clock_of[record(b, batch, l).placement as usize];
     }
 }
 
-/// Each real lane's local into its slot.
+/// Each real lane's local (or pose) into its slot.
 #[inline(never)]
-fn store(
+fn store<O: Output>(
     b: &Binding,
     batch: &[u32],
     base: usize,
     rows: &[[[f32; 4]; MAX]; 3],
-    out: &mut [Affine32],
+    out: &mut [O],
 ) {
     for (l, &i) in batch.iter().enumerate() {
         if let Some(o) = out.get_mut(b.slots[i as usize].slot as usize - base) {
-            o.rows = [rows[0][l], rows[1][l], rows[2][l]];
+            o.set([rows[0][l], rows[1][l], rows[2][l]]);
         }
     }
 }
@@ -616,5 +666,38 @@ mod tests {
         }
         assert_eq!(one(atan2_positive(splat1(0.0), splat1(0.0))), 0.0);
         assert!(worst.0 < 2e-7 && worst.1 < 3e-7, "{worst:?}");
+    }
+
+    /// Every function with a body in `simd.rs` is `#[inline(always)]`: an
+    /// outlined one (as the trait's provided `transpose_in_as` was) is
+    /// compiled without the kernel's `#[target_feature]`, so each intrinsic
+    /// inside it becomes a call through memory. That made the sampler 3×
+    /// slower on the Fox (docs/experiments.md, 2026-12-21).
+    #[test]
+    fn every_lane_function_is_inlined_into_its_kernel() {
+        let src = include_str!("simd.rs");
+        let lines: Vec<&str> = src.lines().collect();
+        let mut outlined = Vec::new();
+        for (i, line) in lines.iter().enumerate() {
+            let t = line.trim_start();
+            let Some(at) = t.find("fn ") else { continue };
+            if t.starts_with("//") || !t[at + 3..].starts_with(|c: char| c.is_ascii_lowercase()) {
+                continue;
+            }
+            // The signature ends in `{` (a body) or `;` (a declaration).
+            let body = lines[i..]
+                .iter()
+                .map(|l| l.trim_end())
+                .find(|l| l.ends_with('{') || l.ends_with(';'))
+                .is_some_and(|l| l.ends_with('{'));
+            if body && lines[i - 1].trim() != "#[inline(always)]" {
+                outlined.push(format!("simd.rs:{}: {}", i + 1, t));
+            }
+        }
+        assert!(
+            outlined.is_empty(),
+            "not #[inline(always)]:\n{}",
+            outlined.join("\n")
+        );
     }
 }

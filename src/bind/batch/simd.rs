@@ -7,7 +7,10 @@
 
 use std::ops::{Add, Div, Mul, Sub};
 
-/// `N` lanes of f32 and the operations the sampler needs.
+/// `N` lanes of f32 and the operations the sampler needs. Every method with
+/// a body, here and in the impls, is `#[inline(always)]`, so that it is
+/// compiled inside the kernel's `#[target_feature]` entry point and its
+/// intrinsics become single instructions (a test checks).
 pub(super) trait Simd:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
 {
@@ -22,6 +25,7 @@ pub(super) trait Simd:
     /// and every other operation is safe.
     unsafe fn splat(x: f32) -> Self;
     /// `x` in every lane, on the proof of `self`.
+    #[inline(always)]
     fn splat_as(self, x: f32) -> Self {
         // SAFETY: `self` exists, so the CPU has the lanes' features.
         unsafe { Self::splat(x) }
@@ -32,6 +36,7 @@ pub(super) trait Simd:
     /// As [`splat`](Self::splat).
     unsafe fn load(a: &[f32]) -> Self;
     /// Lanes from `a[..N]`, on the proof of `self`.
+    #[inline(always)]
     fn load_as(self, a: &[f32]) -> Self {
         // SAFETY: `self` exists, so the CPU has the lanes' features.
         unsafe { Self::load(a) }
@@ -57,6 +62,7 @@ pub(super) trait Simd:
     /// As [`splat`](Self::splat).
     unsafe fn transpose_in(a: &[[f32; 4]]) -> [Self; 4];
     /// [`transpose_in`](Self::transpose_in), on the proof of `self`.
+    #[inline(always)]
     fn transpose_in_as(self, a: &[[f32; 4]]) -> [Self; 4] {
         // SAFETY: `self` exists, so the CPU has the lanes' features.
         unsafe { Self::transpose_in(a) }

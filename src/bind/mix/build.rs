@@ -224,6 +224,9 @@ fn union_of(bound: Vec<Binding>, specs: &[LayerSpec]) -> (Vec<AnimSlot>, Vec<u32
             }
             a.slot = u;
         }
+        // Its records changed (masked, and indexed by union entry): the
+        // batched sampler's order follows them.
+        b.batches = super::super::batch::Batches::new(&b.slots, &b.channels);
         layers.push(MixLayer {
             spec: s.clone(),
             binding: b,

@@ -14,7 +14,12 @@ mod build;
 
 use std::sync::Arc;
 
-use super::{AnimSlot, Binding, GpuTrs, Keys, LocalError, control::Control, trs_to_affine32};
+use super::{
+    AnimSlot, Binding, GpuTrs, Keys, LocalError,
+    batch::{Lanes, Pose},
+    control::Control,
+    trs_to_affine32,
+};
 use crate::{
     anim::{
         Clip, Wrap,
@@ -452,20 +457,6 @@ impl Mix {
         }
     }
 
-    /// The f32 weight, as the GPU forms it: the layer's weight rounded to
-    /// f32, times its group's factor in f32 ([`group_values`](Self::group_values)).
-    fn weight_f32(&self, l: usize, u: usize, t: f32) -> f32 {
-        let g = self.group_of[u] as usize;
-        let factor = match &self.control {
-            Some(c) if self.group_placement[g] != u32::MAX => {
-                let f = c.frame(t);
-                self.group_value(g, l, &f, c.placements)
-            }
-            _ => self.factor(l, u),
-        };
-        self.layers[l].spec.weight.at(t as f64) as f32 * factor
-    }
-
     fn group_value(&self, g: usize, l: usize, f: &super::control::Frame, placements: usize) -> f32 {
         let p = self.group_placement[g];
         if p == u32::MAX {
@@ -587,24 +578,83 @@ impl Mix {
         (tr, q, s)
     }
 
-    /// The f32 blended pose of union entry `u` at global time `t`, as
-    /// `shaders/mix.wgsl` computes it from the layers' f32 samples.
-    fn trs_f32(&self, top: &Binding, u: usize, t: f32) -> (Vec3, Vec4, Vec3) {
+    /// Every layer's records sampled at global time `t` in SIMD lanes
+    /// (`bind::batch`), each into its own pose buffer indexed by union
+    /// entry, as the GPU's per-layer samplers write theirs: each placement
+    /// at the layer's clock time, or at its controlled clip time.
+    fn layer_poses(&self, t: f32, parallel: bool) -> Vec<Vec<Pose>> {
+        let frame = self.control.as_ref().map(|c| (c.frame(t), c.placements));
+        let poses = |(l, layer): (usize, &MixLayer)| {
+            let b = &layer.binding;
+            let mut out = vec![Pose::default(); self.masks.len()];
+            match &frame {
+                Some((f, n)) => {
+                    let clocks: Vec<[f32; 4]> = (b.placements.iter().enumerate())
+                        .map(|(p, c)| [f.tau[l * n + p] as f32, 0.0, c[2], c[3]])
+                        .collect();
+                    b.sample_batches(&mut out, &clocks, 0.0, false, Lanes::best());
+                }
+                None => {
+                    let tau = layer.spec.clock.at(t as f64) as f32;
+                    b.sample_batches(&mut out, &b.placements, tau, false, Lanes::best());
+                }
+            }
+            out
+        };
+        if parallel {
+            self.layers.par_iter().enumerate().map(poses).collect()
+        } else {
+            self.layers.iter().enumerate().map(poses).collect()
+        }
+    }
+
+    /// Each group's per-layer weights at global time `t`, in f32 as the GPU
+    /// forms them: the layer's weight rounded to f32, times its group's
+    /// factor (with its placement's controlled weight).
+    fn weights_f32(&self, t: f32) -> Vec<[f32; MAX_LAYERS]> {
+        let frame = self.control.as_ref().map(|c| (c.frame(t), c.placements));
+        let layer: [f32; MAX_LAYERS] = std::array::from_fn(|l| {
+            self.layers
+                .get(l)
+                .map_or(0.0, |x| x.spec.weight.at(t as f64) as f32)
+        });
+        (0..self.groups.len())
+            .map(|g| {
+                std::array::from_fn(|l| {
+                    if l >= self.layers.len() {
+                        return 0.0;
+                    }
+                    let factor = match &frame {
+                        Some((f, n)) => self.group_value(g, l, f, *n),
+                        None => self.groups[g][l],
+                    };
+                    layer[l] * factor
+                })
+            })
+            .collect()
+    }
+
+    /// The f32 blended pose of union entry `u`, as `shaders/mix.wgsl`
+    /// computes it from the layers' f32 samples (`poses`, per layer) and
+    /// the groups' weights (`weights`).
+    fn trs_f32(
+        &self,
+        top: &Binding,
+        u: usize,
+        poses: &[Vec<Pose>],
+        weights: &[[f32; MAX_LAYERS]],
+    ) -> (Vec3, Vec4, Vec3) {
         let rest = &top.rest[top.slots[u].rest as usize];
         let (rt, rq, rs) = (
             Vec4::from_array(rest.t).truncate(),
             Vec4::from_array(rest.q),
             Vec4::from_array(rest.s).truncate(),
         );
-        let inputs = self.inputs(u, |l| self.weight_f32(l, u, t) as f64);
+        let group = &weights[self.group_of[u] as usize];
+        let inputs = self.inputs(u, |l| group[l] as f64);
         let values: PerLayer<(Vec4, Vec4, Vec4)> = inputs
             .iter()
-            .map(|i| {
-                let layer = &self.layers[i.layer];
-                let a = &layer.binding.slots[layer.record_of[u] as usize];
-                let tau = self.layer_time(top, i.layer, u, t as f64) as f32;
-                layer.binding.sample_trs_f32(a, tau)
-            })
+            .map(|i| poses[i.layer][u].0.map(Vec4::from_array).into())
             .collect();
         let normal = |p: usize| {
             inputs
@@ -702,8 +752,10 @@ impl Mix {
         t: f32,
         parallel: bool,
     ) {
+        let poses = self.layer_poses(t, parallel);
+        let weights = self.weights_f32(t);
         let one = |u: usize| {
-            let (tr, q, s) = self.trs_f32(top, u, t);
+            let (tr, q, s) = self.trs_f32(top, u, &poses, &weights);
             (
                 top.slots[u].slot as usize,
                 trs_to_affine32(tr, Quat::from_vec4(q), s),
