@@ -61,7 +61,7 @@ pub struct Measurement {
     /// morph crowds; 0 where it has none).
     pub placements: usize,
     /// `gpu_draw`: the last frame's placements drawn in full, simplified
-    /// and as impostors, of `meshes` placed, and its triangles.
+    /// and as impostors, of `meshes` placed, and its triangles and vertices.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub drawn: Option<DrawnCounts>,
     /// Skinning stages: the time per palette entry ("joint") or per skinned
@@ -79,6 +79,8 @@ pub struct DrawnCounts {
     /// Placements with a mesh (the rest of them were culled).
     pub meshes: u64,
     pub triangles: u64,
+    /// The drawn levels' vertices (each shaded at least once).
+    pub vertices: u64,
 }
 
 /// Every stage `bench` measures, in table and legend order.
@@ -732,6 +734,7 @@ fn measure_draw(
         impostors: d.impostors,
         meshes: stage.renderer.instance_count,
         triangles: d.triangles,
+        vertices: d.vertices,
     };
     Ok((!draws.is_empty()).then(|| (median(draws), counts)))
 }

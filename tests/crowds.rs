@@ -343,10 +343,25 @@ fn skinned_placements_are_culled_by_their_joints_and_simplified_when_small() {
         let full = render(ctx, &s, None, 0.0);
         assert_eq!(full.drawn.full, 1000, "{:?}", full.drawn);
         assert_eq!(full.drawn.triangles, 576_000);
+        // ... and every one of its vertices; the simplified levels fewer.
+        let fox_vertices: usize = s
+            .meshes
+            .iter()
+            .flat_map(|m| &m.primitives)
+            .map(|p| p.positions.len())
+            .sum();
+        assert_eq!(
+            full.drawn.vertices,
+            1000 * fox_vertices as u64,
+            "{:?}",
+            full.drawn
+        );
+        assert!(all.drawn.vertices < full.drawn.vertices, "{:?}", all.drawn);
         // A larger error allowance draws coarser levels.
         let coarse = render(ctx, &s, None, 8.0);
         assert!(
-            coarse.drawn.triangles < all.drawn.triangles,
+            coarse.drawn.triangles < all.drawn.triangles
+                && coarse.drawn.vertices < all.drawn.vertices,
             "{coarse:?} {all:?}"
         );
         // Looking away from the crowd: every skinned placement is culled by

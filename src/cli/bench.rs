@@ -306,7 +306,7 @@ fn print_drawn(shape: crate::bench::Shape, d: &crate::bench::DrawnCounts) {
         ""
     };
     println!(
-        "{:<7} {:>9}  drawn: {} in full, {} simplified, {} impostors, {culled} culled of {} placements; {} triangles{impostor_error}",
-        "", "", d.full, d.simplified, d.impostors, d.meshes, d.triangles
+        "{:<7} {:>9}  drawn: {} in full, {} simplified, {} impostors, {culled} culled of {} placements; {} triangles, {} vertices{impostor_error}",
+        "", "", d.full, d.simplified, d.impostors, d.meshes, d.triangles, d.vertices
     );
 }

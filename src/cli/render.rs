@@ -397,14 +397,15 @@ pub(crate) fn render(
         setup.describe()
     );
     println!(
-        "drawn: {} placements in full, {} simplified (levels of detail), {} as ray-cast impostors (under {} px in radius), {} culled (outside the view or under {} px); {} triangles",
+        "drawn: {} placements in full, {} simplified (levels of detail), {} as ray-cast impostors (under {} px in radius), {} culled (outside the view or under {} px); {} triangles, {} vertices",
         r.drawn.full,
         r.drawn.simplified,
         r.drawn.impostors,
         drawing.impostors_below,
         r.instances - r.drawn.full - r.drawn.simplified - r.drawn.impostors,
         crate::gpu::draw::HIDDEN_BELOW_PIXELS,
-        r.drawn.triangles
+        r.drawn.triangles,
+        r.drawn.vertices
     );
     print_heat(&r);
     let camera = r.camera;

@@ -453,13 +453,14 @@ impl Panels {
             mono(
                 ui,
                 format!(
-                    "drawn {}  (full {}, simplified {})\nimpostors {}  culled {}\ntriangles {}",
+                    "drawn {}  (full {}, simplified {})\nimpostors {}  culled {}\ntriangles {}  vertices {}",
                     d.full + d.simplified,
                     d.full,
                     d.simplified,
                     d.impostors,
                     m.instances.saturating_sub(drawn),
-                    d.triangles
+                    d.triangles,
+                    d.vertices
                 ),
             );
         }

@@ -70,6 +70,8 @@ pub(super) struct Draw {
     pub(super) pipeline: Pass,
     pub(super) first_index: u32,
     pub(super) index_count: u32,
+    /// Vertices of one copy (the level's; an impostor quad's 4).
+    pub(super) copy_vertices: u32,
     pub(super) vertex_offset: i32,
     /// Mesh draws: where the mesh's entries start, and 0. Impostor draws:
     /// 0, and where the mesh's entries end (the impostor list fills them
@@ -284,6 +286,7 @@ fn template(
         },
         first_index,
         index_count: (p.indices.len() * copies) as u32,
+        copy_vertices: p.positions.len() as u32,
         copies: copies as u32,
         vertex_offset,
         first: level as u32,

@@ -205,12 +205,18 @@ impl Renderer {
                 .sum::<u64>();
             drawn.impostors += c[m.levels as usize] as u64;
         }
-        // Triangles of the placements drawn (two per impostor), not of the
-        // batch copies past a list's end (those are clipped away).
+        // Triangles and vertices of the placements drawn (two and four per
+        // impostor), not of the batch copies past a list's end (those are
+        // clipped away).
         drawn.triangles = self
             .draws
             .iter()
             .map(|d| (d.index_count / d.copies / 3) as u64 * counts[d.counter as usize] as u64)
+            .sum();
+        drawn.vertices = self
+            .draws
+            .iter()
+            .map(|d| d.copy_vertices as u64 * counts[d.counter as usize] as u64)
             .sum();
         drawn
     }

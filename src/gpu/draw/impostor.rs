@@ -39,6 +39,7 @@ pub(super) fn quad_draw(
         pipeline: Pass::Solid,
         first_index,
         index_count: 6 * copies,
+        copy_vertices: 4,
         copies,
         vertex_offset: 0,
         first: 0,

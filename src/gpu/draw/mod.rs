@@ -125,8 +125,10 @@ pub struct Drawn {
     pub full: u64,
     pub simplified: u64,
     pub impostors: u64,
-    /// Triangles drawn.
+    /// Triangles drawn, and the vertices of their levels: what the vertex
+    /// stage shades at least once (more where its cache misses).
     pub triangles: u64,
+    pub vertices: u64,
 }
 
 /// Device bytes a [`Renderer`] allocates for `scene`: the placement lists
