@@ -397,13 +397,22 @@ impl Controls {
     /// f32 whatever time is pushed.
     pub fn placement_clocks(&self, l: usize, t: f32) -> Vec<[f32; 4]> {
         let f = self.control.frame(t);
-        let n = self.control.placements;
-        self.clocks[l]
-            .iter()
-            .enumerate()
-            .map(|(p, &[d, w])| [f.tau[l * n + p] as f32, 0.0, d, w])
-            .collect()
+        controlled_clocks(&f, self.control.placements, l, &self.clocks[l])
     }
+}
+
+/// Layer `l`'s per-placement clocks `(τ, 0, duration, wrap)` in frame `f`
+/// of `n` placements, from each placement's `[duration, wrap]` (anything
+/// longer: its last two items).
+fn controlled_clocks<const K: usize>(
+    f: &super::control::Frame,
+    n: usize,
+    l: usize,
+    clocks: &[[f32; K]],
+) -> Vec<[f32; 4]> {
+    (clocks.iter().enumerate())
+        .map(|(p, c)| [f.tau[l * n + p] as f32, 0.0, c[K - 2], c[K - 1]])
+        .collect()
 }
 
 impl Mix {
@@ -589,9 +598,7 @@ impl Mix {
             let mut out = vec![Pose::default(); self.masks.len()];
             match &frame {
                 Some((f, n)) => {
-                    let clocks: Vec<[f32; 4]> = (b.placements.iter().enumerate())
-                        .map(|(p, c)| [f.tau[l * n + p] as f32, 0.0, c[2], c[3]])
-                        .collect();
+                    let clocks = controlled_clocks(f, *n, l, &b.placements);
                     b.sample_batches(&mut out, &clocks, 0.0, false, Lanes::best());
                 }
                 None => {
