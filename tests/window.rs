@@ -1060,21 +1060,8 @@ fn watch_reopens_a_changed_file_and_keeps_the_last_good_scene() {
     std::thread::sleep(Duration::from_secs(2));
     // Pixels of the cube's top face (75 × 100 at the centre), by colour.
     let (w, _, before) = screenshot(&display);
-    let share = |img: &[u8], c: usize| {
-        let mut n = 0;
-        for y in 60..140usize {
-            for x in 120..180usize {
-                let p = &img[3 * (y * w as usize + x)..];
-                let others = (0..3)
-                    .filter(|&k| k != c)
-                    .map(|k| p[k] as u32)
-                    .max()
-                    .unwrap();
-                n += (p[c] > 60 && p[c] as u32 > 3 * others) as usize;
-            }
-        }
-        n as f64 / (80.0 * 60.0)
-    };
+    let share =
+        |img: &[u8], c: usize| strong_pixels(img, w, (120..180, 60..140), c) as f64 / (80.0 * 60.0);
     assert!(
         share(&before, 0) > 0.95,
         "red before: {}",
@@ -1166,16 +1153,11 @@ fn a_dropped_file_opens_in_the_window() {
     std::thread::sleep(Duration::from_secs(2));
     // Strongly red and strongly green pixels of the window (top left).
     let counts = |img: &[u8], w: u32| {
-        let (mut r, mut g) = (0, 0);
-        for y in 0..200usize {
-            for x in 0..300usize {
-                let p = &img[3 * (y * w as usize + x)..];
-                let (a, b, c) = (p[0] as u32, p[1] as u32, p[2] as u32);
-                r += (a > 60 && a > 3 * b.max(c)) as usize;
-                g += (b > 60 && b > 3 * a.max(c)) as usize;
-            }
-        }
-        (r, g)
+        let window = (0..300, 0..200);
+        (
+            strong_pixels(img, w, window.clone(), 0),
+            strong_pixels(img, w, window, 1),
+        )
     };
     let drop = |file: &std::path::Path| {
         let o = Command::new(&python)
@@ -1223,4 +1205,27 @@ fn a_dropped_file_opens_in_the_window() {
         "{err}"
     );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Pixels of an RGB screenshot `w` wide in `(xs, ys)` strongly of channel
+/// `c`: brighter than 60 and than three times either other channel.
+fn strong_pixels(
+    img: &[u8],
+    w: u32,
+    (xs, ys): (std::ops::Range<usize>, std::ops::Range<usize>),
+    c: usize,
+) -> usize {
+    let mut n = 0;
+    for y in ys {
+        for x in xs.clone() {
+            let p = &img[3 * (y * w as usize + x)..];
+            let others = (0..3)
+                .filter(|&k| k != c)
+                .map(|k| p[k] as u32)
+                .max()
+                .unwrap();
+            n += (p[c] > 60 && p[c] as u32 > 3 * others) as usize;
+        }
+    }
+    n
 }
