@@ -94,3 +94,33 @@ fn root_motion(
     l.r2.w = l.r2.w + tz;
     locals[head.x] = l;
 }
+
+// Foot locking (src/bind/foot_lock.rs): per record (slot, 0, 0, 0), then
+// the correction c = (x, y, z, w); the slot's local, as the sampler and the
+// blend wrote it, becomes L·R(c) (its translation kept). Same operations,
+// in the same order, as foot_lock::apply_f32.
+@compute @workgroup_size(64)
+fn foot_lock(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+) {
+    let i = gid.x + gid.y * groups.x * 64u;
+    if i >= params.count {
+        return;
+    }
+    let slot = travellers[2u * i].x;
+    let q = bitcast<vec4<f32>>(travellers[2u * i + 1u]);
+    let x = q.x;
+    let y = q.y;
+    let z = q.z;
+    let w = q.w;
+    let c0 = vec3<f32>(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y));
+    let c1 = vec3<f32>(2.0 * (x * y - w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + w * x));
+    let c2 = vec3<f32>(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y));
+    let l = locals[slot];
+    locals[slot] = Affine(
+        vec4<f32>(dot(l.r0.xyz, c0), dot(l.r0.xyz, c1), dot(l.r0.xyz, c2), l.r0.w),
+        vec4<f32>(dot(l.r1.xyz, c0), dot(l.r1.xyz, c1), dot(l.r1.xyz, c2), l.r1.w),
+        vec4<f32>(dot(l.r2.xyz, c0), dot(l.r2.xyz, c1), dot(l.r2.xyz, c2), l.r2.w),
+    );
+}

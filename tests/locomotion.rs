@@ -213,6 +213,7 @@ fn validate_checks_fox_locomotion_through_the_command_line() {
             assert!(out.contains(line), "{extra:?}: no {line:?}:\n{out}");
         }
         assert!(out.contains("4 blended layers"), "{out}");
+        assert!(out.contains("feet locked: 4000 feet"), "{out}");
     }
 }
 
@@ -234,6 +235,49 @@ fn info_reports_the_gaits_and_the_drawn_foot_skate() {
     assert!(
         skates.iter().all(|s| s.is_finite() && *s >= 0.0),
         "{skates:?}"
+    );
+    // The drawn crowd, feet locked, at each gait's speed and between: where
+    // the body walks or runs (over 40 units/s), planted feet stay put; the
+    // same rings unlocked slide by a third or more of the body's speed.
+    let number = |l: &str, before: &str| -> f64 {
+        let r = l.split(before).nth(1).expect(before);
+        r.trim_start_matches('(')
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let rings: Vec<(f64, f64, f64)> = out
+        .lines()
+        .filter(|l| l.contains("with feet locked"))
+        .map(|l| {
+            (
+                number(l, "body "),
+                number(l, "foot skate "),
+                number(l, "locked ("),
+            )
+        })
+        .collect();
+    assert_eq!(rings.len(), 5, "{out}");
+    let moving: Vec<_> = rings.iter().filter(|r| r.0 > 40.0).collect();
+    assert_eq!(moving.len(), 4, "{out}");
+    for (body, locked, unlocked) in moving {
+        assert!(
+            *locked <= 0.05 && *unlocked >= 0.3,
+            "at {body} units/s: skate expected ≤ 0.05 locked (≥ 0.3 unlocked), actual {locked} ({unlocked}):\n{out}"
+        );
+    }
+}
+
+/// `--no-foot-lock` asks for a locomotion grid, and says so.
+#[test]
+fn no_foot_lock_without_locomotion_exits_2() {
+    let (code, _, err) = common::orrery(&["dump", "scenes/foxes.ron", "--no-foot-lock"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--no-foot-lock: the scene has no locomotion grid"),
+        "{err}"
     );
 }
 
@@ -285,4 +329,53 @@ fn bad_locomotion_grids_are_refused() {
             "{extra}: expected {says:?}, got {e:?}"
         );
     }
+}
+
+/// The foot lock's corrections are a function of the time and the
+/// controls' inputs: the same on a warm cache as on a cold one, and
+/// recomputed from the time the window changes the crowd's speed (less the
+/// lock's look-ahead, `SPAN` grid steps).
+#[test]
+fn foot_lock_frames_follow_the_controls_not_the_cache() {
+    use orrery::bind::foot_lock::{GRID, LockFrame};
+    let scene = fox_locomotion();
+    let f = flat::flatten(&scene);
+    let spec = MixSpec {
+        layers: Vec::new(),
+        mode: orrery::anim::blend::BlendMode::Slerp,
+        locomotion: true,
+    };
+    let bind = || {
+        let (mut b, _) = Binding::mixed(&scene, &f, &spec, None, Keys::Full).expect("bind");
+        assert!(b.lock_feet(&scene, &f), "the foxes have feet to lock");
+        b
+    };
+    let (warm, cold) = (bind(), bind());
+    let lock = |b: &Binding, t: f32| b.foot_lock.as_ref().unwrap().frame(t);
+    let same = |a: &LockFrame, b: &LockFrame| a == b;
+    let change = 3.0;
+    let early_t = (change - 2.0 * orrery::bind::foot_lock::SPAN as f64 * GRID).max(0.0) as f32;
+    let early = lock(&warm, early_t);
+    let before = lock(&warm, 3.5);
+    assert!(before.locked() > 0, "no foot locked at 3.5 s");
+    assert!(
+        before.records.iter().any(|r| !r.is_identity()),
+        "locked feet correct their joints"
+    );
+    for b in [&warm, &cold] {
+        b.travel.as_ref().unwrap().control.set_factor(change, 0.5);
+    }
+    let after = lock(&warm, 3.5);
+    assert!(
+        !same(&after, &before),
+        "a slower crowd's feet land elsewhere"
+    );
+    assert!(
+        same(&after, &lock(&cold, 3.5)),
+        "warm and cold caches disagree at 3.5 s"
+    );
+    assert!(
+        same(&lock(&warm, early_t), &early),
+        "at {early_t} s, before the change and its look-ahead, the lock changed"
+    );
 }

@@ -171,6 +171,9 @@ pub struct Control {
     /// Events given to single placements (the window's), in time order:
     /// from its first, a placement leaves its ring's schedule.
     given: Mutex<Vec<(u32, Event)>>,
+    /// From what time on each change of the inputs above altered the
+    /// controls, in the order made (for caches of what they drive).
+    edits: Mutex<Vec<f64>>,
     cache: Mutex<Cache>,
 }
 
@@ -206,6 +209,7 @@ impl Control {
             repeat,
             factors: Mutex::new(Vec::new()),
             given: Mutex::new(Vec::new()),
+            edits: Mutex::new(Vec::new()),
             cache: Mutex::new(Cache {
                 checkpoints,
                 last: None,
@@ -258,11 +262,25 @@ impl Control {
         let k = old.inputs();
         *self.factors.lock().expect("control factors") = k.factors;
         *self.given.lock().expect("control events") = k.given;
+        self.edited(f64::NEG_INFINITY);
         let mut cache = self.cache.lock().expect("control cache");
         for c in &mut cache.checkpoints {
             c.truncate(1);
         }
         cache.last = None;
+    }
+
+    fn edited(&self, from: f64) {
+        self.edits.lock().expect("control edits").push(from);
+    }
+
+    /// How many changes the inputs have had, and the earliest time from
+    /// which those after the first `seen` altered the controls (+∞ if
+    /// none did).
+    pub fn edits_since(&self, seen: usize) -> (usize, f64) {
+        let e = self.edits.lock().expect("control edits");
+        let from = (e.get(seen..).unwrap_or(&[]).iter()).fold(f64::INFINITY, |a, &b| a.min(b));
+        (e.len(), from)
     }
 
     /// The crowd's speed factor at time `t`.
@@ -276,6 +294,7 @@ impl Control {
         let mut f = self.factors.lock().expect("control factors");
         f.retain(|&(from, _)| from < t);
         f.push((t, k));
+        self.edited(t);
         let mut cache = self.cache.lock().expect("control cache");
         let keep = (t.max(0.0) / CHECKPOINT).floor() as usize + 1;
         for c in &mut cache.checkpoints {
@@ -380,6 +399,7 @@ impl Control {
         let mut given = self.given.lock().expect("control events");
         given.retain(|(p, e)| *p != placement || e.at < at);
         given.push((placement, event));
+        self.edited(at);
         let mut cache = self.cache.lock().expect("control cache");
         let keep = (at.max(0.0) / CHECKPOINT).floor() as usize + 1;
         cache.checkpoints[i].truncate(keep.max(1));

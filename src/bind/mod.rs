@@ -11,7 +11,7 @@
 //! `O(1)` ([`sample::uniform_rate`]); a channel whose keys all hold one value is
 //! stored as that single key. Static slots keep their rest transform.
 
-use std::collections::HashMap;
+use std::{collections::HashMap, sync::Arc};
 
 use bytemuck::{Pod, Zeroable};
 use glam::{DAffine3, DQuat, DVec3, DVec4, Quat, Vec3, Vec4};
@@ -19,6 +19,7 @@ use rayon::prelude::*;
 
 mod batch;
 pub mod control;
+pub mod foot_lock;
 pub mod locomotion;
 pub mod mix;
 pub mod morph;
@@ -175,6 +176,9 @@ pub struct Binding {
     /// Roots that move on loop after loop ([`root_motion`]), one clip a
     /// placement (not with `mix`).
     pub root_motion: Option<Box<root_motion::RootMotion>>,
+    /// A locomotion grid's planted feet held in place ([`foot_lock`]):
+    /// corrections of its hips' and knees' locals, applied last.
+    pub foot_lock: Option<Arc<foot_lock::FootLock>>,
     /// The placements' clip-time maps where they are not the flattened
     /// scene's (a locomotion layer's).
     maps: Option<Vec<TimeMap>>,
@@ -348,6 +352,7 @@ impl Binding {
                 mix: None,
                 travel: None,
                 root_motion: None,
+                foot_lock: None,
                 maps: maps.map(<[TimeMap]>::to_vec),
             },
             warnings,
@@ -433,6 +438,9 @@ impl Binding {
                 local[cell.traveller.slot as usize] = c.local_f64(&f, i);
             }
         }
+        if let Some(fl) = &self.foot_lock {
+            fl.apply_f64(&mut local, t);
+        }
         local
     }
 
@@ -450,7 +458,8 @@ impl Binding {
         {
             return Some(tr.local_f64(i, t));
         }
-        self.record(slot).map(|a| self.local_f64(clips, flat, a, t))
+        let local = self.local_f64(clips, flat, self.record(slot)?, t);
+        Some(self.locked_f64(slot, t, local))
     }
 
     /// [`local_errors`](Self::local_errors) of one slot this binding moves.
@@ -466,8 +475,9 @@ impl Binding {
         {
             return Some(tr.error(i, t));
         }
-        self.record(slot)
-            .map(|a| self.local_error(clips, flat, a, t))
+        let a = self.record(slot)?;
+        let err = self.local_error(clips, flat, a, t);
+        Some(self.locked_error(clips, flat, a, t, err))
     }
 
     fn clip_time(&self, maps: &[TimeMap], a: &AnimSlot, t: f64) -> f64 {
@@ -539,6 +549,9 @@ impl Binding {
             for g in tr.control.gpu_travellers(&f) {
                 locals[g.head[0] as usize] = travel::Traveller::local_f32(&g, 1.0);
             }
+        }
+        if let Some(fl) = &self.foot_lock {
+            fl.apply_f32(locals, t);
         }
     }
 
@@ -638,6 +651,13 @@ impl Binding {
             );
             // In slot order, as `compare::error_bounds` walks them.
             errors.sort_unstable_by_key(|e| e.0);
+        }
+        if self.foot_lock.is_some() {
+            for (slot, e) in &mut errors {
+                if let Some(a) = self.record(*slot) {
+                    *e = self.locked_error(clips, flat, a, t, *e);
+                }
+            }
         }
         errors
     }

@@ -52,6 +52,9 @@ pub struct Foot {
     /// Mean horizontal speed over its planted frames, at the measured
     /// ground velocity, divided by the body's speed.
     pub skate: f64,
+    /// Its lowest and highest height over the cycle (model frame).
+    pub low: f64,
+    pub high: f64,
 }
 
 /// A clip's stride: see the [module](self).
@@ -149,6 +152,7 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
     struct Candidate {
         i: usize,
         planted: Vec<usize>,
+        range: (f64, f64),
     }
     let feet: Vec<Candidate> = (0..slots.len())
         .filter(|&i| !has_child[slots[i]])
@@ -162,7 +166,11 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
             let planted: Vec<usize> = (0..frames)
                 .filter(|&f| height(f, i) <= lo + PLANTED * (hi - lo))
                 .collect();
-            Some(Candidate { i, planted })
+            Some(Candidate {
+                i,
+                planted,
+                range: (lo, hi),
+            })
         })
         .collect();
     if feet.is_empty() {
@@ -212,6 +220,8 @@ pub fn measure(scene: &Scene, flat: &Flat, clip: usize) -> Option<Stride> {
                 name: name(slots[foot.i]),
                 planted: foot.planted.len(),
                 skate: slide / body,
+                low: foot.range.0,
+                high: foot.range.1,
             }
         })
         .collect();

@@ -136,6 +136,10 @@ pub struct LayerArgs {
     /// it; not for a locomotion grid (it travels by its rings and paths).
     #[arg(long)]
     pub root_motion: bool,
+    /// A locomotion grid's planted feet are held where they land (foot
+    /// IK, on by default): this turns that off, to compare.
+    #[arg(long)]
+    pub no_foot_lock: bool,
 }
 
 impl LayerArgs {
@@ -483,6 +487,19 @@ impl<'a> Setup<'a> {
             (None, None) => None,
         };
         let mut anim = anim;
+        match anim.as_mut() {
+            // A locomotion grid's feet lock unless told not to.
+            Some((b, _)) if b.travel.is_some() && !args.layers.no_foot_lock => {
+                b.lock_feet(scene, &flat);
+            }
+            Some((b, _)) if b.travel.is_some() => {}
+            _ if args.layers.no_foot_lock => {
+                return Err(usage(
+                    "--no-foot-lock: the scene has no locomotion grid whose feet lock".into(),
+                ));
+            }
+            _ => {}
+        }
         if args.layers.root_motion {
             match anim.as_mut() {
                 Some((b, _)) => add_root_motion(scene, &flat, b)?,
@@ -573,8 +590,14 @@ impl<'a> Setup<'a> {
                     )
                 })
                 .collect();
+            let lock = b.foot_lock.as_ref().map_or(String::new(), |fl| {
+                format!(
+                    "; feet locked: {} feet, each a hip and a knee corrected",
+                    fl.feet.len()
+                )
+            });
             return format!(
-                "{} blended layers ({:?}: {}; {} animated slots)",
+                "{} blended layers ({:?}: {}; {} animated slots{lock})",
                 m.layers.len(),
                 m.mode,
                 layers.join(", "),

@@ -21,7 +21,7 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing) -> Result<ExitCode, Failure> {
         return view(
             desc,
             scene,
-            (None, None, false),
+            (None, None, false, false),
             (None, false),
             None,
             Default::default(),

@@ -276,7 +276,9 @@ fn write_locomotion(out: &mut dyn Write, scene: &Scene, flat: &flat::Flat) -> an
         mode: crate::anim::blend::BlendMode::Slerp,
         locomotion: true,
     };
-    let (binding, _) = Binding::mixed(scene, flat, &spec, None, crate::bind::Keys::Full)?;
+    let (unlocked, _) = Binding::mixed(scene, flat, &spec, None, crate::bind::Keys::Full)?;
+    let mut binding = unlocked.clone();
+    binding.lock_feet(scene, flat);
     let Some(travel) = &binding.travel else {
         return Ok(());
     };
@@ -289,46 +291,61 @@ fn write_locomotion(out: &mut dyn Write, scene: &Scene, flat: &flat::Flat) -> an
     let control = &travel.control;
     // Path speeds at time 0 (the measure runs over the first two seconds).
     let speed_of = |i: usize| control.cell_speed(i, 0.0);
-    let mut measured = Vec::new();
+    // One cell a speed, where the nearest to two speeds is not the same.
+    let mut measured: Vec<usize> = Vec::new();
     for v in targets {
-        let Some(i) = (0..control.cells.len())
-            .min_by(|&a, &b| (speed_of(a) - v).abs().total_cmp(&(speed_of(b) - v).abs()))
-        else {
-            continue;
-        };
-        // One line a cell, where the nearest to two speeds is the same.
-        if measured.contains(&i) {
-            continue;
+        let nearest = (0..control.cells.len())
+            .min_by(|&a, &b| (speed_of(a) - v).abs().total_cmp(&(speed_of(b) - v).abs()));
+        if let Some(i) = nearest.filter(|i| !measured.contains(i)) {
+            measured.push(i);
         }
-        measured.push(i);
-        let x = &control.cells[i].traveller;
-        let placement = flat.source[x.slot as usize].placement;
-        // The placement's slots and the chain above it, in level order.
-        let mut chain: Vec<usize> = (0..flat.len())
-            .filter(|&s| flat.source[s].placement == placement)
-            .collect();
-        let mut up = flat.parent[chain[0]];
+    }
+    let placement_of = |i: usize| flat.source[control.cells[i].traveller.slot as usize].placement;
+    // The measured placements' slots and the chains above them, in level
+    // order.
+    let mut chain: Vec<usize> = (0..flat.len())
+        .filter(|&s| {
+            measured
+                .iter()
+                .any(|&i| placement_of(i) == flat.source[s].placement)
+        })
+        .collect();
+    for &i in &measured {
+        let mut up = flat.parent[control.cells[i].traveller.slot as usize];
         while up != u32::MAX {
             chain.push(up as usize);
             up = flat.parent[up as usize];
         }
-        chain.sort_unstable();
+    }
+    chain.sort_unstable();
+    chain.dedup();
+    // Their worlds at each frame, once for all (the foot lock solves a
+    // whole frame at a time).
+    const FRAMES: usize = 120;
+    let frames_of = |b: &Binding| chain_worlds(scene, flat, b, &chain, FRAMES);
+    let locked = binding.foot_lock.is_some().then(|| frames_of(&binding));
+    let free = frames_of(&unlocked);
+    let animated = |s: usize| binding.record(s).is_some();
+    let skate = |frames: &[Vec<(usize, glam::DAffine3)>], placement: u32| {
         let worlds = |t: f64| {
             let mut w = vec![glam::DAffine3::IDENTITY; flat.len()];
-            for &s in &chain {
-                let local = binding
-                    .slot_local_f64(&scene.clips, flat, s, t)
-                    .unwrap_or(flat.local[s]);
-                let p = flat.parent[s];
-                w[s] = if p == u32::MAX {
-                    local
-                } else {
-                    w[p as usize] * local
-                };
+            for &(s, x) in &frames[(t * 60.0).round() as usize] {
+                w[s] = x;
             }
             w
         };
-        let animated = |s: usize| binding.record(s).is_some();
+        let (body, feet) = stride::placement_skate(
+            flat,
+            &animated,
+            placement,
+            (0.0, 1.0 / 60.0, FRAMES),
+            &worlds,
+        )?;
+        let mean = feet.iter().map(|f| f.1).sum::<f64>() / feet.len() as f64;
+        Some((body, mean, feet.len()))
+    };
+    for &i in &measured {
+        let placement = placement_of(i);
         let path_speed = speed_of(i);
         let blend = locomotion::blend_at(&gaits, path_speed);
         let mix: Vec<String> = gaits
@@ -337,15 +354,21 @@ fn write_locomotion(out: &mut dyn Write, scene: &Scene, flat: &flat::Flat) -> an
             .filter(|(_, w)| **w > 0.0)
             .map(|(g, w)| format!("{} {w:.2}", name(g.clip)))
             .collect();
-        match stride::placement_skate(flat, &animated, placement, (0.0, 1.0 / 60.0, 120), &worlds) {
-            Some((body, feet)) => {
-                let mean = feet.iter().map(|f| f.1).sum::<f64>() / feet.len() as f64;
+        let unlocked_skate = skate(&free, placement);
+        match locked
+            .as_ref()
+            .map_or(unlocked_skate, |l| skate(l, placement))
+        {
+            Some((body, mean, feet)) => {
+                let locked = match (&locked, unlocked_skate) {
+                    (Some(_), Some(u)) => format!(" with feet locked ({:.3} unlocked)", u.1),
+                    _ => String::new(),
+                };
                 writeln!(
                     out,
-                    "  at {path_speed:.1} units/s ({}; rate {:.3}): body {body:.1} units/s, foot skate {mean:.3} over {} feet",
+                    "  at {path_speed:.1} units/s ({}; rate {:.3}): body {body:.1} units/s, foot skate {mean:.3}{locked} over {feet} feet",
                     mix.join(" + "),
                     blend.rate,
-                    feet.len()
                 )?;
             }
             None => writeln!(
@@ -356,6 +379,32 @@ fn write_locomotion(out: &mut dyn Write, scene: &Scene, flat: &flat::Flat) -> an
         }
     }
     Ok(())
+}
+
+/// The f64 worlds of `chain` (slots in level order, with their ancestors)
+/// at `frames` frames of 60 fps from 0 s, by slot.
+fn chain_worlds(
+    scene: &Scene,
+    flat: &flat::Flat,
+    binding: &Binding,
+    chain: &[usize],
+    frames: usize,
+) -> Vec<Vec<(usize, glam::DAffine3)>> {
+    (0..frames)
+        .map(|f| {
+            let t = f as f64 / 60.0;
+            let mut w: Vec<(usize, glam::DAffine3)> = Vec::with_capacity(chain.len());
+            for &s in chain {
+                let local = binding
+                    .slot_local_f64(&scene.clips, flat, s, t)
+                    .unwrap_or(flat.local[s]);
+                let p = flat.parent[s];
+                let above = (p != u32::MAX).then(|| w[w.partition_point(|x| x.0 < p as usize)].1);
+                w.push((s, above.map_or(local, |a| a * local)));
+            }
+            w
+        })
+        .collect()
 }
 
 /// The shape and memory lines of the report.

@@ -71,7 +71,12 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
     view(
         desc,
         scene,
-        (args.animation.as_deref(), mix, args.layers.root_motion),
+        (
+            args.animation.as_deref(),
+            mix,
+            args.layers.root_motion,
+            !args.layers.no_foot_lock,
+        ),
         (
             args.camera
                 .as_deref()
@@ -92,7 +97,12 @@ pub fn exec(desc: &ContextDesc, drawing: Drawing, args: Args) -> Result<ExitCode
 pub(crate) fn view(
     desc: &ContextDesc,
     scene: Scene,
-    (animation, mix, root_motion): (Option<&str>, Option<crate::bind::mix::MixSpec>, bool),
+    (animation, mix, root_motion, foot_lock): (
+        Option<&str>,
+        Option<crate::bind::mix::MixSpec>,
+        bool,
+        bool,
+    ),
     (camera, watch): (Option<&str>, bool),
     wrap: Option<Wrap>,
     present_mode: crate::gpu::present::PresentMode,
@@ -131,6 +141,7 @@ pub(crate) fn view(
         animation: clip,
         mix,
         root_motion,
+        foot_lock,
         wrap,
         quit_after,
         samples: drawing.msaa,

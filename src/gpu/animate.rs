@@ -292,6 +292,8 @@ pub struct Animator {
     travel: Option<SlotPass>,
     /// The controls that turn the travellers, frame by frame.
     travel_control: Option<Arc<Control>>,
+    /// Planted feet's corrections, given frame by frame.
+    foot_lock: Option<(SlotPass, Arc<crate::bind::foot_lock::FootLock>)>,
 }
 
 impl Animator {
@@ -305,6 +307,7 @@ impl Animator {
                 root_blend: None,
                 travel: None,
                 travel_control: None,
+                foot_lock: None,
             },
             Some(m) => Animator {
                 sampler: None,
@@ -313,6 +316,7 @@ impl Animator {
                 root_blend: None,
                 travel: None,
                 travel_control: None,
+                foot_lock: None,
             },
         };
         super::build(ctx, a, |a| {
@@ -342,6 +346,19 @@ impl Animator {
                 )?);
                 a.travel_control = Some(c.clone());
             }
+            if let Some(fl) = &binding.foot_lock {
+                let first = fl.identity();
+                let pass = SlotPass::new(
+                    ctx,
+                    "foot lock",
+                    spirv!("travel", "foot_lock"),
+                    bytemuck::cast_slice(&first.records),
+                    first.records.len() as u32,
+                    locals,
+                    true,
+                )?;
+                a.foot_lock = Some((pass, fl.clone()));
+            }
             Ok(())
         })
     }
@@ -351,6 +368,7 @@ impl Animator {
     /// frames in flight each keep their own), then the passes.
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, time: f32) {
         let controlled = self.travel_control.is_some()
+            || self.foot_lock.is_some()
             || self.root_blend.is_some()
             || self.mix.as_ref().is_some_and(|m| m.controls.is_some());
         if controlled {
@@ -379,6 +397,10 @@ impl Animator {
             if let (Some(c), Some(t)) = (&self.travel_control, &self.travel) {
                 let g = c.gpu_travellers(&c.frame(time));
                 update(ctx, cmd, &t.buffer, 0, bytemuck::cast_slice(&g));
+            }
+            if let Some((pass, fl)) = &self.foot_lock {
+                let f = fl.frame(time);
+                update(ctx, cmd, &pass.buffer, 0, bytemuck::cast_slice(&f.records));
             }
             barrier(
                 ctx,
@@ -412,6 +434,9 @@ impl Animator {
             };
             t.record(ctx, cmd, t_pass);
         }
+        if let Some((pass, _)) = &self.foot_lock {
+            pass.record(ctx, cmd, time);
+        }
     }
 
     pub fn destroy(self, ctx: &Context) {
@@ -426,6 +451,9 @@ impl Animator {
         }
         if let Some(t) = self.travel {
             t.destroy(ctx);
+        }
+        if let Some((pass, _)) = self.foot_lock {
+            pass.destroy(ctx);
         }
     }
 }

@@ -98,6 +98,9 @@ pub struct ViewOptions {
     pub mix: Option<crate::bind::mix::MixSpec>,
     /// Root motion (`--root-motion`).
     pub root_motion: bool,
+    /// A locomotion grid's feet held where they land (not
+    /// `--no-foot-lock`).
+    pub foot_lock: bool,
     pub wrap: Option<Wrap>,
     /// Quit after this many seconds (for tests and demos).
     pub quit_after: Option<f64>,
@@ -404,6 +407,12 @@ impl App {
             r.binding.as_ref().and_then(|b| b.travel.as_ref()),
         ) {
             n.control.inherit(&o.control);
+        }
+        if self.options.foot_lock
+            && let Some(b) = r.binding.as_mut()
+            && b.travel.is_some()
+        {
+            b.lock_feet(&self.scene, &self.flat);
         }
         if self.options.root_motion
             && let Some(b) = r.binding.as_mut()

@@ -100,6 +100,7 @@ impl Binding {
             batches: super::super::batch::Batches::new(&[], &[]),
             travel: None,
             root_motion: None,
+            foot_lock: None,
             maps: None,
             mix: Some(Box::new(Mix {
                 mode: spec.mode,
