@@ -229,6 +229,12 @@ impl FootLock {
         })
     }
 
+    /// The frame computed last, if any (computing nothing: for reports).
+    pub fn latest(&self) -> Option<Arc<LockFrame>> {
+        let cache = self.cache.lock().expect("foot lock cache");
+        cache.frames.back().map(|(_, f)| f.clone())
+    }
+
     /// A frame that locks nothing.
     pub fn identity(&self) -> LockFrame {
         LockFrame {

@@ -144,6 +144,20 @@ fn locomotion(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
     if k != now {
         actions.push(Action::CrowdSpeed(k));
     }
+    // The frame drawn last (the panel computes none of its own).
+    let lock = m.foot_lock.map(|fl| (fl, fl.latest()));
+    let mut on = lock.is_some();
+    let held = match &lock {
+        Some((fl, Some(f))) => format!(": {} of {} feet held", f.locked(), fl.feet.len()),
+        _ => String::new(),
+    };
+    ui.checkbox(&mut on, format!("lock planted feet (foot IK){held}"))
+        .on_hover_text(
+            "off: the clips' own feet slide (--no-foot-lock); the lock costs CPU time each frame",
+        );
+    if on != lock.is_some() {
+        actions.push(Action::FootLock(on));
+    }
     let Some(sel) = m.selected else {
         ui.label("select a fox to see its layers");
         return;
@@ -176,6 +190,17 @@ fn locomotion(ui: &mut egui::Ui, m: &Model, actions: &mut Vec<Action>) {
                 ui.end_row();
             }
         });
+    if let Some((fl, Some(f))) = &lock {
+        let feet: Vec<String> = (fl.feet.iter().zip(&f.weights))
+            .filter(|(x, _)| x.placement as usize == placement)
+            .map(|(x, w)| {
+                let node = m.flat.source[x.end as usize].node as usize;
+                let name = m.scene.nodes[node].name.as_deref().unwrap_or("foot");
+                format!("{name} {w:.2}")
+            })
+            .collect();
+        mono(ui, format!("held: {}", feet.join(", ")));
+    }
     ui.horizontal(|ui| {
         for &e in &c.event_clips {
             if ui

@@ -69,6 +69,8 @@ pub(super) struct Model<'a> {
     pub mix: Option<&'a crate::bind::mix::MixSpec>,
     /// A locomotion grid's controls (its speed factor, its events).
     pub control: Option<&'a crate::bind::control::Control>,
+    /// Its planted feet's lock, if on.
+    pub foot_lock: Option<&'a crate::bind::foot_lock::FootLock>,
     /// CPU milliseconds the last UI frame took to build, tessellate and
     /// upload.
     pub ui_cpu_ms: f64,
@@ -111,6 +113,8 @@ pub(super) enum Action {
     /// The selected placement fades to a clip (stopping), or back to
     /// walking (`None`), over [`FADE_SECONDS`].
     Give(Option<u32>),
+    /// A locomotion grid's planted feet locked (foot IK) or not.
+    FootLock(bool),
 }
 
 /// How the selection panel writes its local rotation.

@@ -57,6 +57,7 @@ impl App {
                 .as_ref()
                 .and_then(|b| b.travel.as_ref())
                 .map(|t| &*t.control),
+            foot_lock: r.binding.as_ref().and_then(|b| b.foot_lock.as_deref()),
             ui_cpu_ms: self.ui_cpu.0 / self.ui_cpu.1.max(1) as f64,
         };
         let clock = Instant::now();
@@ -135,6 +136,11 @@ impl App {
             }
             Action::Select(slot) => self.select(Some(slot), None)?,
             Action::CrowdSpeed(..) | Action::Give(..) => fade::control(self, action),
+            Action::FootLock(on) => {
+                self.options.foot_lock = on;
+                println!("foot lock: {}", if on { "on" } else { "off" });
+                self.restage()?;
+            }
         }
         Ok(())
     }
