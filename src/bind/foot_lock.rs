@@ -563,26 +563,10 @@ pub fn apply_f32(g: &GpuLock, l: &Affine32) -> Affine32 {
     out
 }
 
-/// `R(c)` in f64 from the record's (f32) quaternion, by the same formula.
+/// `R(c)` in f64 from the record's (f32) quaternion, by the same formula
+/// (not normalised again).
 fn rotation_f64(g: &GpuLock) -> DMat3 {
-    let [x, y, z, w] = g.q.map(f64::from);
-    DMat3::from_cols(
-        DVec3::new(
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y + w * z),
-            2.0 * (x * z - w * y),
-        ),
-        DVec3::new(
-            2.0 * (x * y - w * z),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z + w * x),
-        ),
-        DVec3::new(
-            2.0 * (x * z + w * y),
-            2.0 * (y * z - w * x),
-            1.0 - 2.0 * (x * x + y * y),
-        ),
-    )
+    crate::math::rotation::quat_to_mat3(DQuat::from_array(g.q.map(f64::from)))
 }
 
 /// `L·R(c)` in f64: the reference.
