@@ -347,7 +347,11 @@ fn foot_lock_frames_follow_the_controls_not_the_cache() {
     };
     let bind = || {
         let (mut b, _) = Binding::mixed(&scene, &f, &spec, None, Keys::Full).expect("bind");
-        assert!(b.lock_feet(&scene, &f), "the foxes have feet to lock");
+        assert_eq!(
+            b.lock_feet(&scene, &f),
+            Ok(true),
+            "the foxes have feet to lock"
+        );
         b
     };
     let (warm, cold) = (bind(), bind());

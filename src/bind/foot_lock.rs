@@ -68,6 +68,8 @@ pub const STANDS: f64 = 0.1;
 /// from `j` or `j + 1`, its planted steps up to `MAX_RUN + 1` away, their
 /// ranges `WINDOW` further.
 pub const SPAN: i64 = MAX_RUN + 2 + WINDOW;
+/// The most feet locked (40,000: 10,000 foxes); a larger crowd's are not.
+pub const MAX_FEET: usize = 40_000;
 /// Lock frames kept (the frames in flight, and the reference's of them).
 const FRAMES: usize = 8;
 
@@ -409,10 +411,23 @@ impl FootLock {
 
 impl Binding {
     /// Holds the planted feet of this binding's locomotion grid in place
-    /// ([`FootLock`]); returns whether it has feet to hold.
-    pub fn lock_feet(&mut self, scene: &Scene, flat: &Flat) -> bool {
-        self.foot_lock = FootLock::new(scene, flat, self).map(Arc::new);
-        self.foot_lock.is_some()
+    /// ([`FootLock`]); returns whether it has feet to hold, or why it
+    /// holds none: more than [`MAX_FEET`] (the solve is the CPU's, every
+    /// frame).
+    pub fn lock_feet(&mut self, scene: &Scene, flat: &Flat) -> Result<bool, String> {
+        self.foot_lock = None;
+        let Some(fl) = FootLock::new(scene, flat, self) else {
+            return Ok(false);
+        };
+        if fl.feet.len() > MAX_FEET {
+            return Err(format!(
+                "{} feet to lock, over the {MAX_FEET} the CPU's per-frame solve takes; \
+                 feet not locked",
+                fl.feet.len()
+            ));
+        }
+        self.foot_lock = Some(Arc::new(fl));
+        Ok(true)
     }
 
     /// The foot lock's correction of `slot` at global time `t`, if it has

@@ -490,7 +490,9 @@ impl<'a> Setup<'a> {
         match anim.as_mut() {
             // A locomotion grid's feet lock unless told not to.
             Some((b, _)) if b.travel.is_some() && !args.layers.no_foot_lock => {
-                b.lock_feet(scene, &flat);
+                if let Err(why) = b.lock_feet(scene, &flat) {
+                    eprintln!("warning: {}: {why}", scene.file.display());
+                }
             }
             Some((b, _)) if b.travel.is_some() => {}
             _ if args.layers.no_foot_lock => {

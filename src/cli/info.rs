@@ -278,7 +278,9 @@ fn write_locomotion(out: &mut dyn Write, scene: &Scene, flat: &flat::Flat) -> an
     };
     let (unlocked, _) = Binding::mixed(scene, flat, &spec, None, crate::bind::Keys::Full)?;
     let mut binding = unlocked.clone();
-    binding.lock_feet(scene, flat);
+    if let Err(why) = binding.lock_feet(scene, flat) {
+        writeln!(out, "  foot lock: {why}")?;
+    }
     let Some(travel) = &binding.travel else {
         return Ok(());
     };

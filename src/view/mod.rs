@@ -411,8 +411,9 @@ impl App {
         if self.options.foot_lock
             && let Some(b) = r.binding.as_mut()
             && b.travel.is_some()
+            && let Err(why) = b.lock_feet(&self.scene, &self.flat)
         {
-            b.lock_feet(&self.scene, &self.flat);
+            println!("{}: {why}", self.scene.file.display());
         }
         if self.options.root_motion
             && let Some(b) = r.binding.as_mut()
