@@ -17,7 +17,16 @@ use orrery::{
 /// As the fuzz crate's `check` (fuzz/src/lib.rs).
 fn check(data: &[u8], format: Format, name: &str) {
     let file = Path::new(name);
-    let s = match scene::load_bytes(file, data, format, &LoadOptions::default()) {
+    let s = match scene::load_bytes(
+        file,
+        data,
+        format,
+        &LoadOptions {
+            // As the fuzz crate's TEXTURE_BUDGET.
+            texture_budget: 64 << 20,
+            ..LoadOptions::default()
+        },
+    ) {
         Ok(s) => s,
         Err(e) => {
             assert!(e.to_string().contains(name), "{name}: {e}");

@@ -151,11 +151,24 @@ fn multiple_scenes_selects_the_default_or_the_asked_one() {
         "the file's default scene is 1"
     );
     assert_eq!(default.roots, vec![1]);
-    let zero = scene::load(&path, &LoadOptions { scene: Some(0) }).unwrap();
+    let zero = scene::load(
+        &path,
+        &LoadOptions {
+            scene: Some(0),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(zero.roots, vec![0]);
-    let e = scene::load(&path, &LoadOptions { scene: Some(2) })
-        .unwrap_err()
-        .to_string();
+    let e = scene::load(
+        &path,
+        &LoadOptions {
+            scene: Some(2),
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         e.contains("MultipleScenes.gltf")
             && e.contains("--scene 2 is out of range")

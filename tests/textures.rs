@@ -5,7 +5,7 @@
 
 mod common;
 
-use orrery::{camera::Camera, flat, headless, mesh::TexWrap};
+use orrery::{camera::Camera, flat, headless, mesh::TexWrap, scene::LoadOptions};
 
 use common::load;
 
@@ -73,6 +73,46 @@ fn a_missing_image_warns_once_and_draws_the_factor() {
             && image_warnings[0].contains("cannot be read"),
         "{}",
         image_warnings[0]
+    );
+}
+
+#[test]
+fn an_image_too_large_is_refused_before_it_is_decoded() {
+    // Image 0's PNG header claims 20000×20000 (1.5 GiB of RGBA8) in a
+    // 70-byte file; textures 1 and 2 share image 1, the 2×2 checker.
+    let file = "tests/data/textures/huge_image_header.gltf";
+    let s = load(file);
+    assert_eq!(s.textures.len(), 2, "{file}: {:?}", s.warnings);
+    for t in &s.textures {
+        assert_eq!(
+            (t.width, t.height, &t.rgba[..]),
+            (2, 2, &CHECKER[..]),
+            "{file}"
+        );
+    }
+    assert_eq!(
+        s.meshes[0].primitives[0].texture, None,
+        "texture 0 is not drawn"
+    );
+    let want = "image 0: its header says 20000×20000, which is 1525 MiB of RGBA8: past the 16384 texels a side";
+    assert!(
+        s.warnings.len() == 1 && s.warnings[0].contains(file) && s.warnings[0].contains(want),
+        "expected one warning with {want:?}, actual {:?}",
+        s.warnings
+    );
+
+    // A budget of 20 bytes holds one copy of the checker (16), not two.
+    let options = LoadOptions {
+        texture_budget: 20,
+        ..Default::default()
+    };
+    let s = orrery::scene::load(&common::repo(file), &options).unwrap();
+    assert_eq!(s.textures.len(), 1, "{:?}", s.warnings);
+    let want = "texture 2: its image 1 (2×2) would take the file's textures past 20 bytes of RGBA8";
+    assert!(
+        s.warnings.iter().any(|w| w.contains(want)),
+        "expected a warning with {want:?}, actual {:?}",
+        s.warnings
     );
 }
 

@@ -18,6 +18,10 @@ use orrery::{
 /// asks for gigabytes must be refused by the loader before it allocates.
 pub const ALLOCATION_CAP: usize = 512 << 20;
 
+/// The texture budget the targets load with ([`LoadOptions::texture_budget`];
+/// the default, 1 GiB, is past [`ALLOCATION_CAP`]).
+pub const TEXTURE_BUDGET: u64 = 64 << 20;
+
 /// Flattening and propagation run only on scenes that expand to at most this
 /// many nodes (the loaders accept up to 2²⁵; the budget check for those is
 /// the loaders' own job, not a fuzzer's).
@@ -75,7 +79,10 @@ pub fn check(data: &[u8], format: Format, propagate: bool) {
         Format::Gltf => "fuzz.gltf",
         Format::Ron => "fuzz.ron",
     };
-    let Ok(s) = scene::load_bytes(Path::new(name), data, format, &LoadOptions::default()) else {
+    let Ok(s) = scene::load_bytes(Path::new(name), data, format, &LoadOptions {
+        texture_budget: TEXTURE_BUDGET,
+        ..LoadOptions::default()
+    }) else {
         return;
     };
     let Ok(size) = graph::validate(&s) else {

@@ -626,7 +626,13 @@ pub(crate) static SCENE_EDITS: OnceLock<(Option<u64>, Option<u64>)> = OnceLock::
 pub(crate) fn load(arg: &str, scene_index: Option<usize>) -> Result<Scene, SceneError> {
     let scene = match arg.strip_prefix(builtin::PREFIX) {
         Some(name) => builtin::load(name)?,
-        None => scene::load(&PathBuf::from(arg), &LoadOptions { scene: scene_index })?,
+        None => scene::load(
+            &PathBuf::from(arg),
+            &LoadOptions {
+                scene: scene_index,
+                ..Default::default()
+            },
+        )?,
     };
     report_warnings(&scene);
     edit_scene(scene)

@@ -554,11 +554,28 @@ impl Scene {
     }
 }
 
-/// How which scene of a multi-scene file is chosen.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+/// Which scene of a multi-scene file is chosen, and how much its textures
+/// may take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LoadOptions {
     /// glTF `scenes[N]`; `None` is the file's default scene (or scene 0).
     pub scene: Option<usize>,
+    /// The most bytes a glTF file's textures may take decoded to RGBA8,
+    /// each texture counted: an image past it is drawn with its factor and
+    /// a warning, and none is decoded before its header's size is checked.
+    pub texture_budget: u64,
+}
+
+/// [`LoadOptions::texture_budget`]'s default: 1 GiB.
+pub const TEXTURE_BUDGET: u64 = 1 << 30;
+
+impl Default for LoadOptions {
+    fn default() -> LoadOptions {
+        LoadOptions {
+            scene: None,
+            texture_budget: TEXTURE_BUDGET,
+        }
+    }
 }
 
 /// Loads a scene held in memory (the fuzz targets' entry): `file` names it

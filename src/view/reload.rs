@@ -99,7 +99,13 @@ impl App {
     /// of the scene shown. Fails only on the GPU; a file that does not load
     /// is reported and the last good scene stays.
     pub(super) fn open(&mut self, file: &Path, index: Option<usize>) -> Result<(), GpuError> {
-        let loaded = crate::scene::load(file, &LoadOptions { scene: index });
+        let loaded = crate::scene::load(
+            file,
+            &LoadOptions {
+                scene: index,
+                ..Default::default()
+            },
+        );
         let scene = match loaded {
             Ok(s) => s,
             Err(e) => {

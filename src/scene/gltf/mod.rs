@@ -122,7 +122,13 @@ pub(crate) fn load_gltf(
         clips
     };
     let (textures, texture_of) = match &buffers {
-        Ok(buffers) => read_textures(file, &document, buffers, &mut warnings)?,
+        Ok(buffers) => read_textures(
+            file,
+            &document,
+            buffers,
+            options.texture_budget,
+            &mut warnings,
+        )?,
         Err(_) => (Vec::new(), Vec::new()),
     };
     let meshes = match &buffers {

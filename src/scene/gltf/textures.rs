@@ -1,7 +1,10 @@
 //! glTF textures: images decoded (PNG, JPEG) with their
 //! samplers, and `KHR_texture_transform` applied to texture coordinates.
 
-use std::path::Path;
+use std::{
+    borrow::Cow,
+    path::{Path, PathBuf},
+};
 
 use super::no_panic;
 use crate::scene::SceneError;
@@ -27,60 +30,76 @@ pub(super) fn texture_transform(
 
 /// Every texture whose image decodes (PNG or JPEG, from the GLB, a data URI
 /// or a file beside the scene), as RGBA8 with its sampler; per glTF
-/// texture, its index among them. An image that cannot be read gets one
-/// warning, and primitives using it are drawn with their factor alone.
+/// texture, its index among them. An image that cannot be read, or would
+/// take the file's textures past `budget` bytes of RGBA8 (each texture
+/// counted, as each is uploaded), gets one warning, and primitives using it
+/// are drawn with their factor alone. Images no texture uses are not read.
 #[allow(clippy::type_complexity)]
 pub(super) fn read_textures(
     file: &Path,
     document: &gltf::Document,
     buffers: &[gltf::buffer::Data],
+    budget: u64,
     warnings: &mut Vec<String>,
 ) -> Result<(Vec<crate::mesh::Texture>, Vec<Option<u32>>), SceneError> {
     use crate::mesh::{Sampler, TexWrap, Texture};
     use gltf::texture::{MagFilter, MinFilter, WrappingMode};
     let base = file.parent().filter(|p| !p.as_os_str().is_empty());
     let base = base.unwrap_or(Path::new("."));
-    // Decoded images by glTF image index (None: not readable).
-    let mut images: Vec<Option<(u32, u32, Vec<u8>)>> = Vec::new();
-    for image in document.images() {
-        let decoded = no_panic(file, "decoding an image", || {
-            gltf::image::Data::from_source(image.source(), Some(base), buffers)
-        })?;
-        images.push(match decoded {
-            Ok(d) => match to_rgba8(&d) {
-                Some(rgba) => Some((d.width, d.height, rgba)),
-                None => {
-                    warnings.push(format!(
-                        "{}: image {}: its pixel format {:?} is not supported; textures using it are drawn with their factor",
-                        file.display(),
-                        image.index(),
-                        d.format
-                    ));
-                    None
-                }
-            },
-            Err(e) => {
-                warnings.push(format!(
-                    "{}: image {}: cannot be read ({e}); textures using it are drawn with their factor",
-                    file.display(),
-                    image.index()
-                ));
-                None
-            }
-        });
-    }
+    let sources: Vec<usize> = document.textures().map(|t| t.source().index()).collect();
+    // Decoded images by glTF image index: not read yet, read (kept until
+    // the last texture using it takes it), or refused (warned about).
+    let mut images: Vec<Option<Result<Image, ()>>> = vec![None; document.images().len()];
+    let mut used = 0u64;
     let wrap = |w: WrappingMode| match w {
         WrappingMode::Repeat => TexWrap::Repeat,
         WrappingMode::MirroredRepeat => TexWrap::MirroredRepeat,
         WrappingMode::ClampToEdge => TexWrap::ClampToEdge,
     };
     let (mut textures, mut index_of) = (Vec::new(), Vec::new());
-    for texture in document.textures() {
-        let Some((width, height, rgba)) =
-            images.get(texture.source().index()).and_then(|i| i.clone())
-        else {
+    for (k, texture) in document.textures().enumerate() {
+        let source = sources[k];
+        let Some(image) = document.images().nth(source) else {
             index_of.push(None);
             continue;
+        };
+        if images[source].is_none() {
+            let read = no_panic(file, "decoding an image", || {
+                decode(&image, base, buffers, budget - used)
+            })?;
+            images[source] = Some(read.map_err(|why| {
+                warnings.push(format!(
+                    "{}: image {source}: {why}; textures using it are drawn with their factor",
+                    file.display()
+                ));
+            }));
+        }
+        let Some(Ok(decoded)) = &images[source] else {
+            index_of.push(None);
+            continue;
+        };
+        let bytes = decoded.rgba.len() as u64;
+        if used + bytes > budget {
+            warnings.push(format!(
+                "{}: texture {k}: its image {source} ({}×{}) would take the file's textures past {} of RGBA8; it is drawn with its factor",
+                file.display(),
+                decoded.width,
+                decoded.height,
+                size(budget)
+            ));
+            index_of.push(None);
+            continue;
+        }
+        used += bytes;
+        // The last texture using an image takes it; the others copy it.
+        let last = !sources[k + 1..].contains(&source);
+        let (width, height) = (decoded.width, decoded.height);
+        let rgba = match last {
+            true => match images[source].take() {
+                Some(Ok(i)) => i.rgba,
+                _ => unreachable!("the image was read above"),
+            },
+            false => decoded.rgba.clone(),
         };
         let s = texture.sampler();
         let (min_linear, mipmaps, mip_linear) = match s.min_filter() {
@@ -109,28 +128,140 @@ pub(super) fn read_textures(
     Ok((textures, index_of))
 }
 
-/// Decoded pixels as RGBA8 (16-bit channels keep their high byte).
-pub(super) fn to_rgba8(d: &gltf::image::Data) -> Option<Vec<u8>> {
-    use gltf::image::Format;
-    let p = &d.pixels;
-    let px = (d.width as usize) * (d.height as usize);
-    let out: Vec<u8> = match d.format {
-        Format::R8G8B8A8 => p.clone(),
-        Format::R8G8B8 => p
-            .chunks_exact(3)
-            .flat_map(|c| [c[0], c[1], c[2], 255])
-            .collect(),
-        Format::R8G8 => p
-            .chunks_exact(2)
-            .flat_map(|c| [c[0], c[0], c[0], c[1]])
-            .collect(),
-        Format::R8 => p.iter().flat_map(|&c| [c, c, c, 255]).collect(),
-        Format::R16G16B16A16 => p.chunks_exact(2).map(|c| c[1]).collect(),
-        Format::R16G16B16 => p
-            .chunks_exact(6)
-            .flat_map(|c| [c[1], c[3], c[5], 255])
-            .collect(),
-        _ => return None,
+/// The widest or tallest image read: the `maxImageDimension2D` of common
+/// Vulkan devices.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+/// A decoded image, RGBA8.
+#[derive(Clone)]
+struct Image {
+    width: u32,
+    height: u32,
+    rgba: Vec<u8>,
+}
+
+/// Reads and decodes `image` to RGBA8 if it takes at most `budget` bytes
+/// so; its header's size is checked before any pixel is allocated.
+fn decode(
+    image: &gltf::Image,
+    base: &Path,
+    buffers: &[gltf::buffer::Data],
+    budget: u64,
+) -> Result<Image, String> {
+    let (bytes, mime) = encoded(image, base, buffers, budget)?;
+    let reader = || -> Result<image::ImageReader<std::io::Cursor<&[u8]>>, String> {
+        let mut r = image::ImageReader::new(std::io::Cursor::new(&bytes[..]));
+        r = r.with_guessed_format().map_err(|e| e.to_string())?;
+        if r.format().is_none() {
+            match mime.as_deref().and_then(image::ImageFormat::from_mime_type) {
+                Some(f) => r.set_format(f),
+                None => return Err("its bytes are neither PNG nor JPEG".into()),
+            }
+        }
+        Ok(r)
     };
-    (out.len() == 4 * px && px > 0).then_some(out)
+    let (w, h) = reader()?
+        .into_dimensions()
+        .map_err(|e| format!("cannot be read ({e})"))?;
+    let need = 4 * w as u64 * h as u64;
+    if w.max(h) > MAX_IMAGE_SIDE || need > budget {
+        return Err(format!(
+            "its header says {w}×{h}, which is {} of RGBA8: past {}",
+            size(need),
+            match w.max(h) > MAX_IMAGE_SIDE {
+                true => format!("the {MAX_IMAGE_SIDE} texels a side orrery reads"),
+                false => format!("the {} left of the file's texture budget", size(budget)),
+            }
+        ));
+    }
+    let mut r = reader()?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    limits.max_alloc = Some(need.max(1 << 20));
+    r.limits(limits);
+    let decoded = r.decode().map_err(|e| format!("cannot be read ({e})"))?;
+    let (width, height) = (decoded.width(), decoded.height());
+    if (width, height) != (w, h) || width == 0 || height == 0 {
+        return Err(format!(
+            "cannot be read (its header says {w}×{h}, its pixels are {width}×{height})"
+        ));
+    }
+    Ok(Image {
+        width,
+        height,
+        rgba: decoded.into_rgba8().into_raw(),
+    })
+}
+
+/// The encoded bytes of `image` and its declared MIME type: a buffer
+/// view's, a `data:` URI's, or a file's beside the scene (read up to
+/// `limit` bytes: an encoded image is not larger than its pixels).
+fn encoded<'b>(
+    image: &gltf::Image,
+    base: &Path,
+    buffers: &'b [gltf::buffer::Data],
+    limit: u64,
+) -> Result<(Cow<'b, [u8]>, Option<String>), String> {
+    use gltf::image::Source;
+    match image.source() {
+        Source::View { view, mime_type } => {
+            let buffer = buffers.get(view.buffer().index()).map(|b| &b.0[..]);
+            let range = view.offset()..view.offset().saturating_add(view.length());
+            let bytes = buffer.and_then(|b| b.get(range.clone())).ok_or_else(|| {
+                format!(
+                    "cannot be read (its buffer view {} spans bytes {range:?} of buffer {}, which has {})",
+                    view.index(),
+                    view.buffer().index(),
+                    buffer.map_or(0, <[u8]>::len)
+                )
+            })?;
+            Ok((Cow::Borrowed(bytes), Some(mime_type.to_string())))
+        }
+        Source::Uri { uri, mime_type } => {
+            let bytes = if let Some(rest) = uri.strip_prefix("data:") {
+                let payload = rest.split_once(";base64,").map_or(rest, |(_, p)| p);
+                base64::decode(payload)
+                    .map_err(|e| format!("cannot be read (its data URI is not base64: {e})"))?
+            } else {
+                let path = match uri
+                    .strip_prefix("file://")
+                    .or_else(|| uri.strip_prefix("file:"))
+                {
+                    Some(p) => PathBuf::from(p),
+                    None => base.join(&*urlencoding::decode(uri).map_err(|e| {
+                        format!("cannot be read (its URI {uri:?} is not UTF-8 once decoded: {e})")
+                    })?),
+                };
+                read_at_most(&path, limit)
+                    .map_err(|e| format!("cannot be read ({}: {e})", path.display()))?
+            };
+            Ok((Cow::Owned(bytes), mime_type.map(str::to_string)))
+        }
+    }
+}
+
+/// The bytes of `path`, refused past `limit` (a device or a huge file is
+/// not read to its end).
+fn read_at_most(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(std::io::Error::other(format!(
+            "longer than the {} left of the file's texture budget",
+            size(limit)
+        )));
+    }
+    Ok(bytes)
+}
+
+/// `bytes` in MiB, or in bytes below one.
+fn size(bytes: u64) -> String {
+    match bytes >> 20 {
+        0 => format!("{bytes} bytes"),
+        m => format!("{m} MiB"),
+    }
 }

@@ -64,11 +64,16 @@ pub(super) fn load_prototype(file: &Path, p: &PrototypeSpec) -> Result<Scene, Sc
             ),
         });
     }
-    crate::scene::load(&path, &crate::scene::LoadOptions { scene: p.scene }).map_err(|e| {
-        SceneError::Scene {
-            file: file.to_path_buf(),
-            problem: format!("prototype {:?}: {e}", p.name),
-        }
+    crate::scene::load(
+        &path,
+        &crate::scene::LoadOptions {
+            scene: p.scene,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| SceneError::Scene {
+        file: file.to_path_buf(),
+        problem: format!("prototype {:?}: {e}", p.name),
     })
 }
 
