@@ -278,6 +278,23 @@ fn validator_suite_never_panics_and_names_each_problem() {
     );
 }
 
+/// A buffer URI naming a device is read for its `byteLength` and no
+/// further (`gltf::import_buffers` read `/dev/zero` until memory ran out).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_buffer_uri_naming_a_device_is_read_for_its_byte_length() {
+    let text = r#"{"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+            "min": [0, 0, 0], "max": [0, 0, 0]}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}],
+        "buffers": [{"uri": "/dev/zero", "byteLength": 36}]}"#;
+    let path = write_temp("dev_zero.gltf", text.as_bytes());
+    let s = scene::load(&path, &LoadOptions::default()).unwrap();
+    let p = &s.meshes[0].primitives[0];
+    assert_eq!(p.positions, vec![[0.0f32; 3]; 3], "{:?}", s.warnings);
+}
+
 fn write_temp(name: &str, bytes: &[u8]) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("orrery-gltf-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

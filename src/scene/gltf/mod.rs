@@ -35,6 +35,7 @@ pub(super) mod pointer;
 mod primitives;
 mod skins;
 mod textures;
+mod uri;
 
 use primitives::read_meshes;
 use skins::{check_skins, read_skins};
@@ -89,7 +90,7 @@ pub(crate) fn load_gltf(
         Ok(Vec::new())
     } else {
         no_panic(file, "reading buffers", || {
-            gltf::import_buffers(&document, Some(base.unwrap_or(Path::new("."))), blob)
+            uri::read_buffers(&document, base.unwrap_or(Path::new(".")), blob)
         })?
     };
     let clips = if json.animations.is_empty() {

@@ -1,10 +1,7 @@
 //! glTF textures: images decoded (PNG, JPEG) with their
 //! samplers, and `KHR_texture_transform` applied to texture coordinates.
 
-use std::{
-    borrow::Cow,
-    path::{Path, PathBuf},
-};
+use std::{borrow::Cow, path::Path};
 
 use super::no_panic;
 use crate::scene::SceneError;
@@ -195,7 +192,7 @@ fn decode(
 }
 
 /// The encoded bytes of `image` and its declared MIME type: a buffer
-/// view's, a `data:` URI's, or a file's beside the scene (read up to
+/// view's, a `data:` URI's, or a file's beside the scene (refused past
 /// `limit` bytes: an encoded image is not larger than its pixels).
 fn encoded<'b>(
     image: &gltf::Image,
@@ -219,47 +216,15 @@ fn encoded<'b>(
             Ok((Cow::Borrowed(bytes), Some(mime_type.to_string())))
         }
         Source::Uri { uri, mime_type } => {
-            let bytes = if let Some(rest) = uri.strip_prefix("data:") {
-                let payload = rest.split_once(";base64,").map_or(rest, |(_, p)| p);
-                base64::decode(payload)
-                    .map_err(|e| format!("cannot be read (its data URI is not base64: {e})"))?
-            } else {
-                let path = match uri
-                    .strip_prefix("file://")
-                    .or_else(|| uri.strip_prefix("file:"))
-                {
-                    Some(p) => PathBuf::from(p),
-                    None => base.join(&*urlencoding::decode(uri).map_err(|e| {
-                        format!("cannot be read (its URI {uri:?} is not UTF-8 once decoded: {e})")
-                    })?),
-                };
-                read_at_most(&path, limit)
-                    .map_err(|e| format!("cannot be read ({}: {e})", path.display()))?
-            };
+            let bytes = super::uri::read(uri, base, limit, false)
+                .map_err(|e| format!("cannot be read ({e})"))?;
             Ok((Cow::Owned(bytes), mime_type.map(str::to_string)))
         }
     }
 }
 
-/// The bytes of `path`, refused past `limit` (a device or a huge file is
-/// not read to its end).
-fn read_at_most(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
-    use std::io::Read;
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)?
-        .take(limit.saturating_add(1))
-        .read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > limit {
-        return Err(std::io::Error::other(format!(
-            "longer than the {} left of the file's texture budget",
-            size(limit)
-        )));
-    }
-    Ok(bytes)
-}
-
 /// `bytes` in MiB, or in bytes below one.
-fn size(bytes: u64) -> String {
+pub(super) fn size(bytes: u64) -> String {
     match bytes >> 20 {
         0 => format!("{bytes} bytes"),
         m => format!("{m} MiB"),
