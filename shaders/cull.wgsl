@@ -22,7 +22,9 @@
 //
 // finish: copies each list's count into the instanceCount of every indirect
 // draw that reads the list (one per primitive of the mesh, or its impostor
-// draw), divided by the copies of the primitive one instance draws.
+// draw), divided by the copies of the primitive one instance draws; and
+// sizes the skin-drawn dispatch of a level that has one: one invocation
+// per (placement, distinct vertex), in rows of at most 65,535 workgroups.
 
 //!include affine.inc
 
@@ -62,11 +64,16 @@ var<immediate> pc: Push;
 // sphere, then the first palette entry's bits in x, the first morph
 // weight's in y.
 @group(0) @binding(6) var<storage, read> skin_bounds: array<vec4<f32>>;
-// Per indirect draw: which counter holds its list's length, and how many
-// entries one instance of the draw covers (copies of the primitive).
-@group(0) @binding(4) var<storage, read> draw_counter: array<vec2<u32>>;
+// Per indirect draw: which counter holds its list's length, how many
+// entries one instance of the draw covers (copies of the primitive), and
+// for a skin-drawn level its distinct vertices (0: none) and its slot in
+// `drawn_args`.
+@group(0) @binding(4) var<storage, read> draw_counter: array<vec4<u32>>;
 // VkDrawIndexedIndirectCommand records, five words each.
 @group(0) @binding(5) var<storage, read_write> indirect: array<u32>;
+// VkDispatchIndirectCommand records of the skin-drawn pass (skin_drawn.wgsl),
+// three words each.
+@group(0) @binding(7) var<storage, read_write> drawn_args: array<u32>;
 
 
 fn outside(plane: vec4<f32>, p: vec4<f32>, radius: f32) -> bool {
@@ -182,5 +189,13 @@ fn finish(
         return;
     }
     let c = draw_counter[d];
-    indirect[d * 5u + 1u] = (atomicLoad(&counters[c.x]) + c.y - 1u) / c.y;
+    let n = atomicLoad(&counters[c.x]);
+    indirect[d * 5u + 1u] = (n + c.y - 1u) / c.y;
+    if c.z != 0u {
+        let groups = (n * c.z + 63u) / 64u;
+        let x = min(groups, 65535u);
+        drawn_args[c.w * 3u] = x;
+        drawn_args[c.w * 3u + 1u] = select(1u, (groups + x - 1u) / x, x > 0u);
+        drawn_args[c.w * 3u + 2u] = 1u;
+    }
 }

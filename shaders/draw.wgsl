@@ -54,6 +54,9 @@ const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 // (skin.wgsl sample_weights).
 @group(0) @binding(5) var<storage, read> deltas: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> morph_weights: array<f32>;
+// Skin-drawn draws: the world positions skin_drawn.wgsl wrote this frame,
+// three f32 per distinct vertex of each placement slot of the level.
+@group(0) @binding(7) var<storage, read> drawn: array<f32>;
 // Mesh draws: the primitive's material (src/gpu/draw/texture.rs): its five
 // textures with their samplers (a white texel where it has none; colour
 // ones sRGB, data ones linear) and its factors.
@@ -271,6 +274,35 @@ fn vs_skinned_tangent(
     return with_tangent(out, place_tangent(s.w, vec4<f32>(tm, t.w)));
 }
 
+// vs_skinned_drawn: a level the skin-drawn pass skinned this frame
+// (src/gpu/draw/drawn.rs): its vertex's world position is read, not
+// blended: `distinct` is its distinct vertex, pc.solid's bits (the level's
+// first output vertex for its list, its distinct vertices). Its normal is
+// left to fs_skinned_drawn.
+@vertex
+fn vs_skinned_drawn(
+    @location(2) c: vec4<f32>,
+    @location(3) copy: u32,
+    @location(5) uv: vec2<f32>,
+    @location(7) distinct: u32,
+    @builtin(instance_index) instance: u32,
+) -> MeshOut {
+    let entry = mesh_entry(instance, copy);
+    let k = entry.x / 4u - pc.batch.x;
+    let o = (bitcast<u32>(pc.solid.x) + k * bitcast<u32>(pc.solid.y) + distinct) * 3u;
+    let wp = vec3<f32>(drawn[o], drawn[o + 1u], drawn[o + 2u]);
+    var out: MeshOut;
+    out.position = pc.view_proj * vec4<f32>(wp, 1.0);
+    out.normal = vec3<f32>(0.0);
+    out.color = tinted(c * pc.color, bitcast<u32>(entries[entry.x + 3u].x));
+    out.world = wp;
+    out.uv = uv;
+    if entry.y != 0u {
+        out.position = vec4<f32>(0.0, 0.0, 2.0, 1.0);
+    }
+    return out;
+}
+
 // A placement's tint multiplies its colour; a tint whose alpha byte is 1
 // marks the selection (src/gpu/draw/mod.rs HIGHLIGHT_TINT): the colour is
 // drawn most of the way to the tint's, whatever it was.
@@ -423,6 +455,20 @@ fn mapped_normal(
 @fragment
 fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     return mesh_fragment(in, vec4<f32>(0.0), front);
+}
+
+// A flat-shaded skin-drawn fragment: its face's normal, from the
+// derivatives of its world position (the skinned triangle's own plane, so
+// exact where the skinned vertex normals of vs_skinned were each corner's
+// blend), turned to the side facing the viewer when the face is in front
+// (mesh_fragment turns a back face's around).
+@fragment
+fn fs_skinned_drawn(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var n = cross(dpdx(in.world), dpdy(in.world));
+    if (dot(n, toward_viewer(in.world)) < 0.0) == front {
+        n = -n;
+    }
+    return mesh_fragment(MeshOut(in.position, n, in.color, in.world, in.uv), vec4<f32>(0.0), front);
 }
 
 @fragment

@@ -81,7 +81,14 @@ pub struct DrawnCounts {
     pub triangles: u64,
     /// The drawn levels' vertices (each shaded at least once).
     pub vertices: u64,
+    /// The distinct vertices the skin-drawn pass skinned.
+    pub skin_drawn: u64,
 }
+
+/// Scenes with skinned levels the skin-drawn pass skins: `gpu_draw`
+/// with every drawn vertex blended in the vertex shader instead
+/// (`--skin-in-draw`), frames interleaved with `gpu_draw`'s.
+pub const DRAW_IN_SHADER: &str = "gpu_draw_skin_in_draw";
 
 /// Every stage `bench` measures, in table and legend order.
 pub const STAGES: [&str; 7] = [
@@ -377,10 +384,13 @@ pub fn measure(
         if errors > 0 {
             return Err(GpuError::ValidationErrors(errors).into());
         }
-        if let Some((ms, drawn)) = draws? {
+        if let Some((ms, in_shader, drawn)) = draws? {
             sink.push("gpu_draw", ms, None);
             if let Some(m) = sink.out.last_mut() {
                 m.drawn = Some(drawn);
+            }
+            if let Some(ms) = in_shader {
+                sink.push(DRAW_IN_SHADER, ms, None);
             }
         }
     }
@@ -677,7 +687,7 @@ fn measure_draw(
     flat: &Flat,
     binding: Option<&Binding>,
     opts: &Options,
-) -> Result<Option<(f64, DrawnCounts)>, GpuError> {
+) -> Result<Option<(f64, Option<f64>, DrawnCounts)>, GpuError> {
     let (frames, draw_size) = (opts.frames, opts.draw_size);
     let worlds = cpu::propagate_f64(&flat.parent, &flat.local);
     let bounds = crate::headless::scene_bounds(scene, flat, &worlds);
@@ -709,21 +719,26 @@ fn measure_draw(
         lod_error: opts.lod_error,
         ..stage.view(&camera, draw_size.0 as f64 / draw_size.1 as f64)
     };
-    let mut draws = Vec::new();
+    // With skin-drawn levels, each frame is drawn both ways, in turn.
+    let both = stage.renderer.skin_drawn_levels() > 0;
+    let (mut draws, mut in_shader) = (Vec::new(), Vec::new());
     let mut result = Ok(());
-    for f in 0..frames + 1 {
-        result = ctx.submit_and_wait("bench draw", |cmd| {
-            stage.record_compute_own(ctx, cmd, f as f32 / 30.0);
-            off.record(ctx, cmd, &stage.renderer, &view, None);
-            stage.propagator.record_end_timestamp(ctx, cmd);
-        });
-        if result.is_err() {
-            break;
-        }
-        if f > 0
-            && let Some(t) = stage.propagator.read_frame_times(ctx)
-        {
-            draws.push(t[2]);
+    'frames: for f in 0..frames + 1 {
+        for skin_drawn in [true, false].into_iter().take(1 + usize::from(both)) {
+            let view = crate::gpu::draw::View { skin_drawn, ..view };
+            result = ctx.submit_and_wait("bench draw", |cmd| {
+                stage.record_compute_own(ctx, cmd, f as f32 / 30.0);
+                off.record(ctx, cmd, &stage.renderer, &view, None);
+                stage.propagator.record_end_timestamp(ctx, cmd);
+            });
+            if result.is_err() {
+                break 'frames;
+            }
+            if f > 0
+                && let Some(t) = stage.propagator.read_frame_times(ctx)
+            {
+                [&mut in_shader, &mut draws][usize::from(skin_drawn)].push(t[2]);
+            }
         }
     }
     result?;
@@ -735,8 +750,10 @@ fn measure_draw(
         meshes: stage.renderer.instance_count,
         triangles: d.triangles,
         vertices: d.vertices,
+        skin_drawn: d.skin_drawn,
     };
-    Ok((!draws.is_empty()).then(|| (median(draws), counts)))
+    let in_shader = (!in_shader.is_empty()).then(|| median(in_shader));
+    Ok((!draws.is_empty()).then(|| (median(draws), in_shader, counts)))
 }
 
 /// One skinning stage: its name, ms per frame, and (item, ns per item).

@@ -199,6 +199,10 @@ pub struct Shot<'a> {
     pub skinning: crate::skin::Skinning,
     /// How materials are lit.
     pub shading: crate::mesh::Shading,
+    /// Skin each drawn skinned placement's distinct vertices once
+    /// ([`crate::gpu::draw::View::skin_drawn`]; `false`: blend every drawn
+    /// vertex in the vertex shader).
+    pub skin_drawn: bool,
     /// Tint each drawn placement by its GPU error over its tolerance (the
     /// error heat map, [`crate::gpu::draw::heat_tint`]).
     pub color_by_error: bool,
@@ -223,6 +227,7 @@ impl<'a> Shot<'a> {
             lod_error: crate::gpu::draw::LOD_PIXEL_ERROR,
             skinning: crate::skin::Skinning::Linear,
             shading: crate::mesh::Shading::Pbr,
+            skin_drawn: true,
             color_by_error: false,
             follow: None,
         }
@@ -285,6 +290,7 @@ pub fn render_frames(
         lod_error,
         skinning: _,
         shading,
+        skin_drawn,
         color_by_error,
         follow,
     } = shot;
@@ -313,6 +319,7 @@ pub fn render_frames(
         impostors_below,
         lod_error,
         shading,
+        skin_drawn,
         ..stage.view(c, aspect)
     };
     let mut camera = *camera;

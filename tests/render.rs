@@ -225,6 +225,96 @@ fn skinned_meshes_follow_their_skeletons() {
     });
 }
 
+/// `s` at time `t` through `camera` at 640×360, skinned by the skin-drawn
+/// pass or not (`skin_drawn`), in blend `skinning`: the pixels and what
+/// the frame drew.
+fn render_skinned(
+    ctx: &Context,
+    s: &Scene,
+    (t, camera): (f64, &Camera),
+    skin_drawn: bool,
+    skinning: orrery::skin::Skinning,
+) -> (Vec<u8>, orrery::gpu::draw::Drawn) {
+    let f = flat::flatten(s);
+    let binding = Binding::new(s, &f, 0, None).unwrap().0;
+    let shot = headless::Shot {
+        time: t,
+        skin_drawn,
+        skinning,
+        ..headless::Shot::new(camera, (640, 360))
+    };
+    let (pixels, stats) = headless::render_pixels(ctx, s, &f, Some(&binding), &shot).unwrap();
+    (pixels, stats.drawn)
+}
+
+#[test]
+fn the_skin_drawn_pass_draws_what_the_vertex_shader_blend_draws() {
+    with_gpu("skin-drawn pass", |ctx| {
+        // The same positions (the same skin_matrix on the same records),
+        // so the same coverage and depth; only the normals differ: the
+        // skinned triangle's own plane against each corner's blended face
+        // normal.
+        let fox = scene_from("scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb");
+        let mut near = Camera::new();
+        near.fit(
+            glam::DVec3::new(-60.0, 0.0, -80.0),
+            glam::DVec3::new(60.0, 90.0, 80.0),
+        );
+        let foxes = scene_from("scenes/foxes.ron");
+        let mut inside = Camera::new();
+        inside.target = glam::DVec3::new(0.0, 40.0, 0.0);
+        inside.distance = 700.0;
+        inside.orientation =
+            glam::DQuat::from_rotation_y(0.4) * glam::DQuat::from_rotation_x(-0.25);
+        for (name, s, t, camera, mode) in [
+            ("one fox", &fox, 1.3, &near, orrery::skin::Skinning::Linear),
+            (
+                "one fox, dual quaternions",
+                &fox,
+                0.4,
+                &near,
+                orrery::skin::Skinning::DualQuaternion,
+            ),
+            (
+                "1,000 foxes",
+                &foxes,
+                1.0,
+                &inside,
+                orrery::skin::Skinning::Linear,
+            ),
+        ] {
+            let (a, drawn) = render_skinned(ctx, s, (t, camera), true, mode);
+            let (b, before) = render_skinned(ctx, s, (t, camera), false, mode);
+            assert!(
+                drawn.skin_drawn > 0 && drawn.triangles > 0,
+                "{name}: the pass skinned {} vertices for {} triangles",
+                drawn.skin_drawn,
+                drawn.triangles
+            );
+            assert_eq!(
+                drawn, before,
+                "{name}: the same placements drawn either way"
+            );
+            // Per drawn placement at most the level's own vertices.
+            assert!(
+                drawn.skin_drawn < drawn.vertices / 3,
+                "{name}: {} distinct vertices skinned for {} drawn",
+                drawn.skin_drawn,
+                drawn.vertices
+            );
+            // Measured: one fox 0.0017 % and 0 % of pixels, mean 0.011 and
+            // 0.021/255; 1,000 foxes (simplified levels, whose bind-pose
+            // face normals bend more) 0.096 %, mean 0.41/255.
+            let (share, mean, _) = difference(&a, &b);
+            assert!(
+                share < 0.005 && mean < 1.0,
+                "{name}: {:.3} % of pixels differ by more than 24/255, mean {mean:.3}/255",
+                share * 100.0
+            );
+        }
+    });
+}
+
 #[test]
 fn a_camera_change_changes_the_image_and_an_empty_scene_renders() {
     with_gpu("camera change", |ctx| {

@@ -242,6 +242,9 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
         // What the draw drew.
         if let Some(d) = get("gpu_draw").and_then(|m| m.drawn) {
             print_drawn(shape, &d);
+            if let (Some(a), Some(b)) = (get("gpu_draw"), get(crate::bench::DRAW_IN_SHADER)) {
+                print_skin_drawn(&d, a.ms_per_frame, b.ms_per_frame);
+            }
         }
         // Blended layers beside one clip.
         if get("gpu_blend").is_some() {
@@ -295,6 +298,19 @@ pub fn print_bench(r: &crate::bench::BenchReport) {
             );
         }
     }
+}
+
+/// The skin-drawn pass's vertices, and `gpu_draw` (`drawn` ms) against
+/// the same frames with every drawn vertex blended in the vertex shader.
+fn print_skin_drawn(d: &crate::bench::DrawnCounts, drawn: f64, in_shader: f64) {
+    println!(
+        "{:<7} {:>9}  skin-drawn pass: {} distinct vertices skinned once; gpu_draw {drawn:.2} ms, {} (every drawn vertex blended in the vertex shader, frames interleaved) {in_shader:.2} ms: {:.2}",
+        "",
+        "",
+        d.skin_drawn,
+        crate::bench::DRAW_IN_SHADER,
+        drawn / in_shader
+    );
 }
 
 /// A `gpu_draw` frame's placements by class, and its triangles.

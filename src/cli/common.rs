@@ -249,6 +249,9 @@ pub struct Drawing {
     pub lod_error: f32,
     pub skinning: crate::skin::Skinning,
     pub shading: crate::mesh::Shading,
+    /// Skin drawn placements once per distinct vertex (not
+    /// `--skin-in-draw`).
+    pub skin_drawn: bool,
     /// `render --color-by error`: the error heat map.
     pub color_by_error: bool,
 }

@@ -79,6 +79,13 @@ pub struct Cli {
     /// built-in shapes flat) or flat (every material in orrery's flat look).
     #[arg(long, global = true, value_enum, default_value = "pbr")]
     shading: crate::mesh::Shading,
+    /// Blend every drawn skinned vertex in the draw's vertex shader, as
+    /// orrery did before its skin-drawn pass (which skins each distinct
+    /// vertex of the placements drawn once a frame, for flat-shaded
+    /// skinned meshes without morph targets, such as the Fox); the same
+    /// positions, for comparing speed. The window's `S` toggles it.
+    #[arg(long, global = true)]
+    skin_in_draw: bool,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -114,6 +121,7 @@ impl Cli {
             lod_error: self.lod_error,
             skinning: self.skinning,
             shading: self.shading,
+            skin_drawn: !self.skin_in_draw,
             color_by_error: false,
         }
     }

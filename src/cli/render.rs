@@ -344,6 +344,7 @@ fn shot<'a>(
         lod_error: drawing.lod_error,
         skinning: drawing.skinning,
         shading: drawing.shading,
+        skin_drawn: drawing.skin_drawn,
         color_by_error: drawing.color_by_error,
         follow: None,
     }

@@ -149,6 +149,7 @@ pub(crate) fn view(
         lod_error: drawing.lod_error,
         skinning: drawing.skinning,
         shading: drawing.shading,
+        skin_drawn: drawing.skin_drawn,
         ui,
     };
     let summary = crate::view::run(scene, flat, desc.clone(), options)?;

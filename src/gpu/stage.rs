@@ -131,6 +131,7 @@ impl Stage {
             impostors_below: crate::gpu::draw::IMPOSTOR_BELOW_PIXELS,
             lod_error: crate::gpu::draw::LOD_PIXEL_ERROR,
             shading: crate::mesh::Shading::Pbr,
+            skin_drawn: true,
         }
     }
 

@@ -71,6 +71,8 @@ controls:
                        its tolerance against f64 (blue 0, yellow 0.5, red ≥ 1)
   K                    skeleton overlay: every skinned placement's joints and bones,
                        from the GPU's worlds (click a joint to select it)
+  S                    skinning: each drawn distinct vertex once (default) / every
+                       drawn vertex in the vertex shader (--skin-in-draw), to compare
   P                    write a screenshot (orrery-screenshot-N.png) and print its path
   U                    hide / show the panels (timeline, clips, view, hierarchy,
                        stats, selection); --no-ui starts without them
@@ -115,6 +117,8 @@ pub struct ViewOptions {
     pub skinning: crate::skin::Skinning,
     /// How materials are lit (the View panel switches it live).
     pub shading: crate::mesh::Shading,
+    /// Skinned placements skinned once per distinct vertex (`K` toggles).
+    pub skin_drawn: bool,
     /// Start with the overlay panels shown (`U` toggles them).
     pub ui: bool,
     /// Start looking through this scene camera (`--camera gltf:N`).
@@ -524,10 +528,12 @@ impl App {
         let below = self.options.impostors_below;
         let lod_error = self.options.lod_error;
         let shading = self.options.shading;
+        let skin_drawn = self.options.skin_drawn;
         let view_of = |aspect: f64| crate::gpu::draw::View {
             impostors_below: below,
             lod_error,
             shading,
+            skin_drawn,
             ..stage.view(&camera, aspect)
         };
         let shown = self.ui || self.skeleton.is_some();
@@ -602,6 +608,16 @@ impl App {
                     println!("panels: {}", if self.ui { "shown" } else { "hidden" });
                 }
                 "k" | "K" => self.toggle_skeleton(),
+                "s" | "S" => {
+                    self.options.skin_drawn = !self.options.skin_drawn;
+                    println!(
+                        "skinning: {}",
+                        match self.options.skin_drawn {
+                            true => "each drawn distinct vertex once (the skin-drawn pass)",
+                            false => "every drawn vertex in the vertex shader",
+                        }
+                    );
+                }
                 "e" | "E" => {
                     if let Err(e) = self.set_heat(self.heat.is_none()) {
                         self.fail(el, e.into());

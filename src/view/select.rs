@@ -341,6 +341,7 @@ impl App {
             lod_error: self.options.lod_error,
             skinning: self.options.skinning,
             shading: self.options.shading,
+            skin_drawn: self.options.skin_drawn,
             color_by_error: self.heat.is_some(),
             // The window's camera as shown (a scene camera's pose included).
             follow: None,

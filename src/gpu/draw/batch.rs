@@ -8,7 +8,7 @@
 use ash::vk;
 
 use super::{
-    Pass, for_each_placement, impostor,
+    Pass, drawn, for_each_placement, impostor,
     texture::{DrawMaterial, GpuMaterial},
 };
 use crate::{
@@ -30,6 +30,9 @@ pub(super) struct Limits {
     /// The most visible-list entries a group of placements (all its levels)
     /// may span.
     pub entry_span: u32,
+    /// The most vertices the skin-drawn pass may write a frame (past them,
+    /// skinned groups blend in the vertex shader only).
+    pub drawn_vertices: u64,
 }
 
 /// By default a placement is drawn at the coarsest level of detail whose
@@ -60,6 +63,9 @@ pub(super) struct Vertex {
     pub(super) source: u32,
     /// Base-colour texture coordinates (0, 0 when untextured).
     pub(super) uv: [f32; 2],
+    /// Skinned draws fed by the skin-drawn pass ([`super::drawn`]): the
+    /// vertex's distinct vertex in its level (0 elsewhere).
+    pub(super) distinct: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -101,6 +107,9 @@ pub(super) struct Draw {
     /// draws: the bits of (first vertex record, joints, blend mode) of the
     /// skinning pass.
     pub(super) solid: [f32; 4],
+    /// Skinned draws whose vertices the skin-drawn pass skins once a frame
+    /// ([`super::drawn`]); `None`: blended in the vertex shader only.
+    pub(super) once: Option<super::drawn::Once>,
 }
 
 /// One mesh's placements, culled by one dispatch.
@@ -155,6 +164,12 @@ pub(super) struct Batches {
     pub triangle_count: u64,
     /// The draws' distinct materials (the first the built-in default).
     pub materials: Vec<DrawMaterial>,
+    /// Per distinct vertex of the levels the skin-drawn pass skins, its
+    /// index in the file's primitive ([`drawn::Once::sources`] on).
+    pub once_sources: Vec<u32>,
+    /// The vertices the skin-drawn pass writes at most: every group's
+    /// placements times its once-skinned levels' distinct vertices.
+    pub drawn_vertices: u32,
 }
 
 /// Primitive `p`'s draw material and the coordinates its vertices carry
@@ -236,7 +251,7 @@ fn lod_errors(mesh: &Mesh, radius: f32, levels: usize) -> [f32; 4] {
 fn push_copies(
     (vertices, tangents, indices): (&mut Vec<Vertex>, &mut Vec<[f32; 4]>, &mut Vec<u32>),
     p: &crate::mesh::Primitive,
-    sources: &[u32],
+    (sources, distinct): (&[u32], &[u32]),
     uvs: &[[f32; 2]],
     copies: usize,
 ) {
@@ -253,14 +268,18 @@ fn push_copies(
                 .zip(&p.colors)
                 .zip(sources)
                 .zip(uvs)
-                .map(|((((&position, &normal), &color), &source), &uv)| Vertex {
-                    position,
-                    normal,
-                    color,
-                    copy,
-                    source,
-                    uv,
-                }),
+                .enumerate()
+                .map(
+                    |(v, ((((&position, &normal), &color), &source), &uv))| Vertex {
+                        position,
+                        normal,
+                        color,
+                        copy,
+                        source,
+                        uv,
+                        distinct: distinct.get(v).copied().unwrap_or(0),
+                    },
+                ),
         );
         let base = copy * p.positions.len() as u32;
         indices.extend(p.indices.iter().map(|&i| i + base));
@@ -312,6 +331,7 @@ fn template(
             ],
             None => [0.0; 4],
         },
+        once: None,
     }
 }
 
@@ -348,6 +368,68 @@ fn placements_by_mesh(
     (per_mesh, sign)
 }
 
+/// The geometry and materials the draws are built into, mesh by mesh.
+#[derive(Default)]
+struct Geometry {
+    vertices: Vec<Vertex>,
+    tangents: Vec<[f32; 4]>,
+    indices: Vec<u32>,
+    materials: Vec<DrawMaterial>,
+    once_sources: Vec<u32>,
+    triangle_count: u64,
+}
+
+impl Geometry {
+    /// The draws of `mesh`, placed `placements` times, each primitive `k`
+    /// skinned as `skin_at(k)` says, its vertices and materials added:
+    /// one per primitive and level, before a group sets its entries and
+    /// counters.
+    fn mesh_templates(
+        &mut self,
+        scene: &Scene,
+        mesh: &Mesh,
+        skin_at: &dyn Fn(usize) -> Option<SkinDraw>,
+        placements: usize,
+        facing: vk::CullModeFlags,
+    ) -> Vec<Draw> {
+        let mut templates = Vec::new();
+        for (k, p) in mesh.primitives.iter().enumerate() {
+            let skin = skin_at(k);
+            for level in 0..mesh.levels() {
+                let (geometry, sources, flat) = level_geometry(p, level);
+                let p = &geometry;
+                let (m, uvs, animated) = draw_material(p, scene);
+                let material = material_index(&mut self.materials, m);
+                let vertex_offset = self.vertices.len() as i32;
+                let first_index = self.indices.len() as u32;
+                let copies = batch_copies(p.positions.len(), placements);
+                // Flat-shaded skinned levels without morph targets: skinned
+                // once per distinct vertex by the skin-drawn pass.
+                let (distinct, once) = match skin {
+                    Some(s) if s.targets == 0 && flat && !p.draws_tangents() => {
+                        let (per_vertex, table) = drawn::distinct_vertices(p, &sources);
+                        let once = drawn::Once::new(&table, self.once_sources.len());
+                        self.once_sources.extend(table);
+                        (per_vertex, Some(once))
+                    }
+                    _ => (Vec::new(), None),
+                };
+                let out = (&mut self.vertices, &mut self.tangents, &mut self.indices);
+                push_copies(out, p, (&sources, &distinct), &uvs, copies);
+                if level == 0 {
+                    self.triangle_count += (p.indices.len() / 3) as u64 * placements as u64;
+                }
+                let at = (first_index, vertex_offset, copies, level);
+                let t = template(p, skin, at, facing, material);
+                // An animated material's base colour is its record's.
+                let color = if animated { [1.0; 4] } else { t.color };
+                templates.push(Draw { color, once, ..t });
+            }
+        }
+        templates
+    }
+}
+
 impl Batches {
     /// The sign of each placement's world determinant, where the scene
     /// fixes it ([`crate::flat::world_det_signs`]), picks the face each
@@ -365,13 +447,15 @@ impl Batches {
     ) -> Batches {
         let meshes: &[Mesh] = &scene.meshes;
         let (per_mesh, sign) = placements_by_mesh(scene, flat, palette);
-        let (mut vertices, mut tangents, mut indices) = (vec![], vec![], vec![]);
+        let mut g = Geometry {
+            materials: vec![DrawMaterial::default()],
+            ..Geometry::default()
+        };
         let (mut instance_slots, mut draws, mut culls) = (vec![], vec![], vec![]);
         let mut entry_slots: Vec<u32> = Vec::new();
-        let mut triangle_count = 0u64;
-        let mut materials = vec![DrawMaterial::default()];
         let rest = rest_worlds(scene, flat);
         let mut next_counter = 0u32;
+        let mut drawn_vertices = drawn::Budget::new(limits.drawn_vertices);
         for (m, mesh) in meshes.iter().enumerate() {
             for class in 0..2 {
                 let slots = &per_mesh[m][class];
@@ -394,29 +478,7 @@ impl Batches {
                 };
                 // The mesh's draws, once: each group below draws them from its
                 // own entries with its own counters (`first`: the level).
-                let mut templates = Vec::new();
-                for (k, p) in mesh.primitives.iter().enumerate() {
-                    let skin = skin_at(k);
-                    for level in 0..levels {
-                        let geometry = level_geometry(p, level);
-                        let (p, sources) = (&geometry.0, &geometry.1);
-                        let (m, uvs, animated) = draw_material(p, scene);
-                        let material = material_index(&mut materials, m);
-                        let vertex_offset = vertices.len() as i32;
-                        let first_index = indices.len() as u32;
-                        let copies = batch_copies(p.positions.len(), slots.len());
-                        let out = (&mut vertices, &mut tangents, &mut indices);
-                        push_copies(out, p, sources, &uvs, copies);
-                        if level == 0 {
-                            triangle_count += (p.indices.len() / 3) as u64 * slots.len() as u64;
-                        }
-                        let at = (first_index, vertex_offset, copies, level);
-                        let t = template(p, skin, at, facing, material);
-                        // An animated material's base colour is its record's.
-                        let color = if animated { [1.0; 4] } else { t.color };
-                        templates.push(Draw { color, ..t });
-                    }
-                }
+                let templates = g.mesh_templates(scene, mesh, &skin_at, slots.len(), facing);
                 // Groups of placements that fit the windows: their entries (all
                 // levels) one window of the visible list, and their slots one
                 // window of the worlds (skinned placements are found by palette).
@@ -480,6 +542,7 @@ impl Batches {
                         first: first + t.first * count,
                         counter: counter + t.counter,
                         centre,
+                        once: t.once.and_then(|o| o.place(count, &mut drawn_vertices)),
                         ..*t
                     }));
                     if let Some(solid) = &mesh.solid {
@@ -488,22 +551,24 @@ impl Batches {
                             group.len(),
                             first,
                             counter + levels as u32,
-                            &mut indices,
+                            &mut g.indices,
                         ));
                     }
                 }
             }
         }
         Batches {
-            vertices,
-            tangents,
-            indices,
+            vertices: g.vertices,
+            tangents: g.tangents,
+            indices: g.indices,
             instance_slots,
             entry_slots,
             draws,
             culls,
-            triangle_count,
-            materials,
+            triangle_count: g.triangle_count,
+            materials: g.materials,
+            once_sources: g.once_sources,
+            drawn_vertices: drawn_vertices.used(),
         }
     }
 
@@ -532,21 +597,35 @@ impl Batches {
             .collect()
     }
 
-    /// `[cull counter, copies]` of each draw, for the instance-count pass.
-    pub fn draw_counter(&self) -> Vec<[u32; 2]> {
-        self.draws.iter().map(|d| [d.counter, d.copies]).collect()
+    /// `[cull counter, copies, distinct vertices, skin-drawn slot]` of
+    /// each draw, for the instance-count pass (which also sizes the
+    /// skin-drawn dispatch of each draw that has one, numbered in draw
+    /// order; 0, 0 for the others).
+    pub fn draw_counter(&self) -> Vec<[u32; 4]> {
+        let mut slot = 0;
+        (self.draws.iter())
+            .map(|d| match d.once {
+                Some(o) => {
+                    slot += 1;
+                    [d.counter, d.copies, o.distinct, slot - 1]
+                }
+                None => [d.counter, d.copies, 0, 0],
+            })
+            .collect()
     }
 }
 
 /// Level `level` of `p` (0: `p` itself) as drawn: completed (flat-shaded
 /// primitives split, one vertex per index), simplified levels keeping only
-/// the vertices they use; with each vertex's index in the file's primitive.
+/// the vertices they use; with each vertex's index in the file's primitive,
+/// and whether its normals are the flat ones completing made.
 fn level_geometry(
     p: &crate::mesh::Primitive,
     level: usize,
-) -> (std::borrow::Cow<'_, crate::mesh::Primitive>, Vec<u32>) {
+) -> (std::borrow::Cow<'_, crate::mesh::Primitive>, Vec<u32>, bool) {
     use std::borrow::Cow;
     let Some(lod) = p.lod(level) else {
+        let flat = p.normals.len() != p.positions.len();
         // Completing splits a primitive without normals into flat-shaded
         // triangles, one vertex per index in order (`Primitive::complete`).
         let sources: Vec<u32> = if p.normals.len() == p.positions.len() {
@@ -559,7 +638,7 @@ fn level_geometry(
         } else {
             Cow::Owned(p.clone().complete())
         };
-        return (p, sources);
+        return (p, sources, flat);
     };
     // The vertices the level uses, in first-use order.
     let mut remap = vec![u32::MAX; p.positions.len()];
@@ -612,10 +691,11 @@ fn level_geometry(
         // Morphed by the file's vertex (`sources`), from the shared deltas.
         targets: Vec::new(),
     };
-    let sources = if sub.normals.len() == sub.positions.len() {
-        used
-    } else {
+    let flat = sub.normals.len() != sub.positions.len();
+    let sources = if flat {
         sub.indices.iter().map(|&i| used[i as usize]).collect()
+    } else {
+        used
     };
-    (Cow::Owned(sub.complete()), sources)
+    (Cow::Owned(sub.complete()), sources, flat)
 }

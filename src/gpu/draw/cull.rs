@@ -145,6 +145,9 @@ impl Renderer {
             let g = dispatch_grid(ctx, self.draws.len() as u32);
             d.cmd_dispatch(cmd, g[0], g[1], g[2]);
         }
+        if view.skin_drawn && self.has_drawn() {
+            self.record_skin_drawn(ctx, cmd);
+        }
         barrier(
             vk::PipelineStageFlags::COMPUTE_SHADER,
             vk::AccessFlags::SHADER_WRITE,
@@ -217,6 +220,9 @@ impl Renderer {
             .draws
             .iter()
             .map(|d| d.copy_vertices as u64 * counts[d.counter as usize] as u64)
+            .sum();
+        drawn.skin_drawn = (self.draws.iter())
+            .filter_map(|d| Some(d.once?.distinct as u64 * counts[d.counter as usize] as u64))
             .sum();
         drawn
     }

@@ -58,5 +58,6 @@ pub(super) fn quad_draw(
             solid.size[2],
             solid.kind as u32 as f32,
         ],
+        once: None,
     }
 }

@@ -9,6 +9,7 @@
 //!
 //! One file per concern: [`batch`] (placement lists and batched geometry,
 //! built on the CPU), [`cull`] (the cull + indirect-count compute pass),
+//! [`drawn`] (skinning the drawn placements' distinct vertices once),
 //! [`impostor`] (ray-cast quads for small built-in shapes), [`pipelines`]
 //! (shader modules and graphics pipelines), [`pass`] (recording a draw
 //! pass: begin, draws, grid, end) and [`target`] (offscreen targets and the
@@ -16,6 +17,7 @@
 
 mod batch;
 mod cull;
+mod drawn;
 mod impostor;
 mod pass;
 mod pipelines;
@@ -82,6 +84,10 @@ pub struct View {
     pub lod_error: f32,
     /// How materials are lit.
     pub shading: crate::mesh::Shading,
+    /// Skinned levels that can take it are skinned once per distinct
+    /// vertex by the skin-drawn pass ([`drawn`]; the default); `false`:
+    /// every drawn vertex blends in the vertex shader.
+    pub skin_drawn: bool,
 }
 
 impl Push {
@@ -129,12 +135,16 @@ pub struct Drawn {
     /// stage shades at least once (more where its cache misses).
     pub triangles: u64,
     pub vertices: u64,
+    /// The distinct vertices the skin-drawn pass skins for the skinned
+    /// placements drawn (where the view has it on; [`drawn`]).
+    pub skin_drawn: u64,
 }
 
 /// Device bytes a [`Renderer`] allocates for `scene`: the placement lists
 /// (the source list and the full and impostor visible lists) and the meshes
 /// (vertices and indices with their batch copies, impostor quads and
-/// indirect records).
+/// indirect records, and at most the skin-drawn pass's output: a bound by
+/// each level's vertices, as if every mesh with joints were skinned).
 pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
     let mut placements = vec![0usize; scene.meshes.len()];
     for_each_placement(scene, flat, |m, _| placements[m] += 1);
@@ -160,8 +170,16 @@ pub fn device_bytes(scene: &Scene, flat: &Flat) -> (usize, usize) {
             let quads = m.solid.map_or(0, |_| batch_copies(4, n) * 6 * 4 + 28);
             triangles + quads
         })
+        .sum::<usize>();
+    let drawn: usize = (scene.meshes.iter().zip(&placements))
+        .flat_map(|(m, &n)| m.primitives.iter().map(move |p| (p, n)))
+        .filter(|(p, _)| !p.joints.is_empty() && p.targets.is_empty())
+        .filter(|(p, _)| p.normals.len() != p.positions.len())
+        .map(|(p, n)| {
+            n * 12 * (p.positions.len() + p.lods.iter().map(|l| l.indices.len()).sum::<usize>())
+        })
         .sum();
-    (lists, meshes)
+    (lists, meshes + drawn.min(drawn::DRAWN_BYTES as usize))
 }
 
 /// The vertex buffer (the vertices, then their tangents, if any, from the
@@ -201,6 +219,67 @@ fn geometry_buffers(
     Ok((buffers, tangents_at))
 }
 
+/// The renderer's list buffers: the placement list (`instance_slots`), the
+/// visible list, the cull's `counters`, the draws' counters and indirect
+/// records, and the skin-drawn pass's sources, output (`drawn_vertices`)
+/// and dispatch records (`once_draws`).
+fn list_buffers(
+    ctx: &Context,
+    (instance_slots, counters): (&[[u32; 2]], usize),
+    (draw_counter, indirect): (&[[u32; 4]], &[[u32; 5]]),
+    (once_sources, drawn_vertices, once_draws): (&[u32], u32, usize),
+) -> Result<Vec<Buffer>, GpuError> {
+    let storage = |name, size: usize, extra: vk::BufferUsageFlags| {
+        let mut desc = BufferDesc::storage(name, size.max(16) as u64);
+        desc.usage |= extra;
+        desc
+    };
+    let none = vk::BufferUsageFlags::empty();
+    ctx.create_buffers(&[
+        (
+            storage("instance_slots", instance_slots.len() * 8, none),
+            Some(bytemuck::cast_slice(instance_slots)),
+        ),
+        (
+            storage(
+                "visible placements",
+                instance_slots.len() * ENTRY_BYTES,
+                none,
+            ),
+            None,
+        ),
+        (storage("cull counters", counters * 4, none), None),
+        (
+            storage("draw counters", draw_counter.len() * 16, none),
+            Some(bytemuck::cast_slice(draw_counter)),
+        ),
+        (
+            storage(
+                "indirect draws",
+                indirect.len() * 20,
+                vk::BufferUsageFlags::INDIRECT_BUFFER,
+            ),
+            Some(bytemuck::cast_slice(indirect)),
+        ),
+        (
+            storage("skin-drawn sources", once_sources.len() * 4, none),
+            Some(bytemuck::cast_slice(once_sources)),
+        ),
+        (
+            storage("skin-drawn vertices", drawn_vertices as usize * 12, none),
+            None,
+        ),
+        (
+            storage(
+                "skin-drawn dispatches",
+                once_draws * 12,
+                vk::BufferUsageFlags::INDIRECT_BUFFER,
+            ),
+            None,
+        ),
+    ])
+}
+
 /// Calls `f(mesh, slot)` for every slot that places a mesh (generated grid
 /// cells carry none), in slot order.
 fn for_each_placement(scene: &Scene, flat: &Flat, mut f: impl FnMut(usize, usize)) {
@@ -218,10 +297,10 @@ pub struct Renderer {
     layout: vk::PipelineLayout,
     /// The visible entries and the counters, for the vertex shader.
     set: StorageSet,
-    /// The mesh pipelines, by [`pipelines::mesh_index`] (skinned,
-    /// blended, reading tangents); those reading tangents only where a
-    /// draw does.
-    mesh_pipelines: [vk::Pipeline; 8],
+    /// The mesh pipelines, by [`pipelines::mesh_index`] (rigid, skinned or
+    /// skin-drawn; blended; reading tangents); those reading tangents or
+    /// skin-drawn vertices only where a draw does.
+    mesh_pipelines: [vk::Pipeline; 12],
     /// Materials (descriptor set 1 of the mesh pipelines).
     textures: texture::Textures,
     /// The draws' materials, and the uniform records of the animated ones
@@ -237,12 +316,17 @@ pub struct Renderer {
     cull_pipeline: vk::Pipeline,
     finish_pipeline: vk::Pipeline,
     cull_set: StorageSet,
+    /// The skin-drawn pass ([`drawn`]; null where no draw takes it).
+    drawn_layout: ComputeLayout,
+    drawn_pipeline: vk::Pipeline,
+    drawn_set: StorageSet,
     /// The vertices, then their tangents (from `tangents_at`, where a draw
     /// reads them).
     vertices: Buffer,
     tangents_at: Option<u64>,
     indices: Buffer,
-    /// instances, the two visible lists, counters, draw_counter, indirect.
+    /// instances, the visible list, counters, draw_counter, indirect, and
+    /// the skin-drawn pass's sources, output and dispatch sizes.
     buffers: Vec<Buffer>,
     meshes: Vec<MeshCull>,
     draws: Vec<Draw>,
@@ -297,6 +381,9 @@ const VISIBLE: usize = 1;
 const COUNTERS: usize = 2;
 const DRAW_COUNTER: usize = 3;
 const INDIRECT: usize = 4;
+const ONCE_SOURCES: usize = 5;
+const DRAWN: usize = 6;
+const DRAWN_ARGS: usize = 7;
 
 /// Bytes of one visible-list entry: world rows (three vec4) and a vec4
 /// whose first word is the tint.
@@ -350,6 +437,7 @@ impl Renderer {
             batch::Limits {
                 worlds: worlds.window,
                 entry_span: Window::split_span(ENTRY_BYTES as u64, range),
+                drawn_vertices: range.min(drawn::DRAWN_BYTES) / 12,
             },
         );
         let entries = entry_window(batches.instance_slots.len() as u32, range)?;
@@ -366,16 +454,12 @@ impl Renderer {
             culls,
             triangle_count,
             materials,
+            once_sources,
+            drawn_vertices,
         } = batches;
+        let once_draws = draws.iter().filter(|d| d.once.is_some()).count();
         instance_slots.resize(entries.padded as usize, [0; 2]);
         entry_slots.resize(entries.padded as usize, u32::MAX);
-        let total = instance_slots.len();
-        let storage = |name, size: usize, extra: vk::BufferUsageFlags| {
-            let mut desc = BufferDesc::storage(name, size.max(16) as u64);
-            desc.usage |= extra;
-            desc
-        };
-        let none = vk::BufferUsageFlags::empty();
         // Tangents only where a draw reads them.
         let tangents: &[[f32; 4]] = if draws.iter().any(|d| d.tangents) {
             &tangents
@@ -384,36 +468,13 @@ impl Renderer {
         };
         let (geometry, tangents_at) = geometry_buffers(ctx, &vertices, tangents, &indices)?;
         let geometry = crate::gpu::Guard::new(ctx, geometry);
-        let buffers = ctx.create_buffers(&[
-            (
-                storage("instance_slots", total * 8, none),
-                Some(bytemuck::cast_slice(&instance_slots)),
-            ),
-            (
-                storage("visible placements", total * ENTRY_BYTES, none),
-                None,
-            ),
-            (
-                storage(
-                    "cull counters",
-                    culls.iter().map(|c| c.counters() as usize).sum::<usize>() * 4,
-                    none,
-                ),
-                None,
-            ),
-            (
-                storage("draw counters", draws.len() * 8, none),
-                Some(bytemuck::cast_slice(&draw_counter)),
-            ),
-            (
-                storage(
-                    "indirect draws",
-                    draws.len() * 20,
-                    vk::BufferUsageFlags::INDIRECT_BUFFER,
-                ),
-                Some(bytemuck::cast_slice(&indirect)),
-            ),
-        ])?;
+        let counters = culls.iter().map(|c| c.counters() as usize).sum::<usize>();
+        let buffers = list_buffers(
+            ctx,
+            (&instance_slots, counters),
+            (&draw_counter, &indirect),
+            (&once_sources, drawn_vertices, once_draws),
+        )?;
         let mut geometry = geometry.release();
         let indices_buf = geometry.pop().expect("two geometry buffers");
         let vertices_buf = geometry.pop().expect("two geometry buffers");
@@ -421,7 +482,7 @@ impl Renderer {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
             set: StorageSet::null(),
-            mesh_pipelines: [vk::Pipeline::null(); 8],
+            mesh_pipelines: [vk::Pipeline::null(); 12],
             textures: texture::Textures::null(),
             animated: {
                 let mut a: Vec<usize> = materials.iter().filter_map(|m| m.material.index).collect();
@@ -437,6 +498,9 @@ impl Renderer {
             cull_pipeline: vk::Pipeline::null(),
             finish_pipeline: vk::Pipeline::null(),
             cull_set: StorageSet::null(),
+            drawn_layout: ComputeLayout::null(),
+            drawn_pipeline: vk::Pipeline::null(),
+            drawn_set: StorageSet::null(),
             vertices: vertices_buf,
             tangents_at,
             indices: indices_buf,
@@ -513,6 +577,9 @@ impl Renderer {
     }
 
     pub fn destroy(self, ctx: &Context) {
+        ctx.destroy_storage_set(self.drawn_set);
+        ctx.destroy_pipeline(self.drawn_pipeline);
+        ctx.destroy_compute_layout(self.drawn_layout);
         ctx.destroy_storage_set(self.cull_set);
         ctx.destroy_pipeline(self.finish_pipeline);
         ctx.destroy_pipeline(self.cull_pipeline);

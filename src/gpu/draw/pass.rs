@@ -51,7 +51,7 @@ impl Renderer {
         for pipeline in [Pass::Mesh, Pass::Skinned, Pass::Solid] {
             for (i, draw) in self.draws.iter().enumerate() {
                 if draw.pipeline == pipeline && !draw.blended {
-                    self.record_draw(ctx, cmd, &mut push, &mut state, i);
+                    self.record_draw(ctx, cmd, (&mut push, view.skin_drawn), &mut state, i);
                 }
             }
         }
@@ -65,23 +65,29 @@ impl Renderer {
             .collect();
         blended.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         for (_, i) in blended {
-            self.record_draw(ctx, cmd, &mut push, &mut state, i);
+            self.record_draw(ctx, cmd, (&mut push, view.skin_drawn), &mut state, i);
         }
     }
 
-    /// Records draw `i` (binding its pipeline and sets where they change).
+    /// Records draw `i` (binding its pipeline and sets where they change),
+    /// from the skin-drawn pass's positions where it has them and
+    /// `skin_drawn` (the view's) says so.
     fn record_draw(
         &self,
         ctx: &Context,
         cmd: vk::CommandBuffer,
-        push: &mut Push,
+        (push, skin_drawn): (&mut Push, bool),
         (bound, window): &mut (Option<vk::Pipeline>, Option<u32>),
         i: usize,
     ) {
         let d = &ctx.device;
         let draw = &self.draws[i];
-        let handle = match draw.pipeline {
-            Pass::Mesh | Pass::Skinned => {
+        let once = draw.once.filter(|_| skin_drawn);
+        let handle = match (draw.pipeline, once) {
+            (Pass::Skinned, Some(_)) => {
+                self.mesh_pipelines[mesh_index(Pass::SkinnedDrawn, draw.blended, false)]
+            }
+            (Pass::Mesh | Pass::Skinned, _) => {
                 self.mesh_pipelines[mesh_index(draw.pipeline, draw.blended, draw.tangents)]
             }
             _ => self.solid_pipeline,
@@ -121,7 +127,10 @@ impl Renderer {
                 end => (0, end - draw.window),
             };
             push.batch = [first, draw.copies, draw.counter, end];
-            push.solid = draw.solid;
+            push.solid = match once {
+                Some(o) => [f32::from_bits(o.out), f32::from_bits(o.distinct), 0.0, 0.0],
+                None => draw.solid,
+            };
             d.cmd_set_cull_mode(cmd, draw.cull);
             d.cmd_push_constants(
                 cmd,

@@ -7,8 +7,8 @@ use std::ffi::CString;
 use ash::vk;
 
 use super::{
-    COUNTERS, DEPTH_FORMAT, DRAW_COUNTER, INDIRECT, INSTANCES, Push, Renderer, VISIBLE,
-    batch::Vertex, cull::CullPush,
+    COUNTERS, DEPTH_FORMAT, DRAW_COUNTER, DRAWN, DRAWN_ARGS, INDIRECT, INSTANCES, Push, Renderer,
+    VISIBLE, batch::Vertex, cull::CullPush,
 };
 use crate::gpu::{
     Buffer, Context, GpuError, Guard, VkCall, fault,
@@ -33,24 +33,33 @@ pub(super) fn shader(ctx: &Context, spirv: &[u8]) -> Result<vk::ShaderModule, Gp
 pub(super) enum Pass {
     Mesh,
     Skinned,
+    /// Skinned levels drawn from the skin-drawn pass's positions.
+    SkinnedDrawn,
     /// Alpha-blended meshes: depth tested, not written.
     MeshBlend,
     SkinnedBlend,
+    SkinnedDrawnBlend,
     Solid,
     Grid,
 }
 
 /// The index in `Renderer::mesh_pipelines` of the mesh pipeline for
-/// `pass` (`Mesh` or `Skinned`), alpha-blended or not, reading tangents or
-/// not.
+/// `pass` (`Mesh`, `Skinned` or `SkinnedDrawn`), alpha-blended or not,
+/// reading tangents or not.
 pub(super) fn mesh_index(pass: Pass, blended: bool, tangents: bool) -> usize {
-    4 * usize::from(pass == Pass::Skinned) + 2 * usize::from(blended) + usize::from(tangents)
+    let kind = match pass {
+        Pass::Skinned => 1,
+        Pass::SkinnedDrawn => 2,
+        _ => 0,
+    };
+    4 * kind + 2 * usize::from(blended) + usize::from(tangents)
 }
 
 /// The mesh vertex's attributes (`Vertex`): position, normal, colour,
-/// tint index, uv, the source index that only skinned draws read and, from
-/// binding 1, the tangent that only the tangent pipelines read.
-fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 7] {
+/// tint index, uv, the source index that only skinned draws read, the
+/// distinct index that only skin-drawn ones read and, from binding 1, the
+/// tangent that only the tangent pipelines read.
+fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 8] {
     [
         vk::VertexInputAttributeDescription::default()
             .location(0)
@@ -77,6 +86,10 @@ fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 7] {
             .location(4)
             .format(vk::Format::R32_UINT)
             .offset(44),
+        vk::VertexInputAttributeDescription::default()
+            .location(7)
+            .format(vk::Format::R32_UINT)
+            .offset(56),
         vk::VertexInputAttributeDescription::default()
             .binding(1)
             .location(6)
@@ -117,6 +130,10 @@ pub(super) fn create_pipeline(
         (Pass::Skinned | Pass::SkinnedBlend, false) => {
             (spirv!("draw", "vs_skinned"), spirv!("draw", "fs_mesh"))
         }
+        (Pass::SkinnedDrawn | Pass::SkinnedDrawnBlend, _) => (
+            spirv!("draw", "vs_skinned_drawn"),
+            spirv!("draw", "fs_skinned_drawn"),
+        ),
         (Pass::Mesh | Pass::MeshBlend, true) => (
             spirv!("draw", "vs_mesh_tangent"),
             spirv!("draw", "fs_mesh_tangent"),
@@ -133,11 +150,11 @@ pub(super) fn create_pipeline(
         (Pass::Solid, _) => (spirv!("draw", "vs_solid"), spirv!("draw", "fs_solid")),
         (Pass::Grid, _) => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
     };
-    let mesh = matches!(
+    let mesh = !matches!(pass, Pass::Solid | Pass::Grid);
+    let opaque = !matches!(
         pass,
-        Pass::Mesh | Pass::Skinned | Pass::MeshBlend | Pass::SkinnedBlend
+        Pass::Grid | Pass::MeshBlend | Pass::SkinnedBlend | Pass::SkinnedDrawnBlend
     );
-    let opaque = !matches!(pass, Pass::Grid | Pass::MeshBlend | Pass::SkinnedBlend);
     // The modules are destroyed when their guards drop: once the pipeline
     // exists (or failed), nothing needs them.
     let vs_module = Guard::new(ctx, shader(ctx, vs)?);
@@ -166,11 +183,14 @@ pub(super) fn create_pipeline(
             .stride(16)
             .input_rate(vk::VertexInputRate::VERTEX),
     ];
-    let all = vertex_attributes();
-    let skinned = matches!(pass, Pass::Skinned | Pass::SkinnedBlend);
-    let attributes: Vec<_> = (all.iter().enumerate())
-        .filter(|&(i, _)| i < 5 || (i == 5 && skinned) || (i == 6 && tangents))
-        .map(|(_, a)| *a)
+    // The locations the pass's vertex shader reads.
+    let read: &[u32] = match pass {
+        Pass::Skinned | Pass::SkinnedBlend => &[0, 1, 2, 3, 4, 5],
+        Pass::SkinnedDrawn | Pass::SkinnedDrawnBlend => &[2, 3, 5, 7],
+        _ => &[0, 1, 2, 3, 5],
+    };
+    let attributes: Vec<_> = (vertex_attributes().into_iter())
+        .filter(|a| read.contains(&a.location) || (a.location == 6 && tangents))
         .collect();
     let vertex_input = if mesh {
         vk::PipelineVertexInputStateCreateInfo::default()
@@ -246,7 +266,7 @@ impl Renderer {
     ) -> Result<(), GpuError> {
         let d = &ctx.device;
         // Binding 0, the visible list, is seen through a window.
-        let bindings: Vec<_> = (0..7)
+        let bindings: Vec<_> = (0..8)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
@@ -297,12 +317,15 @@ impl Renderer {
                 Bound::Whole(records),
                 Bound::Whole(deltas),
                 Bound::Whole(weights),
+                Bound::Whole(&self.buffers[DRAWN]),
             ],
         )?;
         let pipeline =
             |kind| create_pipeline(ctx, self.layout, self.color_format, self.samples, kind);
         // The tangent pipelines only where a draw reads tangents.
         let tangents = self.draws.iter().any(|d| d.tangents);
+        // The skin-drawn pipelines only where a draw takes that pass.
+        let drawn = self.has_drawn();
         for (pass, base, blended, name) in [
             (Pass::Mesh, Pass::Mesh, false, "draw meshes"),
             (Pass::MeshBlend, Pass::Mesh, true, "draw blended meshes"),
@@ -313,8 +336,26 @@ impl Renderer {
                 true,
                 "draw blended skinned meshes",
             ),
+            (
+                Pass::SkinnedDrawn,
+                Pass::SkinnedDrawn,
+                false,
+                "draw skin-drawn meshes",
+            ),
+            (
+                Pass::SkinnedDrawnBlend,
+                Pass::SkinnedDrawn,
+                true,
+                "draw blended skin-drawn meshes",
+            ),
         ] {
-            for t in [false, true].into_iter().filter(|&t| !t || tangents) {
+            let skip = base == Pass::SkinnedDrawn && !drawn;
+            let variants = if base == Pass::SkinnedDrawn {
+                &[false][..]
+            } else {
+                &[false, true][..]
+            };
+            for &t in variants.iter().filter(|&&t| (!t || tangents) && !skip) {
                 let p = pipeline((pass, t))?;
                 self.mesh_pipelines[mesh_index(base, blended, t)] = p;
                 let named = format!("{name}{}", if t { " with tangents" } else { "" });
@@ -327,7 +368,7 @@ impl Renderer {
         ctx.set_name(self.grid_pipeline, "draw grid");
         self.cull_layout = ctx.create_windowed_layout(
             "cull",
-            7,
+            8,
             &[0, 1, 2],
             std::mem::size_of::<CullPush>() as u32,
         )?;
@@ -346,8 +387,13 @@ impl Renderer {
                 Bound::Whole(&b[DRAW_COUNTER]),
                 Bound::Whole(&b[INDIRECT]),
                 Bound::Whole(bounds),
+                Bound::Whole(&b[DRAWN_ARGS]),
             ],
         )?;
+        // Only a skinner's draws take the skin-drawn pass.
+        if let (true, Some([palette, rigid, records, _, deltas, weights])) = (drawn, skinned) {
+            self.create_drawn(ctx, [palette, rigid, records, deltas, weights])?;
+        }
         Ok(())
     }
 }
