@@ -278,7 +278,7 @@ fn vs_skinned_tangent(
 // (src/gpu/draw/drawn.rs): its vertex's world position is read, not
 // blended: `distinct` is its distinct vertex, pc.solid's bits (the level's
 // first output vertex for its list, its distinct vertices). Its normal is
-// left to fs_skinned_drawn.
+// left to the fragment shader (zero: the face's, from derivatives).
 @vertex
 fn vs_skinned_drawn(
     @location(2) c: vec4<f32>,
@@ -454,41 +454,44 @@ fn mapped_normal(
 
 @fragment
 fn fs_mesh(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    return mesh_fragment(in, vec4<f32>(0.0), front);
+    return mesh_fragment(in, vec4<f32>(0.0), front, false);
 }
 
-// A flat-shaded skin-drawn fragment: its face's normal, from the
-// derivatives of its world position (the skinned triangle's own plane, so
-// exact where the skinned vertex normals of vs_skinned were each corner's
-// blend), turned to the side facing the viewer when the face is in front
-// (mesh_fragment turns a back face's around).
+// A material with no texture but its base colour's (src/gpu/draw/batch.rs
+// Draw::plain): the others are white, so not sampled (llvmpipe pays for
+// each sample of every fragment).
 @fragment
-fn fs_skinned_drawn(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    var n = cross(dpdx(in.world), dpdy(in.world));
-    if (dot(n, toward_viewer(in.world)) < 0.0) == front {
-        n = -n;
-    }
-    return mesh_fragment(MeshOut(in.position, n, in.color, in.world, in.uv), vec4<f32>(0.0), front);
+fn fs_mesh_plain(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    return mesh_fragment(in, vec4<f32>(0.0), front, true);
 }
 
 @fragment
 fn fs_mesh_tangent(in: MeshTangentOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     let m = MeshOut(in.position, in.normal, in.color, in.world, in.uv);
-    return mesh_fragment(m, in.tangent, front);
+    return mesh_fragment(m, in.tangent, front, false);
 }
 
 // A mesh fragment's colour; `tangent` is its interpolated TANGENT (w 0
-// where it has none).
-fn mesh_fragment(in: MeshOut, tangent: vec4<f32>, front: bool) -> vec4<f32> {
-    // Every texture and derivative first, in uniform control flow.
+// where it has none); `plain`: the material has no texture but the base
+// colour's (the others read as the white texel they are bound to).
+fn mesh_fragment(in: MeshOut, tangent: vec4<f32>, front: bool, plain: bool) -> vec4<f32> {
+    // The derivatives and the base texture first, in uniform control flow;
+    // the others by those derivatives (a constant `plain` leaves them out
+    // of the compiled shader).
     let uv = vec2<f32>(dot(material.uv0.xyz, vec3<f32>(in.uv, 1.0)), dot(material.uv1.xyz, vec3<f32>(in.uv, 1.0)));
     var base = in.color * material.base * textureSample(base_texture, base_sampler, uv);
-    let mr = textureSample(mr_texture, mr_sampler, uv);
-    let texel = textureSample(normal_texture, normal_sampler, uv).xyz;
-    let ao = textureSample(occlusion_texture, occlusion_sampler, uv).r;
-    let glow = textureSample(emissive_texture, emissive_sampler, uv).rgb;
     let dp = mat2x3<f32>(dpdx(in.world), dpdy(in.world));
     let duv = mat2x2<f32>(dpdx(uv), dpdy(uv));
+    var mr = vec4<f32>(1.0);
+    var texel = vec3<f32>(1.0);
+    var ao = 1.0;
+    var glow = vec3<f32>(1.0);
+    if !plain {
+        mr = textureSampleGrad(mr_texture, mr_sampler, uv, duv[0], duv[1]);
+        texel = textureSampleGrad(normal_texture, normal_sampler, uv, duv[0], duv[1]).xyz;
+        ao = textureSampleGrad(occlusion_texture, occlusion_sampler, uv, duv[0], duv[1]).r;
+        glow = textureSampleGrad(emissive_texture, emissive_sampler, uv, duv[0], duv[1]).rgb;
+    }
     let alpha_mode = material.flags.y;
     if alpha_mode == 1u && base.a < material.emissive.w {
         discard;
@@ -503,7 +506,18 @@ fn mesh_fragment(in: MeshOut, tangent: vec4<f32>, front: bool) -> vec4<f32> {
     if model == 2u {
         return base;
     }
-    var n = normalize(in.normal);
+    // A zero normal (skin-drawn levels, whose corners are welded: every
+    // vertex of vs_skinned_drawn, and of vs_skinned on their vertices): the
+    // face's, from the derivatives of the position (the drawn triangle's
+    // own plane), towards the viewer on a front face.
+    var ng = in.normal;
+    if dot(ng, ng) == 0.0 {
+        ng = cross(dp[0], dp[1]);
+        if (dot(ng, toward_viewer(in.world)) < 0.0) == front {
+            ng = -ng;
+        }
+    }
+    var n = normalize(ng);
     if !front {
         n = -n;
     }
@@ -511,7 +525,7 @@ fn mesh_fragment(in: MeshOut, tangent: vec4<f32>, front: bool) -> vec4<f32> {
         return shade(n, in.world, base);
     }
     if material.flags.z != 0u {
-        n = mapped_normal(in.normal, tangent, front, texel, material.factors.z, dp, duv);
+        n = mapped_normal(ng, tangent, front, texel, material.factors.z, dp, duv);
     }
     let metallic = clamp(material.factors.x * mr.b, 0.0, 1.0);
     let roughness = clamp(material.factors.y * mr.g, 0.0, 1.0);

@@ -251,9 +251,8 @@ fn render_skinned(
 fn the_skin_drawn_pass_draws_what_the_vertex_shader_blend_draws() {
     with_gpu("skin-drawn pass", |ctx| {
         // The same positions (the same skin_matrix on the same records),
-        // so the same coverage and depth; only the normals differ: the
-        // skinned triangle's own plane against each corner's blended face
-        // normal.
+        // so the same coverage and depth, and the same normals: the face's,
+        // from derivatives, either way.
         let fox = scene_from("scenes/gltf/khronos/Fox/glTF-Binary/Fox.glb");
         let mut near = Camera::new();
         near.fit(
@@ -295,19 +294,21 @@ fn the_skin_drawn_pass_draws_what_the_vertex_shader_blend_draws() {
                 drawn, before,
                 "{name}: the same placements drawn either way"
             );
-            // Per drawn placement at most the level's own vertices.
+            // Per drawn placement at most the level's own vertices, which
+            // are welded (well under three a triangle).
             assert!(
-                drawn.skin_drawn < drawn.vertices / 3,
-                "{name}: {} distinct vertices skinned for {} drawn",
+                drawn.skin_drawn <= drawn.vertices && drawn.vertices < drawn.triangles * 3 / 2,
+                "{name}: {} distinct vertices skinned for {} drawn, {} triangles",
                 drawn.skin_drawn,
-                drawn.vertices
+                drawn.vertices,
+                drawn.triangles
             );
-            // Measured: one fox 0.0017 % and 0 % of pixels, mean 0.011 and
-            // 0.021/255; 1,000 foxes (simplified levels, whose bind-pose
-            // face normals bend more) 0.096 %, mean 0.41/255.
+            // Identical on lavapipe (0 pixels differ); a driver that
+            // contracts the blend into other fused operations in one stage
+            // than in the other may move a few.
             let (share, mean, _) = difference(&a, &b);
             assert!(
-                share < 0.005 && mean < 1.0,
+                share < 0.001 && mean < 0.05,
                 "{name}: {:.3} % of pixels differ by more than 24/255, mean {mean:.3}/255",
                 share * 100.0
             );

@@ -9,6 +9,7 @@ use ash::vk;
 
 use super::{
     Pass, drawn, for_each_placement, impostor,
+    pipelines::{Fragment, MeshKey},
     texture::{DrawMaterial, GpuMaterial},
 };
 use crate::{
@@ -110,6 +111,35 @@ pub(super) struct Draw {
     /// Skinned draws whose vertices the skin-drawn pass skins once a frame
     /// ([`super::drawn`]); `None`: blended in the vertex shader only.
     pub(super) once: Option<super::drawn::Once>,
+    /// Its material has no texture but the base colour's
+    /// ([`super::pipelines::Fragment::Plain`]).
+    pub(super) plain: bool,
+}
+
+impl Draw {
+    /// The mesh pipeline it draws with, and the one it draws with from the
+    /// skin-drawn pass's positions (`None` for an impostor draw, or one the
+    /// pass does not skin).
+    pub(super) fn mesh_keys(&self) -> [Option<MeshKey>; 2] {
+        if !matches!(self.pipeline, Pass::Mesh | Pass::Skinned) {
+            return [None, None];
+        }
+        let fragment = match (self.tangents, self.plain) {
+            (true, _) => Fragment::Tangents,
+            (false, true) => Fragment::Plain,
+            (false, false) => Fragment::Full,
+        };
+        let key = MeshKey {
+            pass: self.pipeline,
+            blended: self.blended,
+            fragment,
+        };
+        let drawn = self.once.map(|_| MeshKey {
+            pass: Pass::SkinnedDrawn,
+            ..key
+        });
+        [Some(key), drawn]
+    }
 }
 
 /// One mesh's placements, culled by one dispatch.
@@ -289,13 +319,14 @@ fn push_copies(
 /// Level `level` of primitive `p` as one batched draw of `copies` copies
 /// from `first_index` and `vertex_offset`, before its group sets its
 /// entries and counters: skinned (`skin`) or rigid, culling `facing` where
-/// single-sided and rigid, with draw material `material`.
+/// single-sided, with draw material `material` (its index, and whether it
+/// has no texture but the base colour's).
 fn template(
     p: &crate::mesh::Primitive,
     skin: Option<SkinDraw>,
     (first_index, vertex_offset, copies, level): (u32, i32, usize, usize),
     facing: vk::CullModeFlags,
-    material: u32,
+    material: (u32, bool),
 ) -> Draw {
     Draw {
         pipeline: if skin.is_some() {
@@ -312,13 +343,13 @@ fn template(
         end: 0,
         counter: level as u32,
         window: 0,
-        cull: if p.double_sided || skin.is_some() {
-            vk::CullModeFlags::NONE
-        } else {
-            facing
+        cull: match (p.double_sided, skin) {
+            (true, _) => vk::CullModeFlags::NONE,
+            (false, Some(_)) => vk::CullModeFlags::BACK,
+            (false, None) => facing,
         },
         color: p.base_color,
-        material,
+        material: material.0,
         blended: p.material.alpha == AlphaMode::Blend,
         tangents: p.draws_tangents(),
         centre: [0.0; 3],
@@ -332,6 +363,7 @@ fn template(
             None => [0.0; 4],
         },
         once: None,
+        plain: material.1,
     }
 }
 
@@ -399,26 +431,38 @@ impl Geometry {
                 let (geometry, sources, flat) = level_geometry(p, level);
                 let p = &geometry;
                 let (m, uvs, animated) = draw_material(p, scene);
-                let material = material_index(&mut self.materials, m);
+                let plain = m.material.textures().next().is_none();
+                let material = (material_index(&mut self.materials, m), plain);
                 let vertex_offset = self.vertices.len() as i32;
                 let first_index = self.indices.len() as u32;
-                let copies = batch_copies(p.positions.len(), placements);
-                // Flat-shaded skinned levels without morph targets: skinned
-                // once per distinct vertex by the skin-drawn pass.
-                let (distinct, once) = match skin {
-                    Some(s) if s.targets == 0 && flat && !p.draws_tangents() => {
-                        let (per_vertex, table) = drawn::distinct_vertices(p, &sources);
-                        let once = drawn::Once::new(&table, self.once_sources.len());
-                        self.once_sources.extend(table);
-                        (per_vertex, Some(once))
-                    }
-                    _ => (Vec::new(), None),
-                };
-                let out = (&mut self.vertices, &mut self.tangents, &mut self.indices);
-                push_copies(out, p, (&sources, &distinct), &uvs, copies);
                 if level == 0 {
                     self.triangle_count += (p.indices.len() / 3) as u64 * placements as u64;
                 }
+                // Flat-shaded skinned levels without morph targets: welded,
+                // and skinned once per distinct vertex by the skin-drawn pass.
+                let welded = match skin {
+                    Some(s) if s.targets == 0 && flat && !p.draws_tangents() => {
+                        Some(drawn::weld(p, &sources, &uvs))
+                    }
+                    _ => None,
+                };
+                let (p, sources, distinct, uvs, once) = match &welded {
+                    Some(w) => {
+                        let once = drawn::Once::new(&w.table, self.once_sources.len());
+                        self.once_sources.extend(&w.table);
+                        (
+                            &w.primitive,
+                            &w.sources,
+                            &w.distinct[..],
+                            &w.uvs,
+                            Some(once),
+                        )
+                    }
+                    None => (&**p, &sources, &[][..], &uvs, None),
+                };
+                let copies = batch_copies(p.positions.len(), placements);
+                let out = (&mut self.vertices, &mut self.tangents, &mut self.indices);
+                push_copies(out, p, (sources, distinct), uvs, copies);
                 let at = (first_index, vertex_offset, copies, level);
                 let t = template(p, skin, at, facing, material);
                 // An animated material's base colour is its record's.

@@ -108,6 +108,64 @@ pub(in crate::gpu::draw) fn distinct_vertices(
     (per_vertex, table)
 }
 
+/// A skin-drawn level as drawn: its corners welded where they draw alike
+/// (the same distinct vertex, colour and texture coordinates), indexed, so
+/// the vertex stage shades each once where its cache holds it. Normals are
+/// zero: the fragment shader takes the face's from derivatives.
+pub(in crate::gpu::draw) struct Welded {
+    pub primitive: crate::mesh::Primitive,
+    /// Per welded vertex: a file index with its position and influences,
+    /// its distinct vertex, its texture coordinates.
+    pub sources: Vec<u32>,
+    pub distinct: Vec<u32>,
+    pub uvs: Vec<[f32; 2]>,
+    /// Per distinct vertex, its source ([`distinct_vertices`]).
+    pub table: Vec<u32>,
+}
+
+/// Level `p` (flat-shaded, skinned, one vertex per corner) welded, with
+/// its vertices' file indices `sources` and coordinates `uvs`.
+pub(in crate::gpu::draw) fn weld(
+    p: &crate::mesh::Primitive,
+    sources: &[u32],
+    uvs: &[[f32; 2]],
+) -> Welded {
+    let (per_vertex, table) = distinct_vertices(p, sources);
+    let mut seen = std::collections::HashMap::new();
+    let mut w = Welded {
+        primitive: crate::mesh::Primitive {
+            indices: Vec::with_capacity(p.indices.len()),
+            texture: p.texture,
+            base_color: p.base_color,
+            double_sided: p.double_sided,
+            material: p.material.clone(),
+            ..Default::default()
+        },
+        sources: Vec::new(),
+        distinct: Vec::new(),
+        uvs: Vec::new(),
+        table,
+    };
+    let q = &mut w.primitive;
+    for &i in &p.indices {
+        let v = i as usize;
+        let colour = p.colors[v].map(f32::to_bits);
+        let uv = uvs[v].map(f32::to_bits);
+        let key = (per_vertex[v], colour, uv);
+        let k = *seen.entry(key).or_insert_with(|| {
+            q.positions.push(p.positions[v]);
+            q.normals.push([0.0; 3]);
+            q.colors.push(p.colors[v]);
+            w.sources.push(sources[v]);
+            w.distinct.push(per_vertex[v]);
+            w.uvs.push(uvs[v]);
+            q.positions.len() as u32 - 1
+        });
+        q.indices.push(k);
+    }
+    w
+}
+
 /// Push constants of `skin_drawn.wgsl`, in field order.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]

@@ -59,5 +59,6 @@ pub(super) fn quad_draw(
             solid.kind as u32 as f32,
         ],
         once: None,
+        plain: false,
     }
 }

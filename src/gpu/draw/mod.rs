@@ -297,10 +297,8 @@ pub struct Renderer {
     layout: vk::PipelineLayout,
     /// The visible entries and the counters, for the vertex shader.
     set: StorageSet,
-    /// The mesh pipelines, by [`pipelines::mesh_index`] (rigid, skinned or
-    /// skin-drawn; blended; reading tangents); those reading tangents or
-    /// skin-drawn vertices only where a draw does.
-    mesh_pipelines: [vk::Pipeline; 12],
+    /// The mesh pipelines the draws use ([`Draw::mesh_keys`]).
+    mesh_pipelines: Vec<(pipelines::MeshKey, vk::Pipeline)>,
     /// Materials (descriptor set 1 of the mesh pipelines).
     textures: texture::Textures,
     /// The draws' materials, and the uniform records of the animated ones
@@ -482,7 +480,7 @@ impl Renderer {
             set_layout: vk::DescriptorSetLayout::null(),
             layout: vk::PipelineLayout::null(),
             set: StorageSet::null(),
-            mesh_pipelines: [vk::Pipeline::null(); 12],
+            mesh_pipelines: Vec::new(),
             textures: texture::Textures::null(),
             animated: {
                 let mut a: Vec<usize> = materials.iter().filter_map(|m| m.material.index).collect();
@@ -567,6 +565,13 @@ impl Renderer {
         ctx.upload(&mut self.buffers[INSTANCES], bytemuck::cast_slice(&list))
     }
 
+    /// The mesh pipeline of `key` (made for every key a draw has).
+    fn mesh_pipeline(&self, key: pipelines::MeshKey) -> vk::Pipeline {
+        (self.mesh_pipelines.iter())
+            .find(|&&(k, _)| k == key)
+            .map_or(vk::Pipeline::null(), |&(_, p)| p)
+    }
+
     /// The placement list's window: as many entries as the visible list's,
     /// starting where it does.
     fn placement_window(&self) -> Window {
@@ -590,7 +595,7 @@ impl Renderer {
         unsafe {
             ctx.device.destroy_pipeline(self.grid_pipeline, None);
             ctx.device.destroy_pipeline(self.solid_pipeline, None);
-            for p in self.mesh_pipelines {
+            for (_, p) in self.mesh_pipelines {
                 ctx.device.destroy_pipeline(p, None);
             }
             ctx.device.destroy_pipeline_layout(self.layout, None);

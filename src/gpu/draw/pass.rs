@@ -4,9 +4,7 @@
 
 use ash::vk;
 
-use super::{
-    Backdrop, BackdropUse, CLEAR, INDIRECT, Pass, Push, Renderer, View, pipelines::mesh_index,
-};
+use super::{Backdrop, BackdropUse, CLEAR, INDIRECT, Pass, Push, Renderer, View};
 use crate::gpu::{
     Context,
     image::{Image, aspect_of, color_layers, transition, whole},
@@ -83,14 +81,10 @@ impl Renderer {
         let d = &ctx.device;
         let draw = &self.draws[i];
         let once = draw.once.filter(|_| skin_drawn);
-        let handle = match (draw.pipeline, once) {
-            (Pass::Skinned, Some(_)) => {
-                self.mesh_pipelines[mesh_index(Pass::SkinnedDrawn, draw.blended, false)]
-            }
-            (Pass::Mesh | Pass::Skinned, _) => {
-                self.mesh_pipelines[mesh_index(draw.pipeline, draw.blended, draw.tangents)]
-            }
-            _ => self.solid_pipeline,
+        let [key, drawn_key] = draw.mesh_keys();
+        let handle = match drawn_key.filter(|_| once.is_some()).or(key) {
+            Some(k) => self.mesh_pipeline(k),
+            None => self.solid_pipeline,
         };
         // SAFETY: as for `record_draws`.
         unsafe {

@@ -43,16 +43,36 @@ pub(super) enum Pass {
     Grid,
 }
 
-/// The index in `Renderer::mesh_pipelines` of the mesh pipeline for
-/// `pass` (`Mesh`, `Skinned` or `SkinnedDrawn`), alpha-blended or not,
-/// reading tangents or not.
-pub(super) fn mesh_index(pass: Pass, blended: bool, tangents: bool) -> usize {
-    let kind = match pass {
-        Pass::Skinned => 1,
-        Pass::SkinnedDrawn => 2,
-        _ => 0,
-    };
-    4 * kind + 2 * usize::from(blended) + usize::from(tangents)
+/// Which fragment shader a mesh pipeline runs: `fs_mesh_plain` (no
+/// texture but the base colour's), `fs_mesh`, or `fs_mesh_tangent` (with the
+/// tangents a normal map is framed by; its vertex stage reads them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Fragment {
+    Plain,
+    Full,
+    Tangents,
+}
+
+/// A mesh pipeline: its vertex stage (`Mesh`, `Skinned` or
+/// `SkinnedDrawn`), alpha-blended or not, and its fragment shader.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct MeshKey {
+    pub pass: Pass,
+    pub blended: bool,
+    pub fragment: Fragment,
+}
+
+impl MeshKey {
+    /// The pipeline kind `create_pipeline` takes for it.
+    fn kind(self) -> (Pass, Fragment) {
+        let pass = match (self.pass, self.blended) {
+            (Pass::Mesh, true) => Pass::MeshBlend,
+            (Pass::Skinned, true) => Pass::SkinnedBlend,
+            (Pass::SkinnedDrawn, true) => Pass::SkinnedDrawnBlend,
+            (p, _) => p,
+        };
+        (pass, self.fragment)
+    }
 }
 
 /// The mesh vertex's attributes (`Vertex`): position, normal, colour,
@@ -121,27 +141,24 @@ pub(super) fn create_pipeline(
     layout: vk::PipelineLayout,
     color_format: vk::Format,
     samples: u32,
-    (pass, tangents): (Pass, bool),
+    (pass, fragment): (Pass, Fragment),
 ) -> Result<vk::Pipeline, GpuError> {
+    let tangents = fragment == Fragment::Tangents;
+    let fs_mesh = match fragment {
+        Fragment::Plain => spirv!("draw", "fs_mesh_plain"),
+        Fragment::Full => spirv!("draw", "fs_mesh"),
+        Fragment::Tangents => spirv!("draw", "fs_mesh_tangent"),
+    };
     let ((vs_name, vs), (fs_name, fs)) = match (pass, tangents) {
-        (Pass::Mesh | Pass::MeshBlend, false) => {
-            (spirv!("draw", "vs_mesh"), spirv!("draw", "fs_mesh"))
+        (Pass::Mesh | Pass::MeshBlend, false) => (spirv!("draw", "vs_mesh"), fs_mesh),
+        (Pass::Skinned | Pass::SkinnedBlend, false) => (spirv!("draw", "vs_skinned"), fs_mesh),
+        (Pass::SkinnedDrawn | Pass::SkinnedDrawnBlend, _) => {
+            (spirv!("draw", "vs_skinned_drawn"), fs_mesh)
         }
-        (Pass::Skinned | Pass::SkinnedBlend, false) => {
-            (spirv!("draw", "vs_skinned"), spirv!("draw", "fs_mesh"))
+        (Pass::Mesh | Pass::MeshBlend, true) => (spirv!("draw", "vs_mesh_tangent"), fs_mesh),
+        (Pass::Skinned | Pass::SkinnedBlend, true) => {
+            (spirv!("draw", "vs_skinned_tangent"), fs_mesh)
         }
-        (Pass::SkinnedDrawn | Pass::SkinnedDrawnBlend, _) => (
-            spirv!("draw", "vs_skinned_drawn"),
-            spirv!("draw", "fs_skinned_drawn"),
-        ),
-        (Pass::Mesh | Pass::MeshBlend, true) => (
-            spirv!("draw", "vs_mesh_tangent"),
-            spirv!("draw", "fs_mesh_tangent"),
-        ),
-        (Pass::Skinned | Pass::SkinnedBlend, true) => (
-            spirv!("draw", "vs_skinned_tangent"),
-            spirv!("draw", "fs_mesh_tangent"),
-        ),
         // Under MSAA one ray per sample, where the device can shade per sample.
         (Pass::Solid, _) if samples > 1 && ctx.info.sample_shading => (
             spirv!("draw", "vs_solid"),
@@ -322,48 +339,18 @@ impl Renderer {
         )?;
         let pipeline =
             |kind| create_pipeline(ctx, self.layout, self.color_format, self.samples, kind);
-        // The tangent pipelines only where a draw reads tangents.
-        let tangents = self.draws.iter().any(|d| d.tangents);
-        // The skin-drawn pipelines only where a draw takes that pass.
-        let drawn = self.has_drawn();
-        for (pass, base, blended, name) in [
-            (Pass::Mesh, Pass::Mesh, false, "draw meshes"),
-            (Pass::MeshBlend, Pass::Mesh, true, "draw blended meshes"),
-            (Pass::Skinned, Pass::Skinned, false, "draw skinned meshes"),
-            (
-                Pass::SkinnedBlend,
-                Pass::Skinned,
-                true,
-                "draw blended skinned meshes",
-            ),
-            (
-                Pass::SkinnedDrawn,
-                Pass::SkinnedDrawn,
-                false,
-                "draw skin-drawn meshes",
-            ),
-            (
-                Pass::SkinnedDrawnBlend,
-                Pass::SkinnedDrawn,
-                true,
-                "draw blended skin-drawn meshes",
-            ),
-        ] {
-            let skip = base == Pass::SkinnedDrawn && !drawn;
-            let variants = if base == Pass::SkinnedDrawn {
-                &[false][..]
-            } else {
-                &[false, true][..]
-            };
-            for &t in variants.iter().filter(|&&t| (!t || tangents) && !skip) {
-                let p = pipeline((pass, t))?;
-                self.mesh_pipelines[mesh_index(base, blended, t)] = p;
-                let named = format!("{name}{}", if t { " with tangents" } else { "" });
-                ctx.set_name(p, &named);
+        // The mesh pipelines the draws use, each once.
+        for key in self.draws.iter().flat_map(|d| d.mesh_keys()).flatten() {
+            if self.mesh_pipelines.iter().any(|&(k, _)| k == key) {
+                continue;
             }
+            let p = pipeline(key.kind())?;
+            self.mesh_pipelines.push((key, p));
+            ctx.set_name(p, &format!("draw {key:?}"));
         }
-        self.solid_pipeline = pipeline((Pass::Solid, false))?;
-        self.grid_pipeline = pipeline((Pass::Grid, false))?;
+        let drawn = self.has_drawn();
+        self.solid_pipeline = pipeline((Pass::Solid, Fragment::Full))?;
+        self.grid_pipeline = pipeline((Pass::Grid, Fragment::Full))?;
         ctx.set_name(self.solid_pipeline, "draw impostors");
         ctx.set_name(self.grid_pipeline, "draw grid");
         self.cull_layout = ctx.create_windowed_layout(
