@@ -1014,6 +1014,10 @@ fn bench_skinned_runs_through_windows_with_the_global_drawing_options() {
         "gpu_skin_copy",
         "cpu_skin_1t",
         "gpu_draw",
+        // The draw with the blend in the vertex shader instead, frames
+        // interleaved (the skin-drawn pass's output within the 1 MiB
+        // binding).
+        "gpu_draw_skin_in_draw",
     ] {
         assert!(
             results.iter().any(|r| r["stage"] == stage),

@@ -343,16 +343,34 @@ fn skinned_placements_are_culled_by_their_joints_and_simplified_when_small() {
         let full = render(ctx, &s, None, 0.0);
         assert_eq!(full.drawn.full, 1000, "{:?}", full.drawn);
         assert_eq!(full.drawn.triangles, 576_000);
-        // ... and every one of its vertices; the simplified levels fewer.
-        let fox_vertices: usize = s
-            .meshes
-            .iter()
-            .flat_map(|m| &m.primitives)
-            .map(|p| p.positions.len())
-            .sum();
+        // ... and every one of its vertices, welded where they draw alike
+        // (position, influences, colour, texture coordinates: the file
+        // splits them per triangle), the skin-drawn pass skinning each
+        // distinct (position, influences) once; the simplified levels fewer.
+        let mut welded = std::collections::HashSet::new();
+        let mut distinct = std::collections::HashSet::new();
+        for p in s.meshes.iter().flat_map(|m| &m.primitives) {
+            for &i in &p.indices {
+                let v = i as usize;
+                let skin = (
+                    p.positions[v].map(f32::to_bits),
+                    p.joints[v],
+                    p.weights[v].map(f32::to_bits),
+                );
+                let uv = p.uvs.get(v).map(|t| t.map(f32::to_bits));
+                let colour = p.colors.get(v).map(|c| c.map(f32::to_bits));
+                welded.insert((skin, uv, colour));
+                distinct.insert(skin);
+            }
+        }
         assert_eq!(
-            full.drawn.vertices,
-            1000 * fox_vertices as u64,
+            (welded.len(), distinct.len()),
+            (434, 290),
+            "the Fox's vertices"
+        );
+        assert_eq!(
+            (full.drawn.vertices, full.drawn.skin_drawn),
+            (1000 * welded.len() as u64, 1000 * distinct.len() as u64),
             "{:?}",
             full.drawn
         );
