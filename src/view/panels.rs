@@ -54,6 +54,8 @@ pub(super) struct Model<'a> {
     pub sample_choices: Vec<u32>,
     pub impostors_below: f32,
     pub skinning: Skinning,
+    /// The skin-drawn pass is on (`S`).
+    pub skin_drawn: bool,
     pub shading: crate::mesh::Shading,
     pub heat: bool,
     pub times: Option<PassTimes>,
@@ -467,6 +469,15 @@ impl Panels {
                     d.vertices
                 ),
             );
+            if d.skin_drawn > 0 {
+                mono(
+                    ui,
+                    match m.skin_drawn {
+                        true => format!("skinned once {} vertices (S)", d.skin_drawn),
+                        false => "skinned in the vertex shader (S)".into(),
+                    },
+                );
+            }
         }
     }
 

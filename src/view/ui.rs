@@ -43,6 +43,7 @@ impl App {
                 .collect(),
             impostors_below: self.options.impostors_below,
             skinning: self.options.skinning,
+            skin_drawn: self.options.skin_drawn,
             shading: self.options.shading,
             heat: self.heat.is_some(),
             times: self.last_times,
