@@ -930,7 +930,8 @@ fn the_window_looks_through_a_gltf_camera_until_a_drag() {
 }
 
 /// `K` draws the Fox's skeleton over it (its 24 joints, bones in cyan)
-/// from the GPU's worlds; a click on a joint's dot selects that joint.
+/// from the GPU's worlds; a click on a joint's dot selects that joint. `S`
+/// turns the skin-drawn pass off and on: the same picture either way.
 #[test]
 fn k_shows_the_skeleton_and_a_click_on_a_joint_selects_it() {
     if !window_tests_run("window skeleton") {
@@ -1002,10 +1003,35 @@ fn k_shows_the_skeleton_and_a_click_on_a_joint_selects_it() {
     );
     xdo(&display, &["click", "1"]);
     std::thread::sleep(Duration::from_secs(2));
+    let (_, _, selected_shot) = screenshot(&display);
+    xdo(&display, &["key", "s"]);
+    std::thread::sleep(Duration::from_secs(2));
+    let (_, _, in_shader) = screenshot(&display);
+    xdo(&display, &["key", "s"]);
+    std::thread::sleep(Duration::from_secs(1));
+    let differ = (selected_shot.iter().zip(&in_shader))
+        .filter(|(a, b)| a.abs_diff(**b) > 24)
+        .count();
+    assert!(
+        differ < 30,
+        "{differ} channels differ between the skin-drawn pass and the vertex shader's blend"
+    );
     let (status, out, err) = escape_and_wait(&display, &window_id, &mut app);
     assert!(status.success(), "{status}\n{out}\n{err}");
     assert!(common::validated(&err), "{err}");
     assert!(out.contains("skeleton: 24 joints"), "{out}");
+    let toggles: Vec<&str> = out
+        .lines()
+        .filter(|l| l.starts_with("skinning: "))
+        .collect();
+    assert_eq!(
+        toggles,
+        [
+            "skinning: every drawn vertex in the vertex shader",
+            "skinning: each drawn distinct vertex once (the skin-drawn pass)"
+        ],
+        "{out}"
+    );
     let selected = out
         .lines()
         .find(|l| l.starts_with("selected:"))
