@@ -41,19 +41,7 @@ struct Push {
 // Direction towards the light (xyz), ambient share (w).
 const LIGHT: vec4<f32> = vec4<f32>(0.45, 0.8, 0.35, 0.3);
 
-// The visible entries cull.wgsl wrote, four vec4 each (rows of [L | t], tint
-// bits in x), and the list lengths.
-@group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
-@group(0) @binding(1) var<storage, read> counts: array<u32>;
-// Skinned draws (skin.wgsl, skin_blend.inc): the palettes, their rigid
-// parts (dual-quaternion mode) and the vertex records (joints, weights).
-@group(0) @binding(2) var<storage, read> palette: array<Affine>;
-@group(0) @binding(3) var<storage, read> rigid: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> skin_records: array<vec4<u32>>;
-// Morphed skinned draws: the deltas and every morphed placement's weights
-// (skin.wgsl sample_weights).
-@group(0) @binding(5) var<storage, read> deltas: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> morph_weights: array<f32>;
+//!include skinned_set.inc
 // Skin-drawn draws: the world positions skin_drawn.wgsl wrote this frame,
 // three f32 per distinct vertex of each placement slot of the level.
 @group(0) @binding(7) var<storage, read> drawn: array<f32>;

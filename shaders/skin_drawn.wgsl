@@ -23,17 +23,9 @@ struct Push {
 
 var<immediate> pc: Push;
 
-// The visible entries (cull.wgsl): the fourth vec4 of a skinned one holds
-// the placement's first palette entry's bits in y.
-@group(0) @binding(0) var<storage, read> entries: array<vec4<f32>>;
-@group(0) @binding(1) var<storage, read> counts: array<u32>;
-@group(0) @binding(2) var<storage, read> palette: array<Affine>;
-@group(0) @binding(3) var<storage, read> rigid: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> skin_records: array<vec4<u32>>;
-// Declared for skin_blend.inc's morph functions; levels with morph targets
-// do not take this pass.
-@group(0) @binding(5) var<storage, read> deltas: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> morph_weights: array<f32>;
+// Bindings 0-6 as draw.wgsl's (levels with morph targets do not take this
+// pass: the deltas and weights are only declared for skin_blend.inc).
+//!include skinned_set.inc
 // Per distinct vertex of every skin-drawn level: its index in the file's
 // primitive.
 @group(0) @binding(7) var<storage, read> sources: array<u32>;
