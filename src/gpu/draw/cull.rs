@@ -145,7 +145,7 @@ impl Renderer {
             let g = dispatch_grid(ctx, self.draws.len() as u32);
             d.cmd_dispatch(cmd, g[0], g[1], g[2]);
         }
-        if view.skin_drawn && self.has_drawn() {
+        if view.skin_drawn && self.skin_drawn_levels() > 0 {
             self.record_skin_drawn(ctx, cmd);
         }
         barrier(

@@ -186,11 +186,6 @@ impl Renderer {
         self.draws.iter().filter(|d| d.once.is_some()).count()
     }
 
-    /// Whether any draw can take the skin-drawn pass.
-    pub(super) fn has_drawn(&self) -> bool {
-        self.draws.iter().any(|d| d.once.is_some())
-    }
-
     /// The skin-drawn pass's layout, pipeline and set, reading the
     /// skinning pass's palette, rigid parts, vertex records, morph deltas
     /// and weights (`skinned`).

@@ -35,10 +35,6 @@ pub(super) enum Pass {
     Skinned,
     /// Skinned levels drawn from the skin-drawn pass's positions.
     SkinnedDrawn,
-    /// Alpha-blended meshes: depth tested, not written.
-    MeshBlend,
-    SkinnedBlend,
-    SkinnedDrawnBlend,
     Solid,
     Grid,
 }
@@ -54,25 +50,13 @@ pub(super) enum Fragment {
 }
 
 /// A mesh pipeline: its vertex stage (`Mesh`, `Skinned` or
-/// `SkinnedDrawn`), alpha-blended or not, and its fragment shader.
+/// `SkinnedDrawn`), alpha-blended or not (depth tested, not written), and
+/// its fragment shader.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) struct MeshKey {
     pub pass: Pass,
     pub blended: bool,
     pub fragment: Fragment,
-}
-
-impl MeshKey {
-    /// The pipeline kind `create_pipeline` takes for it.
-    fn kind(self) -> (Pass, Fragment) {
-        let pass = match (self.pass, self.blended) {
-            (Pass::Mesh, true) => Pass::MeshBlend,
-            (Pass::Skinned, true) => Pass::SkinnedBlend,
-            (Pass::SkinnedDrawn, true) => Pass::SkinnedDrawnBlend,
-            (p, _) => p,
-        };
-        (pass, self.fragment)
-    }
 }
 
 /// The mesh vertex's attributes (`Vertex`): position, normal, colour,
@@ -141,7 +125,11 @@ pub(super) fn create_pipeline(
     layout: vk::PipelineLayout,
     color_format: vk::Format,
     samples: u32,
-    (pass, fragment): (Pass, Fragment),
+    MeshKey {
+        pass,
+        blended,
+        fragment,
+    }: MeshKey,
 ) -> Result<vk::Pipeline, GpuError> {
     let tangents = fragment == Fragment::Tangents;
     let fs_mesh = match fragment {
@@ -150,15 +138,11 @@ pub(super) fn create_pipeline(
         Fragment::Tangents => spirv!("draw", "fs_mesh_tangent"),
     };
     let ((vs_name, vs), (fs_name, fs)) = match (pass, tangents) {
-        (Pass::Mesh | Pass::MeshBlend, false) => (spirv!("draw", "vs_mesh"), fs_mesh),
-        (Pass::Skinned | Pass::SkinnedBlend, false) => (spirv!("draw", "vs_skinned"), fs_mesh),
-        (Pass::SkinnedDrawn | Pass::SkinnedDrawnBlend, _) => {
-            (spirv!("draw", "vs_skinned_drawn"), fs_mesh)
-        }
-        (Pass::Mesh | Pass::MeshBlend, true) => (spirv!("draw", "vs_mesh_tangent"), fs_mesh),
-        (Pass::Skinned | Pass::SkinnedBlend, true) => {
-            (spirv!("draw", "vs_skinned_tangent"), fs_mesh)
-        }
+        (Pass::Mesh, false) => (spirv!("draw", "vs_mesh"), fs_mesh),
+        (Pass::Skinned, false) => (spirv!("draw", "vs_skinned"), fs_mesh),
+        (Pass::SkinnedDrawn, _) => (spirv!("draw", "vs_skinned_drawn"), fs_mesh),
+        (Pass::Mesh, true) => (spirv!("draw", "vs_mesh_tangent"), fs_mesh),
+        (Pass::Skinned, true) => (spirv!("draw", "vs_skinned_tangent"), fs_mesh),
         // Under MSAA one ray per sample, where the device can shade per sample.
         (Pass::Solid, _) if samples > 1 && ctx.info.sample_shading => (
             spirv!("draw", "vs_solid"),
@@ -168,10 +152,7 @@ pub(super) fn create_pipeline(
         (Pass::Grid, _) => (spirv!("draw", "vs_grid"), spirv!("draw", "fs_grid")),
     };
     let mesh = !matches!(pass, Pass::Solid | Pass::Grid);
-    let opaque = !matches!(
-        pass,
-        Pass::Grid | Pass::MeshBlend | Pass::SkinnedBlend | Pass::SkinnedDrawnBlend
-    );
+    let opaque = pass != Pass::Grid && !blended;
     // The modules are destroyed when their guards drop: once the pipeline
     // exists (or failed), nothing needs them.
     let vs_module = Guard::new(ctx, shader(ctx, vs)?);
@@ -202,8 +183,8 @@ pub(super) fn create_pipeline(
     ];
     // The locations the pass's vertex shader reads.
     let read: &[u32] = match pass {
-        Pass::Skinned | Pass::SkinnedBlend => &[0, 1, 2, 3, 4, 5],
-        Pass::SkinnedDrawn | Pass::SkinnedDrawnBlend => &[2, 3, 5, 7],
+        Pass::Skinned => &[0, 1, 2, 3, 4, 5],
+        Pass::SkinnedDrawn => &[2, 3, 5, 7],
         _ => &[0, 1, 2, 3, 5],
     };
     let attributes: Vec<_> = (vertex_attributes().into_iter())
@@ -344,13 +325,18 @@ impl Renderer {
             if self.mesh_pipelines.iter().any(|&(k, _)| k == key) {
                 continue;
             }
-            let p = pipeline(key.kind())?;
+            let p = pipeline(key)?;
             self.mesh_pipelines.push((key, p));
             ctx.set_name(p, &format!("draw {key:?}"));
         }
-        let drawn = self.has_drawn();
-        self.solid_pipeline = pipeline((Pass::Solid, Fragment::Full))?;
-        self.grid_pipeline = pipeline((Pass::Grid, Fragment::Full))?;
+        let drawn = self.skin_drawn_levels() > 0;
+        let other = |pass| MeshKey {
+            pass,
+            blended: false,
+            fragment: Fragment::Full,
+        };
+        self.solid_pipeline = pipeline(other(Pass::Solid))?;
+        self.grid_pipeline = pipeline(other(Pass::Grid))?;
         ctx.set_name(self.solid_pipeline, "draw impostors");
         ctx.set_name(self.grid_pipeline, "draw grid");
         self.cull_layout = ctx.create_windowed_layout(
