@@ -290,6 +290,22 @@ mod tests {
     }
 
     #[test]
+    fn the_budget_stops_at_u32_offsets() {
+        // A budget past u32 is held at u32::MAX vertices: offsets into the
+        // output stay u32. 65,536 placements of 65,536 distinct vertices
+        // (2^32) do not fit; one fewer vertex each does.
+        let mut budget = Budget::new(u64::MAX);
+        assert_eq!(
+            Once::new(&vec![0; 65536], 0).place(65536, &mut budget),
+            None
+        );
+        let fits = Once::new(&vec![0; 65535], 0).place(65536, &mut budget);
+        assert_eq!(fits.map(|o| o.out), Some(0));
+        assert_eq!(budget.used(), 65536 * 65535);
+        assert_eq!(Once::new(&[0], 0).place(65536, &mut budget), None);
+    }
+
+    #[test]
     fn a_group_past_the_budget_blends_in_the_vertex_shader() {
         let once = Once::new(&[0; 290], 5);
         let mut budget = Budget::new(1000);
